@@ -1,0 +1,189 @@
+//! Sparse assembly of the residual and the consistent tangent.
+//!
+//! Every quadrature point contributes through the same bilinear form: with the test vector
+//! t_a = [φ_a, ∇̃φ_a] and trial vector s_b = [φ_b, ∇φ_b] of its particles, a point supplies
+//! `G` (4×3) and `T` (12×12) such that
+//!   R_a^i  += Σ_α t_a^α G[α][i]
+//!   K_ab^ik += Σ_{α,β} t_a^α T[(α,i),(k,β)] s_b^β.
+//! Volume stress terms use the gradient rows (G = Pᵀ w, T = 𝔸 w); surface loads and
+//! constraints use the value row. Assembly is then one generic loop.
+//!
+//! The block pattern (particles sharing a point) is computed once per discretisation. Both
+//! loops run in parallel over *particles*, each owning its residual rows or its tangent
+//! columns and visiting its points in ascending order, so the floating-point summation order —
+//! and the result — is the same for any number of threads.
+
+use crate::discretisation::Discretisation;
+use crate::linear::CscPattern;
+use rayon::prelude::*;
+
+/// The linearisation of one quadrature point, already multiplied by its weight.
+#[derive(Clone, Debug)]
+pub struct PointTerms {
+    /// G[α][i]: α = 0 pairs with φ_a, α = 1..3 with ∂φ_a/∂X_α.
+    pub g: [[f64; 3]; 4],
+    /// T[(α·3 + i)·12 + k·4 + β]; `None` when the point has no tangent.
+    pub t: Option<Box<[f64; 144]>>,
+}
+
+impl PointTerms {
+    /// A point with no contribution.
+    pub fn zero() -> Self {
+        Self { g: [[0.0; 3]; 4], t: None }
+    }
+
+    /// Mutable tangent, created zero on first use.
+    pub fn tangent_mut(&mut self) -> &mut [f64; 144] {
+        self.t.get_or_insert_with(|| Box::new([0.0; 144]))
+    }
+}
+
+/// Block sparsity of the tangent and, per particle, the points that see it.
+#[derive(Clone, Debug)]
+pub struct Pattern {
+    /// Scalar CSC pattern (3 DOFs per particle, rows sorted).
+    pub csc: CscPattern,
+    block_ptr: Vec<usize>,
+    block_rows: Vec<u32>,
+    seen_ptr: Vec<usize>,
+    /// (point, local index of the particle in that point's list), by particle, points ascending.
+    seen: Vec<(u32, u16)>,
+}
+
+impl Pattern {
+    /// Builds the pattern from the points' particle lists.
+    pub fn new(disc: &Discretisation) -> Self {
+        let n = disc.particles.len();
+        let mut count = vec![0usize; n + 1];
+        for p in &disc.points {
+            for &i in &p.shape.index {
+                count[i as usize + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            count[i + 1] += count[i];
+        }
+        let seen_ptr = count.clone();
+        let mut seen = vec![(0u32, 0u16); seen_ptr[n]];
+        let mut fill = count;
+        for (q, p) in disc.points.iter().enumerate() {
+            for (m, &i) in p.shape.index.iter().enumerate() {
+                seen[fill[i as usize]] = (q as u32, m as u16);
+                fill[i as usize] += 1;
+            }
+        }
+        let rows: Vec<Vec<u32>> = (0..n)
+            .into_par_iter()
+            .map(|j| {
+                let mut r: Vec<u32> = seen[seen_ptr[j]..seen_ptr[j + 1]]
+                    .iter()
+                    .flat_map(|&(q, _)| disc.points[q as usize].shape.index.iter().copied())
+                    .collect();
+                r.sort_unstable();
+                r.dedup();
+                r
+            })
+            .collect();
+        let mut block_ptr = vec![0usize; n + 1];
+        for j in 0..n {
+            block_ptr[j + 1] = block_ptr[j] + rows[j].len();
+        }
+        let block_rows: Vec<u32> = rows.into_iter().flatten().collect();
+        let mut col_ptr = Vec::with_capacity(3 * n + 1);
+        let mut row_idx = Vec::with_capacity(9 * block_rows.len());
+        col_ptr.push(0u32);
+        for j in 0..n {
+            let r = &block_rows[block_ptr[j]..block_ptr[j + 1]];
+            for _ in 0..3 {
+                row_idx.extend(r.iter().flat_map(|&i| [3 * i, 3 * i + 1, 3 * i + 2]));
+                col_ptr.push(row_idx.len() as u32);
+            }
+        }
+        let csc = CscPattern { n: 3 * n, col_ptr, row_idx };
+        Self { csc, block_ptr, block_rows, seen_ptr, seen }
+    }
+
+    /// Particles coupled to particle `j` (its block column), ascending.
+    pub fn block_column(&self, j: usize) -> &[u32] {
+        &self.block_rows[self.block_ptr[j]..self.block_ptr[j + 1]]
+    }
+
+    fn seen_by(&self, j: usize) -> &[(u32, u16)] {
+        &self.seen[self.seen_ptr[j]..self.seen_ptr[j + 1]]
+    }
+
+    /// Residual R (length 3N) from the points' G terms.
+    pub fn residual(&self, disc: &Discretisation, terms: &[PointTerms]) -> Vec<f64> {
+        let mut r = vec![0.0; disc.dofs()];
+        r.par_chunks_mut(3).enumerate().for_each(|(i, ri)| {
+            for &(q, a) in self.seen_by(i) {
+                let p = &disc.points[q as usize];
+                let t = test_vector(p, a as usize);
+                let g = &terms[q as usize].g;
+                for (c, rc) in ri.iter_mut().enumerate() {
+                    *rc += t[0] * g[0][c] + t[1] * g[1][c] + t[2] * g[2][c] + t[3] * g[3][c];
+                }
+            }
+        });
+        r
+    }
+
+    /// Tangent values on [`Self::csc`] from the points' T terms.
+    pub fn tangent(&self, disc: &Discretisation, terms: &[PointTerms], values: &mut Vec<f64>) {
+        let n = disc.particles.len();
+        values.clear();
+        values.resize(self.csc.nnz(), 0.0);
+        let mut columns: Vec<&mut [f64]> = Vec::with_capacity(n);
+        let mut rest: &mut [f64] = values;
+        for j in 0..n {
+            let (col, tail) = rest.split_at_mut(9 * self.block_column(j).len());
+            columns.push(col);
+            rest = tail;
+        }
+        columns.into_par_iter().enumerate().for_each_init(
+            || vec![0u32; n],
+            |slot, (j, vals)| {
+                let rows = self.block_column(j);
+                for (s, &r) in rows.iter().enumerate() {
+                    slot[r as usize] = s as u32;
+                }
+                let stride = 3 * rows.len();
+                for &(q, b) in self.seen_by(j) {
+                    let Some(t) = &terms[q as usize].t else { continue };
+                    let p = &disc.points[q as usize];
+                    let sb = trial_vector(p, b as usize);
+                    // H[α][i][k] = Σ_β T[(α,i),(k,β)] s_b^β
+                    let mut h = [[[0.0; 3]; 3]; 4];
+                    for (row, hr) in h.iter_mut().flatten().enumerate() {
+                        for (k, hk) in hr.iter_mut().enumerate() {
+                            let base = row * 12 + k * 4;
+                            *hk = t[base] * sb[0] + t[base + 1] * sb[1] + t[base + 2] * sb[2] + t[base + 3] * sb[3];
+                        }
+                    }
+                    for (a, &ia) in p.shape.index.iter().enumerate() {
+                        let ta = test_vector(p, a);
+                        let off = 3 * slot[ia as usize] as usize;
+                        for k in 0..3 {
+                            for i in 0..3 {
+                                vals[k * stride + off + i] +=
+                                    ta[0] * h[0][i][k] + ta[1] * h[1][i][k] + ta[2] * h[2][i][k] + ta[3] * h[3][i][k];
+                            }
+                        }
+                    }
+                }
+            },
+        );
+    }
+}
+
+/// [φ_a, ∇̃φ_a] at a point.
+fn test_vector(p: &crate::discretisation::Point, a: usize) -> [f64; 4] {
+    let g = p.test_grad[a];
+    [p.shape.phi[a], g[0], g[1], g[2]]
+}
+
+/// [φ_b, ∇φ_b] at a point.
+fn trial_vector(p: &crate::discretisation::Point, b: usize) -> [f64; 4] {
+    let g = p.shape.grad[b];
+    [p.shape.phi[b], g[0], g[1], g[2]]
+}

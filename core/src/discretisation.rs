@@ -1,0 +1,321 @@
+//! The discretisation of a reference domain: particles with supports, MLS shape functions at
+//! every quadrature point of the background cells and boundary faces, and the variationally
+//! consistent gradient correction. Built once per geometry and shared by every solve.
+//!
+//! # Integration
+//! Background-cell Gauss quadrature (2.7) in parameter space, `order` points per direction per
+//! cell; boundary faces likewise with `order²` points per face cell. Plain Gauss quadrature of
+//! rational MLS functions violates the integration constraint ∫_Ω ∇φ_I dV = ∫_Γ φ_I N dA, which
+//! is why EFG fails the patch test. With `vci` on, the test-function gradients are corrected
+//! per particle, ∇̃φ_I = ∇φ_I + ξ_I with ξ_I = (∫_Γ φ_I N dA − ∫_Ω ∇φ_I dV) / |Ω_I| (Chen,
+//! Hillman & Rüter 2013, linear VCI, Petrov–Galerkin form), so the discrete constraint holds to
+//! rounding and the linear patch test is passed exactly.
+
+use crate::geometry::{lattice, BoundaryFace, Counts, Domain};
+use crate::mls::{MlsError, Particles, ShapeValues};
+use crate::quadrature::gauss_legendre_unit;
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// How a domain is discretised.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Settings {
+    /// Particles per parameter direction (lattice including the faces).
+    pub particles: Counts,
+    /// Support half-width per direction, in lattice spacings (dimensionless, > 1).
+    pub support: f64,
+    /// Background cells per direction; `None` = one cell per particle interval.
+    pub cells: Option<Counts>,
+    /// Gauss points per direction per cell (1–10).
+    pub order: usize,
+    /// Variationally consistent correction of the test gradients (exact patch test).
+    pub vci: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self { particles: [5, 5, 5], support: 2.0, cells: None, order: 3, vci: true }
+    }
+}
+
+/// Why a discretisation could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DiscretisationError {
+    /// A setting is out of range; names the field.
+    #[error("discretisation.{field}: {reason}")]
+    Invalid { field: &'static str, reason: String },
+    /// Shape functions could not be formed at a quadrature point.
+    #[error(transparent)]
+    Mls(#[from] MlsError),
+}
+
+/// One quadrature point with its shape functions.
+#[derive(Clone, Debug)]
+pub struct Point {
+    /// Reference position X.
+    pub x: [f64; 3],
+    /// Quadrature weight including the volume or area Jacobian.
+    pub weight: f64,
+    /// Outward unit normal N (zero for volume points).
+    pub normal: [f64; 3],
+    /// Boundary face index into [`Discretisation::faces`], `None` for volume points.
+    pub face: Option<usize>,
+    /// Trial functions φ_I and ∇φ_I.
+    pub shape: ShapeValues,
+    /// Test-function gradients ∇̃φ_I (VCI-corrected on volume points; = ∇φ_I otherwise).
+    pub test_grad: Vec<[f64; 3]>,
+}
+
+/// Particles and quadrature points of one reference domain.
+#[derive(Debug)]
+pub struct Discretisation {
+    /// The reference geometry.
+    pub domain: Arc<dyn Domain>,
+    /// The settings it was built with.
+    pub settings: Settings,
+    /// Particles and supports.
+    pub particles: Particles,
+    /// Named boundary faces.
+    pub faces: Vec<BoundaryFace>,
+    /// Volume points first, then boundary points.
+    pub points: Vec<Point>,
+    /// Number of volume points (the first ones in `points`).
+    pub n_volume: usize,
+    /// Characteristic particle spacing (cube root of volume per particle).
+    pub spacing: f64,
+}
+
+impl Settings {
+    /// Checks ranges, naming the bad field.
+    pub fn validate(&self) -> Result<(), DiscretisationError> {
+        let bad = |field, reason: String| Err(DiscretisationError::Invalid { field, reason });
+        if self.particles.iter().any(|&n| n < 2) {
+            return bad("particles", format!("{:?}: need at least 2 per direction", self.particles));
+        }
+        if !(self.support > 1.0 && self.support < 10.0) {
+            return bad("support", format!("{} spacings: must lie in (1, 10)", self.support));
+        }
+        if let Some(c) = self.cells {
+            if c.contains(&0) {
+                return bad("cells", format!("{c:?}: need at least 1 per direction"));
+            }
+        }
+        if !(1..=10).contains(&self.order) {
+            return bad("order", format!("{}: must lie in 1..=10", self.order));
+        }
+        Ok(())
+    }
+}
+
+impl Discretisation {
+    /// Builds particles, supports, shape functions at every point and the VCI correction.
+    pub fn new(domain: Arc<dyn Domain>, settings: Settings) -> Result<Self, DiscretisationError> {
+        settings.validate()?;
+        let periodic = domain.periodic();
+        let n = settings.particles;
+        let xi = lattice(n, periodic);
+        let x: Vec<[f64; 3]> = xi.iter().map(|q| domain.map(*q).0).collect();
+        let spacing_xi = [0, 1, 2].map(|k| if periodic[k] { 1.0 / n[k] as f64 } else { 1.0 / (n[k] - 1) as f64 });
+        let h = vec![spacing_xi.map(|s| settings.support * s); xi.len()];
+        let particles = Particles::new(x, xi, h, periodic);
+        let cells = settings.cells.unwrap_or([0, 1, 2].map(|k| if periodic[k] { n[k] } else { n[k] - 1 }));
+        let faces = domain.boundary();
+        let (gx, gw) = gauss_legendre_unit(settings.order);
+
+        let mut raw = volume_points(domain.as_ref(), cells, &gx, &gw);
+        let n_volume = raw.len();
+        for (f, face) in faces.iter().enumerate() {
+            raw.extend(face_points(domain.as_ref(), face, f, cells, &gx, &gw));
+        }
+        let shapes: Vec<ShapeValues> = raw
+            .par_iter()
+            .map(|r| {
+                let (x, j) = domain.map(r.xi);
+                particles.shape(x, r.xi, &j)
+            })
+            .collect::<Result<_, _>>()?;
+        let mut points: Vec<Point> = raw
+            .into_iter()
+            .zip(shapes)
+            .map(|(r, shape)| Point {
+                x: r.x,
+                weight: r.weight,
+                normal: r.normal,
+                face: r.face,
+                test_grad: shape.grad.clone(),
+                shape,
+            })
+            .collect();
+        let volume: f64 = points[..n_volume].iter().map(|p| p.weight).sum();
+        let spacing = (volume / particles.len() as f64).cbrt();
+        if settings.vci {
+            apply_vci(&mut points, n_volume, particles.len());
+        }
+        Ok(Self { domain, settings, particles, faces, points, n_volume, spacing })
+    }
+
+    /// Index of the boundary face called `name`.
+    pub fn face(&self, name: &str) -> Option<usize> {
+        self.faces.iter().position(|f| f.name == name)
+    }
+
+    /// Shape functions at an arbitrary reference point (for output and probes).
+    pub fn shape_at(&self, x: [f64; 3]) -> Option<Result<ShapeValues, MlsError>> {
+        let xi = self.domain.inverse(x)?;
+        let (xm, j) = self.domain.map(xi);
+        Some(self.particles.shape(xm, xi, &j))
+    }
+
+    /// Number of unknowns (three displacement components per particle).
+    pub fn dofs(&self) -> usize {
+        3 * self.particles.len()
+    }
+}
+
+/// A quadrature point before its shape functions are known.
+struct RawPoint {
+    xi: [f64; 3],
+    x: [f64; 3],
+    weight: f64,
+    normal: [f64; 3],
+    face: Option<usize>,
+}
+
+fn volume_points(domain: &dyn Domain, cells: Counts, gx: &[f64], gw: &[f64]) -> Vec<RawPoint> {
+    let mut out = Vec::new();
+    let cell_size = cells.map(|c| 1.0 / c as f64);
+    for (ck, cj, ci) in grid3([cells[2], cells[1], cells[0]]) {
+        for (gk, gj, gi) in grid3([gx.len(); 3]) {
+            let xi = [
+                (ci as f64 + gx[gi]) * cell_size[0],
+                (cj as f64 + gx[gj]) * cell_size[1],
+                (ck as f64 + gx[gk]) * cell_size[2],
+            ];
+            let (x, j) = domain.map(xi);
+            let w = gw[gi] * gw[gj] * gw[gk] * cell_size.iter().product::<f64>() * j.determinant().abs();
+            if w > 0.0 {
+                out.push(RawPoint { xi, x, weight: w, normal: [0.0; 3], face: None });
+            }
+        }
+    }
+    out
+}
+
+fn face_points(domain: &dyn Domain, face: &BoundaryFace, index: usize, cells: Counts, gx: &[f64], gw: &[f64]) -> Vec<RawPoint> {
+    let (a, b, c) = (face.axis, (face.axis + 1) % 3, (face.axis + 2) % 3);
+    let (sb, sc) = (1.0 / cells[b] as f64, 1.0 / cells[c] as f64);
+    let mut out = Vec::new();
+    for (cc, cb, _) in grid3([cells[c], cells[b], 1]) {
+        for (gc, gb, _) in grid3([gx.len(), gx.len(), 1]) {
+            let mut xi = [0.0; 3];
+            xi[a] = face.side as f64;
+            xi[b] = (cb as f64 + gx[gb]) * sb;
+            xi[c] = (cc as f64 + gx[gc]) * sc;
+            let (x, j) = domain.map(xi);
+            // cof(J) e_a = J_b × J_c is the area vector of the face ξ_a = const.
+            let area = Vector3::from(j.column(b)).cross(&Vector3::from(j.column(c)));
+            let norm = area.norm();
+            let sign = if face.side == 1 { 1.0 } else { -1.0 } * j.determinant().signum();
+            let w = gw[gb] * gw[gc] * sb * sc * norm;
+            if w > 1e-14 * (sb * sc) {
+                let nrm = (sign * area / norm).into();
+                out.push(RawPoint { xi, x, weight: w, normal: nrm, face: Some(index) });
+            }
+        }
+    }
+    out
+}
+
+/// (k, j, i) over `n[0] × n[1] × n[2]`, last index fastest.
+fn grid3(n: [usize; 3]) -> impl Iterator<Item = (usize, usize, usize)> {
+    (0..n[0]).flat_map(move |k| (0..n[1]).flat_map(move |j| (0..n[2]).map(move |i| (k, j, i))))
+}
+
+/// Linear VCI: ∇̃φ_I = ∇φ_I + (∫_Γ φ_I N − ∫_Ω ∇φ_I) / |Ω_I| on volume points.
+fn apply_vci(points: &mut [Point], n_volume: usize, n_particles: usize) {
+    let mut defect = vec![[0.0; 3]; n_particles];
+    let mut measure = vec![0.0; n_particles];
+    for (q, p) in points.iter().enumerate() {
+        for (m, &i) in p.shape.index.iter().enumerate() {
+            let d = &mut defect[i as usize];
+            if q < n_volume {
+                measure[i as usize] += p.weight;
+                for k in 0..3 {
+                    d[k] -= p.shape.grad[m][k] * p.weight;
+                }
+            } else {
+                for k in 0..3 {
+                    d[k] += p.shape.phi[m] * p.normal[k] * p.weight;
+                }
+            }
+        }
+    }
+    for p in &mut points[..n_volume] {
+        for (m, &i) in p.shape.index.iter().enumerate() {
+            let (d, w) = (defect[i as usize], measure[i as usize]);
+            for k in 0..3 {
+                p.test_grad[m][k] = p.shape.grad[m][k] + d[k] / w;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Block;
+
+    fn beam(vci: bool, order: usize) -> Discretisation {
+        let domain = Arc::new(Block { origin: [0.0; 3], size: [4.0, 1.0, 1.0] });
+        Discretisation::new(domain, Settings { particles: [9, 3, 3], order, vci, ..Settings::default() }).unwrap()
+    }
+
+    #[test]
+    fn volume_and_area_are_exact() {
+        let d = beam(true, 2);
+        let vol: f64 = d.points[..d.n_volume].iter().map(|p| p.weight).sum();
+        assert!((vol - 4.0).abs() < 1e-12);
+        let area: f64 = d.points[d.n_volume..].iter().map(|p| p.weight).sum();
+        assert!((area - 18.0).abs() < 1e-12);
+        // Closed surface: ∮ N dA = 0.
+        for k in 0..3 {
+            let s: f64 = d.points[d.n_volume..].iter().map(|p| p.normal[k] * p.weight).sum();
+            assert!(s.abs() < 1e-12);
+        }
+    }
+
+    /// max_I |∫_Ω ∇̃φ_I − ∫_Γ φ_I N| over all particles.
+    fn integration_defect(d: &Discretisation) -> f64 {
+        let mut defect = vec![[0.0; 3]; d.particles.len()];
+        for (q, p) in d.points.iter().enumerate() {
+            for (m, &i) in p.shape.index.iter().enumerate() {
+                for k in 0..3 {
+                    defect[i as usize][k] += if q < d.n_volume {
+                        p.test_grad[m][k] * p.weight
+                    } else {
+                        -p.shape.phi[m] * p.normal[k] * p.weight
+                    };
+                }
+            }
+        }
+        defect.iter().flatten().fold(0.0, |a: f64, b| a.max(b.abs()))
+    }
+
+    #[test]
+    fn vci_satisfies_the_integration_constraint() {
+        let plain = integration_defect(&beam(false, 2));
+        let corrected = integration_defect(&beam(true, 2));
+        assert!(plain > 1e-4, "plain Gauss should violate it: {plain}");
+        assert!(corrected < 1e-13, "VCI: {corrected}");
+    }
+
+    #[test]
+    fn bad_settings_name_the_field() {
+        let domain = Arc::new(Block { origin: [0.0; 3], size: [1.0; 3] });
+        let err = Discretisation::new(domain, Settings { order: 0, ..Settings::default() }).unwrap_err();
+        assert!(err.to_string().contains("discretisation.order"), "{err}");
+    }
+}

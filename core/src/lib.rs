@@ -1,0 +1,47 @@
+//! lvcal-core: the science of lvcal, free of I/O.
+//!
+//! Entry points:
+//! * [`discretisation::Discretisation`] — particles, MLS shape functions and quadrature of a
+//!   reference domain, built once and reused by every solve on that geometry;
+//! * [`statics::Problem`] and [`solver::solve`] — quasi-static large-deformation equilibrium
+//!   with load stepping;
+//! * [`cantilever`] — the thesis's verification beam (section 7.2).
+//!
+//! Units: the mechanics is unit-consistent; the LV models use mm, kPa, s (DESIGN §3).
+
+pub mod assembly;
+pub mod cantilever;
+pub mod discretisation;
+pub mod geometry;
+pub mod kinematics;
+pub mod linear;
+pub mod material;
+pub mod mls;
+pub mod quadrature;
+pub mod solver;
+pub mod statics;
+
+/// A parameter outside its admissible range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{name} = {value} is outside its admissible range ({lower}, {upper})")]
+pub struct ParamError {
+    /// Field name as in the job file.
+    pub name: String,
+    /// The rejected value.
+    pub value: f64,
+    /// Exclusive lower bound.
+    pub lower: f64,
+    /// Exclusive upper bound.
+    pub upper: f64,
+}
+
+impl ParamError {
+    /// `Ok` when `lower < value < upper` (and finite), otherwise the error naming `name`.
+    pub fn check(name: &str, value: f64, lower: f64, upper: f64) -> Result<(), ParamError> {
+        if value.is_finite() && value > lower && value < upper {
+            Ok(())
+        } else {
+            Err(ParamError { name: name.to_string(), value, lower, upper })
+        }
+    }
+}

@@ -1,0 +1,77 @@
+//! Hyperelastic materials: a strain-energy function ψ(E) with its second Piola–Kirchhoff stress
+//! S = ∂ψ/∂E and tangent ℂ = ∂²ψ/∂E² (chapter 2–3). Every law implements [`Material`]; the
+//! assembly needs nothing else, so laws compose (passive + active in later issues).
+
+pub mod svk;
+
+pub use svk::StVenantKirchhoff;
+
+use crate::kinematics::Tensor2;
+use nalgebra::Matrix6;
+
+/// Stress and tangent at one point.
+#[derive(Clone, Copy, Debug)]
+pub struct StressTangent {
+    /// Second Piola–Kirchhoff stress S (stress unit of the model).
+    pub stress: Tensor2,
+    /// ℂ = ∂S/∂E in Voigt form, acting on engineering-shear strain vectors.
+    pub tangent: Matrix6<f64>,
+}
+
+/// A hyperelastic law in the reference frame.
+pub trait Material: Send + Sync + std::fmt::Debug {
+    /// Strain energy per reference volume ψ(E).
+    fn energy(&self, e: &Tensor2) -> f64;
+    /// S(E) and ℂ(E).
+    fn stress_tangent(&self, e: &Tensor2) -> StressTangent;
+    /// A representative small-strain stiffness (Young's-modulus-like), used to scale
+    /// boundary-condition penalties.
+    fn reference_modulus(&self) -> f64;
+}
+
+#[cfg(test)]
+pub(crate) mod testing {
+    //! Finite-difference checks every law must pass: S = ∂ψ/∂E and ℂ = ∂S/∂E.
+    use super::*;
+    use crate::kinematics::{to_voigt_stress, VOIGT};
+
+    /// Perturb the Voigt strain component `k` (engineering shear for k ≥ 3) by `h`.
+    fn perturb(e: &Tensor2, k: usize, h: f64) -> Tensor2 {
+        let (i, j) = VOIGT[k];
+        let mut out = *e;
+        if i == j {
+            out[(i, i)] += h;
+        } else {
+            out[(i, j)] += 0.5 * h;
+            out[(j, i)] += 0.5 * h;
+        }
+        out
+    }
+
+    pub fn check_stress_and_tangent(m: &dyn Material, e: &Tensor2, rtol: f64) {
+        let st = m.stress_tangent(e);
+        let s = to_voigt_stress(&st.stress);
+        let scale_s = s.amax().max(m.reference_modulus() * 1e-3);
+        let scale_c = st.tangent.amax();
+        for k in 0..6 {
+            let h = 1e-6;
+            let dpsi = (m.energy(&perturb(e, k, h)) - m.energy(&perturb(e, k, -h))) / (2.0 * h);
+            assert!(
+                (dpsi - s[k]).abs() <= rtol * scale_s,
+                "stress {k}: fd {dpsi} vs {}",
+                s[k]
+            );
+            let sp = to_voigt_stress(&m.stress_tangent(&perturb(e, k, h)).stress);
+            let sm = to_voigt_stress(&m.stress_tangent(&perturb(e, k, -h)).stress);
+            let col = (sp - sm) / (2.0 * h);
+            for r in 0..6 {
+                assert!(
+                    (col[r] - st.tangent[(r, k)]).abs() <= rtol * scale_c,
+                    "tangent ({r},{k}): fd {} vs {}",
+                    col[r],
+                    st.tangent[(r, k)]
+                );
+            }
+        }
+    }
+}
