@@ -18,7 +18,7 @@ pub struct Cantilever {
     pub material: StVenantKirchhoff,
     /// Discretisation settings.
     pub discretisation: Settings,
-    /// Nitsche stabilisation γ of the clamp.
+    /// Dimensionless penalty γ of the clamp (see [`crate::statics`]).
     pub penalty: f64,
     /// Newton settings.
     pub newton: NewtonSettings,
@@ -56,7 +56,7 @@ impl Cantilever {
             size: [10.0, 1.0, 1.0],
             material: StVenantKirchhoff { youngs_modulus: 2100.0, poisson_ratio: 0.3 },
             discretisation: Settings { particles: [21, 3, 3], ..Settings::default() },
-            penalty: 100.0,
+            penalty: 1000.0,
             newton: NewtonSettings::default(),
         }
     }
@@ -114,5 +114,5 @@ impl Cantilever {
 /// A probe point carrying the shape functions at X (for evaluating u there).
 pub fn probe_point(disc: &Discretisation, x: [f64; 3]) -> crate::discretisation::Point {
     let shape = disc.shape_at(x).expect("probe inside the domain").expect("probe covered by particles");
-    crate::discretisation::Point { x, weight: 0.0, normal: [0.0; 3], face: None, test_grad: shape.grad.clone(), shape }
+    crate::discretisation::Point { x, weight: 0.0, normal: [0.0; 3], kind: crate::discretisation::PointKind::Volume, test_grad: shape.grad.clone(), shape }
 }

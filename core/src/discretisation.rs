@@ -37,7 +37,7 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Self { particles: [5, 5, 5], support: 2.0, cells: None, order: 3, vci: true }
+        Self { particles: [5, 5, 5], support: 2.0, cells: None, order: 2, vci: true }
     }
 }
 
@@ -52,6 +52,18 @@ pub enum DiscretisationError {
     Mls(#[from] MlsError),
 }
 
+/// The role of a point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PointKind {
+    /// Volume quadrature point.
+    Volume,
+    /// Surface quadrature point of a boundary face (index into [`Discretisation::faces`]).
+    Surface(usize),
+    /// A particle lying on a boundary face, weighted by its tributary area (trapezoidal in
+    /// parameter space): where essential conditions are collocated.
+    Node(usize),
+}
+
 /// One quadrature point with its shape functions.
 #[derive(Clone, Debug)]
 pub struct Point {
@@ -61,8 +73,8 @@ pub struct Point {
     pub weight: f64,
     /// Outward unit normal N (zero for volume points).
     pub normal: [f64; 3],
-    /// Boundary face index into [`Discretisation::faces`], `None` for volume points.
-    pub face: Option<usize>,
+    /// What the point integrates.
+    pub kind: PointKind,
     /// Trial functions φ_I and ∇φ_I.
     pub shape: ShapeValues,
     /// Test-function gradients ∇̃φ_I (VCI-corrected on volume points; = ∇φ_I otherwise).
@@ -80,7 +92,7 @@ pub struct Discretisation {
     pub particles: Particles,
     /// Named boundary faces.
     pub faces: Vec<BoundaryFace>,
-    /// Volume points first, then boundary points.
+    /// Volume points first, then surface points, then boundary nodes.
     pub points: Vec<Point>,
     /// Number of volume points (the first ones in `points`).
     pub n_volume: usize,
@@ -130,6 +142,9 @@ impl Discretisation {
         for (f, face) in faces.iter().enumerate() {
             raw.extend(face_points(domain.as_ref(), face, f, cells, &gx, &gw));
         }
+        for (f, face) in faces.iter().enumerate() {
+            raw.extend(face_nodes(domain.as_ref(), face, f, n, periodic));
+        }
         let shapes: Vec<ShapeValues> = raw
             .par_iter()
             .map(|r| {
@@ -144,7 +159,7 @@ impl Discretisation {
                 x: r.x,
                 weight: r.weight,
                 normal: r.normal,
-                face: r.face,
+                kind: r.kind,
                 test_grad: shape.grad.clone(),
                 shape,
             })
@@ -181,7 +196,7 @@ struct RawPoint {
     x: [f64; 3],
     weight: f64,
     normal: [f64; 3],
-    face: Option<usize>,
+    kind: PointKind,
 }
 
 fn volume_points(domain: &dyn Domain, cells: Counts, gx: &[f64], gw: &[f64]) -> Vec<RawPoint> {
@@ -197,7 +212,7 @@ fn volume_points(domain: &dyn Domain, cells: Counts, gx: &[f64], gw: &[f64]) -> 
             let (x, j) = domain.map(xi);
             let w = gw[gi] * gw[gj] * gw[gk] * cell_size.iter().product::<f64>() * j.determinant().abs();
             if w > 0.0 {
-                out.push(RawPoint { xi, x, weight: w, normal: [0.0; 3], face: None });
+                out.push(RawPoint { xi, x, weight: w, normal: [0.0; 3], kind: PointKind::Volume });
             }
         }
     }
@@ -222,11 +237,36 @@ fn face_points(domain: &dyn Domain, face: &BoundaryFace, index: usize, cells: Co
             let w = gw[gb] * gw[gc] * sb * sc * norm;
             if w > 1e-14 * (sb * sc) {
                 let nrm = (sign * area / norm).into();
-                out.push(RawPoint { xi, x, weight: w, normal: nrm, face: Some(index) });
+                out.push(RawPoint { xi, x, weight: w, normal: nrm, kind: PointKind::Surface(index) });
             }
         }
     }
     out
+}
+
+/// Lattice particles on a face, with trapezoidal tributary areas.
+fn face_nodes(domain: &dyn Domain, face: &BoundaryFace, index: usize, n: Counts, periodic: [bool; 3]) -> Vec<RawPoint> {
+    let (a, b, c) = (face.axis, (face.axis + 1) % 3, (face.axis + 2) % 3);
+    let trapezoid = |k: usize, i: usize| {
+        if periodic[k] {
+            1.0 / n[k] as f64
+        } else {
+            let h = 1.0 / (n[k] - 1) as f64;
+            if i == 0 || i == n[k] - 1 { 0.5 * h } else { h }
+        }
+    };
+    lattice(n, periodic)
+        .into_iter()
+        .enumerate()
+        .filter(|(_, xi)| xi[a] == face.side as f64)
+        .filter_map(|(m, xi)| {
+            let idx = [m % n[0], (m / n[0]) % n[1], m / (n[0] * n[1])];
+            let (x, j) = domain.map(xi);
+            let area = Vector3::from(j.column(b)).cross(&Vector3::from(j.column(c))).norm();
+            let w = trapezoid(b, idx[b]) * trapezoid(c, idx[c]) * area;
+            (w > 0.0).then_some(RawPoint { xi, x, weight: w, normal: [0.0; 3], kind: PointKind::Node(index) })
+        })
+        .collect()
 }
 
 /// (k, j, i) over `n[0] × n[1] × n[2]`, last index fastest.
@@ -238,15 +278,15 @@ fn grid3(n: [usize; 3]) -> impl Iterator<Item = (usize, usize, usize)> {
 fn apply_vci(points: &mut [Point], n_volume: usize, n_particles: usize) {
     let mut defect = vec![[0.0; 3]; n_particles];
     let mut measure = vec![0.0; n_particles];
-    for (q, p) in points.iter().enumerate() {
+    for p in points.iter() {
         for (m, &i) in p.shape.index.iter().enumerate() {
             let d = &mut defect[i as usize];
-            if q < n_volume {
+            if p.kind == PointKind::Volume {
                 measure[i as usize] += p.weight;
                 for k in 0..3 {
                     d[k] -= p.shape.grad[m][k] * p.weight;
                 }
-            } else {
+            } else if let PointKind::Surface(_) = p.kind {
                 for k in 0..3 {
                     d[k] += p.shape.phi[m] * p.normal[k] * p.weight;
                 }
@@ -278,25 +318,31 @@ mod tests {
         let d = beam(true, 2);
         let vol: f64 = d.points[..d.n_volume].iter().map(|p| p.weight).sum();
         assert!((vol - 4.0).abs() < 1e-12);
-        let area: f64 = d.points[d.n_volume..].iter().map(|p| p.weight).sum();
+        let surface = || d.points.iter().filter(|p| matches!(p.kind, PointKind::Surface(_)));
+        let area: f64 = surface().map(|p| p.weight).sum();
         assert!((area - 18.0).abs() < 1e-12);
         // Closed surface: ∮ N dA = 0.
         for k in 0..3 {
-            let s: f64 = d.points[d.n_volume..].iter().map(|p| p.normal[k] * p.weight).sum();
+            let s: f64 = surface().map(|p| p.normal[k] * p.weight).sum();
             assert!(s.abs() < 1e-12);
         }
+        // Node weights are tributary areas: they sum to each face's area.
+        let x0 = d.face("x0").unwrap();
+        let nodes: Vec<_> = d.points.iter().filter(|p| p.kind == PointKind::Node(x0)).collect();
+        assert_eq!(nodes.len(), 9);
+        assert!((nodes.iter().map(|p| p.weight).sum::<f64>() - 1.0).abs() < 1e-14);
     }
 
     /// max_I |∫_Ω ∇̃φ_I − ∫_Γ φ_I N| over all particles.
     fn integration_defect(d: &Discretisation) -> f64 {
         let mut defect = vec![[0.0; 3]; d.particles.len()];
-        for (q, p) in d.points.iter().enumerate() {
+        for p in &d.points {
             for (m, &i) in p.shape.index.iter().enumerate() {
                 for k in 0..3 {
-                    defect[i as usize][k] += if q < d.n_volume {
-                        p.test_grad[m][k] * p.weight
-                    } else {
-                        -p.shape.phi[m] * p.normal[k] * p.weight
+                    defect[i as usize][k] += match p.kind {
+                        PointKind::Volume => p.test_grad[m][k] * p.weight,
+                        PointKind::Surface(_) => -p.shape.phi[m] * p.normal[k] * p.weight,
+                        PointKind::Node(_) => 0.0,
                     };
                 }
             }

@@ -20,13 +20,16 @@ pub struct NewtonSettings {
     pub max_iterations: usize,
     /// Converged when ‖R‖ ≤ rtol · max(‖R₀‖, ‖f_ext‖) (‖R₀‖: first residual of the step).
     pub rtol: f64,
+    /// Also converged when the Newton update is this small: ‖Δu‖ ≤ xtol · ‖u‖ (the residual
+    /// can stall at its rounding floor, ≈ machine ε × the internal-force scale).
+    pub xtol: f64,
     /// Halvings of a failing load increment before giving up.
     pub max_cuts: usize,
 }
 
 impl Default for NewtonSettings {
     fn default() -> Self {
-        Self { max_iterations: 30, rtol: 1e-10, max_cuts: 10 }
+        Self { max_iterations: 30, rtol: 1e-10, xtol: 1e-11, max_cuts: 10 }
     }
 }
 
@@ -156,6 +159,9 @@ impl Solver {
             }
             for (ui, d) in u.iter_mut().zip(&du) {
                 *ui += d;
+            }
+            if norm(&du) <= self.settings.xtol * norm(u) {
+                return Ok((it + 1, rn));
             }
         }
         unreachable!("the loop returns at max_iterations")

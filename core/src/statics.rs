@@ -1,16 +1,21 @@
 //! The quasi-static total-Lagrangian boundary-value problem (5.11):
 //! ∫_Ω P : ∇δu dV − ∫_Γt t̄·δu dA + ∫_Γp p cof(F)N·δu dA + Nitsche terms on Γu = 0.
 //!
-//! # Essential conditions: Nitsche's method
-//! MLS functions do not interpolate, so u = ḡ on Γu is imposed weakly by
-//! −∫_Γu δu·M(PN) dA + β ∫_Γu δu·M(u − ḡ) dA, M the projector on the constrained components,
-//! β = γ·E_ref/h (γ the dimensionless `penalty`, E_ref the material's reference modulus, h the
-//! particle spacing). The first term makes the method consistent — the exact solution satisfies
-//! the discrete equations for any γ, unlike a pure penalty whose error is O(1/γ) — so the
-//! answer settles once γ is large enough for stability, which tests check.
+//! # Essential conditions: consistent collocation penalty
+//! MLS functions do not interpolate, so u = ḡ on Γu is imposed by
+//! −∫_Γu δu·M(PN) dA + Σ_J β w_J δu(X_J)·M(u(X_J) − ḡ(X_J)),
+//! M the projector on the constrained components, X_J the particles on Γu with tributary areas
+//! w_J, β = γ·E_ref/h (γ the dimensionless `penalty`, E_ref the material's reference modulus,
+//! h the particle spacing).
+//! * The boundary integral is Nitsche's consistency term: an exact affine solution satisfies
+//!   the discrete equations for every γ, so the patch test is passed exactly.
+//! * The penalty acts at the boundary particles only, not at every surface quadrature point:
+//!   as many constraints as the particles can honour. Penalising all quadrature points (plain
+//!   Nitsche) over-constrains the non-interpolating trial space and locks as γ grows; here the
+//!   answer converges like 1/γ to the collocated limit, which tests check.
 
 use crate::assembly::PointTerms;
-use crate::discretisation::{Discretisation, Point};
+use crate::discretisation::{Discretisation, Point, PointKind};
 use crate::kinematics::{cofactor, cofactor_derivative_dot, first_elasticity, green_lagrange, Tensor2};
 use crate::material::Material;
 use nalgebra::Vector3;
@@ -32,7 +37,7 @@ impl Affine {
     }
 }
 
-/// Displacement components prescribed on a boundary face, imposed by Nitsche's method.
+/// Displacement components prescribed on a boundary face (see the module docs for the method).
 #[derive(Clone, Debug)]
 pub struct Constraint {
     /// Face index in the discretisation.
@@ -41,7 +46,7 @@ pub struct Constraint {
     pub components: [bool; 3],
     /// Prescribed displacement at load factor 1 (scaled by the load factor).
     pub displacement: Affine,
-    /// Dimensionless Nitsche stabilisation γ (β = γ E_ref / h).
+    /// Dimensionless penalty γ (β = γ E_ref / h).
     pub penalty: f64,
 }
 
@@ -95,35 +100,32 @@ impl Problem {
         let mut out = PointTerms::zero();
         let (up, f) = field_at(p, u);
         let w = p.weight;
-        let Some(face) = p.face else {
-            let (pk1, a) = self.stress(&f, with_tangent);
-            for ia in 0..3 {
-                for i in 0..3 {
-                    out.g[1 + ia][i] = pk1[(i, ia)] * w;
-                }
+        let face = match p.kind {
+            PointKind::Volume => {
+                self.volume_terms(&mut out, &f, w, with_tangent);
+                return out;
             }
-            if let Some(a) = a {
-                let t = out.tangent_mut();
-                for i in 0..3 {
-                    for ia in 0..3 {
-                        for k in 0..3 {
-                            for b in 0..3 {
-                                t[((1 + ia) * 3 + i) * 12 + k * 4 + 1 + b] = a[((i * 3 + ia) * 3 + k) * 3 + b] * w;
-                            }
+            PointKind::Node(face) => {
+                for c in self.constraints.iter().filter(|c| c.face == face) {
+                    let beta = c.penalty * self.material.reference_modulus() / self.disc.spacing;
+                    let g = c.displacement.at(&p.x);
+                    for i in (0..3).filter(|&i| c.components[i]) {
+                        out.g[0][i] += beta * (up[i] - lambda * g[i]) * w;
+                        if with_tangent {
+                            out.tangent_mut()[i * 12 + i * 4] += beta * w;
                         }
                     }
                 }
+                return out;
             }
-            return out;
+            PointKind::Surface(face) => face,
         };
         let n = Vector3::from(p.normal);
         for c in self.constraints.iter().filter(|c| c.face == face) {
-            let beta = c.penalty * self.material.reference_modulus() / self.disc.spacing;
             let (pk1, a) = self.stress(&f, with_tangent);
             let traction = pk1 * n;
-            let g = c.displacement.at(&p.x);
             for i in (0..3).filter(|&i| c.components[i]) {
-                out.g[0][i] += (-traction[i] + beta * (up[i] - lambda * g[i])) * w;
+                out.g[0][i] -= traction[i] * w;
                 if let Some(a) = &a {
                     let t = out.tangent_mut();
                     for k in 0..3 {
@@ -132,7 +134,6 @@ impl Problem {
                             t[i * 12 + k * 4 + 1 + b] -= an * w;
                         }
                     }
-                    t[i * 12 + i * 4] += beta * w;
                 }
             }
         }
@@ -165,6 +166,28 @@ impl Problem {
             }
         }
         out
+    }
+
+    /// ∫ P : ∇̃δu dV at a volume point: G = Pᵀ w, T = 𝔸 w.
+    fn volume_terms(&self, out: &mut PointTerms, f: &Tensor2, w: f64, with_tangent: bool) {
+        let (pk1, a) = self.stress(f, with_tangent);
+        for ia in 0..3 {
+            for i in 0..3 {
+                out.g[1 + ia][i] = pk1[(i, ia)] * w;
+            }
+        }
+        if let Some(a) = a {
+            let t = out.tangent_mut();
+            for i in 0..3 {
+                for ia in 0..3 {
+                    for k in 0..3 {
+                        for b in 0..3 {
+                            t[((1 + ia) * 3 + i) * 12 + k * 4 + 1 + b] = a[((i * 3 + ia) * 3 + k) * 3 + b] * w;
+                        }
+                    }
+                }
+            }
+        }
     }
 
     /// First Piola–Kirchhoff stress P = F S and, if asked, 𝔸 = ∂P/∂F.

@@ -1,0 +1,90 @@
+//! Runs the cantilever job: load-stepped tip deflections at the job's resolution and at any
+//! refinements, beside the thesis's values and Timoshenko's small-load deflection.
+
+use crate::job::CantileverJob;
+use crate::Outcome;
+use faer::Par;
+use lvcal_core::cantilever::{Cantilever, TipResult};
+use lvcal_core::discretisation::Settings;
+use lvcal_core::material::StVenantKirchhoff;
+use serde_json::{json, Value};
+use std::time::Instant;
+
+fn beam(job: &CantileverJob, particles: [usize; 3]) -> Cantilever {
+    Cantilever {
+        size: job.size_m,
+        material: StVenantKirchhoff { youngs_modulus: job.youngs_modulus_pa, poisson_ratio: job.poisson_ratio },
+        discretisation: Settings { particles, ..job.discretisation.clone() },
+        penalty: job.penalty,
+        newton: job.newton.clone(),
+    }
+}
+
+fn steps_json(job: &CantileverJob, steps: &[TipResult]) -> Value {
+    Value::Array(
+        steps
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                let mut v = json!({
+                    "traction_pa": s.traction,
+                    "tip_displacement_m": s.tip_displacement,
+                    "newton_iterations": s.iterations,
+                });
+                if let Some(r) = job.reference_tip_deflection_m.get(k) {
+                    v["reference_vertical_m"] = json!(r);
+                }
+                v
+            })
+            .collect(),
+    )
+}
+
+/// Solves the job and builds `result.json` and the summary.
+pub fn run(job: &CantileverJob, threads: usize) -> anyhow::Result<Outcome> {
+    let par = if threads <= 1 { Par::Seq } else { Par::rayon(threads) };
+    let mut lattices = vec![job.discretisation.particles];
+    lattices.extend(job.refinements.iter().copied());
+    let mut runs = Vec::new();
+    let mut summary = Vec::new();
+    for (k, &n) in lattices.iter().enumerate() {
+        let b = beam(job, n);
+        let start = Instant::now();
+        let disc = b.discretise()?;
+        let steps = b.solve(disc.clone(), &job.tractions_pa, par)?;
+        let elapsed = start.elapsed().as_secs_f64();
+        let deflections: Vec<String> = steps.iter().map(|s| format!("{:.4}", -s.tip_displacement[2])).collect();
+        summary.push(format!(
+            "{} {:>4} particles ({}×{}×{}): tip deflection [m] {} ({elapsed:.2} s)",
+            if k == 0 { "cantilever" } else { "  refined " },
+            disc.particles.len(),
+            n[0],
+            n[1],
+            n[2],
+            deflections.join(", ")
+        ));
+        runs.push(json!({
+            "particles": n,
+            "particle_count": disc.particles.len(),
+            "dofs": disc.dofs(),
+            "elapsed_s": elapsed,
+            "steps": steps_json(job, &steps),
+        }));
+    }
+    if !job.reference_tip_deflection_m.is_empty() {
+        let r: Vec<String> = job.reference_tip_deflection_m.iter().map(|v| format!("{v:.4}")).collect();
+        summary.push(format!("reference (thesis)        : tip deflection [m] {}", r.join(", ")));
+    }
+    let first = runs.remove(0);
+    let result = json!({
+        "kind": "cantilever",
+        "units": {"length": "m", "stress": "Pa"},
+        "particles": first["particles"],
+        "particle_count": first["particle_count"],
+        "dofs": first["dofs"],
+        "steps": first["steps"],
+        "refinements": runs,
+        "timoshenko_small_load_compliance_m_per_pa": beam(job, job.discretisation.particles).timoshenko_deflection(1.0),
+    });
+    Ok(Outcome { result, summary })
+}

@@ -1,0 +1,150 @@
+//! Job files: JSON, one object with a `kind` tag. Unknown fields are rejected, and every
+//! error names the field (`discretisation.order: ...`) and the reason.
+
+use lvcal_core::discretisation::Settings;
+use lvcal_core::solver::NewtonSettings;
+use serde::Deserialize;
+use std::path::Path;
+
+/// A job.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Job {
+    /// The thesis's cantilever (section 7.2): load-stepped tip deflections.
+    Cantilever(CantileverJob),
+}
+
+/// The cantilever job. The cantilever is specified in SI units as in the thesis (m, N/m² = Pa);
+/// the solver is unit-consistent, and every field names its unit.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CantileverJob {
+    /// Beam edge lengths [L, W, H] (m).
+    pub size_m: [f64; 3],
+    /// Young's modulus E (Pa).
+    pub youngs_modulus_pa: f64,
+    /// Poisson's ratio ν (dimensionless).
+    pub poisson_ratio: f64,
+    /// Downward (−z) dead tractions on the end face x = L, one load step each, ascending (Pa).
+    pub tractions_pa: Vec<f64>,
+    /// Particles, supports and quadrature.
+    #[serde(default = "default_beam_discretisation")]
+    pub discretisation: Settings,
+    /// Dimensionless clamp penalty γ (β = γ E / h).
+    #[serde(default = "default_penalty")]
+    pub penalty: f64,
+    /// Newton settings.
+    #[serde(default)]
+    pub newton: NewtonSettings,
+    /// Further particle lattices to solve the same loads on, to show convergence.
+    #[serde(default)]
+    pub refinements: Vec<[usize; 3]>,
+    /// Reference vertical tip deflections to report beside ours, one per traction (m).
+    #[serde(default)]
+    pub reference_tip_deflection_m: Vec<f64>,
+}
+
+fn default_beam_discretisation() -> Settings {
+    Settings { particles: [21, 3, 3], ..Settings::default() }
+}
+
+fn default_penalty() -> f64 {
+    1000.0
+}
+
+/// A job file that cannot be run, with the field and the reason.
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    /// The file could not be read.
+    #[error("cannot read job file {path}: {source}")]
+    Read { path: String, source: std::io::Error },
+    /// The JSON does not match the schema.
+    #[error("{path}: field `{field}`: {reason}")]
+    Schema { path: String, field: String, reason: String },
+    /// A value is out of range.
+    #[error("{path}: field `{field}`: {reason}")]
+    Invalid { path: String, field: String, reason: String },
+}
+
+/// Reads, parses and validates a job file.
+pub fn load(path: &Path) -> Result<Job, JobError> {
+    let text = std::fs::read_to_string(path).map_err(|source| JobError::Read { path: path.display().to_string(), source })?;
+    parse(&text, &path.display().to_string())
+}
+
+/// Parses and validates job text; `origin` names it in errors.
+pub fn parse(text: &str, origin: &str) -> Result<Job, JobError> {
+    let de = &mut serde_json::Deserializer::from_str(text);
+    let job: Job = serde_path_to_error::deserialize(de).map_err(|e| {
+        let field = e.path().to_string();
+        let inner = e.into_inner();
+        JobError::Schema { path: origin.to_string(), field: if field == "." { "(top level)".into() } else { field }, reason: inner.to_string() }
+    })?;
+    validate(&job).map_err(|(field, reason)| JobError::Invalid { path: origin.to_string(), field, reason })?;
+    Ok(job)
+}
+
+fn validate(job: &Job) -> Result<(), (String, String)> {
+    match job {
+        Job::Cantilever(c) => {
+            if c.size_m.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
+                return Err(("size_m".into(), format!("{:?}: every edge must be positive", c.size_m)));
+            }
+            let m = lvcal_core::material::StVenantKirchhoff { youngs_modulus: c.youngs_modulus_pa, poisson_ratio: c.poisson_ratio };
+            m.validate().map_err(|e| (if e.name == "youngs_modulus" { "youngs_modulus_pa" } else { "poisson_ratio" }.to_string(), e.to_string()))?;
+            if c.tractions_pa.is_empty() {
+                return Err(("tractions_pa".into(), "at least one load step is needed".into()));
+            }
+            if c.tractions_pa.iter().any(|t| !t.is_finite()) || c.tractions_pa.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(("tractions_pa".into(), format!("{:?}: must be finite and strictly ascending", c.tractions_pa)));
+            }
+            c.discretisation.validate().map_err(|e| ("discretisation".into(), e.to_string()))?;
+            for (k, r) in c.refinements.iter().enumerate() {
+                if r.iter().any(|&n| n < 2) {
+                    return Err((format!("refinements[{k}]"), format!("{r:?}: need at least 2 particles per direction")));
+                }
+            }
+            if !(c.penalty.is_finite() && c.penalty > 0.0) {
+                return Err(("penalty".into(), format!("{}: must be positive", c.penalty)));
+            }
+            if !c.reference_tip_deflection_m.is_empty() && c.reference_tip_deflection_m.len() != c.tractions_pa.len() {
+                return Err(("reference_tip_deflection_m".into(), "needs one value per traction".into()));
+            }
+            Ok(())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"{"kind": "cantilever", "size_m": [10, 1, 1], "youngs_modulus_pa": 2100,
+        "poisson_ratio": 0.3, "tractions_pa": [0.25, 0.5]}"#;
+
+    fn err(text: &str) -> String {
+        parse(text, "job.json").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn accepts_a_minimal_cantilever() {
+        let Job::Cantilever(c) = parse(GOOD, "job.json").unwrap();
+        assert_eq!(c.discretisation.particles, [21, 3, 3]);
+    }
+
+    #[test]
+    fn errors_name_the_field_and_reason() {
+        let e = err(&GOOD.replace("0.3", "0.7"));
+        assert!(e.contains("poisson_ratio") && e.contains("0.7"), "{e}");
+        let e = err(&GOOD.replace("[0.25, 0.5]", "[0.5, 0.25]"));
+        assert!(e.contains("tractions_pa") && e.contains("ascending"), "{e}");
+        let e = err(&GOOD.replace("\"poisson_ratio\"", "\"poisson\""));
+        assert!(e.contains("poisson"), "{e}");
+        let e = err(&GOOD.replace("}", r#", "discretisation": {"order": "two"}}"#));
+        assert!(e.contains("discretisation.order"), "{e}");
+        let e = err(&GOOD.replace("}", r#", "discretisation": {"support": 0.5}}"#));
+        assert!(e.contains("discretisation") && e.contains("support"), "{e}");
+        let e = err(&GOOD.replace("cantilever", "bridge"));
+        assert!(e.contains("bridge"), "{e}");
+    }
+}

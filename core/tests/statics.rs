@@ -1,0 +1,179 @@
+//! Verification of the statics core: tangent consistency, patch test, Nitsche convergence,
+//! Timoshenko beam, the thesis's cantilever and determinism across thread counts.
+
+use faer::Par;
+use lvcal_core::cantilever::{probe_point, Cantilever};
+use lvcal_core::discretisation::{Discretisation, Settings};
+use lvcal_core::geometry::Block;
+use lvcal_core::material::StVenantKirchhoff;
+use lvcal_core::solver::{NewtonSettings, Solver};
+use lvcal_core::statics::{field_at, Affine, Constraint, Load, Problem};
+use std::sync::Arc;
+
+fn lcg(seed: &mut u64) -> f64 {
+    *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+}
+
+fn block(particles: [usize; 3], order: usize, vci: bool) -> Arc<Discretisation> {
+    let domain = Arc::new(Block { origin: [0.0; 3], size: [2.0, 1.0, 1.0] });
+    Arc::new(Discretisation::new(domain, Settings { particles, order, vci, ..Settings::default() }).unwrap())
+}
+
+fn svk() -> Arc<StVenantKirchhoff> {
+    Arc::new(StVenantKirchhoff { youngs_modulus: 100.0, poisson_ratio: 0.3 })
+}
+
+/// K v against central differences of R along v, at a random large deformation, for a problem
+/// with every term: volume stress, Nitsche clamp, dead traction and follower pressure.
+#[test]
+fn tangent_matches_finite_differences_of_the_residual() {
+    let disc = block([5, 4, 4], 2, true);
+    let problem = Problem {
+        disc: disc.clone(),
+        material: svk(),
+        constraints: vec![Constraint {
+            face: disc.face("x0").unwrap(),
+            components: [true, false, true],
+            displacement: Affine { gradient: [[0.01, 0.0, 0.0]; 3], offset: [0.0, 0.0, 0.02] },
+            penalty: 50.0,
+        }],
+        loads: vec![
+            Load::Traction { face: disc.face("x1").unwrap(), traction: [0.3, -1.0, 2.0] },
+            Load::Pressure { face: disc.face("z1").unwrap(), pressure: 4.0 },
+            Load::Pressure { face: disc.face("y0").unwrap(), pressure: -2.0 },
+        ],
+    };
+    let mut solver = Solver::new(&problem, NewtonSettings::default(), Par::Seq).unwrap();
+    let mut seed = 7;
+    let u: Vec<f64> = (0..disc.dofs()).map(|_| 0.3 * lcg(&mut seed)).collect();
+    let v: Vec<f64> = (0..disc.dofs()).map(|_| lcg(&mut seed)).collect();
+    let k = solver.tangent(&problem, &u, 1.0).to_vec();
+    let kv = solver.pattern().csc.mul(&k, &v);
+    for (name, only_pressure) in [("full", false), ("pressure", true)] {
+        let p = if only_pressure {
+            Problem { constraints: vec![], loads: problem.loads[1..].to_vec(), ..problem.clone() }
+        } else {
+            problem.clone()
+        };
+        let kp = solver.tangent(&p, &u, 1.0).to_vec();
+        let kv_p = if only_pressure {
+            // Subtract the material part so only the follower-pressure tangent is checked.
+            let mat = Problem { loads: vec![], ..p.clone() };
+            let km = solver.tangent(&mat, &u, 1.0).to_vec();
+            let a = solver.pattern().csc.mul(&kp, &v);
+            let b = solver.pattern().csc.mul(&km, &v);
+            a.iter().zip(&b).map(|(x, y)| x - y).collect()
+        } else {
+            kv.clone()
+        };
+        let h = 1e-6;
+        let up: Vec<f64> = u.iter().zip(&v).map(|(a, b)| a + h * b).collect();
+        let um: Vec<f64> = u.iter().zip(&v).map(|(a, b)| a - h * b).collect();
+        let (rp, rm) = if only_pressure {
+            let mat = Problem { loads: vec![], ..p.clone() };
+            let d = |x: &[f64]| -> Vec<f64> {
+                let a = solver.residual(&p, x, 1.0);
+                let b = solver.residual(&mat, x, 1.0);
+                a.iter().zip(&b).map(|(x, y)| x - y).collect()
+            };
+            (d(&up), d(&um))
+        } else {
+            (solver.residual(&p, &up, 1.0), solver.residual(&p, &um, 1.0))
+        };
+        let fd: Vec<f64> = rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * h)).collect();
+        let err = fd.iter().zip(&kv_p).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let scale = fd.iter().map(|a| a * a).sum::<f64>().sqrt();
+        assert!(err <= 1e-6 * scale, "{name}: |Kv − FD| / |FD| = {:.2e}", err / scale);
+    }
+}
+
+/// Patch test: an affine displacement prescribed on the whole boundary is reproduced inside,
+/// in the geometrically nonlinear regime, to rounding (VCI) — and not without VCI.
+#[test]
+fn patch_test_reproduces_affine_field() {
+    let g = Affine { gradient: [[0.05, 0.02, -0.01], [0.01, -0.03, 0.02], [0.0, 0.04, 0.02]], offset: [0.01, -0.02, 0.03] };
+    let error = |vci: bool| {
+        let disc = block([6, 4, 4], 2, vci);
+        let constraints = (0..disc.faces.len())
+            .map(|face| Constraint { face, components: [true; 3], displacement: g, penalty: 100.0 })
+            .collect();
+        let problem = Problem { disc: disc.clone(), material: svk(), constraints, loads: vec![] };
+        let mut solver = Solver::new(&problem, NewtonSettings { rtol: 1e-13, ..Default::default() }, Par::Seq).unwrap();
+        let u = &solver.solve(&problem, &[1.0]).unwrap()[0].u;
+        let mut worst: f64 = 0.0;
+        for x in [[0.3, 0.2, 0.7], [1.0, 0.5, 0.5], [1.77, 0.91, 0.13], [0.5, 0.5, 0.05]] {
+            let (uh, f) = field_at(&probe_point(&disc, x), u);
+            let ue = g.at(&x);
+            for i in 0..3 {
+                worst = worst.max((uh[i] - ue[i]).abs() / 0.05);
+                for j in 0..3 {
+                    let want = g.gradient[i][j] + if i == j { 1.0 } else { 0.0 };
+                    worst = worst.max((f[(i, j)] - want).abs() / 0.05);
+                }
+            }
+        }
+        worst
+    };
+    let (with, without) = (error(true), error(false));
+    assert!(with <= 1e-8, "VCI patch-test error {with:.2e}");
+    assert!(without > 1e-6, "plain Gauss should fail the patch test: {without:.2e}");
+}
+
+/// The clamp converges in its penalty: successive decades of γ change the tip deflection by
+/// ten times less each time (the O(1/γ) error of a penalty), with no locking as γ grows.
+#[test]
+fn clamp_converges_in_the_penalty_parameter() {
+    let mut beam = Cantilever::thesis();
+    beam.discretisation.particles = [11, 3, 3];
+    let disc = beam.discretise().unwrap();
+    let tip = |gamma: f64| {
+        let b = Cantilever { penalty: gamma, ..beam.clone() };
+        b.solve(disc.clone(), &[0.01], Par::Seq).unwrap()[0].tip_displacement[2]
+    };
+    let d: Vec<f64> = [10.0, 100.0, 1000.0, 1e4].into_iter().map(tip).collect();
+    let steps: Vec<f64> = d.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    for pair in steps.windows(2) {
+        let ratio = pair[0] / pair[1];
+        assert!((5.0..20.0).contains(&ratio), "expected ~10x per decade, got {ratio} ({d:?})");
+    }
+    let default = tip(Cantilever::thesis().penalty);
+    assert!(((default - d[3]) / d[3]).abs() < 1e-4, "default γ is converged: {default} vs {}", d[3]);
+}
+
+/// Small load: tip deflection approaches Timoshenko's under refinement.
+#[test]
+fn small_load_cantilever_approaches_timoshenko() {
+    let base = Cantilever::thesis();
+    let t = 1e-4;
+    let exact = base.timoshenko_deflection(t);
+    let mut errors = vec![];
+    for n in [[11, 3, 3], [21, 3, 3], [41, 5, 5]] {
+        let mut b = base.clone();
+        b.discretisation.particles = n;
+        let d = b.solve(b.discretise().unwrap(), &[t], Par::Seq).unwrap()[0].tip_displacement[2];
+        errors.push(((-d - exact) / exact).abs());
+    }
+    eprintln!("relative errors vs Timoshenko: {errors:?}");
+    assert!(errors[2] < errors[0]);
+    assert!(errors[2] < 0.03, "{errors:?}");
+}
+
+/// Bit-identical results for one and two threads, and run to run.
+#[test]
+fn solve_is_deterministic_across_thread_counts() {
+    let beam = Cantilever::thesis();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let disc = beam.discretise().unwrap();
+            let problem = beam.problem(disc.clone()).unwrap();
+            let mut s = Solver::new(&problem, NewtonSettings::default(), Par::rayon(threads)).unwrap();
+            s.solve(&problem, &[0.5, 1.0]).unwrap().pop().unwrap().u
+        })
+    };
+    let one = run(1);
+    let two = run(2);
+    assert!(one.iter().zip(&two).all(|(a, b)| a.to_bits() == b.to_bits()), "1 vs 2 threads differ");
+    assert_eq!(two, run(2));
+}
