@@ -6,13 +6,15 @@ use lvcal_core::solver::NewtonSettings;
 use serde::Deserialize;
 use std::path::Path;
 
-/// A job.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+/// A job, selected by the file's `kind` field.
+#[derive(Debug, Clone)]
 pub enum Job {
-    /// The thesis's cantilever (section 7.2): load-stepped tip deflections.
+    /// `"kind": "cantilever"` — the thesis's cantilever (section 7.2): load-stepped tip deflections.
     Cantilever(CantileverJob),
 }
+
+/// The `kind` values a job file may have.
+pub const KINDS: [&str; 1] = ["cantilever"];
 
 /// The cantilever job. The cantilever is specified in SI units as in the thesis (m, N/m² = Pa);
 /// the solver is unit-consistent, and every field names its unit.
@@ -68,20 +70,40 @@ pub enum JobError {
 
 /// Reads, parses and validates a job file.
 pub fn load(path: &Path) -> Result<Job, JobError> {
-    let text = std::fs::read_to_string(path).map_err(|source| JobError::Read { path: path.display().to_string(), source })?;
+    let text =
+        std::fs::read_to_string(path).map_err(|source| JobError::Read { path: path.display().to_string(), source })?;
     parse(&text, &path.display().to_string())
 }
 
 /// Parses and validates job text; `origin` names it in errors.
 pub fn parse(text: &str, origin: &str) -> Result<Job, JobError> {
-    let de = &mut serde_json::Deserializer::from_str(text);
-    let job: Job = serde_path_to_error::deserialize(de).map_err(|e| {
-        let field = e.path().to_string();
-        let inner = e.into_inner();
-        JobError::Schema { path: origin.to_string(), field: if field == "." { "(top level)".into() } else { field }, reason: inner.to_string() }
-    })?;
+    let schema =
+        |field: &str, reason: String| JobError::Schema { path: origin.to_string(), field: field.to_string(), reason };
+    let mut value: serde_json::Value = serde_json::from_str(text).map_err(|e| schema("(top level)", e.to_string()))?;
+    let object = value.as_object_mut().ok_or_else(|| schema("(top level)", "a job file is a JSON object".into()))?;
+    let kind = match object.remove("kind") {
+        Some(serde_json::Value::String(k)) => k,
+        Some(other) => return Err(schema("kind", format!("expected a string, got {other}"))),
+        None => return Err(schema("kind", format!("missing; one of {KINDS:?}"))),
+    };
+    let job = match kind.as_str() {
+        "cantilever" => Job::Cantilever(typed(value, origin)?),
+        other => return Err(schema("kind", format!("unknown kind `{other}`; one of {KINDS:?}"))),
+    };
     validate(&job).map_err(|(field, reason)| JobError::Invalid { path: origin.to_string(), field, reason })?;
     Ok(job)
+}
+
+/// Deserialises one job body, reporting the path of a bad field (`discretisation.order`).
+fn typed<T: serde::de::DeserializeOwned>(value: serde_json::Value, origin: &str) -> Result<T, JobError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let field = e.path().to_string();
+        JobError::Schema {
+            path: origin.to_string(),
+            field: if field == "." { "(top level)".into() } else { field },
+            reason: e.into_inner().to_string(),
+        }
+    })
 }
 
 fn validate(job: &Job) -> Result<(), (String, String)> {
@@ -90,18 +112,32 @@ fn validate(job: &Job) -> Result<(), (String, String)> {
             if c.size_m.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
                 return Err(("size_m".into(), format!("{:?}: every edge must be positive", c.size_m)));
             }
-            let m = lvcal_core::material::StVenantKirchhoff { youngs_modulus: c.youngs_modulus_pa, poisson_ratio: c.poisson_ratio };
-            m.validate().map_err(|e| (if e.name == "youngs_modulus" { "youngs_modulus_pa" } else { "poisson_ratio" }.to_string(), e.to_string()))?;
+            let m = lvcal_core::material::StVenantKirchhoff {
+                youngs_modulus: c.youngs_modulus_pa,
+                poisson_ratio: c.poisson_ratio,
+            };
+            m.validate().map_err(|e| {
+                (
+                    if e.name == "youngs_modulus" { "youngs_modulus_pa" } else { "poisson_ratio" }.to_string(),
+                    e.to_string(),
+                )
+            })?;
             if c.tractions_pa.is_empty() {
                 return Err(("tractions_pa".into(), "at least one load step is needed".into()));
             }
             if c.tractions_pa.iter().any(|t| !t.is_finite()) || c.tractions_pa.windows(2).any(|w| w[1] <= w[0]) {
-                return Err(("tractions_pa".into(), format!("{:?}: must be finite and strictly ascending", c.tractions_pa)));
+                return Err((
+                    "tractions_pa".into(),
+                    format!("{:?}: must be finite and strictly ascending", c.tractions_pa),
+                ));
             }
             c.discretisation.validate().map_err(|e| ("discretisation".into(), e.to_string()))?;
             for (k, r) in c.refinements.iter().enumerate() {
                 if r.iter().any(|&n| n < 2) {
-                    return Err((format!("refinements[{k}]"), format!("{r:?}: need at least 2 particles per direction")));
+                    return Err((
+                        format!("refinements[{k}]"),
+                        format!("{r:?}: need at least 2 particles per direction"),
+                    ));
                 }
             }
             if !(c.penalty.is_finite() && c.penalty > 0.0) {

@@ -22,7 +22,8 @@ pub fn run(job: &job::Job, out_dir: &Path, threads: usize) -> anyhow::Result<Out
     let outcome = match job {
         job::Job::Cantilever(c) => cantilever::run(c, threads)?,
     };
-    std::fs::create_dir_all(out_dir).map_err(|e| anyhow::anyhow!("cannot create output directory {}: {e}", out_dir.display()))?;
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| anyhow::anyhow!("cannot create output directory {}: {e}", out_dir.display()))?;
     let path = out_dir.join("result.json");
     std::fs::write(&path, serde_json::to_string_pretty(&outcome.result)? + "\n")
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;

@@ -75,7 +75,12 @@ impl Cantilever {
         Ok(Problem {
             disc,
             material: Arc::new(self.material),
-            constraints: vec![Constraint { face: clamp, components: [true; 3], displacement: Affine::default(), penalty: self.penalty }],
+            constraints: vec![Constraint {
+                face: clamp,
+                components: [true; 3],
+                displacement: Affine::default(),
+                penalty: self.penalty,
+            }],
             loads: vec![Load::Traction { face: tip, traction: [0.0, 0.0, -1.0] }],
         })
     }
@@ -86,14 +91,23 @@ impl Cantilever {
     }
 
     /// Solves for each traction (ascending) and reports the tip displacement.
-    pub fn solve(&self, disc: Arc<Discretisation>, tractions: &[f64], par: Par) -> Result<Vec<TipResult>, CantileverError> {
+    pub fn solve(
+        &self,
+        disc: Arc<Discretisation>,
+        tractions: &[f64],
+        par: Par,
+    ) -> Result<Vec<TipResult>, CantileverError> {
         let problem = self.problem(disc.clone())?;
         let mut solver = Solver::new(&problem, self.newton.clone(), par)?;
         let steps = solver.solve(&problem, tractions)?;
         let probe = probe_point(&disc, self.tip_point());
         Ok(steps
             .into_iter()
-            .map(|s| TipResult { traction: s.load_factor, tip_displacement: field_at(&probe, &s.u).0, iterations: s.iterations })
+            .map(|s| TipResult {
+                traction: s.load_factor,
+                tip_displacement: field_at(&probe, &s.u).0,
+                iterations: s.iterations,
+            })
             .collect())
     }
 
@@ -114,5 +128,12 @@ impl Cantilever {
 /// A probe point carrying the shape functions at X (for evaluating u there).
 pub fn probe_point(disc: &Discretisation, x: [f64; 3]) -> crate::discretisation::Point {
     let shape = disc.shape_at(x).expect("probe inside the domain").expect("probe covered by particles");
-    crate::discretisation::Point { x, weight: 0.0, normal: [0.0; 3], kind: crate::discretisation::PointKind::Volume, test_grad: shape.grad.clone(), shape }
+    crate::discretisation::Point {
+        x,
+        weight: 0.0,
+        normal: [0.0; 3],
+        kind: crate::discretisation::PointKind::Volume,
+        test_grad: shape.grad.clone(),
+        shape,
+    }
 }

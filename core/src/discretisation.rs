@@ -219,7 +219,14 @@ fn volume_points(domain: &dyn Domain, cells: Counts, gx: &[f64], gw: &[f64]) -> 
     out
 }
 
-fn face_points(domain: &dyn Domain, face: &BoundaryFace, index: usize, cells: Counts, gx: &[f64], gw: &[f64]) -> Vec<RawPoint> {
+fn face_points(
+    domain: &dyn Domain,
+    face: &BoundaryFace,
+    index: usize,
+    cells: Counts,
+    gx: &[f64],
+    gw: &[f64],
+) -> Vec<RawPoint> {
     let (a, b, c) = (face.axis, (face.axis + 1) % 3, (face.axis + 2) % 3);
     let (sb, sc) = (1.0 / cells[b] as f64, 1.0 / cells[c] as f64);
     let mut out = Vec::new();
@@ -252,7 +259,11 @@ fn face_nodes(domain: &dyn Domain, face: &BoundaryFace, index: usize, n: Counts,
             1.0 / n[k] as f64
         } else {
             let h = 1.0 / (n[k] - 1) as f64;
-            if i == 0 || i == n[k] - 1 { 0.5 * h } else { h }
+            if i == 0 || i == n[k] - 1 {
+                0.5 * h
+            } else {
+                h
+            }
         }
     };
     lattice(n, periodic)

@@ -88,7 +88,13 @@ impl SparseLu {
         let a = SparseColMatRef::new(self.pattern.symbolic(), values);
         self.factored = false;
         self.symbolic
-            .factorize_numeric_lu(&mut self.numeric, a, self.par, MemStack::new(&mut self.factor_buf), Default::default())
+            .factorize_numeric_lu(
+                &mut self.numeric,
+                a,
+                self.par,
+                MemStack::new(&mut self.factor_buf),
+                Default::default(),
+            )
             .map_err(|e| LinearError::Factorisation(format!("{e:?}")))?;
         self.factored = true;
         Ok(())
@@ -100,7 +106,12 @@ impl SparseLu {
         // `numeric` is only ever filled by `symbolic.factorize_numeric_lu` (in `factor`).
         let lu = LuRef::new_unchecked(&self.symbolic, &self.numeric);
         let n = rhs.len();
-        lu.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(rhs, n, 1), self.par, MemStack::new(&mut self.solve_buf));
+        lu.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(rhs, n, 1),
+            self.par,
+            MemStack::new(&mut self.solve_buf),
+        );
         if rhs.iter().all(|v| v.is_finite()) {
             Ok(())
         } else {

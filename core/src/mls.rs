@@ -14,7 +14,6 @@ use kiddo::immutable::float::kdtree::ImmutableKdTree;
 use kiddo::Chebyshev;
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
-
 /// Smallest accepted reciprocal condition number of the scaled moment matrix.
 pub const MIN_RCOND: f64 = 1e-9;
 
@@ -111,9 +110,7 @@ impl Particles {
             w[k] = (v, dv * d[k].signum() / h[k]);
         }
         let value = w[0].0 * w[1].0 * w[2].0;
-        (value > 0.0).then(|| {
-            (value, [w[0].1 * w[1].0 * w[2].0, w[0].0 * w[1].1 * w[2].0, w[0].0 * w[1].0 * w[2].1])
-        })
+        (value > 0.0).then(|| (value, [w[0].1 * w[1].0 * w[2].0, w[0].0 * w[1].1 * w[2].0, w[0].0 * w[1].0 * w[2].1]))
     }
 
     /// Indices of particles whose support contains ξ, ascending.
@@ -269,11 +266,18 @@ mod tests {
                 let mut xm = x;
                 xp[k] += h;
                 xm[k] -= h;
-                let (sp, sm) = (p.shape(xp, b.inverse(xp).unwrap(), &j).unwrap(), p.shape(xm, b.inverse(xm).unwrap(), &j).unwrap());
+                let (sp, sm) = (
+                    p.shape(xp, b.inverse(xp).unwrap(), &j).unwrap(),
+                    p.shape(xm, b.inverse(xm).unwrap(), &j).unwrap(),
+                );
                 for (n, &i) in sv.index.iter().enumerate() {
                     let find = |s: &ShapeValues| s.index.iter().position(|&q| q == i).map_or(0.0, |m| s.phi[m]);
                     let fd = (find(&sp) - find(&sm)) / (2.0 * h);
-                    assert!((fd - sv.grad[n][k]).abs() < 1e-6 * (1.0 + fd.abs()), "particle {i} dir {k}: {fd} vs {}", sv.grad[n][k]);
+                    assert!(
+                        (fd - sv.grad[n][k]).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "particle {i} dir {k}: {fd} vs {}",
+                        sv.grad[n][k]
+                    );
                 }
             }
         }
@@ -299,5 +303,4 @@ mod tests {
         // Particles at ξ₃ = 0 (index k = 0) cover ξ₃ = 0.99 through the wrap.
         assert!(near_one.iter().any(|&i| xi[i as usize][2] == 0.0));
     }
-
 }

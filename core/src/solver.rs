@@ -122,7 +122,12 @@ impl Solver {
                         iterations += its;
                         cuts += 1;
                         if cuts > self.settings.max_cuts {
-                            return Err(SolveError::NotConverged { load_factor: trial, last_converged: lambda, residual: res, iterations });
+                            return Err(SolveError::NotConverged {
+                                load_factor: trial,
+                                last_converged: lambda,
+                                residual: res,
+                                iterations,
+                            });
                         }
                         increment *= 0.5;
                     }

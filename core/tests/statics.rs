@@ -92,7 +92,8 @@ fn tangent_matches_finite_differences_of_the_residual() {
 /// in the geometrically nonlinear regime, to rounding (VCI) — and not without VCI.
 #[test]
 fn patch_test_reproduces_affine_field() {
-    let g = Affine { gradient: [[0.05, 0.02, -0.01], [0.01, -0.03, 0.02], [0.0, 0.04, 0.02]], offset: [0.01, -0.02, 0.03] };
+    let g =
+        Affine { gradient: [[0.05, 0.02, -0.01], [0.01, -0.03, 0.02], [0.0, 0.04, 0.02]], offset: [0.01, -0.02, 0.03] };
     let error = |vci: bool| {
         let disc = block([6, 4, 4], 2, vci);
         let constraints = (0..disc.faces.len())
@@ -141,22 +142,24 @@ fn clamp_converges_in_the_penalty_parameter() {
     assert!(((default - d[3]) / d[3]).abs() < 1e-4, "default γ is converged: {default} vs {}", d[3]);
 }
 
-/// Small load: tip deflection approaches Timoshenko's under refinement.
+/// Small load: the tip deflection approaches Timoshenko's as the particle spacing halves in
+/// every direction; the observed order is reported and must be positive.
 #[test]
 fn small_load_cantilever_approaches_timoshenko() {
     let base = Cantilever::thesis();
     let t = 1e-4;
     let exact = base.timoshenko_deflection(t);
     let mut errors = vec![];
-    for n in [[11, 3, 3], [21, 3, 3], [41, 5, 5]] {
+    for n in [[11, 3, 3], [21, 5, 5], [41, 9, 9]] {
         let mut b = base.clone();
         b.discretisation.particles = n;
-        let d = b.solve(b.discretise().unwrap(), &[t], Par::Seq).unwrap()[0].tip_displacement[2];
+        let d = b.solve(b.discretise().unwrap(), &[t], Par::rayon(0)).unwrap()[0].tip_displacement[2];
         errors.push(((-d - exact) / exact).abs());
     }
-    eprintln!("relative errors vs Timoshenko: {errors:?}");
-    assert!(errors[2] < errors[0]);
-    assert!(errors[2] < 0.03, "{errors:?}");
+    let orders: Vec<f64> = errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect();
+    eprintln!("relative errors vs Timoshenko: {errors:?}, observed orders {orders:.2?}");
+    assert!(orders.iter().all(|&p| p > 0.5), "{orders:?}");
+    assert!(errors[2] < 0.02, "{errors:?}");
 }
 
 /// Bit-identical results for one and two threads, and run to run.

@@ -56,11 +56,7 @@ pub(crate) mod testing {
         for k in 0..6 {
             let h = 1e-6;
             let dpsi = (m.energy(&perturb(e, k, h)) - m.energy(&perturb(e, k, -h))) / (2.0 * h);
-            assert!(
-                (dpsi - s[k]).abs() <= rtol * scale_s,
-                "stress {k}: fd {dpsi} vs {}",
-                s[k]
-            );
+            assert!((dpsi - s[k]).abs() <= rtol * scale_s, "stress {k}: fd {dpsi} vs {}", s[k]);
             let sp = to_voigt_stress(&m.stress_tangent(&perturb(e, k, h)).stress);
             let sm = to_voigt_stress(&m.stress_tangent(&perturb(e, k, -h)).stress);
             let col = (sp - sm) / (2.0 * h);

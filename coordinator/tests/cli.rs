@@ -1,0 +1,47 @@
+//! The `coordinator` binary: a bad job file is a clear error naming the field, exit code 2.
+
+use std::process::Command;
+
+fn run_with(job: &str, name: &str) -> (i32, String) {
+    let dir = std::env::temp_dir().join(format!("lvcal-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("job.json");
+    std::fs::write(&path, job).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_coordinator"))
+        .args(["--job", path.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap()])
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout),
+    )
+}
+
+#[test]
+fn bad_field_is_named_and_exit_code_is_2() {
+    let (code, text) = run_with(
+        r#"{"kind": "cantilever", "size_m": [10, -1, 1], "youngs_modulus_pa": 2100, "poisson_ratio": 0.3, "tractions_pa": [1]}"#,
+        "size",
+    );
+    assert_eq!(code, 2, "{text}");
+    assert!(text.contains("size_m") && text.contains("positive"), "{text}");
+}
+
+#[test]
+fn missing_file_is_an_error_not_a_panic() {
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_coordinator")).args(["--job", "/nonexistent/job.json"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read job file"));
+}
+
+#[test]
+fn small_job_writes_result_json() {
+    let (code, text) = run_with(
+        r#"{"kind": "cantilever", "size_m": [4, 1, 1], "youngs_modulus_pa": 2100, "poisson_ratio": 0.3, "tractions_pa": [0.5, 1.0],
+            "discretisation": {"particles": [9, 3, 3]}}"#,
+        "ok",
+    );
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("wrote") && text.contains("result.json"), "{text}");
+}

@@ -1,0 +1,41 @@
+//! End to end: the shipped cantilever job through the coordinator library, checked against the
+//! thesis's tip deflections (section 7.2) and for convergence under refinement.
+
+use lvcal::{root, scratch};
+use lvcal_coordinator::job::{self, Job};
+
+#[test]
+fn shipped_cantilever_job_matches_the_thesis_and_converges() {
+    let Job::Cantilever(mut c) = job::load(&root().join("examples/cantilever.json")).unwrap();
+    c.refinements = vec![[31, 4, 4]];
+    let out = scratch("cantilever");
+    lvcal_coordinator::run(&Job::Cantilever(c.clone()), &out, 2).unwrap();
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    let steps = result["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 4);
+    let thesis = [0.455, 0.907, 1.350, 1.779];
+    let coarse: Vec<f64> = steps.iter().map(|s| -s["tip_displacement_m"][2].as_f64().unwrap()).collect();
+    let fine: Vec<f64> = result["refinements"][0]["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| -s["tip_displacement_m"][2].as_f64().unwrap())
+        .collect();
+    for k in 0..4 {
+        assert_eq!(steps[k]["traction_pa"].as_f64().unwrap(), c.tractions_pa[k]);
+        // Within 4 % of the thesis's (coarser, stiffer) solution at the thesis's resolution.
+        assert!(((coarse[k] - thesis[k]) / thesis[k]).abs() < 0.04, "step {k}: {} vs {}", coarse[k], thesis[k]);
+        // Refinement softens the beam slightly and changes it by under 1.5 %.
+        assert!(
+            fine[k] > coarse[k] && (fine[k] - coarse[k]) / fine[k] < 0.015,
+            "step {k}: {} -> {}",
+            coarse[k],
+            fine[k]
+        );
+    }
+    // Geometric nonlinearity: deflection grows less than linearly with the load, and the tip
+    // moves back towards the clamp.
+    assert!(coarse[3] < 4.0 * coarse[0]);
+    assert!(steps[3]["tip_displacement_m"][0].as_f64().unwrap() < -0.1);
+}
