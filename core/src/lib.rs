@@ -17,6 +17,7 @@ pub mod kinematics;
 pub mod linear;
 pub mod material;
 pub mod mls;
+pub mod optim;
 pub mod quadrature;
 pub mod solver;
 pub mod statics;

@@ -1,0 +1,118 @@
+//! Uncertainty at the solution from the weighted Jacobian J_r = √W ∂d/∂θ:
+//! covariance s²(J_rᵀJ_r)⁻¹ with s² = 2J/(m − n), standard errors, Student-t 95 % intervals,
+//! correlations, and the parameter combinations the data do not determine.
+//!
+//! Identifiability is judged on the correlation-scaled information matrix
+//! Ĥ = S⁻¹ J_rᵀJ_r S⁻¹ (S = diag(√H_ii)), whose eigenvalues are scale free: an eigenvalue below
+//! `rcond × λ_max` is a direction the data cannot resolve, reported by its eigenvector. The
+//! optimiser sets rcond from the Jacobian's accuracy: a forward difference with relative
+//! output accuracy ε has relative error ≈ √ε, which blurs eigenvalues below ≈ ε λ_max, so
+//! rcond = 10³ ε.
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+/// A linear combination of parameters (in correlation-scaled units) the data do not constrain.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Combination {
+    /// λ / λ_max of the direction.
+    pub relative_eigenvalue: f64,
+    /// (parameter name, coefficient) for coefficients above 0.1 in magnitude.
+    pub terms: Vec<(String, f64)>,
+}
+
+/// Uncertainty summary at a solution.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Uncertainty {
+    /// Residual variance s² = 2J/(m − n).
+    pub residual_variance: f64,
+    /// Degrees of freedom m − n.
+    pub dof: usize,
+    /// Covariance matrix (row-major n × n).
+    pub covariance: Vec<Vec<f64>>,
+    /// Standard errors √Cov_ii (∞ for parameters in a non-identifiable direction).
+    pub std_errors: Vec<f64>,
+    /// 95 % confidence intervals θ ± t₀.₉₇₅(dof) se.
+    pub ci95: Vec<(f64, f64)>,
+    /// Correlation matrix.
+    pub correlation: Vec<Vec<f64>>,
+    /// Directions the data do not determine.
+    pub unidentifiable: Vec<Combination>,
+}
+
+/// Uncertainty at θ from the weighted Jacobian (m × n), cost J and the identifiability
+/// threshold `rcond`.
+pub fn uncertainty(names: &[String], theta: &[f64], jr: &DMatrix<f64>, cost: f64, rcond: f64) -> Option<Uncertainty> {
+    let (m, n) = jr.shape();
+    if m <= n {
+        return None;
+    }
+    let dof = m - n;
+    let s2 = 2.0 * cost / dof as f64;
+    let h = jr.transpose() * jr;
+    let scale = DVector::from_iterator(n, (0..n).map(|i| h[(i, i)].sqrt().max(f64::MIN_POSITIVE)));
+    let hs = DMatrix::from_fn(n, n, |i, j| h[(i, j)] / (scale[i] * scale[j]));
+    let eig = hs.clone().symmetric_eigen();
+    let lmax = eig.eigenvalues.max().max(f64::MIN_POSITIVE);
+    let mut unidentifiable = Vec::new();
+    let mut inv = DMatrix::zeros(n, n);
+    let mut weak = vec![false; n];
+    for k in 0..n {
+        let l = eig.eigenvalues[k];
+        let v = eig.eigenvectors.column(k);
+        if l < rcond * lmax {
+            let terms = (0..n).filter(|&i| v[i].abs() > 0.1).map(|i| (names[i].clone(), v[i])).collect();
+            for i in 0..n {
+                weak[i] |= v[i].abs() > 0.1;
+            }
+            unidentifiable.push(Combination { relative_eigenvalue: l / lmax, terms });
+        } else {
+            inv += (v * v.transpose()) / l;
+        }
+    }
+    let cov = DMatrix::from_fn(n, n, |i, j| s2 * inv[(i, j)] / (scale[i] * scale[j]));
+    let se: Vec<f64> = (0..n).map(|i| if weak[i] { f64::INFINITY } else { cov[(i, i)].max(0.0).sqrt() }).collect();
+    let t = StudentsT::new(0.0, 1.0, dof as f64).map(|d| d.inverse_cdf(0.975)).unwrap_or(f64::NAN);
+    let ci95 = (0..n).map(|i| (theta[i] - t * se[i], theta[i] + t * se[i])).collect();
+    let correlation = (0..n)
+        .map(|i| (0..n).map(|j| cov[(i, j)] / (cov[(i, i)] * cov[(j, j)]).sqrt().max(f64::MIN_POSITIVE)).collect())
+        .collect();
+    let covariance = (0..n).map(|i| (0..n).map(|j| cov[(i, j)]).collect()).collect();
+    Some(Uncertainty { residual_variance: s2, dof, covariance, std_errors: se, ci95, correlation, unidentifiable })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn straight_line_fit_matches_the_closed_form() {
+        // y = a + b x on x = 0..4 with residuals ±0.1: cov = s² (XᵀX)⁻¹.
+        let x = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let r = [0.1, -0.1, 0.0, -0.1, 0.1];
+        let jr = DMatrix::from_fn(5, 2, |i, j| if j == 0 { 1.0 } else { x[i] });
+        let cost = 0.5 * r.iter().map(|v| v * v).sum::<f64>();
+        let u = uncertainty(&["a".into(), "b".into()], &[1.0, 2.0], &jr, cost, 1e-12).unwrap();
+        let s2: f64 = 0.04 / 3.0;
+        // (XᵀX)⁻¹ = [[30, −10], [−10, 5]] / 50
+        assert!((u.std_errors[0] - (s2 * 30.0 / 50.0).sqrt()).abs() < 1e-14);
+        assert!((u.std_errors[1] - (s2 * 5.0 / 50.0).sqrt()).abs() < 1e-14);
+        assert!((u.correlation[0][1] + 10.0 / (30.0f64 * 5.0).sqrt()).abs() < 1e-12);
+        // t_{0.975}(3) = 3.182446305...
+        assert!(((u.ci95[1].1 - 2.0) / u.std_errors[1] - 3.182446305284263).abs() < 1e-9);
+        assert!(u.unidentifiable.is_empty());
+    }
+
+    #[test]
+    fn a_sum_only_determined_pair_is_flagged_with_its_combination() {
+        // d = (a + b) x: only a + b is determined; a − b is not.
+        let jr = DMatrix::from_fn(4, 2, |i, _| (i + 1) as f64);
+        let u = uncertainty(&["a".into(), "b".into()], &[1.0, 1.0], &jr, 0.1, 1e-12).unwrap();
+        assert_eq!(u.unidentifiable.len(), 1);
+        let terms = &u.unidentifiable[0].terms;
+        assert_eq!(terms.len(), 2);
+        assert!((terms[0].1 + terms[1].1).abs() < 1e-8, "a − b direction: {terms:?}");
+        assert!(u.std_errors.iter().all(|s| s.is_infinite()));
+    }
+}
