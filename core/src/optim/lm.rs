@@ -7,7 +7,10 @@
 //!    thesis's μ₀ J(θ_k) carries the cost's units, so one μ₀ damps a fit in mm³ a million times
 //!    harder than the same fit in ml, and a large start cost freezes the iteration.
 //! 2. δ from min ‖J_r δ + r‖² + μ_k δᵀD_kδ (the LM equations (6.36), solved by QR of the
-//!    stacked matrix for accuracy), direction d = P(θ + δ) − θ (6.40–6.41).
+//!    stacked matrix for accuracy) over the free variables — those not held at a bound by a
+//!    gradient pointing out of the box — and direction d = P(θ + δ) − θ (6.40–6.41). Without
+//!    the reduction a bound that is active at the optimum keeps bending the direction away
+//!    from descent, and the iteration crawls by projected-gradient steps.
 //! 3. Accept θ + d if J drops by the factor γ² = 0.9999²; otherwise, if d is a descent
 //!    direction (gᵀd ≤ −ρ‖d‖^p), search along d (Armijo (6.54–6.56) or cubic (6.46–6.52));
 //!    otherwise — or if the search fails — projected gradient (6.59–6.60).
@@ -152,14 +155,20 @@ impl Run<'_> {
                 more_d[i] = f64::max(more_d[i], h[(i, i)]).max(f64::MIN_POSITIVE);
             }
             let mu = nu * self.opts.mu0 * cur.cost / initial;
-            let delta = lm_step(&jr, &r, &more_d, mu);
+            let free = self.free_variables(&z, &g, &scale);
+            let delta = lm_step(&jr, &r, &more_d, mu, &free);
+            let gauss_newton = lm_step(&jr, &r, &more_d, 0.0, &free);
+            let gn_rel =
+                (self.project_scaled(&(&z + &gauss_newton), &scale) - &z).norm() / z.norm().max(f64::MIN_POSITIVE);
             let trial_z = self.project_scaled(&(&z + &delta), &scale);
             let d = &trial_z - &z;
             let slope = g.dot(&d);
             let unscale = |v: &DVector<f64>| (0..n).map(|i| v[i] * scale[i]).collect::<Vec<f64>>();
             let full = self.states(vec![self.p.project(&unscale(&trial_z))]).pop().expect("one state");
             let predicted = -(slope + 0.5 * (&jr * &d).norm_squared());
-            let optimal = pg <= self.opts.eps_gradient.sqrt() || predicted <= 1e-8 * cur.cost;
+            let optimal = pg <= self.opts.eps_gradient.sqrt()
+                || predicted <= 1e-8 * cur.cost
+                || gn_rel <= self.opts.eps_step.sqrt().max(1e-6);
             // Gain ratio of the full step: damping shrinks after good agreement, grows after poor.
             let rho = (cur.cost - full.cost) / predicted.max(f64::MIN_POSITIVE);
             if rho > 0.75 {
@@ -229,6 +238,17 @@ impl Run<'_> {
             .and_then(|jr| uncertainty(&self.p.names, &cur.theta, &jr, cur.cost, 1e3 * self.opts.evaluation_precision));
         let theta = cur.theta.clone();
         self.report(theta, cur.cost, initial, pg, termination, k, unc)
+    }
+
+    /// Variables not held at a bound by the gradient (the others keep δ_i = 0).
+    fn free_variables(&self, z: &DVector<f64>, g: &DVector<f64>, scale: &[f64]) -> Vec<bool> {
+        (0..z.len())
+            .map(|i| {
+                let at_lower = z[i] <= self.p.lower[i] / scale[i] && g[i] > 0.0;
+                let at_upper = z[i] >= self.p.upper[i] / scale[i] && g[i] < 0.0;
+                !(at_lower || at_upper)
+            })
+            .collect()
     }
 
     /// max_i |z_i − P(z − g/J)_i|: the projected gradient, relative to the cost (scale free).
@@ -396,19 +416,34 @@ fn parameter_scale(start: f64, lower: f64, upper: f64) -> f64 {
     }
 }
 
-/// δ minimising ‖J δ + r‖² + μ δᵀ D δ, by Householder QR of [J; √(μD)].
-fn lm_step(j: &DMatrix<f64>, r: &DVector<f64>, d: &DVector<f64>, mu: f64) -> DVector<f64> {
+/// δ minimising ‖J δ + r‖² + μ δᵀ D δ over the free variables (δ_i = 0 elsewhere), by
+/// Householder QR of [J_F; √(μD_F)]. A rank-deficient J at μ = 0 gives δ = 0 in the
+/// deficient directions' place (the solve fails and the step is zero).
+fn lm_step(j: &DMatrix<f64>, r: &DVector<f64>, d: &DVector<f64>, mu: f64, free: &[bool]) -> DVector<f64> {
     let (m, n) = j.shape();
-    let mut a = DMatrix::zeros(m + n, n);
-    a.view_mut((0, 0), (m, n)).copy_from(j);
-    for i in 0..n {
-        a[(m + i, i)] = (mu * d[i]).sqrt();
+    let cols: Vec<usize> = (0..n).filter(|&i| free[i]).collect();
+    let nf = cols.len();
+    let mut delta = DVector::zeros(n);
+    if nf == 0 {
+        return delta;
     }
-    let mut b = DVector::zeros(m + n);
+    let mut a = DMatrix::zeros(m + nf, nf);
+    for (c, &i) in cols.iter().enumerate() {
+        a.view_mut((0, c), (m, 1)).copy_from(&j.column(i));
+        a[(m + c, c)] = (mu * d[i]).sqrt();
+    }
+    let mut b = DVector::zeros(m + nf);
     b.rows_mut(0, m).copy_from(&(-r));
     let qr = a.qr();
     let qtb = qr.q().transpose() * b;
-    qr.r().solve_upper_triangular(&qtb.rows(0, n).into_owned()).unwrap_or_else(|| DVector::zeros(n))
+    if let Some(x) = qr.r().solve_upper_triangular(&qtb.rows(0, nf).into_owned()) {
+        if x.iter().all(|v| v.is_finite()) {
+            for (c, &i) in cols.iter().enumerate() {
+                delta[i] = x[c];
+            }
+        }
+    }
+    delta
 }
 
 /// Minimiser in (0, α₁) of the cubic through (0, f0, d0) and (α₁, f1, d1), if it has one.
@@ -449,7 +484,7 @@ mod tests {
     fn lm_step_with_zero_damping_is_gauss_newton() {
         let j = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 2.0, 1.0, 1.0]);
         let r = DVector::from_vec(vec![1.0, -2.0, 0.5]);
-        let step = lm_step(&j, &r, &DVector::from_vec(vec![1.0, 1.0]), 0.0);
+        let step = lm_step(&j, &r, &DVector::from_vec(vec![1.0, 1.0]), 0.0, &[true, true]);
         let normal = (j.transpose() * &j).lu().solve(&(-(j.transpose() * &r))).unwrap();
         assert!((step - normal).norm() < 1e-14);
     }
