@@ -12,7 +12,14 @@ use lvcal_core::optim::{minimise, EvalFailure, Options, Problem};
 const PINNED_SOLVED: usize = 52;
 
 pub fn nist_options() -> Options {
-    Options { eps_cost: 0.0, eps_gradient: 1e-12, eps_step: 1e-12, max_iterations: 1000, ..Options::default() }
+    Options {
+        eps_cost: 0.0,
+        eps_gradient: 1e-12,
+        eps_step: 1e-12,
+        eps_reduction: 1e-15,
+        max_iterations: 1000,
+        ..Options::default()
+    }
 }
 
 #[test]

@@ -126,6 +126,8 @@ impl Run<'_> {
         let cost_tol = self.opts.eps_cost.max(floor);
         let mut more_d = DVector::zeros(n);
         let mut nu = 1.0;
+        let mut growth = 2.0;
+        let mut last_jacobian: Option<(Vec<f64>, DMatrix<f64>)> = None;
         let mut pg = f64::NAN;
         let mut termination = Termination::MaxIterations;
         let mut k = 0;
@@ -135,7 +137,10 @@ impl Run<'_> {
                 break;
             }
             let jr = match self.weighted_jacobian(&cur, &scale) {
-                Ok(j) => j * DMatrix::from_diagonal(&DVector::from(scale.clone())),
+                Ok(j) => {
+                    last_jacobian = Some((cur.theta.clone(), j.clone()));
+                    j * DMatrix::from_diagonal(&DVector::from(scale.clone()))
+                }
                 Err(reason) => {
                     termination = Termination::EvaluationFailed { reason };
                     break;
@@ -169,12 +174,20 @@ impl Run<'_> {
             let optimal = pg <= self.opts.eps_gradient.sqrt()
                 || predicted <= 1e-8 * cur.cost
                 || gn_rel <= self.opts.eps_step.sqrt().max(1e-6);
-            // Gain ratio of the full step: damping shrinks after good agreement, grows after poor.
+            // Gain ratio of the full step updates the damping factor (Nielsen 1999): shrink
+            // smoothly after good agreement, grow geometrically after failures.
             let rho = (cur.cost - full.cost) / predicted.max(f64::MIN_POSITIVE);
-            if rho > 0.75 {
-                nu = (nu / 3.0).max(1e-12);
-            } else if rho.is_nan() || rho <= 0.25 {
-                nu = (nu * 2.0).min(1e12);
+            if rho > 0.0 {
+                nu = (nu * f64::max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0).powi(3))).max(1e-12);
+                growth = 2.0;
+            } else {
+                nu = (nu * growth).min(1e12);
+                growth *= 2.0;
+            }
+            if optimal && full.cost >= cur.cost {
+                // At the optimum to the model's resolution: no search could gain anything.
+                termination = Termination::Converged { criterion: Criterion::NoFurtherDecrease };
+                break;
             }
             let (next, step) = if full.cost <= GAMMA * GAMMA * cur.cost {
                 (Some(full), StepKind::Lm)
@@ -191,6 +204,7 @@ impl Run<'_> {
             };
             if !self.opts.adaptive_damping {
                 nu = 1.0;
+                growth = 2.0;
             }
             let Some(next) = next else {
                 termination = if optimal {
@@ -232,8 +246,12 @@ impl Run<'_> {
                 break;
             }
         }
-        let unc = self
-            .weighted_jacobian(&cur, &scale)
+        // The uncertainty needs ∂r/∂θ at the final point: reuse the last one if it was taken there.
+        let final_jacobian = match last_jacobian {
+            Some((theta, j)) if theta == cur.theta => Ok(j),
+            _ => self.weighted_jacobian(&cur, &scale),
+        };
+        let unc = final_jacobian
             .ok()
             .and_then(|jr| uncertainty(&self.p.names, &cur.theta, &jr, cur.cost, 1e3 * self.opts.evaluation_precision));
         let theta = cur.theta.clone();
