@@ -16,8 +16,9 @@
 //!    otherwise — or if the search fails — projected gradient (6.59–6.60).
 //! 4. Stop on (6.73–6.76), the projected-gradient test, or no progress. A small step, a small
 //!    cost reduction or a failed search counts as convergence only where the point is optimal
-//!    to the model's resolution — projected gradient ≤ √ε₂, or the linearised model predicts
-//!    less than a 1e−8 relative reduction from the LM direction; otherwise the run reports
+//!    to the model's resolution — projected gradient ≤ max(√ε₂, its difference-Jacobian
+//!    noise), residuals within 10³ of rounding, or a Gauss–Newton step below 10 ε₃ in every
+//!    component; otherwise the run reports
 //!    [`Termination::Stalled`] or [`Termination::NoProgress`], never success.
 
 use super::jacobian::{jacobian, Counted};
@@ -157,23 +158,29 @@ impl Run<'_> {
             }
             let h = jr.transpose() * &jr;
             for i in 0..n {
-                more_d[i] = f64::max(more_d[i], h[(i, i)]).max(f64::MIN_POSITIVE);
+                more_d[i] = f64::max(more_d[i], h[(i, i)]);
             }
+            // A parameter with no influence yet still gets some damping.
+            let d_floor = 1e-10 * more_d.amax().max(f64::MIN_POSITIVE);
+            more_d.iter_mut().for_each(|d| *d = d.max(d_floor));
             let mu = nu * self.opts.mu0 * cur.cost / initial;
             let free = self.free_variables(&z, &g, &scale);
-            let delta = lm_step(&jr, &r, &more_d, mu, &free);
-            let gauss_newton = lm_step(&jr, &r, &more_d, 0.0, &free);
-            let gn_rel =
-                (self.project_scaled(&(&z + &gauss_newton), &scale) - &z).norm() / z.norm().max(f64::MIN_POSITIVE);
+            let delta = lm_step(&jr, &r, &more_d, mu, &free).unwrap_or_else(|| DVector::zeros(n));
+            // The projected gradient cannot be resolved below the error a difference Jacobian
+            // puts into g = J_rᵀr: about √ε ‖J_r‖ ‖r‖ (in the units of `pg`, divided by J).
+            let pg_noise =
+                10.0 * self.opts.evaluation_precision.sqrt() * jr.norm() * r.norm() / cur.cost.max(f64::MIN_POSITIVE);
             let trial_z = self.project_scaled(&(&z + &delta), &scale);
             let d = &trial_z - &z;
             let slope = g.dot(&d);
             let unscale = |v: &DVector<f64>| (0..n).map(|i| v[i] * scale[i]).collect::<Vec<f64>>();
             let full = self.states(vec![self.p.project(&unscale(&trial_z))]).pop().expect("one state");
             let predicted = -(slope + 0.5 * (&jr * &d).norm_squared());
-            let optimal = pg <= self.opts.eps_gradient.sqrt()
-                || predicted <= 1e-8 * cur.cost
-                || gn_rel <= self.opts.eps_step.sqrt().max(1e-6);
+            // The Gauss–Newton step (barely regularised), componentwise relative: if the model's
+            // own optimum is that close, the point is converged whatever the damping has become.
+            let gn_small = lm_step(&jr, &r, &more_d, 1e-12, &free)
+                .is_some_and(|gn| (0..n).all(|i| gn[i].abs() <= (10.0 * self.opts.eps_step).max(1e-10) * z[i].abs()));
+            let optimal = pg <= self.opts.eps_gradient.sqrt().max(pg_noise) || cur.cost <= 1e6 * floor || gn_small;
             // Gain ratio of the full step updates the damping factor (Nielsen 1999): shrink
             // smoothly after good agreement, grow geometrically after failures.
             let rho = (cur.cost - full.cost) / predicted.max(f64::MIN_POSITIVE);
@@ -435,15 +442,15 @@ fn parameter_scale(start: f64, lower: f64, upper: f64) -> f64 {
 }
 
 /// δ minimising ‖J δ + r‖² + μ δᵀ D δ over the free variables (δ_i = 0 elsewhere), by
-/// Householder QR of [J_F; √(μD_F)]. A rank-deficient J at μ = 0 gives δ = 0 in the
-/// deficient directions' place (the solve fails and the step is zero).
-fn lm_step(j: &DMatrix<f64>, r: &DVector<f64>, d: &DVector<f64>, mu: f64, free: &[bool]) -> DVector<f64> {
+/// Householder QR of [J_F; √(μD_F)]; `None` when that matrix is rank deficient (μ = 0 and a
+/// Jacobian without full column rank).
+fn lm_step(j: &DMatrix<f64>, r: &DVector<f64>, d: &DVector<f64>, mu: f64, free: &[bool]) -> Option<DVector<f64>> {
     let (m, n) = j.shape();
     let cols: Vec<usize> = (0..n).filter(|&i| free[i]).collect();
     let nf = cols.len();
     let mut delta = DVector::zeros(n);
     if nf == 0 {
-        return delta;
+        return Some(delta);
     }
     let mut a = DMatrix::zeros(m + nf, nf);
     for (c, &i) in cols.iter().enumerate() {
@@ -454,14 +461,16 @@ fn lm_step(j: &DMatrix<f64>, r: &DVector<f64>, d: &DVector<f64>, mu: f64, free: 
     b.rows_mut(0, m).copy_from(&(-r));
     let qr = a.qr();
     let qtb = qr.q().transpose() * b;
-    if let Some(x) = qr.r().solve_upper_triangular(&qtb.rows(0, nf).into_owned()) {
-        if x.iter().all(|v| v.is_finite()) {
-            for (c, &i) in cols.iter().enumerate() {
-                delta[i] = x[c];
-            }
-        }
+    let rr = qr.r();
+    let rmax = rr.diagonal().amax();
+    if rr.diagonal().iter().any(|v| v.abs() <= 1e-14 * rmax) {
+        return None;
     }
-    delta
+    let x = rr.solve_upper_triangular(&qtb.rows(0, nf).into_owned())?;
+    for (c, &i) in cols.iter().enumerate() {
+        delta[i] = x[c];
+    }
+    x.iter().all(|v| v.is_finite()).then_some(delta)
 }
 
 /// Minimiser in (0, α₁) of the cubic through (0, f0, d0) and (α₁, f1, d1), if it has one.
@@ -502,7 +511,7 @@ mod tests {
     fn lm_step_with_zero_damping_is_gauss_newton() {
         let j = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 2.0, 1.0, 1.0]);
         let r = DVector::from_vec(vec![1.0, -2.0, 0.5]);
-        let step = lm_step(&j, &r, &DVector::from_vec(vec![1.0, 1.0]), 0.0, &[true, true]);
+        let step = lm_step(&j, &r, &DVector::from_vec(vec![1.0, 1.0]), 0.0, &[true, true]).unwrap();
         let normal = (j.transpose() * &j).lu().solve(&(-(j.transpose() * &r))).unwrap();
         assert!((step - normal).norm() < 1e-14);
     }

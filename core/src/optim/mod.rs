@@ -154,7 +154,7 @@ pub struct Options {
     /// Smallest accepted line-search step α (smaller: fall back to projected gradient).
     pub min_step: f64,
     /// ε₁ of (6.73): stop when J(θ) < ε₁, or when J is below the cost of residuals at the
-    /// data's rounding level, ½ Σ w (10³ ε d̂)² (ε = `evaluation_precision`).
+    /// rounding level, ½ Σ w (10³ ε max(|d̂|, |d(θ₀)|))² (ε = `evaluation_precision`).
     pub eps_cost: f64,
     /// ε₂ of (6.74), applied to the projected gradient in scaled parameters:
     /// stop when max_i |θ̃_i − P(θ̃ − ∇J̃)_i| < ε₂ (1 + J).
