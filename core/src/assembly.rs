@@ -24,12 +24,32 @@ pub struct PointTerms {
     pub g: [[f64; 3]; 4],
     /// T[(α·3 + i)·12 + k·4 + β]; `None` when the point has no tangent.
     pub t: Option<Box<[f64; 144]>>,
+    /// Which test rows α can be non-zero; skipping the others saves scatter work.
+    pub rows: TestRows,
+}
+
+/// The non-zero test rows of a point's terms.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TestRows {
+    /// α = 0 only (boundary loads and constraints pair with φ_a).
+    Value,
+    /// α = 1..3 only (volume stress pairs with ∇̃φ_a).
+    Gradient,
+}
+
+impl TestRows {
+    fn range(self) -> std::ops::Range<usize> {
+        match self {
+            TestRows::Value => 0..1,
+            TestRows::Gradient => 1..4,
+        }
+    }
 }
 
 impl PointTerms {
-    /// A point with no contribution.
-    pub fn zero() -> Self {
-        Self { g: [[0.0; 3]; 4], t: None }
+    /// A point with no contribution, whose non-zero test rows will be `rows`.
+    pub fn zero(rows: TestRows) -> Self {
+        Self { g: [[0.0; 3]; 4], t: None, rows }
     }
 
     /// Mutable tangent, created zero on first use.
@@ -152,21 +172,28 @@ impl Pattern {
                     let Some(t) = &terms[q as usize].t else { continue };
                     let p = &disc.points[q as usize];
                     let sb = trial_vector(p, b as usize);
-                    // H[α][i][k] = Σ_β T[(α,i),(k,β)] s_b^β
+                    let rows = terms[q as usize].rows;
+                    // H[α][i][k] = Σ_β T[(α,i),(k,β)] s_b^β, for the point's non-zero rows α
                     let mut h = [[[0.0; 3]; 3]; 4];
-                    for (row, hr) in h.iter_mut().flatten().enumerate() {
-                        for (k, hk) in hr.iter_mut().enumerate() {
-                            let base = row * 12 + k * 4;
-                            *hk = t[base] * sb[0] + t[base + 1] * sb[1] + t[base + 2] * sb[2] + t[base + 3] * sb[3];
+                    for alpha in rows.range() {
+                        for (i, hi) in h[alpha].iter_mut().enumerate() {
+                            for (k, hk) in hi.iter_mut().enumerate() {
+                                let base = (alpha * 3 + i) * 12 + k * 4;
+                                *hk = t[base] * sb[0] + t[base + 1] * sb[1] + t[base + 2] * sb[2] + t[base + 3] * sb[3];
+                            }
                         }
                     }
                     for (a, &ia) in p.shape.index.iter().enumerate() {
                         let ta = test_vector(p, a);
                         let off = 3 * slot[ia as usize] as usize;
                         for k in 0..3 {
-                            for i in 0..3 {
-                                vals[k * stride + off + i] +=
-                                    ta[0] * h[0][i][k] + ta[1] * h[1][i][k] + ta[2] * h[2][i][k] + ta[3] * h[3][i][k];
+                            let col = &mut vals[k * stride + off..k * stride + off + 3];
+                            for (i, v) in col.iter_mut().enumerate() {
+                                *v += if rows == TestRows::Value {
+                                    ta[0] * h[0][i][k]
+                                } else {
+                                    ta[1] * h[1][i][k] + ta[2] * h[2][i][k] + ta[3] * h[3][i][k]
+                                };
                             }
                         }
                     }

@@ -101,6 +101,8 @@ impl Solver {
     pub fn solve(&mut self, problem: &Problem, load_factors: &[f64]) -> Result<Vec<LoadStep>, SolveError> {
         let mut u = vec![0.0; problem.disc.dofs()];
         let mut lambda = 0.0;
+        // Last converged (λ, u) before the current one, for the secant predictor.
+        let mut previous: Option<(f64, Vec<f64>)> = None;
         let mut out = Vec::with_capacity(load_factors.len());
         for &target in load_factors {
             let mut iterations = 0;
@@ -108,11 +110,18 @@ impl Solver {
             let mut cuts = 0;
             let residual = loop {
                 let trial = if (target - lambda).abs() <= increment.abs() { target } else { lambda + increment };
-                let mut v = u.clone();
+                // Secant predictor: extrapolate the last two converged states to λ_trial.
+                let mut v = match &previous {
+                    Some((l0, u0)) if lambda != *l0 => {
+                        let s = (trial - lambda) / (lambda - l0);
+                        u.iter().zip(u0).map(|(a, b)| a + s * (a - b)).collect()
+                    }
+                    _ => u.clone(),
+                };
                 match self.newton(problem, &mut v, trial) {
                     Ok((its, res)) => {
                         iterations += its;
-                        u = v;
+                        previous = Some((lambda, std::mem::replace(&mut u, v)));
                         lambda = trial;
                         if trial == target {
                             break res;
@@ -143,7 +152,9 @@ impl Solver {
         let external = norm(&self.residual(problem, &vec![0.0; u.len()], lambda));
         let mut reference = external;
         for it in 0..=self.settings.max_iterations {
-            let r = self.residual(problem, u, lambda);
+            // One pass over the points gives both R and the per-point tangents.
+            let terms = problem.point_terms(u, lambda, true);
+            let r = self.pattern.residual(&problem.disc, &terms);
             let rn = norm(&r);
             if it == 0 {
                 reference = reference.max(rn);
@@ -157,7 +168,7 @@ impl Solver {
             if it == self.settings.max_iterations {
                 return Err((it, rn));
             }
-            self.tangent(problem, u, lambda);
+            self.pattern.tangent(&problem.disc, &terms, &mut self.values);
             let mut du: Vec<f64> = r.iter().map(|x| -x).collect();
             if self.lu.factor(&self.values).and_then(|_| self.lu.solve(&mut du)).is_err() {
                 return Err((it, rn));

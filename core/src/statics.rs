@@ -14,7 +14,7 @@
 //!   Nitsche) over-constrains the non-interpolating trial space and locks as γ grows; here the
 //!   answer converges like 1/γ to the collocated limit, which tests check.
 
-use crate::assembly::PointTerms;
+use crate::assembly::{PointTerms, TestRows};
 use crate::discretisation::{Discretisation, Point, PointKind};
 use crate::kinematics::{cofactor, cofactor_derivative_dot, first_elasticity, green_lagrange, Tensor2};
 use crate::material::Material;
@@ -97,7 +97,7 @@ impl Problem {
     }
 
     fn terms_at(&self, p: &Point, u: &[f64], lambda: f64, with_tangent: bool) -> PointTerms {
-        let mut out = PointTerms::zero();
+        let mut out = PointTerms::zero(if p.kind == PointKind::Volume { TestRows::Gradient } else { TestRows::Value });
         let (up, f) = field_at(p, u);
         let w = p.weight;
         let face = match p.kind {

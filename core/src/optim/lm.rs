@@ -16,9 +16,9 @@
 //!    otherwise — or if the search fails — projected gradient (6.59–6.60).
 //! 4. Stop on (6.73–6.76), the projected-gradient test, or no progress. A small step, a small
 //!    cost reduction or a failed search counts as convergence only where the point is optimal
-//!    to the model's resolution — projected gradient ≤ max(√ε₂, its difference-Jacobian
-//!    noise), residuals within 10³ of rounding, or a Gauss–Newton step below 10 ε₃ in every
-//!    component; otherwise the run reports
+//!    to the model's resolution — every free gradient component within √ε₂ J or its
+//!    difference-Jacobian noise, residuals within 10³ of rounding, or a Gauss–Newton step
+//!    below 10 ε₃ in every component; otherwise the run reports
 //!    [`Termination::Stalled`] or [`Termination::NoProgress`], never success.
 
 use super::jacobian::{jacobian, Counted};
@@ -166,10 +166,6 @@ impl Run<'_> {
             let mu = nu * self.opts.mu0 * cur.cost / initial;
             let free = self.free_variables(&z, &g, &scale);
             let delta = lm_step(&jr, &r, &more_d, mu, &free).unwrap_or_else(|| DVector::zeros(n));
-            // The projected gradient cannot be resolved below the error a difference Jacobian
-            // puts into g = J_rᵀr: about √ε ‖J_r‖ ‖r‖ (in the units of `pg`, divided by J).
-            let pg_noise =
-                10.0 * self.opts.evaluation_precision.sqrt() * jr.norm() * r.norm() / cur.cost.max(f64::MIN_POSITIVE);
             let trial_z = self.project_scaled(&(&z + &delta), &scale);
             let d = &trial_z - &z;
             let slope = g.dot(&d);
@@ -180,7 +176,14 @@ impl Run<'_> {
             // own optimum is that close, the point is converged whatever the damping has become.
             let gn_small = lm_step(&jr, &r, &more_d, 1e-12, &free)
                 .is_some_and(|gn| (0..n).all(|i| gn[i].abs() <= (10.0 * self.opts.eps_step).max(1e-10) * z[i].abs()));
-            let optimal = pg <= self.opts.eps_gradient.sqrt().max(pg_noise) || cur.cost <= 1e6 * floor || gn_small;
+            // First-order optimality per free variable, to the resolution of a difference
+            // Jacobian: its column error ≈ √ε ‖J_r,i‖ puts ≈ √ε ‖J_r,i‖ ‖r‖ into g_i.
+            let resolution = 10.0 * self.opts.evaluation_precision.sqrt() * r.norm();
+            let first_order = (0..n).all(|i| {
+                !free[i]
+                    || g[i].abs() <= (self.opts.eps_gradient.sqrt() * cur.cost).max(resolution * jr.column(i).norm())
+            });
+            let optimal = first_order || cur.cost <= 1e6 * floor || gn_small;
             // Gain ratio of the full step updates the damping factor (Nielsen 1999): shrink
             // smoothly after good agreement, grow geometrically after failures.
             let rho = (cur.cost - full.cost) / predicted.max(f64::MIN_POSITIVE);
