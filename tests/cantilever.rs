@@ -6,7 +6,9 @@ use lvcal_coordinator::job::{self, Job};
 
 #[test]
 fn shipped_cantilever_job_matches_the_thesis_and_converges() {
-    let Job::Cantilever(mut c) = job::load(&root().join("examples/cantilever.json")).unwrap();
+    let Job::Cantilever(mut c) = job::load(&root().join("examples/cantilever.json")).unwrap() else {
+        panic!("a cantilever job")
+    };
     c.refinements = vec![[31, 4, 4]];
     let out = scratch("cantilever");
     lvcal_coordinator::run(&Job::Cantilever(c.clone()), &out, 2).unwrap();
@@ -23,7 +25,7 @@ fn shipped_cantilever_job_matches_the_thesis_and_converges() {
         .map(|s| -s["tip_displacement_m"][2].as_f64().unwrap())
         .collect();
     for k in 0..4 {
-        assert_eq!(steps[k]["traction_pa"].as_f64().unwrap(), c.tractions_pa[k]);
+        assert_eq!(steps[k]["traction_pa"].as_f64().unwrap(), c.beam.tractions_pa[k]);
         // Within 4 % of the thesis's (coarser, stiffer) solution at the thesis's resolution.
         assert!(((coarse[k] - thesis[k]) / thesis[k]).abs() < 0.04, "step {k}: {} vs {}", coarse[k], thesis[k]);
         // Refinement softens the beam slightly and changes it by under 1.5 %.

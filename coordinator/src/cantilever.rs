@@ -1,7 +1,7 @@
 //! Runs the cantilever job: load-stepped tip deflections at the job's resolution and at any
 //! refinements, beside the thesis's values and Timoshenko's small-load deflection.
 
-use crate::job::CantileverJob;
+use crate::job::{BeamSpec, CantileverJob};
 use crate::Outcome;
 use faer::Par;
 use lvcal_core::cantilever::{Cantilever, TipResult};
@@ -10,13 +10,23 @@ use lvcal_core::material::StVenantKirchhoff;
 use serde_json::{json, Value};
 use std::time::Instant;
 
-fn beam(job: &CantileverJob, particles: [usize; 3]) -> Cantilever {
+/// The core beam for a spec, on the given particle lattice.
+pub fn beam(spec: &BeamSpec, particles: [usize; 3]) -> Cantilever {
     Cantilever {
-        size: job.size_m,
-        material: StVenantKirchhoff { youngs_modulus: job.youngs_modulus_pa, poisson_ratio: job.poisson_ratio },
-        discretisation: Settings { particles, ..job.discretisation.clone() },
-        penalty: job.penalty,
-        newton: job.newton.clone(),
+        size: spec.size_m,
+        material: StVenantKirchhoff { youngs_modulus: spec.youngs_modulus_pa, poisson_ratio: spec.poisson_ratio },
+        discretisation: Settings { particles, ..spec.discretisation.clone() },
+        penalty: spec.penalty,
+        newton: spec.newton.clone(),
+    }
+}
+
+/// faer parallelism for a thread count.
+pub fn parallelism(threads: usize) -> Par {
+    if threads <= 1 {
+        Par::Seq
+    } else {
+        Par::rayon(threads)
     }
 }
 
@@ -42,16 +52,17 @@ fn steps_json(job: &CantileverJob, steps: &[TipResult]) -> Value {
 
 /// Solves the job and builds `result.json` and the summary.
 pub fn run(job: &CantileverJob, threads: usize) -> anyhow::Result<Outcome> {
-    let par = if threads <= 1 { Par::Seq } else { Par::rayon(threads) };
-    let mut lattices = vec![job.discretisation.particles];
+    let par = parallelism(threads);
+    let spec = &job.beam;
+    let mut lattices = vec![spec.discretisation.particles];
     lattices.extend(job.refinements.iter().copied());
     let mut runs = Vec::new();
     let mut summary = Vec::new();
     for (k, &n) in lattices.iter().enumerate() {
-        let b = beam(job, n);
+        let b = beam(spec, n);
         let start = Instant::now();
         let disc = b.discretise()?;
-        let steps = b.solve(disc.clone(), &job.tractions_pa, par)?;
+        let steps = b.solve(disc.clone(), &spec.tractions_pa, par)?;
         let elapsed = start.elapsed().as_secs_f64();
         let deflections: Vec<String> = steps.iter().map(|s| format!("{:.4}", -s.tip_displacement[2])).collect();
         summary.push(format!(
@@ -84,7 +95,7 @@ pub fn run(job: &CantileverJob, threads: usize) -> anyhow::Result<Outcome> {
         "dofs": first["dofs"],
         "steps": first["steps"],
         "refinements": runs,
-        "timoshenko_small_load_compliance_m_per_pa": beam(job, job.discretisation.particles).timoshenko_deflection(1.0),
+        "timoshenko_small_load_compliance_m_per_pa": beam(spec, spec.discretisation.particles).timoshenko_deflection(1.0),
     });
     Ok(Outcome { result, summary })
 }

@@ -2,6 +2,7 @@
 //! error names the field (`discretisation.order: ...`) and the reason.
 
 use lvcal_core::discretisation::Settings;
+use lvcal_core::optim::Options;
 use lvcal_core::solver::NewtonSettings;
 use serde::Deserialize;
 use std::path::Path;
@@ -11,16 +12,18 @@ use std::path::Path;
 pub enum Job {
     /// `"kind": "cantilever"` — the thesis's cantilever (section 7.2): load-stepped tip deflections.
     Cantilever(CantileverJob),
+    /// `"kind": "calibrate"` — fit model parameters to data with the projected LM optimiser.
+    Calibrate(CalibrateJob),
 }
 
 /// The `kind` values a job file may have.
-pub const KINDS: [&str; 1] = ["cantilever"];
+pub const KINDS: [&str; 2] = ["cantilever", "calibrate"];
 
-/// The cantilever job. The cantilever is specified in SI units as in the thesis (m, N/m² = Pa);
-/// the solver is unit-consistent, and every field names its unit.
+/// The thesis's cantilever beam (section 7.2). Specified in SI units as in the thesis
+/// (m, N/m² = Pa); the solver is unit-consistent, and every field names its unit.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct CantileverJob {
+pub struct BeamSpec {
     /// Beam edge lengths [L, W, H] (m).
     pub size_m: [f64; 3],
     /// Young's modulus E (Pa).
@@ -38,6 +41,14 @@ pub struct CantileverJob {
     /// Newton settings.
     #[serde(default)]
     pub newton: NewtonSettings,
+}
+
+/// The cantilever job: solve the beam and report its tip displacement per load step.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CantileverJob {
+    /// The beam.
+    pub beam: BeamSpec,
     /// Further particle lattices to solve the same loads on, to show convergence.
     #[serde(default)]
     pub refinements: Vec<[usize; 3]>,
@@ -45,6 +56,47 @@ pub struct CantileverJob {
     #[serde(default)]
     pub reference_tip_deflection_m: Vec<f64>,
 }
+
+/// One calibrated parameter: its name in the model spec, start value and bounds (the
+/// parameter's own unit).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterSpec {
+    /// Model field name (`youngs_modulus_pa`, `poisson_ratio`).
+    pub name: String,
+    /// Start value.
+    pub start: f64,
+    /// Lower bound.
+    pub lower: f64,
+    /// Upper bound.
+    pub upper: f64,
+}
+
+/// Measured data of a cantilever calibration.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeamData {
+    /// Vertical (downward) tip deflection per traction of the beam (m).
+    pub tip_deflection_m: Vec<f64>,
+}
+
+/// A calibration job (the cantilever model; the LV models follow).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrateJob {
+    /// The model, with the values of parameters that are not calibrated.
+    pub beam: BeamSpec,
+    /// The calibrated parameters.
+    pub parameters: Vec<ParameterSpec>,
+    /// The data.
+    pub data: BeamData,
+    /// Optimiser settings (defaults: the thesis's, DESIGN §7).
+    #[serde(default)]
+    pub optimiser: Options,
+}
+
+/// Parameter names a cantilever calibration may fit.
+pub const BEAM_PARAMETERS: [&str; 2] = ["youngs_modulus_pa", "poisson_ratio"];
 
 fn default_beam_discretisation() -> Settings {
     Settings { particles: [21, 3, 3], ..Settings::default() }
@@ -88,6 +140,7 @@ pub fn parse(text: &str, origin: &str) -> Result<Job, JobError> {
     };
     let job = match kind.as_str() {
         "cantilever" => Job::Cantilever(typed(value, origin)?),
+        "calibrate" => Job::Calibrate(typed(value, origin)?),
         other => return Err(schema("kind", format!("unknown kind `{other}`; one of {KINDS:?}"))),
     };
     validate(&job).map_err(|(field, reason)| JobError::Invalid { path: origin.to_string(), field, reason })?;
@@ -109,29 +162,7 @@ fn typed<T: serde::de::DeserializeOwned>(value: serde_json::Value, origin: &str)
 fn validate(job: &Job) -> Result<(), (String, String)> {
     match job {
         Job::Cantilever(c) => {
-            if c.size_m.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
-                return Err(("size_m".into(), format!("{:?}: every edge must be positive", c.size_m)));
-            }
-            let m = lvcal_core::material::StVenantKirchhoff {
-                youngs_modulus: c.youngs_modulus_pa,
-                poisson_ratio: c.poisson_ratio,
-            };
-            m.validate().map_err(|e| {
-                (
-                    if e.name == "youngs_modulus" { "youngs_modulus_pa" } else { "poisson_ratio" }.to_string(),
-                    e.to_string(),
-                )
-            })?;
-            if c.tractions_pa.is_empty() {
-                return Err(("tractions_pa".into(), "at least one load step is needed".into()));
-            }
-            if c.tractions_pa.iter().any(|t| !t.is_finite()) || c.tractions_pa.windows(2).any(|w| w[1] <= w[0]) {
-                return Err((
-                    "tractions_pa".into(),
-                    format!("{:?}: must be finite and strictly ascending", c.tractions_pa),
-                ));
-            }
-            c.discretisation.validate().map_err(|e| ("discretisation".into(), e.to_string()))?;
+            validate_beam(&c.beam, "beam")?;
             for (k, r) in c.refinements.iter().enumerate() {
                 if r.iter().any(|&n| n < 2) {
                     return Err((
@@ -140,23 +171,86 @@ fn validate(job: &Job) -> Result<(), (String, String)> {
                     ));
                 }
             }
-            if !(c.penalty.is_finite() && c.penalty > 0.0) {
-                return Err(("penalty".into(), format!("{}: must be positive", c.penalty)));
-            }
-            if !c.reference_tip_deflection_m.is_empty() && c.reference_tip_deflection_m.len() != c.tractions_pa.len() {
+            if !c.reference_tip_deflection_m.is_empty()
+                && c.reference_tip_deflection_m.len() != c.beam.tractions_pa.len()
+            {
                 return Err(("reference_tip_deflection_m".into(), "needs one value per traction".into()));
             }
             Ok(())
         }
+        Job::Calibrate(c) => {
+            validate_beam(&c.beam, "beam")?;
+            if c.parameters.is_empty() {
+                return Err(("parameters".into(), "at least one parameter to calibrate is needed".into()));
+            }
+            for (k, p) in c.parameters.iter().enumerate() {
+                let field = |f: &str| format!("parameters[{k}].{f}");
+                if !BEAM_PARAMETERS.contains(&p.name.as_str()) {
+                    return Err((
+                        field("name"),
+                        format!("`{}` is not a beam parameter; one of {BEAM_PARAMETERS:?}", p.name),
+                    ));
+                }
+                if c.parameters[..k].iter().any(|q| q.name == p.name) {
+                    return Err((field("name"), format!("`{}` is listed twice", p.name)));
+                }
+                if !(p.lower.is_finite() && p.upper.is_finite() && p.lower < p.upper) {
+                    return Err((
+                        field("lower"),
+                        format!("bounds [{}, {}] must be finite with lower < upper", p.lower, p.upper),
+                    ));
+                }
+                if !(p.start >= p.lower && p.start <= p.upper) {
+                    return Err((field("start"), format!("{} lies outside [{}, {}]", p.start, p.lower, p.upper)));
+                }
+            }
+            let d = &c.data.tip_deflection_m;
+            if d.len() != c.beam.tractions_pa.len() {
+                return Err((
+                    "data.tip_deflection_m".into(),
+                    format!("{} values for {} tractions", d.len(), c.beam.tractions_pa.len()),
+                ));
+            }
+            if d.iter().any(|v| !v.is_finite() || *v == 0.0) {
+                return Err((
+                    "data.tip_deflection_m".into(),
+                    "values must be finite and non-zero (weights are 1/d²)".into(),
+                ));
+            }
+            c.optimiser.validate().map_err(|e| ("optimiser".into(), e))
+        }
     }
+}
+
+fn validate_beam(b: &BeamSpec, at: &str) -> Result<(), (String, String)> {
+    let field = |f: &str| format!("{at}.{f}");
+    if b.size_m.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
+        return Err((field("size_m"), format!("{:?}: every edge must be positive", b.size_m)));
+    }
+    let m =
+        lvcal_core::material::StVenantKirchhoff { youngs_modulus: b.youngs_modulus_pa, poisson_ratio: b.poisson_ratio };
+    m.validate().map_err(|e| {
+        (field(if e.name == "youngs_modulus" { "youngs_modulus_pa" } else { "poisson_ratio" }), e.to_string())
+    })?;
+    if b.tractions_pa.is_empty() {
+        return Err((field("tractions_pa"), "at least one load step is needed".into()));
+    }
+    if b.tractions_pa.iter().any(|t| !t.is_finite()) || b.tractions_pa.windows(2).any(|w| w[1] <= w[0]) {
+        return Err((field("tractions_pa"), format!("{:?}: must be finite and strictly ascending", b.tractions_pa)));
+    }
+    b.discretisation.validate().map_err(|e| (field("discretisation"), e.to_string()))?;
+    if !(b.penalty.is_finite() && b.penalty > 0.0) {
+        return Err((field("penalty"), format!("{}: must be positive", b.penalty)));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const GOOD: &str = r#"{"kind": "cantilever", "size_m": [10, 1, 1], "youngs_modulus_pa": 2100,
-        "poisson_ratio": 0.3, "tractions_pa": [0.25, 0.5]}"#;
+    const GOOD: &str = r#"{"kind": "cantilever", "beam": {"size_m": [10, 1, 1], "youngs_modulus_pa": 2100,
+        "poisson_ratio": 0.3, "tractions_pa": [0.25, 0.5]}}"#;
 
     fn err(text: &str) -> String {
         parse(text, "job.json").unwrap_err().to_string()
@@ -164,23 +258,43 @@ mod tests {
 
     #[test]
     fn accepts_a_minimal_cantilever() {
-        let Job::Cantilever(c) = parse(GOOD, "job.json").unwrap();
-        assert_eq!(c.discretisation.particles, [21, 3, 3]);
+        let Job::Cantilever(c) = parse(GOOD, "job.json").unwrap() else { panic!("a cantilever job") };
+        assert_eq!(c.beam.discretisation.particles, [21, 3, 3]);
     }
 
     #[test]
     fn errors_name_the_field_and_reason() {
         let e = err(&GOOD.replace("0.3", "0.7"));
-        assert!(e.contains("poisson_ratio") && e.contains("0.7"), "{e}");
+        assert!(e.contains("beam.poisson_ratio") && e.contains("0.7"), "{e}");
         let e = err(&GOOD.replace("[0.25, 0.5]", "[0.5, 0.25]"));
         assert!(e.contains("tractions_pa") && e.contains("ascending"), "{e}");
         let e = err(&GOOD.replace("\"poisson_ratio\"", "\"poisson\""));
         assert!(e.contains("poisson"), "{e}");
-        let e = err(&GOOD.replace("}", r#", "discretisation": {"order": "two"}}"#));
-        assert!(e.contains("discretisation.order"), "{e}");
-        let e = err(&GOOD.replace("}", r#", "discretisation": {"support": 0.5}}"#));
+        let e = err(&GOOD.replace("]}}", r#"], "discretisation": {"order": "two"}}}"#));
+        assert!(e.contains("beam.discretisation.order"), "{e}");
+        let e = err(&GOOD.replace("]}}", r#"], "discretisation": {"support": 0.5}}}"#));
         assert!(e.contains("discretisation") && e.contains("support"), "{e}");
         let e = err(&GOOD.replace("cantilever", "bridge"));
         assert!(e.contains("bridge"), "{e}");
+    }
+
+    #[test]
+    fn calibration_errors_name_the_field() {
+        let job = |params: &str, data: &str| {
+            format!(
+                r#"{{"kind": "calibrate", "beam": {{"size_m": [10, 1, 1], "youngs_modulus_pa": 2100,
+                "poisson_ratio": 0.3, "tractions_pa": [0.25, 0.5]}}, "parameters": [{params}], "data": {{"tip_deflection_m": {data}}}}}"#
+            )
+        };
+        let ok = r#"{"name": "poisson_ratio", "start": 0.2, "lower": 0.1, "upper": 0.4}"#;
+        assert!(parse(&job(ok, "[0.4, 0.9]"), "j").is_ok());
+        let e = err(&job(&ok.replace("poisson_ratio", "density"), "[0.4, 0.9]"));
+        assert!(e.contains("parameters[0].name") && e.contains("density"), "{e}");
+        let e = err(&job(&ok.replace("0.2", "0.5"), "[0.4, 0.9]"));
+        assert!(e.contains("parameters[0].start"), "{e}");
+        let e = err(&job(ok, "[0.4]"));
+        assert!(e.contains("data.tip_deflection_m"), "{e}");
+        let e = err(&job(ok, "[0.4, 0.9]").replace("}}", r#"}, "optimiser": {"mu0": -1}}"#));
+        assert!(e.contains("optimiser") && e.contains("mu0"), "{e}");
     }
 }

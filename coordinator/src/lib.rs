@@ -3,6 +3,7 @@
 //! A job file is JSON with a `kind` tag; [`job::load`] parses and validates it, naming the
 //! offending field on error; [`run`] executes it and writes `DIR/result.json`.
 
+pub mod calibrate;
 pub mod cantilever;
 pub mod job;
 
@@ -21,6 +22,7 @@ pub struct Outcome {
 pub fn run(job: &job::Job, out_dir: &Path, threads: usize) -> anyhow::Result<Outcome> {
     let outcome = match job {
         job::Job::Cantilever(c) => cantilever::run(c, threads)?,
+        job::Job::Calibrate(c) => calibrate::run(c, threads)?,
     };
     std::fs::create_dir_all(out_dir)
         .map_err(|e| anyhow::anyhow!("cannot create output directory {}: {e}", out_dir.display()))?;

@@ -20,7 +20,7 @@ fn run_with(job: &str, name: &str) -> (i32, String) {
 #[test]
 fn bad_field_is_named_and_exit_code_is_2() {
     let (code, text) = run_with(
-        r#"{"kind": "cantilever", "size_m": [10, -1, 1], "youngs_modulus_pa": 2100, "poisson_ratio": 0.3, "tractions_pa": [1]}"#,
+        r#"{"kind": "cantilever", "beam": {"size_m": [10, -1, 1], "youngs_modulus_pa": 2100, "poisson_ratio": 0.3, "tractions_pa": [1]}}"#,
         "size",
     );
     assert_eq!(code, 2, "{text}");
@@ -38,8 +38,8 @@ fn missing_file_is_an_error_not_a_panic() {
 #[test]
 fn small_job_writes_result_json() {
     let (code, text) = run_with(
-        r#"{"kind": "cantilever", "size_m": [4, 1, 1], "youngs_modulus_pa": 2100, "poisson_ratio": 0.3, "tractions_pa": [0.5, 1.0],
-            "discretisation": {"particles": [9, 3, 3]}}"#,
+        r#"{"kind": "cantilever", "beam": {"size_m": [4, 1, 1], "youngs_modulus_pa": 2100, "poisson_ratio": 0.3, "tractions_pa": [0.5, 1.0],
+            "discretisation": {"particles": [9, 3, 3]}}}"#,
         "ok",
     );
     assert_eq!(code, 0, "{text}");

@@ -8,6 +8,11 @@
 //! optimiser sets rcond from the Jacobian's accuracy: a forward difference with relative
 //! output accuracy ε has relative error ≈ √ε, which blurs eigenvalues below ≈ ε λ_max, so
 //! rcond = 10³ ε.
+//!
+//! Practical identifiability: in relative units (δθ_i/θ_i) the covariance s²(J_relᵀJ_rel)⁻¹
+//! has principal directions; one whose standard deviation exceeds 1 (±100 %) is a
+//! combination of parameters the data determine no better than its own size — reported as
+//! poorly determined, with the combination.
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -37,8 +42,11 @@ pub struct Uncertainty {
     pub ci95: Vec<(f64, f64)>,
     /// Correlation matrix.
     pub correlation: Vec<Vec<f64>>,
-    /// Directions the data do not determine.
+    /// Directions the data do not determine (structurally: no information).
     pub unidentifiable: Vec<Combination>,
+    /// Relative-parameter combinations determined no better than ±100 % (with `relative_eigenvalue`
+    /// holding that combination's relative standard deviation).
+    pub poorly_determined: Vec<Combination>,
 }
 
 /// Uncertainty at θ from the weighted Jacobian (m × n), cost J and the identifiability
@@ -79,7 +87,26 @@ pub fn uncertainty(names: &[String], theta: &[f64], jr: &DMatrix<f64>, cost: f64
         .map(|i| (0..n).map(|j| cov[(i, j)] / (cov[(i, i)] * cov[(j, j)]).sqrt().max(f64::MIN_POSITIVE)).collect())
         .collect();
     let covariance = (0..n).map(|i| (0..n).map(|j| cov[(i, j)]).collect()).collect();
-    Some(Uncertainty { residual_variance: s2, dof, covariance, std_errors: se, ci95, correlation, unidentifiable })
+    let rel = DMatrix::from_fn(n, n, |i, j| cov[(i, j)] / (theta[i] * theta[j]).abs().max(f64::MIN_POSITIVE));
+    let rel_eig = rel.symmetric_eigen();
+    let poorly_determined = (0..n)
+        .filter(|&k| rel_eig.eigenvalues[k] > 1.0 && !weak.iter().all(|w| *w))
+        .map(|k| {
+            let v = rel_eig.eigenvectors.column(k);
+            let terms = (0..n).filter(|&i| v[i].abs() > 0.1).map(|i| (names[i].clone(), v[i])).collect();
+            Combination { relative_eigenvalue: rel_eig.eigenvalues[k].sqrt(), terms }
+        })
+        .collect();
+    Some(Uncertainty {
+        residual_variance: s2,
+        dof,
+        covariance,
+        std_errors: se,
+        ci95,
+        correlation,
+        unidentifiable,
+        poorly_determined,
+    })
 }
 
 #[cfg(test)]
@@ -102,6 +129,17 @@ mod tests {
         // t_{0.975}(3) = 3.182446305...
         assert!(((u.ci95[1].1 - 2.0) / u.std_errors[1] - 3.182446305284263).abs() < 1e-9);
         assert!(u.unidentifiable.is_empty());
+        assert!(u.poorly_determined.is_empty());
+    }
+
+    #[test]
+    fn a_weakly_informed_parameter_is_poorly_determined() {
+        // d = a x + 1e-3 b x²: b barely influences the data; relative se of b ≫ 1.
+        let jr = DMatrix::from_fn(6, 2, |i, j| if j == 0 { i as f64 } else { 1e-3 * (i * i) as f64 });
+        let u = uncertainty(&["a".into(), "b".into()], &[1.0, 1.0], &jr, 0.5, 1e-12).unwrap();
+        assert!(u.unidentifiable.is_empty());
+        assert_eq!(u.poorly_determined.len(), 1);
+        assert!(u.poorly_determined[0].terms.iter().any(|(n, _)| n == "b"));
     }
 
     #[test]
