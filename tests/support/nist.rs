@@ -140,3 +140,45 @@ pub fn lre(x: f64, certified: f64) -> f64 {
         (-rel.log10()).clamp(0.0, 11.0)
     }
 }
+
+/// Optimiser settings for the suite: run to full precision (as Ceres's and scipy's NIST runs do).
+pub fn options() -> lvcal_core::optim::Options {
+    lvcal_core::optim::Options {
+        eps_cost: 0.0,
+        eps_gradient: 1e-12,
+        eps_step: 1e-12,
+        eps_reduction: 1e-15,
+        max_iterations: 1000,
+        ..Default::default()
+    }
+}
+
+/// One problem-start fitted by lvcal.
+pub struct Outcome {
+    /// The problem.
+    pub problem: NistProblem,
+    /// 1 or 2.
+    pub start: usize,
+    /// The optimiser's report.
+    pub report: lvcal_core::optim::Report,
+    /// Smallest LRE over the parameters.
+    pub min_lre: f64,
+}
+
+/// Fits all 54 problem-starts.
+pub fn fit_all() -> Vec<Outcome> {
+    use lvcal_core::optim::{minimise, EvalFailure, Problem};
+    let mut out = Vec::new();
+    for name in NAMES {
+        let p = load(name);
+        for (s, start) in p.starts.iter().enumerate() {
+            let names = (1..=start.len()).map(|i| format!("b{i}")).collect();
+            let problem = Problem::unbounded(names, p.response());
+            let mut eval = |b: &[f64]| -> Result<Vec<f64>, EvalFailure> { Ok(p.predict(b)) };
+            let report = minimise(&problem, start, &options(), &mut eval);
+            let min_lre = report.theta.iter().zip(&p.certified).map(|(x, c)| lre(*x, *c)).fold(11.0, f64::min);
+            out.push(Outcome { problem: p.clone(), start: s + 1, report, min_lre });
+        }
+    }
+    out
+}
