@@ -3,8 +3,10 @@
 //! assembly needs nothing else, so laws compose (passive + active in later issues).
 
 pub mod svk;
+pub mod usyk;
 
 pub use svk::StVenantKirchhoff;
+pub use usyk::{Usyk, UsykParams};
 
 use crate::kinematics::Tensor2;
 use nalgebra::Matrix6;
