@@ -11,7 +11,7 @@
 //! Hillman & Rüter 2013, linear VCI, Petrov–Galerkin form), so the discrete constraint holds to
 //! rounding and the linear patch test is passed exactly.
 
-use crate::geometry::{lattice, BoundaryFace, Counts, Domain};
+use crate::geometry::{BoundaryFace, Counts, Domain};
 use crate::mls::{MlsError, Particles, ShapeValues};
 use crate::quadrature::gauss_legendre_unit;
 use nalgebra::Vector3;
@@ -59,8 +59,8 @@ pub enum PointKind {
     Volume,
     /// Surface quadrature point of a boundary face (index into [`Discretisation::faces`]).
     Surface(usize),
-    /// A particle lying on a boundary face, weighted by its tributary area (trapezoidal in
-    /// parameter space): where essential conditions are collocated.
+    /// A particle lying on a boundary face, weighted by its tributary area ∫_face φ_J dA:
+    /// where essential conditions are collocated.
     Node(usize),
 }
 
@@ -128,11 +128,13 @@ impl Discretisation {
         settings.validate()?;
         let periodic = domain.periodic();
         let n = settings.particles;
-        let xi = lattice(n, periodic);
-        let x: Vec<[f64; 3]> = xi.iter().map(|q| domain.map(*q).0).collect();
-        let spacing_xi = [0, 1, 2].map(|k| if periodic[k] { 1.0 / n[k] as f64 } else { 1.0 / (n[k] - 1) as f64 });
-        let h = vec![spacing_xi.map(|s| settings.support * s); xi.len()];
-        let particles = Particles::new(x, xi, h, periodic);
+        let lat = domain.lattice(n);
+        let x: Vec<[f64; 3]> = lat.xi.iter().map(|q| domain.map(*q).0).collect();
+        let mut h = vec![lat.spacing.map(|s| settings.support * s); lat.xi.len()];
+        for &(i, k) in &lat.axis {
+            h[i][k] = f64::INFINITY;
+        }
+        let particles = Particles::new(x, lat.xi.clone(), h, periodic);
         let cells = settings.cells.unwrap_or([0, 1, 2].map(|k| if periodic[k] { n[k] } else { n[k] - 1 }));
         let faces = domain.boundary();
         let (gx, gw) = gauss_legendre_unit(settings.order);
@@ -143,7 +145,13 @@ impl Discretisation {
             raw.extend(face_points(domain.as_ref(), face, f, cells, &gx, &gw));
         }
         for (f, face) in faces.iter().enumerate() {
-            raw.extend(face_nodes(domain.as_ref(), face, f, n, periodic));
+            raw.extend(lat.xi.iter().filter(|q| q[face.axis] == face.side as f64).map(|&xi| RawPoint {
+                xi,
+                x: domain.map(xi).0,
+                weight: 0.0,
+                normal: [0.0; 3],
+                kind: PointKind::Node(f),
+            }));
         }
         let shapes: Vec<ShapeValues> = raw
             .par_iter()
@@ -164,6 +172,7 @@ impl Discretisation {
                 shape,
             })
             .collect();
+        tributary_areas(&mut points, faces.len());
         let volume: f64 = points[..n_volume].iter().map(|p| p.weight).sum();
         let spacing = (volume / particles.len() as f64).cbrt();
         if settings.vci {
@@ -251,33 +260,23 @@ fn face_points(
     out
 }
 
-/// Lattice particles on a face, with trapezoidal tributary areas.
-fn face_nodes(domain: &dyn Domain, face: &BoundaryFace, index: usize, n: Counts, periodic: [bool; 3]) -> Vec<RawPoint> {
-    let (a, b, c) = (face.axis, (face.axis + 1) % 3, (face.axis + 2) % 3);
-    let trapezoid = |k: usize, i: usize| {
-        if periodic[k] {
-            1.0 / n[k] as f64
-        } else {
-            let h = 1.0 / (n[k] - 1) as f64;
-            if i == 0 || i == n[k] - 1 {
-                0.5 * h
-            } else {
-                h
+/// Weights of the node points: the particle's tributary area ∫_face φ_J dA on its face.
+fn tributary_areas(points: &mut [Point], n_faces: usize) {
+    let mut area = vec![std::collections::BTreeMap::<u32, f64>::new(); n_faces];
+    for p in points.iter() {
+        if let PointKind::Surface(f) = p.kind {
+            for (m, &i) in p.shape.index.iter().enumerate() {
+                *area[f].entry(i).or_default() += p.shape.phi[m] * p.weight;
             }
         }
-    };
-    lattice(n, periodic)
-        .into_iter()
-        .enumerate()
-        .filter(|(_, xi)| xi[a] == face.side as f64)
-        .filter_map(|(m, xi)| {
-            let idx = [m % n[0], (m / n[0]) % n[1], m / (n[0] * n[1])];
-            let (x, j) = domain.map(xi);
-            let area = Vector3::from(j.column(b)).cross(&Vector3::from(j.column(c))).norm();
-            let w = trapezoid(b, idx[b]) * trapezoid(c, idx[c]) * area;
-            (w > 0.0).then_some(RawPoint { xi, x, weight: w, normal: [0.0; 3], kind: PointKind::Node(index) })
-        })
-        .collect()
+    }
+    for p in points.iter_mut() {
+        if let PointKind::Node(f) = p.kind {
+            // A node's own particle is the one at its position: the largest φ there.
+            let own = (0..p.shape.index.len()).max_by(|&a, &b| p.shape.phi[a].total_cmp(&p.shape.phi[b]));
+            p.weight = own.and_then(|m| area[f].get(&p.shape.index[m]).copied()).unwrap_or(0.0).max(0.0);
+        }
+    }
 }
 
 /// (k, j, i) over `n[0] × n[1] × n[2]`, last index fastest.
@@ -341,7 +340,8 @@ mod tests {
         let x0 = d.face("x0").unwrap();
         let nodes: Vec<_> = d.points.iter().filter(|p| p.kind == PointKind::Node(x0)).collect();
         assert_eq!(nodes.len(), 9);
-        assert!((nodes.iter().map(|p| p.weight).sum::<f64>() - 1.0).abs() < 1e-14);
+        let total: f64 = nodes.iter().map(|p| p.weight).sum();
+        assert!((total - 1.0).abs() < 0.05, "tributary areas of the face particles: {total}");
     }
 
     /// max_I |∫_Ω ∇̃φ_I − ∫_Γ φ_I N| over all particles.

@@ -30,6 +30,15 @@ pub trait Domain: Send + Sync + std::fmt::Debug {
         [false; 3]
     }
 
+    /// The particle lattice for `n` particles per direction, with its spacing in ξ, and the
+    /// particles whose support ignores a direction (e.g. the apex of an ellipsoid, where the
+    /// circumferential coordinate is degenerate: `f64::INFINITY` half-width there).
+    fn lattice(&self, n: Counts) -> Lattice {
+        let periodic = self.periodic();
+        let spacing = [0, 1, 2].map(|k| if periodic[k] { 1.0 / n[k] as f64 } else { 1.0 / (n[k] - 1) as f64 });
+        Lattice { xi: lattice(n, periodic), spacing, axis: Vec::new() }
+    }
+
     /// ξ(X) by Newton's method from the cube centre; `None` outside the domain.
     fn inverse(&self, x: [f64; 3]) -> Option<[f64; 3]> {
         let target = Vector3::from(x);
@@ -80,6 +89,17 @@ impl Domain for Block {
 
 /// Counts of a regular lattice in parameter space: particles or cells per direction.
 pub type Counts = [usize; 3];
+
+/// A particle lattice in parameter space.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Lattice {
+    /// Parameter coordinates of the particles.
+    pub xi: Vec<[f64; 3]>,
+    /// Lattice spacing per direction.
+    pub spacing: [f64; 3],
+    /// (particle, direction) pairs whose support ignores that direction.
+    pub axis: Vec<(usize, usize)>,
+}
 
 /// Parameter coordinates of an `n[0] × n[1] × n[2]` particle lattice including the faces,
 /// x-index fastest. Periodic directions omit the duplicate point at ξ = 1.

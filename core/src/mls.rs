@@ -40,6 +40,8 @@ pub struct Particles {
     periodic: [bool; 3],
     tree: ImmutableKdTree<f64, u32, 3, 32>,
     max_h: f64,
+    /// Particles with an unbounded support direction (always candidates).
+    unbounded: Vec<u32>,
 }
 
 /// Shape functions of the particles covering one point.
@@ -70,8 +72,9 @@ impl Particles {
     pub fn new(x: Vec<[f64; 3]>, xi: Vec<[f64; 3]>, h: Vec<[f64; 3]>, periodic: [bool; 3]) -> Self {
         assert!(x.len() == xi.len() && x.len() == h.len());
         let tree = ImmutableKdTree::new_from_slice(&xi);
-        let max_h = h.iter().flat_map(|h| h.iter().copied()).fold(0.0, f64::max);
-        Self { x, xi, h, periodic, tree, max_h }
+        let max_h = h.iter().flat_map(|h| h.iter().copied()).filter(|v| v.is_finite()).fold(0.0, f64::max);
+        let unbounded = (0..h.len()).filter(|&i| h[i].iter().any(|v| v.is_infinite())).map(|i| i as u32).collect();
+        Self { x, xi, h, periodic, tree, max_h, unbounded }
     }
 
     /// Number of particles.
@@ -134,6 +137,7 @@ impl Particles {
                 let q = [xi[0] + s[0], xi[1] + s[1], xi[2] + s[2]];
                 self.tree.within_unsorted::<Chebyshev>(&q, self.max_h).into_iter().map(|n| n.item)
             })
+            .chain(self.unbounded.iter().copied())
             .filter(|&i| self.weight(xi, i as usize).is_some())
             .collect();
         out.sort_unstable();

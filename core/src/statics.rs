@@ -17,7 +17,7 @@
 use crate::assembly::{PointTerms, TestRows};
 use crate::discretisation::{Discretisation, Point, PointKind};
 use crate::kinematics::{cofactor, cofactor_derivative_dot, first_elasticity, green_lagrange, Tensor2};
-use crate::material::Material;
+use crate::material::MaterialField;
 use nalgebra::Vector3;
 use std::sync::Arc;
 
@@ -64,8 +64,8 @@ pub enum Load {
 pub struct Problem {
     /// Geometry and quadrature.
     pub disc: Arc<Discretisation>,
-    /// The material everywhere.
-    pub material: Arc<dyn Material>,
+    /// The material at every point (one law everywhere, or one per point).
+    pub material: Arc<dyn MaterialField>,
     /// Essential conditions.
     pub constraints: Vec<Constraint>,
     /// Loads.
@@ -93,16 +93,16 @@ impl Problem {
     /// G and T of every point at displacement `u` and load factor `lambda`.
     pub fn point_terms(&self, u: &[f64], lambda: f64, with_tangent: bool) -> Vec<PointTerms> {
         use rayon::prelude::*;
-        self.disc.points.par_iter().map(|p| self.terms_at(p, u, lambda, with_tangent)).collect()
+        self.disc.points.par_iter().enumerate().map(|(q, p)| self.terms_at(q, p, u, lambda, with_tangent)).collect()
     }
 
-    fn terms_at(&self, p: &Point, u: &[f64], lambda: f64, with_tangent: bool) -> PointTerms {
+    fn terms_at(&self, q: usize, p: &Point, u: &[f64], lambda: f64, with_tangent: bool) -> PointTerms {
         let mut out = PointTerms::zero(if p.kind == PointKind::Volume { TestRows::Gradient } else { TestRows::Value });
         let (up, f) = field_at(p, u);
         let w = p.weight;
         let face = match p.kind {
             PointKind::Volume => {
-                self.volume_terms(&mut out, &f, w, with_tangent);
+                self.volume_terms(q, &mut out, &f, w, with_tangent);
                 return out;
             }
             PointKind::Node(face) => {
@@ -122,7 +122,7 @@ impl Problem {
         };
         let n = Vector3::from(p.normal);
         for c in self.constraints.iter().filter(|c| c.face == face) {
-            let (pk1, a) = self.stress(&f, with_tangent);
+            let (pk1, a) = self.stress(q, &f, with_tangent);
             let traction = pk1 * n;
             for i in (0..3).filter(|&i| c.components[i]) {
                 out.g[0][i] -= traction[i] * w;
@@ -169,8 +169,8 @@ impl Problem {
     }
 
     /// ∫ P : ∇̃δu dV at a volume point: G = Pᵀ w, T = 𝔸 w.
-    fn volume_terms(&self, out: &mut PointTerms, f: &Tensor2, w: f64, with_tangent: bool) {
-        let (pk1, a) = self.stress(f, with_tangent);
+    fn volume_terms(&self, q: usize, out: &mut PointTerms, f: &Tensor2, w: f64, with_tangent: bool) {
+        let (pk1, a) = self.stress(q, f, with_tangent);
         for ia in 0..3 {
             for i in 0..3 {
                 out.g[1 + ia][i] = pk1[(i, ia)] * w;
@@ -191,8 +191,8 @@ impl Problem {
     }
 
     /// First Piola–Kirchhoff stress P = F S and, if asked, 𝔸 = ∂P/∂F.
-    fn stress(&self, f: &Tensor2, with_tangent: bool) -> (Tensor2, Option<[f64; 81]>) {
-        let st = self.material.stress_tangent(&green_lagrange(f));
+    fn stress(&self, q: usize, f: &Tensor2, with_tangent: bool) -> (Tensor2, Option<[f64; 81]>) {
+        let st = self.material.stress_tangent_at(q, &green_lagrange(f));
         let a = with_tangent.then(|| first_elasticity(f, &st.stress, &st.tangent));
         (f * st.stress, a)
     }

@@ -31,6 +31,40 @@ pub trait Material: Send + Sync + std::fmt::Debug {
     fn reference_modulus(&self) -> f64;
 }
 
+/// The material at each quadrature point of a discretisation: one law everywhere (every
+/// [`Material`] is a field), or one law per point ([`PointMaterials`], e.g. Usyk with the local
+/// fibre frame).
+pub trait MaterialField: Send + Sync + std::fmt::Debug {
+    /// S and ℂ at point `q` for strain E.
+    fn stress_tangent_at(&self, q: usize, e: &Tensor2) -> StressTangent;
+    /// A representative modulus, for scaling constraint penalties.
+    fn reference_modulus(&self) -> f64;
+}
+
+impl<M: Material> MaterialField for M {
+    fn stress_tangent_at(&self, _: usize, e: &Tensor2) -> StressTangent {
+        self.stress_tangent(e)
+    }
+
+    fn reference_modulus(&self) -> f64 {
+        Material::reference_modulus(self)
+    }
+}
+
+/// One law per point, indexed like [`crate::discretisation::Discretisation::points`].
+#[derive(Clone, Debug)]
+pub struct PointMaterials<M>(pub Vec<M>);
+
+impl<M: Material> MaterialField for PointMaterials<M> {
+    fn stress_tangent_at(&self, q: usize, e: &Tensor2) -> StressTangent {
+        self.0[q].stress_tangent(e)
+    }
+
+    fn reference_modulus(&self) -> f64 {
+        self.0.first().map_or(1.0, |m| m.reference_modulus())
+    }
+}
+
 #[cfg(test)]
 pub(crate) mod testing {
     //! Finite-difference checks every law must pass: S = ∂ψ/∂E and ℂ = ∂S/∂E.
