@@ -135,7 +135,7 @@ impl Discretisation {
             h[i][k] = f64::INFINITY;
         }
         let particles = Particles::new(x, lat.xi.clone(), h, periodic);
-        let cells = settings.cells.unwrap_or([0, 1, 2].map(|k| if periodic[k] { n[k] } else { n[k] - 1 }));
+        let cells = settings.cells.unwrap_or(lat.cells);
         let faces = domain.boundary();
         let (gx, gw) = gauss_legendre_unit(settings.order);
 

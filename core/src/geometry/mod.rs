@@ -5,6 +5,10 @@
 //! in ξ as well (see [`crate::mls`]), so on a thin curved wall (the LV) they follow the wall
 //! instead of reaching across the cavity, while the MLS basis stays linear in physical X.
 
+pub mod ellipsoid;
+
+pub use ellipsoid::{Shape, TruncatedEllipsoid};
+
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -36,7 +40,8 @@ pub trait Domain: Send + Sync + std::fmt::Debug {
     fn lattice(&self, n: Counts) -> Lattice {
         let periodic = self.periodic();
         let spacing = [0, 1, 2].map(|k| if periodic[k] { 1.0 / n[k] as f64 } else { 1.0 / (n[k] - 1) as f64 });
-        Lattice { xi: lattice(n, periodic), spacing, axis: Vec::new() }
+        let cells = [0, 1, 2].map(|k| if periodic[k] { n[k] } else { n[k] - 1 });
+        Lattice { xi: lattice(n, periodic), spacing, axis: Vec::new(), cells }
     }
 
     /// ξ(X) by Newton's method from the cube centre; `None` outside the domain.
@@ -99,6 +104,8 @@ pub struct Lattice {
     pub spacing: [f64; 3],
     /// (particle, direction) pairs whose support ignores that direction.
     pub axis: Vec<(usize, usize)>,
+    /// Default background cells: one per lattice interval.
+    pub cells: Counts,
 }
 
 /// Parameter coordinates of an `n[0] × n[1] × n[2]` particle lattice including the faces,
