@@ -12,6 +12,7 @@
 pub mod assembly;
 pub mod cantilever;
 pub mod discretisation;
+pub mod fibres;
 pub mod geometry;
 pub mod kinematics;
 pub mod linear;
