@@ -5,7 +5,7 @@ use crate::discretisation::{Discretisation, DiscretisationError, Settings};
 use crate::geometry::Block;
 use crate::material::StVenantKirchhoff;
 use crate::solver::{NewtonSettings, SolveError, Solver};
-use crate::statics::{field_at, Affine, Constraint, Load, Problem};
+use crate::statics::{field_at, Constraint, Load, Problem};
 use faer::Par;
 use std::sync::Arc;
 
@@ -75,12 +75,7 @@ impl Cantilever {
         Ok(Problem {
             disc,
             material: Arc::new(self.material),
-            constraints: vec![Constraint {
-                face: clamp,
-                components: [true; 3],
-                displacement: Affine::default(),
-                penalty: self.penalty,
-            }],
+            constraints: vec![Constraint::fixed(clamp, [true; 3], self.penalty)],
             loads: vec![Load::Traction { face: tip, traction: [0.0, 0.0, -1.0] }],
         })
     }
@@ -100,7 +95,7 @@ impl Cantilever {
         let problem = self.problem(disc.clone())?;
         let mut solver = Solver::new(&problem, self.newton.clone(), par)?;
         let steps = solver.solve(&problem, tractions)?;
-        let probe = probe_point(&disc, self.tip_point());
+        let probe = disc.probe(self.tip_point())?;
         Ok(steps
             .into_iter()
             .map(|s| TipResult {
@@ -125,19 +120,6 @@ impl Cantilever {
     }
 }
 
-/// A probe point carrying the shape functions at X (for evaluating u there).
-pub fn probe_point(disc: &Discretisation, x: [f64; 3]) -> crate::discretisation::Point {
-    let shape = disc.shape_at(x).expect("probe inside the domain").expect("probe covered by particles");
-    crate::discretisation::Point {
-        x,
-        weight: 0.0,
-        normal: [0.0; 3],
-        kind: crate::discretisation::PointKind::Volume,
-        test_grad: shape.grad.clone(),
-        shape,
-    }
-}
-
 /// The cantilever as a calibration model: θ = [E, ν] ↦ vertical tip deflections (positive
 /// downwards) at the given tractions. The discretisation, pattern and symbolic factorisation
 /// are built once and reused by every evaluation.
@@ -156,7 +138,7 @@ impl TipDeflectionModel {
         let disc = beam.discretise()?;
         let problem = beam.problem(disc.clone())?;
         let solver = Solver::new(&problem, beam.newton.clone(), par)?;
-        let probe = probe_point(&disc, beam.tip_point());
+        let probe = disc.probe(beam.tip_point())?;
         Ok(Self { beam, disc, solver, probe, tractions })
     }
 

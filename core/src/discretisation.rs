@@ -50,6 +50,9 @@ pub enum DiscretisationError {
     /// Shape functions could not be formed at a quadrature point.
     #[error(transparent)]
     Mls(#[from] MlsError),
+    /// A probe point lies outside the domain.
+    #[error("point {point:?} lies outside the domain")]
+    Outside { point: [f64; 3] },
 }
 
 /// The role of a point.
@@ -67,6 +70,8 @@ pub enum PointKind {
 /// One quadrature point with its shape functions.
 #[derive(Clone, Debug)]
 pub struct Point {
+    /// Parameter coordinates ξ.
+    pub xi: [f64; 3],
     /// Reference position X.
     pub x: [f64; 3],
     /// Quadrature weight including the volume or area Jacobian.
@@ -164,6 +169,7 @@ impl Discretisation {
             .into_iter()
             .zip(shapes)
             .map(|(r, shape)| Point {
+                xi: r.xi,
                 x: r.x,
                 weight: r.weight,
                 normal: r.normal,
@@ -186,11 +192,25 @@ impl Discretisation {
         self.faces.iter().position(|f| f.name == name)
     }
 
-    /// Shape functions at an arbitrary reference point (for output and probes).
-    pub fn shape_at(&self, x: [f64; 3]) -> Option<Result<ShapeValues, MlsError>> {
-        let xi = self.domain.inverse(x)?;
-        let (xm, j) = self.domain.map(xi);
-        Some(self.particles.shape(xm, xi, &j))
+    /// A probe at an arbitrary reference point X, for evaluating fields there (outputs).
+    pub fn probe(&self, x: [f64; 3]) -> Result<Point, DiscretisationError> {
+        let xi = self.domain.inverse(x).ok_or(DiscretisationError::Outside { point: x })?;
+        self.probe_xi(xi)
+    }
+
+    /// A probe at parameter coordinates ξ.
+    pub fn probe_xi(&self, xi: [f64; 3]) -> Result<Point, DiscretisationError> {
+        let (x, j) = self.domain.map(xi);
+        let shape = self.particles.shape(x, xi, &j)?;
+        Ok(Point {
+            xi,
+            x,
+            weight: 0.0,
+            normal: [0.0; 3],
+            kind: PointKind::Volume,
+            test_grad: shape.grad.clone(),
+            shape,
+        })
     }
 
     /// Number of unknowns (three displacement components per particle).

@@ -22,6 +22,7 @@ pub mod optim;
 pub mod quadrature;
 pub mod solver;
 pub mod statics;
+pub mod ventricle;
 
 /// A parameter outside its admissible range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -48,6 +48,21 @@ pub struct Constraint {
     pub displacement: Affine,
     /// Dimensionless penalty γ (β = γ E_ref / h).
     pub penalty: f64,
+    /// Only the face's particles on this edge of it, ξ[axis] == side (e.g. the LV's
+    /// endocardial base ring); the consistency term then does not apply (a curve has no
+    /// surface traction).
+    pub edge: Option<(usize, usize)>,
+}
+
+impl Constraint {
+    /// Components `components` of face `face` held at zero displacement.
+    pub fn fixed(face: usize, components: [bool; 3], penalty: f64) -> Self {
+        Self { face, components, displacement: Affine::default(), penalty, edge: None }
+    }
+
+    fn holds_node(&self, face: usize, xi: &[f64; 3]) -> bool {
+        self.face == face && self.edge.is_none_or(|(axis, side)| xi[axis] == side as f64)
+    }
 }
 
 /// A load on a boundary face, scaled by the load factor.
@@ -106,7 +121,7 @@ impl Problem {
                 return out;
             }
             PointKind::Node(face) => {
-                for c in self.constraints.iter().filter(|c| c.face == face) {
+                for c in self.constraints.iter().filter(|c| c.holds_node(face, &p.xi)) {
                     let beta = c.penalty * self.material.reference_modulus() / self.disc.spacing;
                     let g = c.displacement.at(&p.x);
                     for i in (0..3).filter(|&i| c.components[i]) {
@@ -121,7 +136,7 @@ impl Problem {
             PointKind::Surface(face) => face,
         };
         let n = Vector3::from(p.normal);
-        for c in self.constraints.iter().filter(|c| c.face == face) {
+        for c in self.constraints.iter().filter(|c| c.face == face && c.edge.is_none()) {
             let (pk1, a) = self.stress(q, &f, with_tangent);
             let traction = pk1 * n;
             for i in (0..3).filter(|&i| c.components[i]) {

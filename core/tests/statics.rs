@@ -2,7 +2,7 @@
 //! Timoshenko beam, the thesis's cantilever and determinism across thread counts.
 
 use faer::Par;
-use lvcal_core::cantilever::{probe_point, Cantilever};
+use lvcal_core::cantilever::Cantilever;
 use lvcal_core::discretisation::{Discretisation, Settings};
 use lvcal_core::geometry::Block;
 use lvcal_core::material::StVenantKirchhoff;
@@ -37,6 +37,7 @@ fn tangent_matches_finite_differences_of_the_residual() {
             components: [true, false, true],
             displacement: Affine { gradient: [[0.01, 0.0, 0.0]; 3], offset: [0.0, 0.0, 0.02] },
             penalty: 50.0,
+            edge: None,
         }],
         loads: vec![
             Load::Traction { face: disc.face("x1").unwrap(), traction: [0.3, -1.0, 2.0] },
@@ -97,14 +98,14 @@ fn patch_test_reproduces_affine_field() {
     let error = |vci: bool| {
         let disc = block([6, 4, 4], 2, vci);
         let constraints = (0..disc.faces.len())
-            .map(|face| Constraint { face, components: [true; 3], displacement: g, penalty: 100.0 })
+            .map(|face| Constraint { face, components: [true; 3], displacement: g, penalty: 100.0, edge: None })
             .collect();
         let problem = Problem { disc: disc.clone(), material: svk(), constraints, loads: vec![] };
         let mut solver = Solver::new(&problem, NewtonSettings { rtol: 1e-13, ..Default::default() }, Par::Seq).unwrap();
         let u = &solver.solve(&problem, &[1.0]).unwrap()[0].u;
         let mut worst: f64 = 0.0;
         for x in [[0.3, 0.2, 0.7], [1.0, 0.5, 0.5], [1.77, 0.91, 0.13], [0.5, 0.5, 0.05]] {
-            let (uh, f) = field_at(&probe_point(&disc, x), u);
+            let (uh, f) = field_at(&disc.probe(x).unwrap(), u);
             let ue = g.at(&x);
             for i in 0..3 {
                 worst = worst.max((uh[i] - ue[i]).abs() / 0.05);

@@ -1,0 +1,212 @@
+//! The passive left ventricle (chapters 3–4, 7.3.1): the truncated ellipsoidal wall, Usyk
+//! material in the local fibre frame, endocardial follower pressure, the base conditions of
+//! 7.3.1.2 (endocardial base ring fixed in x, y, z; base plane fixed in z) and the cavity volume
+//! with its exact derivative. [`LeftVentricle::filling`] inflates it: the diastolic P–V curve.
+
+use crate::discretisation::{Discretisation, DiscretisationError, Point, PointKind, Settings};
+use crate::fibres::FibreField;
+use crate::geometry::TruncatedEllipsoid;
+use crate::kinematics::{cofactor, cofactor_derivative_dot};
+use crate::material::{PointMaterials, Usyk, UsykParams};
+use crate::solver::{NewtonSettings, SolveError, Solver};
+use crate::statics::{field_at, Constraint, Load, Problem};
+use faer::Par;
+use nalgebra::Matrix3;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// A passive LV model (lengths mm, stresses kPa).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeftVentricle {
+    /// The wall.
+    pub geometry: TruncatedEllipsoid,
+    /// Particles `[transmural, rings, around]`, supports and quadrature.
+    pub discretisation: Settings,
+    /// Passive law (Table 7.4 by default).
+    #[serde(default)]
+    pub material: UsykParams,
+    /// Fibre architecture (Table 4.3 by default).
+    #[serde(default)]
+    pub fibres: FibreField,
+    /// Dimensionless penalty γ of the base conditions.
+    #[serde(default = "default_penalty")]
+    pub penalty: f64,
+    /// Newton settings.
+    #[serde(default)]
+    pub newton: NewtonSettings,
+}
+
+fn default_penalty() -> f64 {
+    1000.0
+}
+
+/// Failure to set up or solve the LV.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum VentricleError {
+    /// Bad geometry (names the field).
+    #[error("geometry.{0}")]
+    Geometry(String),
+    /// Bad material parameter.
+    #[error("material.{0}")]
+    Material(#[from] crate::ParamError),
+    /// Bad discretisation.
+    #[error(transparent)]
+    Discretisation(#[from] DiscretisationError),
+    /// The solve failed.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+}
+
+/// One point of the filling curve.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PvPoint {
+    /// Cavity pressure (kPa).
+    pub pressure_kpa: f64,
+    /// Cavity volume (mm³).
+    pub volume_mm3: f64,
+}
+
+impl LeftVentricle {
+    /// The thesis's model on `particles` = [transmural, rings, around].
+    pub fn thesis(particles: [usize; 3]) -> Self {
+        Self {
+            geometry: TruncatedEllipsoid::table_4_1(),
+            discretisation: Settings { particles, ..Settings::default() },
+            material: UsykParams::default(),
+            fibres: FibreField::default(),
+            penalty: default_penalty(),
+            newton: NewtonSettings::default(),
+        }
+    }
+
+    /// The 363-particle preset: 3 × (15 × 8 + 1).
+    pub fn preset_363() -> Self {
+        Self::thesis([3, 15, 8])
+    }
+
+    /// The 2884-particle preset: 4 × (30 × 24 + 1).
+    pub fn preset_2884() -> Self {
+        Self::thesis([4, 30, 24])
+    }
+
+    /// Checks the model, naming the field.
+    pub fn validate(&self) -> Result<(), VentricleError> {
+        self.geometry.validate().map_err(VentricleError::Geometry)?;
+        self.material.validate()?;
+        self.discretisation.validate()?;
+        Ok(())
+    }
+
+    /// Particles, shape functions and quadrature (reusable across solves).
+    pub fn discretise(&self) -> Result<Arc<Discretisation>, VentricleError> {
+        self.validate()?;
+        Ok(Arc::new(Discretisation::new(Arc::new(self.geometry), self.discretisation.clone())?))
+    }
+
+    /// The Usyk law with the local fibre frame at every point.
+    pub fn materials(&self, disc: &Discretisation) -> PointMaterials<Usyk> {
+        PointMaterials(
+            disc.points
+                .iter()
+                .map(|p| {
+                    // The apex particle's own node has no circumferential direction; its frame
+                    // is never used by a stress (nodes carry penalties only).
+                    let xi = [p.xi[0], p.xi[1].max(1e-9), p.xi[2]];
+                    let frame = self.fibres.frame(&self.geometry, xi);
+                    let frame = if frame.iter().all(|v| v.is_finite()) { frame } else { Matrix3::identity() };
+                    Usyk { params: self.material, frame }
+                })
+                .collect(),
+        )
+    }
+
+    /// The boundary-value problem for an endocardial pressure of 1 kPa × load factor.
+    pub fn problem(&self, disc: Arc<Discretisation>) -> Problem {
+        let face = |n: &str| disc.face(n).expect("ellipsoid faces");
+        let (endo, base) = (face("endo"), face("base"));
+        let ring = Constraint { edge: Some((0, 0)), ..Constraint::fixed(base, [true; 3], self.penalty) };
+        let plane = Constraint::fixed(base, [false, false, true], self.penalty);
+        Problem {
+            material: Arc::new(self.materials(&disc)),
+            constraints: vec![ring, plane],
+            loads: vec![Load::Pressure { face: endo, pressure: 1.0 }],
+            disc,
+        }
+    }
+
+    /// Inflates the LV through the given pressures (kPa, ascending): the filling P–V curve,
+    /// starting with the unloaded volume at 0 kPa.
+    pub fn filling(
+        &self,
+        disc: Arc<Discretisation>,
+        pressures: &[f64],
+        par: Par,
+    ) -> Result<Vec<PvPoint>, VentricleError> {
+        let problem = self.problem(disc.clone());
+        let mut solver = Solver::new(&problem, self.newton.clone(), par)?;
+        let steps = solver.solve(&problem, pressures)?;
+        let h = self.geometry.base_height_mm;
+        let mut out =
+            vec![PvPoint { pressure_kpa: 0.0, volume_mm3: cavity_volume(&disc, &vec![0.0; disc.dofs()], h).0 }];
+        out.extend(
+            steps.iter().map(|s| PvPoint { pressure_kpa: s.load_factor, volume_mm3: cavity_volume(&disc, &s.u, h).0 }),
+        );
+        Ok(out)
+    }
+}
+
+/// Cavity volume V = −∫_endo (z − H) (cof F N)_z dA over the current endocardium (the base
+/// plane z = H closes the cavity and adds nothing), and dV/du (length 3N).
+pub fn cavity_volume(disc: &Discretisation, u: &[f64], base_height: f64) -> (f64, Vec<f64>) {
+    let endo = disc.face("endo").expect("an endocardium");
+    let mut v = 0.0;
+    let mut grad = vec![0.0; u.len()];
+    for p in disc.points.iter().filter(|p| p.kind == PointKind::Surface(endo)) {
+        volume_point(p, u, base_height, &mut v, &mut grad);
+    }
+    (v, grad)
+}
+
+fn volume_point(p: &Point, u: &[f64], h: f64, v: &mut f64, grad: &mut [f64]) {
+    let (up, f) = field_at(p, u);
+    let n = nalgebra::Vector3::from(p.normal);
+    let area_z = (cofactor(&f) * n)[2];
+    let height = p.x[2] + up[2] - h;
+    *v -= height * area_z * p.weight;
+    let d = cofactor_derivative_dot(&f, &p.normal);
+    for (m, &i) in p.shape.index.iter().enumerate() {
+        let (phi, g) = (p.shape.phi[m], p.shape.grad[m]);
+        for k in 0..3 {
+            let mut dv = if k == 2 { phi * area_z } else { 0.0 };
+            for (b, db) in d.iter().enumerate() {
+                dv += height * db[(2, k)] * g[b];
+            }
+            grad[3 * i as usize + k] -= dv * p.weight;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn volume_derivative_matches_finite_differences() {
+        let lv = LeftVentricle::thesis([3, 8, 8]);
+        let disc = lv.discretise().unwrap();
+        let mut s = 3u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let u: Vec<f64> = (0..disc.dofs()).map(|_| 2.0 * rnd()).collect();
+        let dir: Vec<f64> = (0..disc.dofs()).map(|_| rnd()).collect();
+        let (_, g) = cavity_volume(&disc, &u, 24.8);
+        let h = 1e-5;
+        let at = |t: f64| cavity_volume(&disc, &u.iter().zip(&dir).map(|(a, b)| a + t * b).collect::<Vec<_>>(), 24.8).0;
+        let fd = (at(h) - at(-h)) / (2.0 * h);
+        let an: f64 = g.iter().zip(&dir).map(|(a, b)| a * b).sum();
+        assert!((fd - an).abs() < 1e-7 * an.abs(), "{fd} vs {an}");
+    }
+}
