@@ -138,5 +138,5 @@ pub fn run(job: &CalibrateJob, threads: usize) -> anyhow::Result<Outcome> {
             "model_m": fitted.as_ref().map(|f| f[k]),
         }))
         .collect::<Vec<_>>());
-    Ok(Outcome { result, summary: summary_lines(&problem, &report) })
+    Ok(Outcome { result, summary: summary_lines(&problem, &report), files: Vec::new() })
 }

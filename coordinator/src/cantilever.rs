@@ -97,5 +97,5 @@ pub fn run(job: &CantileverJob, threads: usize) -> anyhow::Result<Outcome> {
         "refinements": runs,
         "timoshenko_small_load_compliance_m_per_pa": beam(spec, spec.discretisation.particles).timoshenko_deflection(1.0),
     });
-    Ok(Outcome { result, summary })
+    Ok(Outcome { result, summary, files: Vec::new() })
 }

@@ -4,6 +4,7 @@
 use lvcal_core::discretisation::Settings;
 use lvcal_core::optim::Options;
 use lvcal_core::solver::NewtonSettings;
+use lvcal_core::ventricle::LeftVentricle;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -14,10 +15,58 @@ pub enum Job {
     Cantilever(CantileverJob),
     /// `"kind": "calibrate"` — fit model parameters to data with the projected LM optimiser.
     Calibrate(CalibrateJob),
+    /// `"kind": "simulate"` — run an LV model: diastolic filling.
+    Simulate(SimulateJob),
 }
 
 /// The `kind` values a job file may have.
-pub const KINDS: [&str; 2] = ["cantilever", "calibrate"];
+pub const KINDS: [&str; 3] = ["cantilever", "calibrate", "simulate"];
+
+/// The job-file form of a `simulate` job; `model` is an inline model or a model file's path
+/// (relative to the job file).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SimulateFile {
+    model: serde_json::Value,
+    #[serde(default)]
+    filling: FillingSpec,
+    #[serde(default)]
+    vtu_steps: Vec<usize>,
+}
+
+/// A simulation of an LV model.
+#[derive(Debug, Clone)]
+pub struct SimulateJob {
+    /// The model.
+    pub model: LeftVentricle,
+    /// The filling phase.
+    pub filling: FillingSpec,
+    /// Filling steps (0 = unloaded, k = k-th pressure) to write as VTU files.
+    pub vtu_steps: Vec<usize>,
+}
+
+/// Diastolic filling: pressure from 0 to the end-diastolic pressure in equal steps.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FillingSpec {
+    /// End-diastolic pressure (kPa).
+    pub end_diastolic_pressure_kpa: f64,
+    /// Number of pressure steps.
+    pub steps: usize,
+}
+
+impl Default for FillingSpec {
+    fn default() -> Self {
+        Self { end_diastolic_pressure_kpa: 1.0, steps: 10 }
+    }
+}
+
+impl FillingSpec {
+    /// The pressures of the steps (kPa).
+    pub fn pressures(&self) -> Vec<f64> {
+        (1..=self.steps).map(|k| self.end_diastolic_pressure_kpa * k as f64 / self.steps as f64).collect()
+    }
+}
 
 /// The thesis's cantilever beam (section 7.2). Specified in SI units as in the thesis
 /// (m, N/m² = Pa); the solver is unit-consistent, and every field names its unit.
@@ -124,11 +173,17 @@ pub enum JobError {
 pub fn load(path: &Path) -> Result<Job, JobError> {
     let text =
         std::fs::read_to_string(path).map_err(|source| JobError::Read { path: path.display().to_string(), source })?;
-    parse(&text, &path.display().to_string())
+    parse_in(&text, &path.display().to_string(), path.parent().unwrap_or(Path::new(".")))
 }
 
-/// Parses and validates job text; `origin` names it in errors.
+/// Parses and validates job text; `origin` names it in errors; model paths are relative to
+/// the current directory.
 pub fn parse(text: &str, origin: &str) -> Result<Job, JobError> {
+    parse_in(text, origin, Path::new("."))
+}
+
+/// Parses and validates job text whose relative paths start at `dir`.
+fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
     let schema =
         |field: &str, reason: String| JobError::Schema { path: origin.to_string(), field: field.to_string(), reason };
     let mut value: serde_json::Value = serde_json::from_str(text).map_err(|e| schema("(top level)", e.to_string()))?;
@@ -141,6 +196,24 @@ pub fn parse(text: &str, origin: &str) -> Result<Job, JobError> {
     let job = match kind.as_str() {
         "cantilever" => Job::Cantilever(typed(value, origin)?),
         "calibrate" => Job::Calibrate(typed(value, origin)?),
+        "simulate" => {
+            let f: SimulateFile = typed(value, origin)?;
+            let model = match f.model {
+                serde_json::Value::String(rel) => {
+                    let path = dir.join(&rel);
+                    let text = std::fs::read_to_string(&path)
+                        .map_err(|source| JobError::Read { path: path.display().to_string(), source })?;
+                    let v = serde_json::from_str(&text).map_err(|e| JobError::Schema {
+                        path: path.display().to_string(),
+                        field: "(top level)".into(),
+                        reason: e.to_string(),
+                    })?;
+                    typed(v, &path.display().to_string())?
+                }
+                inline => typed(inline, &format!("{origin}: model"))?,
+            };
+            Job::Simulate(SimulateJob { model, filling: f.filling, vtu_steps: f.vtu_steps })
+        }
         other => return Err(schema("kind", format!("unknown kind `{other}`; one of {KINDS:?}"))),
     };
     validate(&job).map_err(|(field, reason)| JobError::Invalid { path: origin.to_string(), field, reason })?;
@@ -219,7 +292,33 @@ fn validate(job: &Job) -> Result<(), (String, String)> {
             }
             c.optimiser.validate().map_err(|e| ("optimiser".into(), e))
         }
+        Job::Simulate(s) => validate_simulate(s),
     }
+}
+
+fn validate_simulate(s: &SimulateJob) -> Result<(), (String, String)> {
+    s.model.validate().map_err(|e| ("model".to_string(), e.to_string()))?;
+    let [nt, nl, nc] = s.model.discretisation.particles;
+    if nt < 2 || nl < 2 || nc < 3 {
+        return Err((
+            "model.discretisation.particles".into(),
+            format!("[{nt}, {nl}, {nc}]: need ≥ 2 transmural, ≥ 2 rings, ≥ 3 around"),
+        ));
+    }
+    let f = &s.filling;
+    if !(f.end_diastolic_pressure_kpa.is_finite() && f.end_diastolic_pressure_kpa > 0.0) {
+        return Err((
+            "filling.end_diastolic_pressure_kpa".into(),
+            format!("{}: must be positive", f.end_diastolic_pressure_kpa),
+        ));
+    }
+    if f.steps == 0 {
+        return Err(("filling.steps".into(), "at least one step".into()));
+    }
+    if let Some(k) = s.vtu_steps.iter().find(|&&k| k > f.steps) {
+        return Err(("vtu_steps".into(), format!("step {k} beyond the {} filling steps", f.steps)));
+    }
+    Ok(())
 }
 
 fn validate_beam(b: &BeamSpec, at: &str) -> Result<(), (String, String)> {

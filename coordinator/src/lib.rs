@@ -6,6 +6,8 @@
 pub mod calibrate;
 pub mod cantilever;
 pub mod job;
+pub mod simulate;
+pub mod vtu;
 
 use std::path::Path;
 
@@ -16,6 +18,8 @@ pub struct Outcome {
     pub result: serde_json::Value,
     /// Lines printed to the terminal.
     pub summary: Vec<String>,
+    /// Further files (name in the output directory, content): CSV, VTU.
+    pub files: Vec<(String, String)>,
 }
 
 /// Runs a validated job and writes `out_dir/result.json`.
@@ -23,9 +27,14 @@ pub fn run(job: &job::Job, out_dir: &Path, threads: usize) -> anyhow::Result<Out
     let outcome = match job {
         job::Job::Cantilever(c) => cantilever::run(c, threads)?,
         job::Job::Calibrate(c) => calibrate::run(c, threads)?,
+        job::Job::Simulate(s) => simulate::run(s, threads)?,
     };
     std::fs::create_dir_all(out_dir)
         .map_err(|e| anyhow::anyhow!("cannot create output directory {}: {e}", out_dir.display()))?;
+    for (name, content) in &outcome.files {
+        let path = out_dir.join(name);
+        std::fs::write(&path, content).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+    }
     let path = out_dir.join("result.json");
     std::fs::write(&path, serde_json::to_string_pretty(&outcome.result)? + "\n")
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;

@@ -62,6 +62,7 @@ pub enum VentricleError {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PvPoint {
     /// Cavity pressure (kPa).
+    #[serde(rename = "pressure_kPa")]
     pub pressure_kpa: f64,
     /// Cavity volume (mm³).
     pub volume_mm3: f64,
@@ -135,25 +136,31 @@ impl LeftVentricle {
         }
     }
 
-    /// Inflates the LV through the given pressures (kPa, ascending): the filling P–V curve,
-    /// starting with the unloaded volume at 0 kPa.
-    pub fn filling(
-        &self,
-        disc: Arc<Discretisation>,
-        pressures: &[f64],
-        par: Par,
-    ) -> Result<Vec<PvPoint>, VentricleError> {
+    /// Inflates the LV through the given pressures (kPa, ascending): the filling P–V curve
+    /// and the displacement states, both starting with the unloaded state at 0 kPa.
+    pub fn filling(&self, disc: Arc<Discretisation>, pressures: &[f64], par: Par) -> Result<Filling, VentricleError> {
         let problem = self.problem(disc.clone());
         let mut solver = Solver::new(&problem, self.newton.clone(), par)?;
         let steps = solver.solve(&problem, pressures)?;
+        let states: Vec<Vec<f64>> =
+            std::iter::once(vec![0.0; disc.dofs()]).chain(steps.into_iter().map(|s| s.u)).collect();
         let h = self.geometry.base_height_mm;
-        let mut out =
-            vec![PvPoint { pressure_kpa: 0.0, volume_mm3: cavity_volume(&disc, &vec![0.0; disc.dofs()], h).0 }];
-        out.extend(
-            steps.iter().map(|s| PvPoint { pressure_kpa: s.load_factor, volume_mm3: cavity_volume(&disc, &s.u, h).0 }),
-        );
-        Ok(out)
+        let curve = std::iter::once(0.0)
+            .chain(pressures.iter().copied())
+            .zip(&states)
+            .map(|(p, u)| PvPoint { pressure_kpa: p, volume_mm3: cavity_volume(&disc, u, h).0 })
+            .collect();
+        Ok(Filling { curve, states })
     }
+}
+
+/// A filling simulation's results.
+#[derive(Clone, Debug)]
+pub struct Filling {
+    /// P–V points, unloaded first.
+    pub curve: Vec<PvPoint>,
+    /// Displacement coefficients per point of the curve.
+    pub states: Vec<Vec<f64>>,
 }
 
 /// Cavity volume V = −∫_endo (z − H) (cof F N)_z dA over the current endocardium (the base
@@ -208,5 +215,58 @@ mod tests {
         let fd = (at(h) - at(-h)) / (2.0 * h);
         let an: f64 = g.iter().zip(&dir).map(|(a, b)| a * b).sum();
         assert!((fd - an).abs() < 1e-7 * an.abs(), "{fd} vs {an}");
+    }
+}
+
+/// Transmural sarcomere rest length l_R (µm): linear from 1.78 (endo) to 1.91 (epi) (DESIGN §5).
+pub fn sarcomere_rest_length(xi1: f64) -> f64 {
+    1.78 + xi1 * (1.91 - 1.78)
+}
+
+/// Fields at one particle, for output.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParticleField {
+    /// Reference position (mm).
+    pub x: [f64; 3],
+    /// Displacement (mm).
+    pub u: [f64; 3],
+    /// Reference fibre direction e_f.
+    pub fibre: [f64; 3],
+    /// Fibre strain E_ff = e_fᵀ E e_f.
+    pub fibre_strain: f64,
+    /// Sarcomere length l = l_R √(2E_ff + 1) (µm).
+    pub sarcomere_length_um: f64,
+    /// Cauchy stress along the current fibre (kPa).
+    pub fibre_stress_kpa: f64,
+}
+
+impl LeftVentricle {
+    /// Displacement, fibre direction, fibre strain, sarcomere length and fibre stress at every
+    /// particle for the displacement coefficients `u`.
+    pub fn particle_fields(&self, disc: &Discretisation, u: &[f64]) -> Result<Vec<ParticleField>, VentricleError> {
+        use crate::material::Material;
+        disc.particles
+            .xi
+            .iter()
+            .map(|&xi| {
+                let probe = disc.probe_xi(xi)?;
+                let (up, f) = field_at(&probe, u);
+                let frame = self.fibres.frame(&self.geometry, [xi[0], xi[1].max(1e-9), xi[2]]);
+                let ef = frame.column(0).into_owned();
+                let e = crate::kinematics::green_lagrange(&f);
+                let eff = ef.dot(&(e * ef));
+                let s = Usyk { params: self.material, frame }.stress_tangent(&e).stress;
+                let sigma = f * s * f.transpose() / f.determinant();
+                let a = (f * ef).normalize();
+                Ok(ParticleField {
+                    x: probe.x,
+                    u: up,
+                    fibre: ef.into(),
+                    fibre_strain: eff,
+                    sarcomere_length_um: sarcomere_rest_length(xi[0]) * (2.0 * eff + 1.0).max(0.0).sqrt(),
+                    fibre_stress_kpa: a.dot(&(sigma * a)),
+                })
+            })
+            .collect()
     }
 }

@@ -33,33 +33,3 @@ fn wall_and_cavity_volumes_match_the_closed_forms() {
         assert!(((cavity - ce) / ce).abs() < 0.005, "{:?}: cavity {cavity} vs {ce}", g.shape);
     }
 }
-
-#[test]
-fn filling_363_preset() {
-    use lvcal_core::ventricle::LeftVentricle;
-    let lv = LeftVentricle::preset_363();
-    let disc = lv.discretise().unwrap();
-    let t = std::time::Instant::now();
-    let pv = lv.filling(disc, &[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0], faer::Par::Seq).unwrap();
-    eprintln!(
-        "{:?} in {:.2} s",
-        pv.iter().map(|p| (p.pressure_kpa, p.volume_mm3 / 1e3)).collect::<Vec<_>>(),
-        t.elapsed().as_secs_f64()
-    );
-}
-
-#[test]
-#[ignore]
-fn filling_2884_preset() {
-    use lvcal_core::ventricle::LeftVentricle;
-    let lv = LeftVentricle::preset_2884();
-    let t = std::time::Instant::now();
-    let disc = lv.discretise().unwrap();
-    eprintln!("disc {:.2}s", t.elapsed().as_secs_f64());
-    let pv = lv.filling(disc, &[0.25, 0.5, 0.75, 1.0], faer::Par::rayon(2)).unwrap();
-    eprintln!(
-        "{:?} in {:.2} s",
-        pv.iter().map(|p| (p.pressure_kpa, p.volume_mm3 / 1e3)).collect::<Vec<_>>(),
-        t.elapsed().as_secs_f64()
-    );
-}

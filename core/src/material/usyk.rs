@@ -15,9 +15,10 @@ use crate::ParamError;
 use nalgebra::{Matrix6, Vector6};
 use serde::{Deserialize, Serialize};
 
-/// Usyk parameters (stresses in kPa, exponents dimensionless).
+/// Usyk parameters (stresses in kPa, exponents dimensionless). In JSON the exponent weights are
+/// given either as `b` [b_ff, b_ss, b_nn, b_fs, b_fn, b_sn] or as `invariant` [a1 … a6] (3.7).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "UsykSpec")]
 pub struct UsykParams {
     /// Stiffness scale A (kPa); Table 7.4: 0.301.
     pub a: f64,
@@ -25,6 +26,28 @@ pub struct UsykParams {
     pub a_comp: f64,
     /// Exponent weights [b_ff, b_ss, b_nn, b_fs, b_fn, b_sn] (dimensionless).
     pub b: [f64; 6],
+}
+
+/// The JSON form of [`UsykParams`].
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UsykSpec {
+    a: f64,
+    a_comp: f64,
+    b: Option<[f64; 6]>,
+    invariant: Option<[f64; 6]>,
+}
+
+impl TryFrom<UsykSpec> for UsykParams {
+    type Error = String;
+
+    fn try_from(s: UsykSpec) -> Result<Self, String> {
+        match (s.b, s.invariant) {
+            (Some(b), None) => Ok(Self { a: s.a, a_comp: s.a_comp, b }),
+            (None, Some(c)) => Ok(Self::from_invariant(s.a, s.a_comp, c)),
+            _ => Err("give exactly one of `b` [b_ff, b_ss, b_nn, b_fs, b_fn, b_sn] and `invariant` [a1 … a6]".into()),
+        }
+    }
 }
 
 impl Default for UsykParams {
@@ -241,6 +264,18 @@ mod tests {
         let e_rot = spun.transpose() * e * spun;
         let sc = Usyk { params: p, frame: base }.stress_tangent(&e_rot);
         assert!((spun * sc.stress * spun.transpose() - sb.stress).norm() < 1e-12 * sa.stress.norm());
+    }
+
+    #[test]
+    fn json_takes_either_b_or_invariant_coefficients() {
+        let b: UsykParams = serde_json::from_str(r#"{"a": 1, "a_comp": 2, "b": [1, 2, 3, 4, 5, 6]}"#).unwrap();
+        let a: UsykParams =
+            serde_json::from_str(&format!(r#"{{"a": 1, "a_comp": 2, "invariant": {:?}}}"#, b.invariant())).unwrap();
+        assert!(a.b.iter().zip(b.b).all(|(x, y)| (x - y).abs() < 1e-12));
+        assert!(serde_json::from_str::<UsykParams>(r#"{"a": 1, "a_comp": 2}"#)
+            .unwrap_err()
+            .to_string()
+            .contains("exactly one"));
     }
 
     #[test]
