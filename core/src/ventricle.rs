@@ -270,3 +270,66 @@ impl LeftVentricle {
             .collect()
     }
 }
+
+/// Passive parameters a calibration may fit: A, A_comp and the invariant coefficients a1…a6.
+pub const PASSIVE_PARAMETERS: [&str; 8] = ["a", "a_comp", "a1", "a2", "a3", "a4", "a5", "a6"];
+
+/// The passive LV as a calibration model: θ (named by [`PASSIVE_PARAMETERS`]) ↦ cavity volumes
+/// at the data's pressures — a fixed-length vector. The discretisation, pattern and symbolic
+/// factorisation are built once and reused by every evaluation.
+#[derive(Debug)]
+pub struct FillingModel {
+    lv: LeftVentricle,
+    disc: Arc<Discretisation>,
+    solver: Solver,
+    names: Vec<String>,
+    pressures: Vec<f64>,
+}
+
+impl FillingModel {
+    /// Prepares the LV for repeated fillings through `pressures` (kPa, ascending), fitting the
+    /// parameters `names` (others keep the model's values).
+    pub fn new(lv: LeftVentricle, names: Vec<String>, pressures: Vec<f64>, par: Par) -> Result<Self, VentricleError> {
+        if let Some(bad) = names.iter().find(|n| !PASSIVE_PARAMETERS.contains(&n.as_str())) {
+            return Err(VentricleError::Geometry(format!(
+                "unknown passive parameter `{bad}`; one of {PASSIVE_PARAMETERS:?}"
+            )));
+        }
+        let disc = lv.discretise()?;
+        let solver = Solver::new(&lv.problem(disc.clone()), lv.newton.clone(), par)?;
+        Ok(Self { lv, disc, solver, names, pressures })
+    }
+
+    /// The model's law with θ applied.
+    pub fn params(&self, theta: &[f64]) -> UsykParams {
+        let mut p = self.lv.material;
+        let mut inv = p.invariant();
+        for (name, v) in self.names.iter().zip(theta) {
+            match name.as_str() {
+                "a" => p.a = *v,
+                "a_comp" => p.a_comp = *v,
+                coefficient => inv[coefficient[1..].parse::<usize>().expect("a1…a6") - 1] = *v,
+            }
+        }
+        UsykParams::from_invariant(p.a, p.a_comp, inv)
+    }
+
+    /// Cavity volumes (mm³) at the pressures for parameters θ.
+    pub fn volumes(&mut self, theta: &[f64]) -> Result<Vec<f64>, VentricleError> {
+        let lv = LeftVentricle { material: self.params(theta), ..self.lv.clone() };
+        lv.material.validate()?;
+        let problem = lv.problem(self.disc.clone());
+        let steps = self.solver.solve(&problem, &self.pressures)?;
+        let h = lv.geometry.base_height_mm;
+        Ok(steps.iter().map(|s| cavity_volume(&self.disc, &s.u, h).0).collect())
+    }
+}
+
+impl crate::optim::Evaluator for FillingModel {
+    fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, crate::optim::EvalFailure>> {
+        points
+            .iter()
+            .map(|t| self.volumes(t).map_err(|e| crate::optim::EvalFailure { reason: e.to_string() }))
+            .collect()
+    }
+}

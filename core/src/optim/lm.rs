@@ -257,12 +257,13 @@ impl Run<'_> {
             }
         }
         // The uncertainty needs ∂r/∂θ at the final point: reuse the last one if it was taken there.
+        // If it cannot be formed there, the last one (one step back) still tells what the data
+        // do and do not determine.
         let final_jacobian = match last_jacobian {
-            Some((theta, j)) if theta == cur.theta => Ok(j),
-            _ => self.weighted_jacobian(&cur, &scale),
+            Some((theta, j)) if theta == cur.theta => Some(j),
+            last => self.weighted_jacobian(&cur, &scale).ok().or(last.map(|(_, j)| j)),
         };
         let unc = final_jacobian
-            .ok()
             .and_then(|jr| uncertainty(&self.p.names, &cur.theta, &jr, cur.cost, 1e3 * self.opts.evaluation_precision));
         let theta = cur.theta.clone();
         self.report(theta, cur.cost, initial, pg, termination, k, unc)

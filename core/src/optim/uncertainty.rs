@@ -30,9 +30,9 @@ pub struct Combination {
 /// Uncertainty summary at a solution.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Uncertainty {
-    /// Residual variance s² = 2J/(m − n).
+    /// Residual variance s² = 2J/(m − n) (NaN when m ≤ n).
     pub residual_variance: f64,
-    /// Degrees of freedom m − n.
+    /// Degrees of freedom m − n (0 when m ≤ n).
     pub dof: usize,
     /// Covariance matrix (row-major n × n).
     pub covariance: Vec<Vec<f64>>,
@@ -53,11 +53,13 @@ pub struct Uncertainty {
 /// threshold `rcond`.
 pub fn uncertainty(names: &[String], theta: &[f64], jr: &DMatrix<f64>, cost: f64, rcond: f64) -> Option<Uncertainty> {
     let (m, n) = jr.shape();
-    if m <= n {
+    if n == 0 || m == 0 {
         return None;
     }
-    let dof = m - n;
-    let s2 = 2.0 * cost / dof as f64;
+    // With no more data than parameters the residual variance is undefined (NaN, so standard
+    // errors are too), but which directions the data cannot resolve is still known.
+    let dof = m.saturating_sub(n);
+    let s2 = if dof > 0 { 2.0 * cost / dof as f64 } else { f64::NAN };
     let h = jr.transpose() * jr;
     let scale = DVector::from_iterator(n, (0..n).map(|i| h[(i, i)].sqrt().max(f64::MIN_POSITIVE)));
     let hs = DMatrix::from_fn(n, n, |i, j| h[(i, j)] / (scale[i] * scale[j]));
@@ -81,7 +83,11 @@ pub fn uncertainty(names: &[String], theta: &[f64], jr: &DMatrix<f64>, cost: f64
     }
     let cov = DMatrix::from_fn(n, n, |i, j| s2 * inv[(i, j)] / (scale[i] * scale[j]));
     let se: Vec<f64> = (0..n).map(|i| if weak[i] { f64::INFINITY } else { cov[(i, i)].max(0.0).sqrt() }).collect();
-    let t = StudentsT::new(0.0, 1.0, dof as f64).map(|d| d.inverse_cdf(0.975)).unwrap_or(f64::NAN);
+    let t = if dof > 0 {
+        StudentsT::new(0.0, 1.0, dof as f64).map_or(f64::NAN, |d| d.inverse_cdf(0.975))
+    } else {
+        f64::NAN
+    };
     let ci95 = (0..n).map(|i| (theta[i] - t * se[i], theta[i] + t * se[i])).collect();
     let correlation = (0..n)
         .map(|i| (0..n).map(|j| cov[(i, j)] / (cov[(i, i)] * cov[(j, j)]).sqrt().max(f64::MIN_POSITIVE)).collect())
@@ -90,7 +96,7 @@ pub fn uncertainty(names: &[String], theta: &[f64], jr: &DMatrix<f64>, cost: f64
     let rel = DMatrix::from_fn(n, n, |i, j| cov[(i, j)] / (theta[i] * theta[j]).abs().max(f64::MIN_POSITIVE));
     let rel_eig = rel.symmetric_eigen();
     let poorly_determined = (0..n)
-        .filter(|&k| rel_eig.eigenvalues[k] > 1.0 && !weak.iter().all(|w| *w))
+        .filter(|&k| dof > 0 && rel_eig.eigenvalues[k] > 1.0 && !weak.iter().all(|w| *w))
         .map(|k| {
             let v = rel_eig.eigenvectors.column(k);
             let terms = (0..n).filter(|&i| v[i].abs() > 0.1).map(|i| (names[i].clone(), v[i])).collect();
@@ -140,6 +146,15 @@ mod tests {
         assert!(u.unidentifiable.is_empty());
         assert_eq!(u.poorly_determined.len(), 1);
         assert!(u.poorly_determined[0].terms.iter().any(|(n, _)| n == "b"));
+    }
+
+    #[test]
+    fn more_parameters_than_data_still_reports_the_unresolved_directions() {
+        let jr = DMatrix::from_row_slice(2, 3, &[1.0, 2.0, 0.5, -1.0, 1.0, 3.0]);
+        let u = uncertainty(&["a".into(), "b".into(), "c".into()], &[1.0; 3], &jr, 0.1, 1e-12).unwrap();
+        assert_eq!(u.dof, 0);
+        assert!(u.residual_variance.is_nan());
+        assert_eq!(u.unidentifiable.len(), 1);
     }
 
     #[test]
