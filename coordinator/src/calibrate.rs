@@ -2,10 +2,11 @@
 //! driving the cantilever model, then the fitted parameters with their uncertainty.
 
 use crate::cantilever::{beam, parallelism};
-use crate::job::CalibrateJob;
+use crate::job::{CalibrateJob, CalibrationModel};
 use crate::Outcome;
 use lvcal_core::cantilever::TipDeflectionModel;
 use lvcal_core::optim::{minimise, EvalFailure, Evaluator, Problem, Report};
+use lvcal_core::ventricle::FillingModel;
 use serde_json::{json, Value};
 
 /// The beam model with only the job's parameters free: θ ↦ tip deflections.
@@ -108,35 +109,50 @@ pub fn summary_lines(problem: &Problem, report: &Report) -> Vec<String> {
 
 /// Runs the calibration and builds `result.json` and the summary.
 pub fn run(job: &CalibrateJob, threads: usize) -> anyhow::Result<Outcome> {
-    let b = beam(&job.beam, job.beam.discretisation.particles);
-    let model = TipDeflectionModel::new(b, job.beam.tractions_pa.clone(), parallelism(threads))?;
     let names: Vec<String> = job.parameters.iter().map(|p| p.name.clone()).collect();
-    let mut eval =
-        BeamEvaluator { model, names: names.clone(), fixed: [job.beam.youngs_modulus_pa, job.beam.poisson_ratio] };
-    let data = job.data.tip_deflection_m.clone();
-    let problem = Problem {
-        names,
+    let start: Vec<f64> = job.parameters.iter().map(|p| p.start).collect();
+    let problem_for = |data: Vec<f64>| Problem {
+        names: names.clone(),
         lower: job.parameters.iter().map(|p| p.lower).collect(),
         upper: job.parameters.iter().map(|p| p.upper).collect(),
         weights: Problem::relative_weights(&data),
         data,
     };
-    let start: Vec<f64> = job.parameters.iter().map(|p| p.start).collect();
-    let report = minimise(&problem, &start, &job.optimiser, &mut eval);
-    let fitted = eval.evaluate(std::slice::from_ref(&report.theta)).pop().and_then(Result::ok);
+    let (problem, report, fit, model) = match &job.model {
+        CalibrationModel::Beam(spec) => {
+            let b = beam(spec, spec.discretisation.particles);
+            let model = TipDeflectionModel::new(b, spec.tractions_pa.clone(), parallelism(threads))?;
+            let mut eval =
+                BeamEvaluator { model, names: names.clone(), fixed: [spec.youngs_modulus_pa, spec.poisson_ratio] };
+            let problem = problem_for(job.data.tip_deflection_m.clone().unwrap_or_default());
+            let report = minimise(&problem, &start, &job.optimiser, &mut eval);
+            let fitted = eval.evaluate(std::slice::from_ref(&report.theta)).pop().and_then(Result::ok);
+            let fit: Vec<Value> = spec
+                .tractions_pa
+                .iter()
+                .enumerate()
+                .map(|(k, t)| json!({"traction_pa": t, "data_m": problem.data[k], "model_m": fitted.as_ref().map(|f| f[k])}))
+                .collect();
+            (problem, report, fit, "cantilever")
+        }
+        CalibrationModel::Ventricle(lv) => {
+            let curve = job.data.filling.clone().unwrap_or_default();
+            let pressures: Vec<f64> = curve.iter().map(|p| p.pressure_kpa).collect();
+            let mut eval = FillingModel::new(lv.clone(), names.clone(), pressures.clone(), parallelism(threads))?;
+            let problem = problem_for(curve.iter().map(|p| p.volume_mm3).collect());
+            let report = minimise(&problem, &start, &job.optimiser, &mut eval);
+            let fitted = eval.evaluate(std::slice::from_ref(&report.theta)).pop().and_then(Result::ok);
+            let fit: Vec<Value> = pressures
+                .iter()
+                .enumerate()
+                .map(|(k, p)| json!({"pressure_kPa": p, "data_mm3": problem.data[k], "model_mm3": fitted.as_ref().map(|f| f[k])}))
+                .collect();
+            (problem, report, fit, "ventricle")
+        }
+    };
     let mut result = report_json(&problem, &report);
     result["kind"] = json!("calibrate");
-    result["model"] = json!("cantilever");
-    result["fit"] = json!(job
-        .beam
-        .tractions_pa
-        .iter()
-        .enumerate()
-        .map(|(k, t)| json!({
-            "traction_pa": t,
-            "data_m": problem.data[k],
-            "model_m": fitted.as_ref().map(|f| f[k]),
-        }))
-        .collect::<Vec<_>>());
+    result["model"] = json!(model);
+    result["fit"] = json!(fit);
     Ok(Outcome { result, summary: summary_lines(&problem, &report), files: Vec::new() })
 }

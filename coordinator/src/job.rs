@@ -121,26 +121,52 @@ pub struct ParameterSpec {
     pub upper: f64,
 }
 
-/// Measured data of a cantilever calibration.
+/// Measured data of a calibration: beam tip deflections, or a filling curve.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct BeamData {
+pub struct DataSpec {
     /// Vertical (downward) tip deflection per traction of the beam (m).
-    pub tip_deflection_m: Vec<f64>,
+    #[serde(default)]
+    pub tip_deflection_m: Option<Vec<f64>>,
+    /// Filling curve: cavity volume at given pressures (kPa, mm³), pressures ascending.
+    #[serde(default)]
+    pub filling: Option<Vec<lvcal_core::ventricle::PvPoint>>,
 }
 
-/// A calibration job (the cantilever model; the LV models follow).
+/// The job-file form of a calibration: the model is a `beam`, or a `ventricle` (inline or a
+/// model file's path, relative to the job file).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+struct CalibrateFile {
+    #[serde(default)]
+    beam: Option<BeamSpec>,
+    #[serde(default)]
+    ventricle: Option<serde_json::Value>,
+    parameters: Vec<ParameterSpec>,
+    data: DataSpec,
+    #[serde(default)]
+    optimiser: Options,
+}
+
+/// The model a calibration fits.
+#[derive(Debug, Clone)]
+pub enum CalibrationModel {
+    /// The cantilever, fitted to tip deflections.
+    Beam(BeamSpec),
+    /// The passive LV, fitted to a filling curve.
+    Ventricle(LeftVentricle),
+}
+
+/// A calibration job.
+#[derive(Debug, Clone)]
 pub struct CalibrateJob {
     /// The model, with the values of parameters that are not calibrated.
-    pub beam: BeamSpec,
+    pub model: CalibrationModel,
     /// The calibrated parameters.
     pub parameters: Vec<ParameterSpec>,
     /// The data.
-    pub data: BeamData,
+    pub data: DataSpec,
     /// Optimiser settings (defaults: the thesis's, DESIGN §7).
-    #[serde(default)]
     pub optimiser: Options,
 }
 
@@ -195,29 +221,42 @@ fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
     };
     let job = match kind.as_str() {
         "cantilever" => Job::Cantilever(typed(value, origin)?),
-        "calibrate" => Job::Calibrate(typed(value, origin)?),
+        "calibrate" => {
+            let f: CalibrateFile = typed(value, origin)?;
+            let model = match (f.beam, f.ventricle) {
+                (Some(b), None) => CalibrationModel::Beam(b),
+                (None, Some(v)) => CalibrationModel::Ventricle(ventricle(v, origin, dir)?),
+                _ => return Err(schema("beam", "give exactly one model: `beam` or `ventricle`".into())),
+            };
+            Job::Calibrate(CalibrateJob { model, parameters: f.parameters, data: f.data, optimiser: f.optimiser })
+        }
         "simulate" => {
             let f: SimulateFile = typed(value, origin)?;
-            let model = match f.model {
-                serde_json::Value::String(rel) => {
-                    let path = dir.join(&rel);
-                    let text = std::fs::read_to_string(&path)
-                        .map_err(|source| JobError::Read { path: path.display().to_string(), source })?;
-                    let v = serde_json::from_str(&text).map_err(|e| JobError::Schema {
-                        path: path.display().to_string(),
-                        field: "(top level)".into(),
-                        reason: e.to_string(),
-                    })?;
-                    typed(v, &path.display().to_string())?
-                }
-                inline => typed(inline, &format!("{origin}: model"))?,
-            };
+            let model = ventricle(f.model, origin, dir)?;
             Job::Simulate(SimulateJob { model, filling: f.filling, vtu_steps: f.vtu_steps })
         }
         other => return Err(schema("kind", format!("unknown kind `{other}`; one of {KINDS:?}"))),
     };
     validate(&job).map_err(|(field, reason)| JobError::Invalid { path: origin.to_string(), field, reason })?;
     Ok(job)
+}
+
+/// An LV model given inline or as a model file's path (relative to `dir`).
+fn ventricle(v: serde_json::Value, origin: &str, dir: &Path) -> Result<LeftVentricle, JobError> {
+    match v {
+        serde_json::Value::String(rel) => {
+            let path = dir.join(&rel);
+            let text = std::fs::read_to_string(&path)
+                .map_err(|source| JobError::Read { path: path.display().to_string(), source })?;
+            let value = serde_json::from_str(&text).map_err(|e| JobError::Schema {
+                path: path.display().to_string(),
+                field: "(top level)".into(),
+                reason: e.to_string(),
+            })?;
+            typed(value, &path.display().to_string())
+        }
+        inline => typed(inline, &format!("{origin}: model")),
+    }
 }
 
 /// Deserialises one job body, reporting the path of a bad field (`discretisation.order`).
@@ -252,16 +291,54 @@ fn validate(job: &Job) -> Result<(), (String, String)> {
             Ok(())
         }
         Job::Calibrate(c) => {
-            validate_beam(&c.beam, "beam")?;
+            let allowed: &[&str] = match (&c.model, &c.data) {
+                (CalibrationModel::Beam(b), DataSpec { tip_deflection_m: Some(d), filling: None }) => {
+                    validate_beam(b, "beam")?;
+                    if d.len() != b.tractions_pa.len() {
+                        return Err((
+                            "data.tip_deflection_m".into(),
+                            format!("{} values for {} tractions", d.len(), b.tractions_pa.len()),
+                        ));
+                    }
+                    if d.iter().any(|v| !v.is_finite() || *v == 0.0) {
+                        return Err((
+                            "data.tip_deflection_m".into(),
+                            "values must be finite and non-zero (weights are 1/d²)".into(),
+                        ));
+                    }
+                    &BEAM_PARAMETERS
+                }
+                (CalibrationModel::Ventricle(lv), DataSpec { filling: Some(f), tip_deflection_m: None }) => {
+                    lv.validate().map_err(|e| ("ventricle".to_string(), e.to_string()))?;
+                    if f.is_empty()
+                        || f.iter().any(|p| !(p.pressure_kpa > 0.0 && p.volume_mm3 > 0.0 && p.volume_mm3.is_finite()))
+                    {
+                        return Err((
+                            "data.filling".into(),
+                            "needs points with positive pressure_kPa and volume_mm3".into(),
+                        ));
+                    }
+                    if f.windows(2).any(|w| w[1].pressure_kpa <= w[0].pressure_kpa) {
+                        return Err(("data.filling".into(), "pressures must be strictly ascending".into()));
+                    }
+                    &lvcal_core::ventricle::PASSIVE_PARAMETERS
+                }
+                (CalibrationModel::Beam(_), _) => {
+                    return Err(("data".into(), "a beam is fitted to `tip_deflection_m` only".into()))
+                }
+                (CalibrationModel::Ventricle(_), _) => {
+                    return Err(("data".into(), "a ventricle is fitted to `filling` only".into()))
+                }
+            };
             if c.parameters.is_empty() {
                 return Err(("parameters".into(), "at least one parameter to calibrate is needed".into()));
             }
             for (k, p) in c.parameters.iter().enumerate() {
                 let field = |f: &str| format!("parameters[{k}].{f}");
-                if !BEAM_PARAMETERS.contains(&p.name.as_str()) {
+                if !allowed.contains(&p.name.as_str()) {
                     return Err((
                         field("name"),
-                        format!("`{}` is not a beam parameter; one of {BEAM_PARAMETERS:?}", p.name),
+                        format!("`{}` is not a parameter of this model; one of {allowed:?}", p.name),
                     ));
                 }
                 if c.parameters[..k].iter().any(|q| q.name == p.name) {
@@ -276,19 +353,6 @@ fn validate(job: &Job) -> Result<(), (String, String)> {
                 if !(p.start >= p.lower && p.start <= p.upper) {
                     return Err((field("start"), format!("{} lies outside [{}, {}]", p.start, p.lower, p.upper)));
                 }
-            }
-            let d = &c.data.tip_deflection_m;
-            if d.len() != c.beam.tractions_pa.len() {
-                return Err((
-                    "data.tip_deflection_m".into(),
-                    format!("{} values for {} tractions", d.len(), c.beam.tractions_pa.len()),
-                ));
-            }
-            if d.iter().any(|v| !v.is_finite() || *v == 0.0) {
-                return Err((
-                    "data.tip_deflection_m".into(),
-                    "values must be finite and non-zero (weights are 1/d²)".into(),
-                ));
             }
             c.optimiser.validate().map_err(|e| ("optimiser".into(), e))
         }
@@ -395,5 +459,20 @@ mod tests {
         assert!(e.contains("data.tip_deflection_m"), "{e}");
         let e = err(&job(ok, "[0.4, 0.9]").replace("}}", r#"}, "optimiser": {"mu0": -1}}"#));
         assert!(e.contains("optimiser") && e.contains("mu0"), "{e}");
+    }
+
+    #[test]
+    fn ventricle_calibration_is_checked_against_its_own_parameters_and_data() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples");
+        let text = std::fs::read_to_string(root.join("passive-calibrate.json")).unwrap();
+        let Job::Calibrate(c) = parse_in(&text, "p.json", &root).unwrap() else { panic!("a calibration") };
+        assert!(matches!(c.model, CalibrationModel::Ventricle(_)));
+        let e = parse_in(&text.replace(r#""name": "a_comp""#, r#""name": "youngs_modulus_pa""#), "p.json", &root)
+            .unwrap_err();
+        assert!(e.to_string().contains("parameters[1].name"), "{e}");
+        let e = parse_in(&text.replace(r#""filling""#, r#""tip_deflection_m""#), "p.json", &root).unwrap_err();
+        assert!(e.to_string().contains("data"), "{e}");
+        let e = parse_in(&text.replace("lv-coarse.json", "missing.json"), "p.json", &root).unwrap_err();
+        assert!(e.to_string().contains("missing.json"), "{e}");
     }
 }
