@@ -48,10 +48,10 @@ pub struct Constraint {
     pub displacement: Affine,
     /// Dimensionless penalty γ (β = γ E_ref / h).
     pub penalty: f64,
-    /// Only the face's particles on this edge of it, ξ[axis] == side (e.g. the LV's
-    /// endocardial base ring); the consistency term then does not apply (a curve has no
-    /// surface traction).
-    pub edge: Option<(usize, usize)>,
+    /// Only the face's particles on the line ξ[axis] == value of it (e.g. the LV's
+    /// endocardial base ring, axis 0 at 0); the consistency term then does not apply (a curve
+    /// has no surface traction).
+    pub edge: Option<(usize, f64)>,
 }
 
 impl Constraint {
@@ -61,7 +61,7 @@ impl Constraint {
     }
 
     fn holds_node(&self, face: usize, xi: &[f64; 3]) -> bool {
-        self.face == face && self.edge.is_none_or(|(axis, side)| xi[axis] == side as f64)
+        self.face == face && self.edge.is_none_or(|(axis, value)| xi[axis] == value)
     }
 }
 

@@ -126,7 +126,7 @@ impl LeftVentricle {
     pub fn problem(&self, disc: Arc<Discretisation>) -> Problem {
         let face = |n: &str| disc.face(n).expect("ellipsoid faces");
         let (endo, base) = (face("endo"), face("base"));
-        let ring = Constraint { edge: Some((0, 0)), ..Constraint::fixed(base, [true; 3], self.penalty) };
+        let ring = Constraint { edge: Some((0, 0.0)), ..Constraint::fixed(base, [true; 3], self.penalty) };
         let plane = Constraint::fixed(base, [false, false, true], self.penalty);
         Problem {
             material: Arc::new(self.materials(&disc)),
