@@ -92,3 +92,20 @@ fn thick_hemisphere_matches_lame() {
     assert!(errors[1] < errors[0], "refinement reduces the error: {errors:?}");
     assert!(errors[1] < 0.03, "{errors:?}");
 }
+
+/// End-diastolic volume at 1 kPa with the thesis's parameters converges over three resolutions,
+/// the thesis's 363 and 2884 presets among them (thesis: ≈ 81 and ≈ 92 ml).
+#[test]
+fn end_diastolic_volume_converges_under_refinement() {
+    use lvcal_core::ventricle::LeftVentricle;
+    let edv = |n: [usize; 3]| {
+        let lv = LeftVentricle::thesis(n);
+        let pv = lv.filling(lv.discretise().unwrap(), &[0.25, 0.5, 0.75, 1.0], faer::Par::rayon(0)).unwrap().curve;
+        pv.last().unwrap().volume_mm3 / 1e3
+    };
+    let v: Vec<f64> = [[3, 15, 8], [4, 20, 12], [4, 30, 24]].into_iter().map(edv).collect();
+    eprintln!("EDV (ml) for 363, 964, 2884 particles: {v:?}");
+    assert!(v.windows(2).all(|w| w[1] > w[0]), "refinement softens the coarse wall: {v:?}");
+    assert!((v[2] - v[1]).abs() < 0.3 * (v[1] - v[0]).abs(), "converging: {v:?}");
+    assert!((v[0] / 81.0 - 1.0).abs() < 0.1 && (v[2] / 92.0 - 1.0).abs() < 0.1, "near the thesis's: {v:?}");
+}
