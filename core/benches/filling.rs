@@ -2,17 +2,12 @@
 //! for 1 and 2 threads, and the end-diastolic volume per resolution (the convergence study).
 //! Run: `cargo bench -p lvcal-core --bench filling` (`-- --quick`: the 363 preset only).
 
-use faer::Par;
 use lvcal_core::assembly::Pattern;
 use lvcal_core::linear::SparseLu;
 use lvcal_core::ventricle::LeftVentricle;
-use std::time::Instant;
 
-fn time<T>(f: impl FnOnce() -> T) -> (T, f64) {
-    let t = Instant::now();
-    let out = f();
-    (out, t.elapsed().as_secs_f64())
-}
+mod common;
+use common::{for_threads, time};
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
@@ -24,32 +19,28 @@ fn main() {
     println!("| particles | DOFs | nonzeros | threads | precompute (s) | assembly (s) | LU numeric (s) | filling (s) | Newton its | EDV at 1 kPa (ml) |");
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for n in sizes {
-        for threads in [1, 2] {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| {
-                let lv = LeftVentricle::thesis(n);
-                let par = if threads == 1 { Par::Seq } else { Par::rayon(threads) };
-                let (disc, t_pre) = time(|| lv.discretise().unwrap());
-                let problem = lv.problem(disc.clone());
-                let pattern = Pattern::new(&disc);
-                let terms = problem.point_terms(&vec![0.0; disc.dofs()], 1.0, true);
-                let mut values = Vec::new();
-                let (_, t_asm) = time(|| pattern.tangent(&disc, &terms, &mut values));
-                let mut lu = SparseLu::new(pattern.csc.clone(), par).unwrap();
-                let (_, t_lu) = time(|| lu.factor(&values).unwrap());
-                let mut solver = lvcal_core::solver::Solver::new(&problem, lv.newton.clone(), par).unwrap();
-                let (steps, t_fill) = time(|| solver.solve(&problem, &pressures).unwrap());
-                let its: usize = steps.iter().map(|s| s.iterations).sum();
-                let edv =
-                    lvcal_core::ventricle::cavity_volume(&disc, &steps.last().unwrap().u, lv.geometry.base_height_mm).0;
-                println!(
-                    "| {} | {} | {} | {threads} | {t_pre:.3} | {t_asm:.3} | {t_lu:.3} | {t_fill:.2} | {its} | {:.2} |",
-                    disc.particles.len(),
-                    disc.dofs(),
-                    pattern.csc.nnz(),
-                    edv / 1e3
-                );
-            });
-        }
+        for_threads(|threads, par| {
+            let lv = LeftVentricle::thesis(n);
+            let (disc, t_pre) = time(|| lv.discretise().unwrap());
+            let problem = lv.problem(disc.clone());
+            let pattern = Pattern::new(&disc);
+            let terms = problem.point_terms(&vec![0.0; disc.dofs()], 1.0, true);
+            let mut values = Vec::new();
+            let (_, t_asm) = time(|| pattern.tangent(&disc, &terms, &mut values));
+            let mut lu = SparseLu::new(pattern.csc.clone(), par).unwrap();
+            let (_, t_lu) = time(|| lu.factor(&values).unwrap());
+            let mut solver = lvcal_core::solver::Solver::new(&problem, lv.newton.clone(), par).unwrap();
+            let (steps, t_fill) = time(|| solver.solve(&problem, &pressures).unwrap());
+            let its: usize = steps.iter().map(|s| s.iterations).sum();
+            let edv =
+                lvcal_core::ventricle::cavity_volume(&disc, &steps.last().unwrap().u, lv.geometry.base_height_mm).0;
+            println!(
+                "| {} | {} | {} | {threads} | {t_pre:.3} | {t_asm:.3} | {t_lu:.3} | {t_fill:.2} | {its} | {:.2} |",
+                disc.particles.len(),
+                disc.dofs(),
+                pattern.csc.nnz(),
+                edv / 1e3
+            );
+        });
     }
 }

@@ -3,18 +3,13 @@
 //! for 1 and 2 threads. Run: `cargo bench -p lvcal-core --bench statics` (add `-- --quick` for
 //! the 189-particle case only). Prints a markdown table.
 
-use faer::Par;
 use lvcal_core::assembly::Pattern;
 use lvcal_core::cantilever::Cantilever;
 use lvcal_core::linear::SparseLu;
 use lvcal_core::solver::Solver;
-use std::time::Instant;
 
-fn time<T>(f: impl FnOnce() -> T) -> (T, f64) {
-    let t = Instant::now();
-    let out = f();
-    (out, t.elapsed().as_secs_f64())
-}
+mod common;
+use common::{for_threads, time};
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
@@ -25,31 +20,27 @@ fn main() {
     println!("| particles | DOFs | nonzeros | threads | shape fns (s) | pattern (s) | assembly (s) | LU numeric (s) | solve (s) | 4-step solve (s) | Newton its |");
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for n in sizes {
-        for threads in [1, 2] {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| {
-                let mut beam = Cantilever::thesis();
-                beam.discretisation.particles = n;
-                let par = if threads == 1 { Par::Seq } else { Par::rayon(threads) };
-                let (disc, t_shape) = time(|| beam.discretise().unwrap());
-                let problem = beam.problem(disc.clone()).unwrap();
-                let (pattern, t_pattern) = time(|| Pattern::new(&disc));
-                let mut solver = Solver::new(&problem, beam.newton.clone(), par).unwrap();
-                let u = vec![0.0; disc.dofs()];
-                let (values, t_asm) = time(|| solver.tangent(&problem, &u, 1.0).to_vec());
-                let mut lu = SparseLu::new(pattern.csc.clone(), par).unwrap();
-                let (_, t_lu) = time(|| lu.factor(&values).unwrap());
-                let mut rhs = solver.residual(&problem, &u, 1.0);
-                let (_, t_solve) = time(|| lu.solve(&mut rhs).unwrap());
-                let (steps, t_full) = time(|| solver.solve(&problem, &[0.25, 0.5, 0.75, 1.0]).unwrap());
-                let its: usize = steps.iter().map(|s| s.iterations).sum();
-                println!(
+        for_threads(|threads, par| {
+            let mut beam = Cantilever::thesis();
+            beam.discretisation.particles = n;
+            let (disc, t_shape) = time(|| beam.discretise().unwrap());
+            let problem = beam.problem(disc.clone()).unwrap();
+            let (pattern, t_pattern) = time(|| Pattern::new(&disc));
+            let mut solver = Solver::new(&problem, beam.newton.clone(), par).unwrap();
+            let u = vec![0.0; disc.dofs()];
+            let (values, t_asm) = time(|| solver.tangent(&problem, &u, 1.0).to_vec());
+            let mut lu = SparseLu::new(pattern.csc.clone(), par).unwrap();
+            let (_, t_lu) = time(|| lu.factor(&values).unwrap());
+            let mut rhs = solver.residual(&problem, &u, 1.0);
+            let (_, t_solve) = time(|| lu.solve(&mut rhs).unwrap());
+            let (steps, t_full) = time(|| solver.solve(&problem, &[0.25, 0.5, 0.75, 1.0]).unwrap());
+            let its: usize = steps.iter().map(|s| s.iterations).sum();
+            println!(
                     "| {} | {} | {} | {threads} | {t_shape:.3} | {t_pattern:.3} | {t_asm:.3} | {t_lu:.3} | {t_solve:.4} | {t_full:.2} | {its} |",
                     disc.particles.len(),
                     disc.dofs(),
                     pattern.csc.nnz()
                 );
-            });
-        }
+        });
     }
 }
