@@ -3,8 +3,12 @@
 //! Every quadrature point contributes through the same bilinear form: with the test vector
 //! t_a = [φ_a, ∇̃φ_a] and trial vector s_b = [φ_b, ∇φ_b] of its particles, a point supplies
 //! `G` (4×3) and `T` (12×12) such that
-//!   R_a^i  += Σ_α t_a^α G[α][i]
-//!   K_ab^ik += Σ_{α,β} t_a^α T[(α,i),(k,β)] s_b^β.
+//!
+//! ```text
+//! R_a^i   += Σ_α t_a^α G[α][i]
+//! K_ab^ik += Σ_{α,β} t_a^α T[(α,i),(k,β)] s_b^β
+//! ```
+//!
 //! Volume stress terms use the gradient rows (G = Pᵀ w, T = 𝔸 w); surface loads and
 //! constraints use the value row. Assembly is then one generic loop.
 //!
@@ -20,9 +24,9 @@ use rayon::prelude::*;
 /// The linearisation of one quadrature point, already multiplied by its weight.
 #[derive(Clone, Debug)]
 pub struct PointTerms {
-    /// G[α][i]: α = 0 pairs with φ_a, α = 1..3 with ∂φ_a/∂X_α.
+    /// `G[α][i]`: α = 0 pairs with φ_a, α = 1..3 with ∂φ_a/∂X_α.
     pub g: [[f64; 3]; 4],
-    /// T[(α·3 + i)·12 + k·4 + β]; `None` when the point has no tangent.
+    /// `T[(α·3 + i)·12 + k·4 + β]`; `None` when the point has no tangent.
     pub t: Option<Box<[f64; 144]>>,
     /// Which test rows α can be non-zero; skipping the others saves scatter work.
     pub rows: TestRows,
@@ -173,7 +177,7 @@ impl Pattern {
                     let p = &disc.points[q as usize];
                     let sb = trial_vector(p, b as usize);
                     let rows = terms[q as usize].rows;
-                    // H[α][i][k] = Σ_β T[(α,i),(k,β)] s_b^β, for the point's non-zero rows α
+                    // H[α][i][k] = Σ_β T[(α,i),(k,β)] s_b^β for the point's non-zero rows α
                     let mut h = [[[0.0; 3]; 3]; 4];
                     for alpha in rows.range() {
                         for (i, hi) in h[alpha].iter_mut().enumerate() {

@@ -49,9 +49,9 @@ pub fn cofactor(f: &Tensor2) -> Tensor2 {
     Tensor2::from_columns(&[c1.cross(&c2), c2.cross(&c0), c0.cross(&c1)])
 }
 
-/// ∂cof(F)_{iA}/∂F_{kB} contracted with a reference vector N over A: returns M with
-/// `M[(i, k)][B] = Σ_A ∂cof_{iA}/∂F_{kB} N_A = Σ_A ε_{ikj}... `, as the three matrices
-/// `out[B]` with entries (i, k). Used by the follower-pressure tangent.
+/// ∂cof(F)_{iA}/∂F_{kB} contracted with a reference vector N over A, as three matrices:
+/// `out[B][(i, k)] = Σ_A ∂cof_{iA}/∂F_{kB} N_A`. Used by the follower-pressure tangent and the
+/// cavity-volume derivative.
 pub fn cofactor_derivative_dot(f: &Tensor2, n: &[f64; 3]) -> [Tensor2; 3] {
     // cof_{iA} = ½ ε_{ijk} ε_{ABC} F_{jB} F_{kC}, so ∂cof_{iA}/∂F_{kB} = ε_{ikj} ε_{ABC} F_{jC}.
     let mut out = [Tensor2::zeros(); 3];

@@ -3,9 +3,12 @@
 //! Entry points:
 //! * [`discretisation::Discretisation`] — particles, MLS shape functions and quadrature of a
 //!   reference domain, built once and reused by every solve on that geometry;
-//! * [`statics::Problem`] and [`solver::solve`] — quasi-static large-deformation equilibrium
+//! * [`statics::Problem`] and [`solver::Solver`] — quasi-static large-deformation equilibrium
 //!   with load stepping;
-//! * [`cantilever`] — the thesis's verification beam (section 7.2).
+//! * [`cantilever`] — the thesis's verification beam (section 7.2);
+//! * [`ventricle`] — the passive LV: wall, fibres, Usyk law, base conditions, cavity volume,
+//!   filling, and the filling curve as a calibration model;
+//! * [`optim`] — the projected Levenberg–Marquardt calibrator.
 //!
 //! Units: the mechanics is unit-consistent; the LV models use mm, kPa, s (DESIGN §3).
 

@@ -48,7 +48,7 @@ pub struct Constraint {
     pub displacement: Affine,
     /// Dimensionless penalty γ (β = γ E_ref / h).
     pub penalty: f64,
-    /// Only the face's particles on the line ξ[axis] == value of it (e.g. the LV's
+    /// Only the face's particles on the line `ξ[axis] == value` of it (e.g. the LV's
     /// endocardial base ring, axis 0 at 0); the consistency term then does not apply (a curve
     /// has no surface traction).
     pub edge: Option<(usize, f64)>,
