@@ -11,7 +11,7 @@ struct Args {
     /// The job file (JSON), e.g. examples/cantilever.json.
     #[arg(long)]
     job: PathBuf,
-    /// Output directory [default: `out/<job file stem>`].
+    /// Output directory (default: `out/<job file stem>`).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Threads for assembly and factorisation [default: all cores].
