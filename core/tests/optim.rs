@@ -242,6 +242,23 @@ fn stop_rules_and_failures_are_reported_as_such() {
         &mut |t: &[f64]| Ok(vec![10.0 * (t[1] - t[0] * t[0]), 1.0 - t[0], 0.5]),
     );
     assert_eq!(r.termination, Termination::Converged { criterion: Criterion::Gradient });
+    // relative cost reduction, on a problem whose optimum has a non-zero cost (valid as
+    // convergence because the projected gradient is below √ε₂ there)
+    let r = minimise(
+        &three,
+        &[-1.2, 1.0],
+        &Options {
+            eps_cost: 0.0,
+            eps_gradient: 1e-6,
+            eps_step: 0.0,
+            eps_reduction: 1e-6,
+            max_iterations: 500,
+            ..Options::default()
+        },
+        &mut |t: &[f64]| Ok(vec![10.0 * (t[1] - t[0] * t[0]), 1.0 - t[0], 0.5]),
+    );
+    assert_eq!(r.termination, Termination::Converged { criterion: Criterion::Reduction });
+    assert!((r.theta[0] - 1.0).abs() < 1e-3);
     // (6.76) iterations
     let r = minimise(&free, &[-1.2, 1.0], &Options { max_iterations: 2, ..tight() }, &mut rosenbrock);
     assert_eq!(r.termination, Termination::MaxIterations);
