@@ -56,6 +56,9 @@ pub enum VentricleError {
     /// The solve failed.
     #[error(transparent)]
     Solve(#[from] SolveError),
+    /// A calibration names a parameter the model does not have.
+    #[error("unknown passive parameter `{0}`; one of {PASSIVE_PARAMETERS:?}")]
+    UnknownParameter(String),
 }
 
 /// One point of the filling curve.
