@@ -33,11 +33,16 @@ pub struct Settings {
     pub order: usize,
     /// Variationally consistent correction of the test gradients (exact patch test).
     pub vci: bool,
+    /// Selective reduced integration of the bulk (volumetric) term: Gauss points per direction
+    /// per cell for it alone (1 is the usual choice). `None`: the bulk term is integrated with
+    /// everything else. Near incompressibility the full rule imposes more volume constraints
+    /// than the particles can satisfy and the solution locks; the reduced rule does not.
+    pub bulk_order: Option<usize>,
 }
 
 impl Default for Settings {
     fn default() -> Self {
-        Self { particles: [5, 5, 5], support: 2.0, cells: None, order: 2, vci: true }
+        Self { particles: [5, 5, 5], support: 2.0, cells: None, order: 2, vci: true, bulk_order: None }
     }
 }
 
@@ -65,6 +70,8 @@ pub enum PointKind {
     /// A particle lying on a boundary face, weighted by its tributary area ∫_face φ_J dA:
     /// where essential conditions are collocated.
     Node(usize),
+    /// Volume point of the reduced rule for the bulk term (see [`Settings::bulk_order`]).
+    Bulk,
 }
 
 /// One quadrature point with its shape functions.
@@ -97,7 +104,7 @@ pub struct Discretisation {
     pub particles: Particles,
     /// Named boundary faces.
     pub faces: Vec<BoundaryFace>,
-    /// Volume points first, then surface points, then boundary nodes.
+    /// Volume points first, then surface points, boundary nodes and bulk points.
     pub points: Vec<Point>,
     /// Number of volume points (the first ones in `points`).
     pub n_volume: usize,
@@ -122,6 +129,11 @@ impl Settings {
         }
         if !(1..=10).contains(&self.order) {
             return bad("order", format!("{}: must lie in 1..=10", self.order));
+        }
+        if let Some(b) = self.bulk_order {
+            if !(1..=self.order).contains(&b) {
+                return bad("bulk_order", format!("{b}: must lie in 1..={}", self.order));
+            }
         }
         Ok(())
     }
@@ -158,6 +170,14 @@ impl Discretisation {
                 kind: PointKind::Node(f),
             }));
         }
+        if let Some(order) = settings.bulk_order {
+            let (bx, bw) = gauss_legendre_unit(order);
+            raw.extend(
+                volume_points(domain.as_ref(), cells, &bx, &bw)
+                    .into_iter()
+                    .map(|r| RawPoint { kind: PointKind::Bulk, ..r }),
+            );
+        }
         let shapes: Vec<ShapeValues> = raw
             .par_iter()
             .map(|r| {
@@ -182,7 +202,8 @@ impl Discretisation {
         let volume: f64 = points[..n_volume].iter().map(|p| p.weight).sum();
         let spacing = (volume / particles.len() as f64).cbrt();
         if settings.vci {
-            apply_vci(&mut points, n_volume, particles.len());
+            apply_vci(&mut points, PointKind::Volume, particles.len());
+            apply_vci(&mut points, PointKind::Bulk, particles.len());
         }
         Ok(Self { domain, settings, particles, faces, points, n_volume, spacing })
     }
@@ -304,14 +325,15 @@ fn grid3(n: [usize; 3]) -> impl Iterator<Item = (usize, usize, usize)> {
     (0..n[0]).flat_map(move |k| (0..n[1]).flat_map(move |j| (0..n[2]).map(move |i| (k, j, i))))
 }
 
-/// Linear VCI: ∇̃φ_I = ∇φ_I + (∫_Γ φ_I N − ∫_Ω ∇φ_I) / |Ω_I| on volume points.
-fn apply_vci(points: &mut [Point], n_volume: usize, n_particles: usize) {
+/// Linear VCI for the volume points of one rule (`kind`: Volume or Bulk):
+/// ∇̃φ_I = ∇φ_I + (∫_Γ φ_I N − ∫_Ω ∇φ_I) / |Ω_I|, both volume integrals with that rule.
+fn apply_vci(points: &mut [Point], kind: PointKind, n_particles: usize) {
     let mut defect = vec![[0.0; 3]; n_particles];
     let mut measure = vec![0.0; n_particles];
     for p in points.iter() {
         for (m, &i) in p.shape.index.iter().enumerate() {
             let d = &mut defect[i as usize];
-            if p.kind == PointKind::Volume {
+            if p.kind == kind {
                 measure[i as usize] += p.weight;
                 for k in 0..3 {
                     d[k] -= p.shape.grad[m][k] * p.weight;
@@ -323,7 +345,7 @@ fn apply_vci(points: &mut [Point], n_volume: usize, n_particles: usize) {
             }
         }
     }
-    for p in &mut points[..n_volume] {
+    for p in points.iter_mut().filter(|p| p.kind == kind) {
         for (m, &i) in p.shape.index.iter().enumerate() {
             let (d, w) = (defect[i as usize], measure[i as usize]);
             for k in 0..3 {
@@ -373,7 +395,7 @@ mod tests {
                     defect[i as usize][k] += match p.kind {
                         PointKind::Volume => p.test_grad[m][k] * p.weight,
                         PointKind::Surface(_) => -p.shape.phi[m] * p.normal[k] * p.weight,
-                        PointKind::Node(_) => 0.0,
+                        PointKind::Node(_) | PointKind::Bulk => 0.0,
                     };
                 }
             }

@@ -18,6 +18,7 @@ pub mod discretisation;
 pub mod fibres;
 pub mod geometry;
 pub mod kinematics;
+pub mod land2015;
 pub mod linear;
 pub mod material;
 pub mod mls;

@@ -112,11 +112,12 @@ impl Problem {
     }
 
     fn terms_at(&self, q: usize, p: &Point, u: &[f64], lambda: f64, with_tangent: bool) -> PointTerms {
-        let mut out = PointTerms::zero(if p.kind == PointKind::Volume { TestRows::Gradient } else { TestRows::Value });
+        let interior = matches!(p.kind, PointKind::Volume | PointKind::Bulk);
+        let mut out = PointTerms::zero(if interior { TestRows::Gradient } else { TestRows::Value });
         let (up, f) = field_at(p, u);
         let w = p.weight;
         let face = match p.kind {
-            PointKind::Volume => {
+            PointKind::Volume | PointKind::Bulk => {
                 self.volume_terms(q, &mut out, &f, w, with_tangent);
                 return out;
             }

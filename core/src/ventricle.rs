@@ -108,9 +108,11 @@ impl LeftVentricle {
         Ok(Arc::new(Discretisation::new(Arc::new(self.geometry), self.discretisation.clone())?))
     }
 
-    /// The Usyk law with the local fibre frame at every point.
+    /// The Usyk law with the local fibre frame at every point; with a reduced bulk rule the
+    /// volume points carry the fibrous part and the bulk points the volumetric part.
     pub fn materials(&self, disc: &Discretisation) -> PointMaterials<Usyk> {
-        PointMaterials(
+        let split = disc.settings.bulk_order.is_some();
+        PointMaterials::new(
             disc.points
                 .iter()
                 .map(|p| {
@@ -119,7 +121,12 @@ impl LeftVentricle {
                     let xi = [p.xi[0], p.xi[1].max(1e-9), p.xi[2]];
                     let frame = self.fibres.frame(&self.geometry, xi);
                     let frame = if frame.iter().all(|v| v.is_finite()) { frame } else { Matrix3::identity() };
-                    Usyk { params: self.material, frame }
+                    let params = match (split, p.kind) {
+                        (true, PointKind::Bulk) => UsykParams { a: 0.0, ..self.material },
+                        (true, _) => UsykParams { a_comp: 0.0, ..self.material },
+                        (false, _) => self.material,
+                    };
+                    Usyk { params, frame }
                 })
                 .collect(),
         )

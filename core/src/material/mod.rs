@@ -53,15 +53,31 @@ impl<M: Material> MaterialField for M {
 
 /// One law per point, indexed like [`crate::discretisation::Discretisation::points`].
 #[derive(Clone, Debug)]
-pub struct PointMaterials<M>(pub Vec<M>);
+pub struct PointMaterials<M> {
+    laws: Vec<M>,
+    reference: f64,
+}
+
+impl<M: Material> PointMaterials<M> {
+    /// The laws, one per point; the reference modulus is the largest of theirs.
+    pub fn new(laws: Vec<M>) -> Self {
+        let reference = laws.iter().map(|m| m.reference_modulus()).fold(f64::MIN_POSITIVE, f64::max);
+        Self { laws, reference }
+    }
+
+    /// The law at point `q`.
+    pub fn at(&self, q: usize) -> &M {
+        &self.laws[q]
+    }
+}
 
 impl<M: Material> MaterialField for PointMaterials<M> {
     fn stress_tangent_at(&self, q: usize, e: &Tensor2) -> StressTangent {
-        self.0[q].stress_tangent(e)
+        self.laws[q].stress_tangent(e)
     }
 
     fn reference_modulus(&self) -> f64 {
-        self.0.first().map_or(1.0, |m| m.reference_modulus())
+        self.reference
     }
 }
 
