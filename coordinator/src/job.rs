@@ -17,10 +17,32 @@ pub enum Job {
     Calibrate(CalibrateJob),
     /// `"kind": "simulate"` — run an LV model: diastolic filling.
     Simulate(SimulateJob),
+    /// `"kind": "land2015"` — Land et al. (2015) benchmark problems 1 and 2.
+    Land2015(Land2015Job),
 }
 
 /// The `kind` values a job file may have.
-pub const KINDS: [&str; 3] = ["cantilever", "calibrate", "simulate"];
+pub const KINDS: [&str; 4] = ["cantilever", "calibrate", "simulate", "land2015"];
+
+/// A Land et al. (2015) benchmark without active tension: 1 (beam under pressure) or 2
+/// (ellipsoid inflation).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Land2015Job {
+    /// 1 or 2.
+    pub problem: u8,
+    /// Particles, supports and quadrature; set `bulk_order` (1) against locking.
+    pub discretisation: Settings,
+    /// Bulk penalties A_comp (kPa), ascending: each is solved, the last is reported.
+    pub bulk_kpa: Vec<f64>,
+    /// Load steps to the full pressure.
+    #[serde(default = "default_load_steps")]
+    pub load_steps: usize,
+}
+
+fn default_load_steps() -> usize {
+    10
+}
 
 /// The job-file form of a `simulate` job; `model` is an inline model or a model file's path
 /// (relative to the job file).
@@ -230,6 +252,7 @@ fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
             };
             Job::Calibrate(CalibrateJob { model, parameters: f.parameters, data: f.data, optimiser: f.optimiser })
         }
+        "land2015" => Job::Land2015(typed(value, origin)?),
         "simulate" => {
             let f: SimulateFile = typed(value, origin)?;
             let model = ventricle(f.model, origin, dir)?;
@@ -357,6 +380,19 @@ fn validate(job: &Job) -> Result<(), (String, String)> {
             c.optimiser.validate().map_err(|e| ("optimiser".into(), e))
         }
         Job::Simulate(s) => validate_simulate(s),
+        Job::Land2015(l) => {
+            if !(l.problem == 1 || l.problem == 2) {
+                return Err(("problem".into(), format!("{}: 1 (beam) or 2 (ellipsoid)", l.problem)));
+            }
+            l.discretisation.validate().map_err(|e| ("discretisation".into(), e.to_string()))?;
+            if l.bulk_kpa.is_empty() || l.bulk_kpa.iter().any(|k| !(k.is_finite() && *k > 0.0)) {
+                return Err(("bulk_kpa".into(), "needs positive values".into()));
+            }
+            if l.load_steps == 0 {
+                return Err(("load_steps".into(), "at least one step".into()));
+            }
+            Ok(())
+        }
     }
 }
 

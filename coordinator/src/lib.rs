@@ -6,6 +6,7 @@
 pub mod calibrate;
 pub mod cantilever;
 pub mod job;
+pub mod land2015;
 pub mod simulate;
 pub mod vtu;
 
@@ -28,6 +29,7 @@ pub fn run(job: &job::Job, out_dir: &Path, threads: usize) -> anyhow::Result<Out
         job::Job::Cantilever(c) => cantilever::run(c, threads)?,
         job::Job::Calibrate(c) => calibrate::run(c, threads)?,
         job::Job::Simulate(s) => simulate::run(s, threads)?,
+        job::Job::Land2015(l) => land2015::run(l, threads)?,
     };
     std::fs::create_dir_all(out_dir)
         .map_err(|e| anyhow::anyhow!("cannot create output directory {}: {e}", out_dir.display()))?;

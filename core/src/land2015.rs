@@ -1,11 +1,12 @@
-//! Problem 1 of the cardiac-mechanics benchmark of Land et al. (2015, Proc. R. Soc. A 471):
-//! a Guccione beam bent by a follower pressure on its bottom face. Incompressible in the
+//! Problems of the cardiac-mechanics benchmark of Land et al. (2015, Proc. R. Soc. A 471)
+//! that need no active tension: Problem 1, a Guccione beam bent by a follower pressure on its
+//! bottom face, and Problem 2, the inflation of a truncated ellipsoid. Incompressible in the
 //! original; here nearly so through the bulk term A_comp (J ln J − J + 1), integrated with a
 //! reduced rule ([`Settings::bulk_order`]) so that it does not lock, and the answer's
 //! convergence in A_comp is shown by the caller.
 
 use crate::discretisation::{Discretisation, DiscretisationError, PointKind, Settings};
-use crate::geometry::Block;
+use crate::geometry::{Block, Shape, TruncatedEllipsoid};
 use crate::material::{PointMaterials, Usyk, UsykParams};
 use crate::solver::{NewtonSettings, SolveError, Solver};
 use crate::statics::{field_at, Constraint, Load, Problem};
@@ -31,30 +32,69 @@ pub fn problem1(settings: Settings, bulk_kpa: f64, steps: usize, par: Par) -> Re
     let domain = Arc::new(Block { origin: [0.0; 3], size: [10.0, 1.0, 1.0] });
     let disc = Arc::new(Discretisation::new(domain, settings)?);
     let face = |n: &str| disc.face(n).expect("block faces");
-    let law = UsykParams::guccione(2.0, bulk_kpa, 8.0, 2.0, 4.0);
-    let split = disc.settings.bulk_order.is_some();
-    let laws = disc
-        .points
-        .iter()
-        .map(|p| {
-            let params = match (split, p.kind) {
-                (true, PointKind::Bulk) => UsykParams { a: 0.0, ..law },
-                (true, _) => UsykParams { a_comp: 0.0, ..law },
-                (false, _) => law,
-            };
-            Usyk { params, frame: Matrix3::identity() }
-        })
-        .collect();
     let problem = Problem {
-        material: Arc::new(PointMaterials::new(laws)),
+        material: Arc::new(laws(&disc, UsykParams::guccione(2.0, bulk_kpa, 8.0, 2.0, 4.0))),
         constraints: vec![Constraint::fixed(face("x0"), [true; 3], 1000.0)],
         loads: vec![Load::Pressure { face: face("z0"), pressure: 0.004 }],
         disc: disc.clone(),
     };
-    let mut solver = Solver::new(&problem, NewtonSettings::default(), par)?;
+    let u = solve(&problem, steps, par)?;
+    Ok(deformed(&disc.probe([10.0, 0.5, 1.0])?, &u))
+}
+
+/// Problem 2: the ellipsoid with endocardial radii 7 and 17 mm, epicardial 10 and 20 mm, cut
+/// at z = 5 mm, its base fixed in all directions, isotropic Guccione law C = 10 kPa,
+/// b_f = b_t = b_fs = 1, inflated to 10 kPa in `steps` steps; `particles` as for the LV.
+/// Returns the deformed endocardial and epicardial apex (mm).
+pub fn problem2(
+    settings: Settings,
+    bulk_kpa: f64,
+    steps: usize,
+    par: Par,
+) -> Result<([f64; 3], [f64; 3]), BenchmarkError> {
+    let geometry = TruncatedEllipsoid {
+        shape: Shape::Radii { endo_short_mm: 7.0, endo_long_mm: 17.0, epi_short_mm: 10.0, epi_long_mm: 20.0 },
+        base_height_mm: 5.0,
+    };
+    let disc = Arc::new(Discretisation::new(Arc::new(geometry), settings)?);
+    let face = |n: &str| disc.face(n).expect("ellipsoid faces");
+    let problem = Problem {
+        material: Arc::new(laws(&disc, UsykParams::guccione(10.0, bulk_kpa, 1.0, 1.0, 1.0))),
+        constraints: vec![Constraint::fixed(face("base"), [true; 3], 1000.0)],
+        loads: vec![Load::Pressure { face: face("endo"), pressure: 10.0 }],
+        disc: disc.clone(),
+    };
+    let u = solve(&problem, steps, par)?;
+    let apex = |t: f64| disc.probe_xi([t, 0.0, 0.0]).map(|p| deformed(&p, &u));
+    Ok((apex(0.0)?, apex(1.0)?))
+}
+
+/// The law at every point (fibres along x), split between volume and bulk points when the
+/// bulk term has its own rule.
+fn laws(disc: &Discretisation, law: UsykParams) -> PointMaterials<Usyk> {
+    let split = disc.settings.bulk_order.is_some();
+    PointMaterials::new(
+        disc.points
+            .iter()
+            .map(|p| {
+                let params = match (split, p.kind) {
+                    (true, PointKind::Bulk) => UsykParams { a: 0.0, ..law },
+                    (true, _) => UsykParams { a_comp: 0.0, ..law },
+                    (false, _) => law,
+                };
+                Usyk { params, frame: Matrix3::identity() }
+            })
+            .collect(),
+    )
+}
+
+fn solve(problem: &Problem, steps: usize, par: Par) -> Result<Vec<f64>, BenchmarkError> {
+    let mut solver = Solver::new(problem, NewtonSettings::default(), par)?;
     let loads: Vec<f64> = (1..=steps).map(|k| k as f64 / steps as f64).collect();
-    let u = solver.solve(&problem, &loads)?.pop().expect("one step").u;
-    let x = [10.0, 0.5, 1.0];
-    let (d, _) = field_at(&disc.probe(x)?, &u);
-    Ok([x[0] + d[0], x[1] + d[1], x[2] + d[2]])
+    Ok(solver.solve(problem, &loads)?.pop().expect("one step").u)
+}
+
+fn deformed(p: &crate::discretisation::Point, u: &[f64]) -> [f64; 3] {
+    let (d, _) = field_at(p, u);
+    [p.x[0] + d[0], p.x[1] + d[1], p.x[2] + d[2]]
 }

@@ -21,3 +21,19 @@ fn problem1_converges_in_the_bulk_penalty_with_reduced_bulk_integration() {
     assert!((z[2] - z[1]).abs() < 0.3 * (z[1] - z[0]).abs(), "{z:?}");
     assert!((z[2] - 4.17).abs() < 0.05, "z = {} mm vs ≈ 4.17 mm", z[2]);
 }
+
+#[test]
+fn problem2_apex_converges_in_the_bulk_penalty() {
+    use lvcal_core::land2015::problem2;
+    let apex = |k: f64| {
+        let s = Settings { particles: [3, 12, 12], bulk_order: Some(1), ..Settings::default() };
+        problem2(s, k, 10, Par::rayon(0)).unwrap()
+    };
+    let ((endo_a, epi_a), (endo_b, epi_b)) = (apex(500.0), apex(5000.0));
+    eprintln!("endo apex {endo_a:?} → {endo_b:?}, epi apex {epi_a:?} → {epi_b:?}");
+    // Inflation lengthens the ventricle: both apices move down from −17 and −20 mm.
+    assert!(endo_b[2] < -17.0 - 5.0 && epi_b[2] < -20.0 - 5.0);
+    // Converged in A_comp to 0.1 mm, and on the axis.
+    assert!((endo_a[2] - endo_b[2]).abs() < 0.1 && (epi_a[2] - epi_b[2]).abs() < 0.1);
+    assert!(endo_b[0].hypot(endo_b[1]) < 0.1);
+}
