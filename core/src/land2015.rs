@@ -76,14 +76,7 @@ fn laws(disc: &Discretisation, law: UsykParams) -> PointMaterials<Usyk> {
     PointMaterials::new(
         disc.points
             .iter()
-            .map(|p| {
-                let params = match (split, p.kind) {
-                    (true, PointKind::Bulk) => UsykParams { a: 0.0, ..law },
-                    (true, _) => UsykParams { a_comp: 0.0, ..law },
-                    (false, _) => law,
-                };
-                Usyk { params, frame: Matrix3::identity() }
-            })
+            .map(|p| Usyk { params: law.part(split, p.kind == PointKind::Bulk), frame: Matrix3::identity() })
             .collect(),
     )
 }

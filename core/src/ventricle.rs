@@ -121,12 +121,7 @@ impl LeftVentricle {
                     let xi = [p.xi[0], p.xi[1].max(1e-9), p.xi[2]];
                     let frame = self.fibres.frame(&self.geometry, xi);
                     let frame = if frame.iter().all(|v| v.is_finite()) { frame } else { Matrix3::identity() };
-                    let params = match (split, p.kind) {
-                        (true, PointKind::Bulk) => UsykParams { a: 0.0, ..self.material },
-                        (true, _) => UsykParams { a_comp: 0.0, ..self.material },
-                        (false, _) => self.material,
-                    };
-                    Usyk { params, frame }
+                    Usyk { params: self.material.part(split, p.kind == PointKind::Bulk), frame }
                 })
                 .collect(),
         )

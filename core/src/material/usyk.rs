@@ -93,6 +93,17 @@ impl UsykParams {
         Ok(())
     }
 
+    /// The part of the law a point integrates: all of it, or — when the bulk term has its own
+    /// reduced rule — the fibrous part at ordinary volume points and the bulk part at bulk
+    /// points (see `discretisation::Settings::bulk_order`).
+    pub fn part(&self, reduced_bulk: bool, bulk_point: bool) -> Self {
+        match (reduced_bulk, bulk_point) {
+            (false, _) => *self,
+            (true, true) => Self { a: 0.0, ..*self },
+            (true, false) => Self { a_comp: 0.0, ..*self },
+        }
+    }
+
     /// Weights c_k of Q = Σ_k c_k ε_k² on the local Voigt strain with engineering shears
     /// (2 b_fs E_fs² = ½ b_fs γ_fs²).
     fn voigt_weights(&self) -> [f64; 6] {
