@@ -64,11 +64,6 @@ impl<M: Material> PointMaterials<M> {
         let reference = laws.iter().map(|m| m.reference_modulus()).fold(f64::MIN_POSITIVE, f64::max);
         Self { laws, reference }
     }
-
-    /// The law at point `q`.
-    pub fn at(&self, q: usize) -> &M {
-        &self.laws[q]
-    }
 }
 
 impl<M: Material> MaterialField for PointMaterials<M> {
