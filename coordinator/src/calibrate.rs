@@ -9,6 +9,7 @@ use crate::job::{CalibrateJob, CalibrationModel};
 use crate::{Dispatch, Outcome};
 use lvcal_core::objective::Objective;
 use lvcal_core::optim::{minimise, Evaluator, Problem, Report};
+use lvcal_core::systolic::Comparison;
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -88,9 +89,9 @@ pub fn summary_lines(problem: &Problem, report: &Report) -> Vec<String> {
     out
 }
 
-/// The job's objective and data.
-fn objective(job: &CalibrateJob, names: &[String]) -> (Objective, Vec<f64>) {
-    match &job.model {
+/// The job's objective, data and weights.
+fn objective(job: &CalibrateJob, names: &[String]) -> (Objective, Vec<f64>, Vec<f64>) {
+    let (objective, data) = match &job.model {
         CalibrationModel::Beam(spec) => (
             Objective::TipDeflection {
                 beam: beam(spec, spec.discretisation.particles),
@@ -99,6 +100,11 @@ fn objective(job: &CalibrateJob, names: &[String]) -> (Objective, Vec<f64>) {
             },
             job.data.tip_deflection_m.clone().unwrap_or_default(),
         ),
+        CalibrationModel::Ventricle(lv) if job.recording.is_some() => {
+            let rec = job.recording.as_ref().expect("checked by the guard");
+            let compare = job.data.compare.unwrap_or(Comparison::Series);
+            return crate::recorded::objective(lv, names, rec, compare, job.data.weights);
+        }
         CalibrationModel::Ventricle(lv) => {
             let curve = job.data.filling.clone().unwrap_or_default();
             (
@@ -110,19 +116,21 @@ fn objective(job: &CalibrateJob, names: &[String]) -> (Objective, Vec<f64>) {
                 curve.iter().map(|p| p.volume_mm3).collect(),
             )
         }
-    }
+    };
+    let weights = Problem::relative_weights(&data);
+    (objective, data, weights)
 }
 
 /// Runs the calibration, logging into `out_dir`, and builds `result.json` and the summary.
 pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispatch) -> anyhow::Result<Outcome> {
     let names: Vec<String> = job.parameters.iter().map(|p| p.name.clone()).collect();
     let start: Vec<f64> = job.parameters.iter().map(|p| p.start).collect();
-    let (objective, data) = objective(job, &names);
+    let (objective, data, weights) = objective(job, &names);
     let problem = Problem {
         names: names.clone(),
         lower: job.parameters.iter().map(|p| p.lower).collect(),
         upper: job.parameters.iter().map(|p| p.upper).collect(),
-        weights: Problem::relative_weights(&data),
+        weights,
         data,
     };
     let (mut in_process, mut pool, mut local) = (None, None, None);
@@ -152,6 +160,17 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
         anyhow::bail!("the calibration stopped: {why}");
     }
     drop(local);
+    let mut result = report_json(&problem, &report);
+    result["kind"] = json!("calibrate");
+    result["evaluations_from_log"] = json!(reused);
+    if let Some(rec) = &job.recording {
+        let compare = job.data.compare.unwrap_or(Comparison::Series);
+        let (fit, mut files) = crate::recorded::fit_files(rec, compare, fitted.as_deref())?;
+        result["model"] = json!("beat");
+        result["fit"] = fit;
+        files.push(("history.svg".into(), history_svg(&problem, &report)?));
+        return Ok(Outcome { result, summary: summary_lines(&problem, &report), files });
+    }
     let (inputs, unit, model) = match &objective {
         Objective::TipDeflection { tractions, .. } => {
             (tractions.clone(), ("traction_pa", "data_m", "model_m"), "cantilever")
@@ -159,17 +178,15 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
         Objective::Filling { pressures_kpa, .. } => {
             (pressures_kpa.clone(), ("pressure_kPa", "data_mm3", "model_mm3"), "ventricle")
         }
+        Objective::Beat { .. } => unreachable!("a beat calibration has a recording"),
     };
     let fit: Vec<Value> = inputs
         .iter()
         .enumerate()
         .map(|(k, x)| json!({unit.0: x, unit.1: problem.data[k], unit.2: fitted.as_ref().map(|f| f[k])}))
         .collect();
-    let mut result = report_json(&problem, &report);
-    result["kind"] = json!("calibrate");
     result["model"] = json!(model);
     result["fit"] = json!(fit);
-    result["evaluations_from_log"] = json!(reused);
     let mut csv = format!("{},{},{}\n", unit.0, unit.1, unit.2);
     for f in &fit {
         let cell = |k: &str| f[k].as_f64().map_or(String::new(), |v| v.to_string());

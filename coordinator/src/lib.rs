@@ -11,8 +11,10 @@ pub mod land2015;
 pub mod local;
 pub mod plot;
 pub mod progress;
+pub mod recorded;
 pub mod remote;
 pub mod simulate;
+pub mod synthesize;
 pub mod vtu;
 
 use std::path::{Path, PathBuf};
@@ -80,6 +82,7 @@ pub fn run(job: &job::Job, out_dir: &Path, threads: usize, dispatch: &Dispatch) 
         job::Job::Calibrate(c) => calibrate::run(c, out_dir, threads, dispatch)?,
         job::Job::Simulate(s) => simulate::run(s, threads)?,
         job::Job::Land2015(l) => land2015::run(l, threads)?,
+        job::Job::Synthesize(s) => synthesize::run(s, threads)?,
     };
     std::fs::create_dir_all(out_dir)
         .map_err(|e| anyhow::anyhow!("cannot create output directory {}: {e}", out_dir.display()))?;

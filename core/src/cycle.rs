@@ -13,6 +13,7 @@
 
 mod stepping;
 
+pub(crate) use stepping::peak;
 pub use stepping::Heart;
 
 use serde::{Deserialize, Serialize};
@@ -47,6 +48,26 @@ pub struct CycleSettings {
     /// Newton tolerance of every step of the beat: ‖R‖ ≤ newton_rtol × the force scale, and
     /// the side condition (volume, Windkessel, pressure) to the same relative tolerance.
     pub newton_rtol: f64,
+    /// How step lengths are chosen: error-controlled (`"adaptive"`) or a fixed schedule per
+    /// phase (`{"geometric": {"growth": 1.25}}`), which calibrations need.
+    pub step_control: StepControl,
+}
+
+/// The choice of step lengths within a phase.
+///
+/// Adaptive steps follow the error estimate; which steps get rejected changes discretely with
+/// the parameters, so the trace jumps by up to the tolerance between nearby parameter sets —
+/// noise that swamps a finite-difference Jacobian (the thesis's failure, 7.3.2.2; DESIGN §7).
+/// A geometric schedule — `initial_step_s`, then each step `growth` times the last, capped at
+/// `max_step_s`, restarted at every event — places every step at a smooth function of the
+/// event times, so the trace, and residuals sampled from it, vary smoothly with θ.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum StepControl {
+    /// Error-controlled steps (`tolerance`).
+    Adaptive,
+    /// Steps h_k = min(initial_step_s · growth^k, max_step_s) from each phase's start.
+    Geometric { growth: f64 },
 }
 
 impl Default for CycleSettings {
@@ -64,6 +85,7 @@ impl Default for CycleSettings {
             max_time_s: 2.0,
             event_tolerance: 1e-7,
             newton_rtol: 1e-8,
+            step_control: StepControl::Adaptive,
         }
     }
 }
@@ -98,6 +120,11 @@ impl CycleSettings {
         }
         if self.min_step_s > self.initial_step_s || self.initial_step_s > self.max_step_s {
             return bad("initial_step_s", "need min_step_s ≤ initial_step_s ≤ max_step_s");
+        }
+        if let StepControl::Geometric { growth } = self.step_control {
+            if !(growth.is_finite() && (1.0..=4.0).contains(&growth)) {
+                return bad("step_control.geometric.growth", &format!("{growth}: must lie in [1, 4]"));
+            }
         }
         if let Some(r) = self.refill_s {
             if !(r.is_finite() && r > 0.0) {

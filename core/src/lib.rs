@@ -28,8 +28,10 @@ pub mod mls;
 pub mod objective;
 pub mod optim;
 pub mod quadrature;
+pub mod recording;
 pub mod solver;
 pub mod statics;
+pub mod systolic;
 pub mod ventricle;
 pub mod windkessel;
 

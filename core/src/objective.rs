@@ -7,7 +7,8 @@
 
 use crate::cantilever::{Cantilever, TipDeflectionModel};
 use crate::optim::{EvalFailure, Evaluator};
-use crate::ventricle::{FillingModel, LeftVentricle, PASSIVE_PARAMETERS};
+use crate::systolic::{BeatModel, BeatOutputs};
+use crate::ventricle::{FillingModel, LeftVentricle, PASSIVE_PARAMETERS, SYSTOLIC_PARAMETERS};
 use faer::Par;
 use serde::{Deserialize, Serialize};
 
@@ -27,11 +28,15 @@ pub enum Objective {
     /// Cavity volumes (mm³) of the LV at `pressures_kpa`; θ sets `names` (of
     /// [`PASSIVE_PARAMETERS`]).
     Filling { ventricle: Box<LeftVentricle>, names: Vec<String>, pressures_kpa: Vec<f64> },
+    /// A whole beat of the LV compared with a recording ([`BeatOutputs`]); θ sets `names` (of
+    /// [`SYSTOLIC_PARAMETERS`] and [`PASSIVE_PARAMETERS`]).
+    Beat { ventricle: Box<LeftVentricle>, names: Vec<String>, outputs: BeatOutputs },
 }
 
 impl Objective {
     /// Checks the model and the parameter names, naming the bad field.
     pub fn validate(&self) -> Result<(), String> {
+        let beat_parameters: Vec<&str> = SYSTOLIC_PARAMETERS.iter().chain(&PASSIVE_PARAMETERS).copied().collect();
         let (names, allowed): (&[String], &[&str]) = match self {
             Objective::TipDeflection { beam, names, .. } => {
                 beam.material.validate().map_err(|e| format!("beam.material.{e}"))?;
@@ -42,6 +47,11 @@ impl Objective {
                 ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;
                 (names, &PASSIVE_PARAMETERS)
             }
+            Objective::Beat { ventricle, names, outputs } => {
+                ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;
+                outputs.validate().map_err(|e| format!("outputs.{e}"))?;
+                (names, &beat_parameters)
+            }
         };
         match names.iter().find(|n| !allowed.contains(&n.as_str())) {
             Some(bad) => Err(format!("names: unknown parameter `{bad}`; one of {allowed:?}")),
@@ -49,11 +59,22 @@ impl Objective {
         }
     }
 
+    /// The names of the parameters θ sets.
+    pub fn names(&self) -> &[String] {
+        match self {
+            Objective::TipDeflection { names, .. }
+            | Objective::Filling { names, .. }
+            | Objective::Beat { names, .. } => names,
+        }
+    }
+
     /// Particles of the model's discretisation (for workers' work limits).
     pub fn particles(&self) -> usize {
         let p = match self {
             Objective::TipDeflection { beam, .. } => beam.discretisation.particles,
-            Objective::Filling { ventricle, .. } => ventricle.discretisation.particles,
+            Objective::Filling { ventricle, .. } | Objective::Beat { ventricle, .. } => {
+                ventricle.discretisation.particles
+            }
         };
         p.iter().product()
     }
@@ -63,6 +84,11 @@ impl Objective {
         match self {
             Objective::TipDeflection { tractions, .. } => tractions.len(),
             Objective::Filling { pressures_kpa, .. } => pressures_kpa.len(),
+            // The fewest steps a beat lasting max_time_s can take.
+            Objective::Beat { ventricle, .. } => {
+                let c = &ventricle.cycle;
+                c.filling_steps + (c.max_time_s / c.max_step_s).ceil() as usize
+            }
         }
     }
 
@@ -85,6 +111,10 @@ impl Objective {
             }
             Objective::Filling { ventricle, names, pressures_kpa } => Box::new(
                 FillingModel::new((**ventricle).clone(), names.clone(), pressures_kpa.clone(), par)
+                    .map_err(|e| e.to_string())?,
+            ),
+            Objective::Beat { ventricle, names, outputs } => Box::new(
+                BeatModel::new((**ventricle).clone(), names.clone(), outputs.clone(), par)
                     .map_err(|e| e.to_string())?,
             ),
         })

@@ -83,8 +83,8 @@ pub enum VentricleError {
     #[error("{0}")]
     Field(String),
     /// A calibration names a parameter the model does not have.
-    #[error("unknown passive parameter `{0}`; one of {PASSIVE_PARAMETERS:?}")]
-    UnknownParameter(String),
+    #[error("`{0}` is not a {1} parameter; passive: {PASSIVE_PARAMETERS:?}, systolic: {SYSTOLIC_PARAMETERS:?}")]
+    UnknownParameter(String, &'static str),
 }
 
 /// One point of the filling curve.
@@ -320,6 +320,64 @@ impl LeftVentricle {
 /// Passive parameters a calibration may fit: A, A_comp and the invariant coefficients a1…a6.
 pub const PASSIVE_PARAMETERS: [&str; 8] = ["a", "a_comp", "a1", "a2", "a3", "a4", "a5", "a6"];
 
+/// Active (Guccione) and Windkessel parameters a beat calibration may fit (field names of
+/// [`crate::active::Guccione`] and [`Windkessel`]); the thesis's systolic θ (7.16) is
+/// `t_max_kpa`, `b_per_um`, `m_s_per_um` and the three Windkessel values.
+pub const SYSTOLIC_PARAMETERS: [&str; 11] = [
+    "t_max_kpa",
+    "ca0_um",
+    "ca0_max_um",
+    "b_per_um",
+    "l0_um",
+    "t0_s",
+    "m_s_per_um",
+    "b_s",
+    "compliance_mm3_per_kpa",
+    "resistance_kpa_s_per_mm3",
+    "characteristic_resistance_kpa_s_per_mm3",
+];
+
+impl LeftVentricle {
+    /// The model with the parameters `names` (of [`PASSIVE_PARAMETERS`] and
+    /// [`SYSTOLIC_PARAMETERS`]) set to θ, validated.
+    pub fn with_parameters(&self, names: &[String], theta: &[f64]) -> Result<LeftVentricle, VentricleError> {
+        let mut lv = self.clone();
+        let mut inv = lv.material.invariant();
+        for (name, &v) in names.iter().zip(theta) {
+            let wk = &mut lv.windkessel;
+            let slot = match (name.as_str(), &mut lv.active) {
+                ("a", _) => &mut lv.material.a,
+                ("a_comp", _) => &mut lv.material.a_comp,
+                (n, _) if PASSIVE_PARAMETERS.contains(&n) => &mut inv[n[1..].parse::<usize>().expect("a1…a6") - 1],
+                ("compliance_mm3_per_kpa", _) => &mut wk.compliance_mm3_per_kpa,
+                ("resistance_kpa_s_per_mm3", _) => &mut wk.resistance_kpa_s_per_mm3,
+                ("characteristic_resistance_kpa_s_per_mm3", _) => &mut wk.characteristic_resistance_kpa_s_per_mm3,
+                (n, ActiveLaw::Guccione(g)) => match n {
+                    "t_max_kpa" => &mut g.t_max_kpa,
+                    "ca0_um" => &mut g.ca0_um,
+                    "ca0_max_um" => &mut g.ca0_max_um,
+                    "b_per_um" => &mut g.b_per_um,
+                    "l0_um" => &mut g.l0_um,
+                    "t0_s" => &mut g.t0_s,
+                    "m_s_per_um" => &mut g.m_s_per_um,
+                    "b_s" => &mut g.b_s,
+                    _ => return Err(VentricleError::UnknownParameter(name.clone(), "model")),
+                },
+                (n, _) if SYSTOLIC_PARAMETERS.contains(&n) => {
+                    return Err(VentricleError::Field(format!("{n}: needs the Guccione active law")))
+                }
+                _ => return Err(VentricleError::UnknownParameter(name.clone(), "model")),
+            };
+            *slot = v;
+        }
+        if names.iter().any(|n| n.starts_with('a') && n[1..].parse::<usize>().is_ok()) {
+            lv.material = UsykParams::from_invariant(lv.material.a, lv.material.a_comp, inv);
+        }
+        lv.validate()?;
+        Ok(lv)
+    }
+}
+
 /// The passive LV as a calibration model: θ (named by [`PASSIVE_PARAMETERS`]) ↦ cavity volumes
 /// at the data's pressures — a fixed-length vector. The discretisation, pattern and symbolic
 /// factorisation are built once and reused by every evaluation.
@@ -337,31 +395,16 @@ impl FillingModel {
     /// parameters `names` (others keep the model's values).
     pub fn new(lv: LeftVentricle, names: Vec<String>, pressures: Vec<f64>, par: Par) -> Result<Self, VentricleError> {
         if let Some(bad) = names.iter().find(|n| !PASSIVE_PARAMETERS.contains(&n.as_str())) {
-            return Err(VentricleError::UnknownParameter(bad.clone()));
+            return Err(VentricleError::UnknownParameter(bad.clone(), "passive"));
         }
         let disc = lv.discretise()?;
         let solver = Solver::new(&lv.problem(disc.clone()), lv.newton.clone(), par)?;
         Ok(Self { lv, disc, solver, names, pressures })
     }
 
-    /// The model's law with θ applied.
-    pub fn params(&self, theta: &[f64]) -> UsykParams {
-        let mut p = self.lv.material;
-        let mut inv = p.invariant();
-        for (name, v) in self.names.iter().zip(theta) {
-            match name.as_str() {
-                "a" => p.a = *v,
-                "a_comp" => p.a_comp = *v,
-                coefficient => inv[coefficient[1..].parse::<usize>().expect("a1…a6") - 1] = *v,
-            }
-        }
-        UsykParams::from_invariant(p.a, p.a_comp, inv)
-    }
-
     /// Cavity volumes (mm³) at the pressures for parameters θ.
     pub fn volumes(&mut self, theta: &[f64]) -> Result<Vec<f64>, VentricleError> {
-        let lv = LeftVentricle { material: self.params(theta), ..self.lv.clone() };
-        lv.material.validate()?;
+        let lv = self.lv.with_parameters(&self.names, theta)?;
         let problem = lv.problem(self.disc.clone());
         let steps = self.solver.solve(&problem, &self.pressures)?;
         let h = lv.geometry.base_height_mm;

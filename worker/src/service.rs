@@ -95,9 +95,7 @@ impl Service {
             std::future::pending::<()>().await;
         }
         let (objective, evaluator) = self.checkout(&req.objective_hash)?;
-        let names = match objective.as_ref() {
-            Objective::TipDeflection { names, .. } | Objective::Filling { names, .. } => names.len(),
-        };
+        let names = objective.names().len();
         if req.parameters.len() != names {
             return Err(Status::invalid_argument(format!(
                 "parameters: {} values for {names} parameters",

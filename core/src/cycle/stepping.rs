@@ -1,7 +1,7 @@
 //! The time stepping of a beat: phases, adaptive steps, event location.
 
-use super::{parabola_vertex, Beat, BeatFailure, Landmark, Phase, Sample};
-use crate::active::{Contracting, FibreSite};
+use super::{parabola_vertex, Beat, BeatFailure, Landmark, Phase, Sample, StepControl};
+use crate::active::{Activation, ActiveLaw, Contracting, FibreSite};
 use crate::discretisation::Discretisation;
 use crate::solver::{NewtonSettings, SideCondition, Solver};
 use crate::statics::Problem;
@@ -19,6 +19,8 @@ pub struct Heart {
     passive: Problem,
     sites: Arc<Vec<Option<FibreSite>>>,
     solver: Solver,
+    /// The last end-diastolic state, under the key of what it depends on ([`filling_key`]).
+    filled: Option<(String, Vec<PvPoint>, State)>,
 }
 
 /// What a step of a phase depends on besides the state.
@@ -56,7 +58,7 @@ impl Heart {
             rest_length_um: lv.sarcomere_rest_length(p.xi[0]),
             activation_s: lv.activation.at(p.xi[0], p.xi[1]),
         });
-        Ok(Self { lv, disc, passive, sites: Arc::new(sites), solver })
+        Ok(Self { lv, disc, passive, sites: Arc::new(sites), solver, filled: None })
     }
 
     /// The same heart with other model parameters (same geometry and discretisation): reuses
@@ -110,7 +112,21 @@ impl Heart {
     }
 
     fn run(&mut self, beat: &mut Beat) -> Result<(), BeatFailure> {
-        let mut state = self.fill(beat)?;
+        let key = filling_key(&self.lv);
+        let mut state = match &self.filled {
+            Some((k, curve, state)) if *k == key => {
+                beat.filling = curve.clone();
+                state.clone()
+            }
+            _ => {
+                let state = self.fill(beat)?;
+                self.filled = Some((key, beat.filling.clone(), state.clone()));
+                state
+            }
+        };
+        // The systole starts from a fresh factorisation whether or not the filling was just
+        // computed, so a beat does not depend on what the heart simulated before.
+        self.solver.forget_factorisation();
         let mark = |beat: &mut Beat, name: &str, s: &State| {
             beat.states.push((name.to_string(), s.u.clone()));
             Landmark { time_s: s.t, pressure_kpa: s.p, volume_mm3: s.v }
@@ -197,6 +213,9 @@ impl Heart {
         // Up to two accepted states before `now` in this phase, oldest first.
         let mut past: Vec<State> = Vec::new();
         let mut h = c.initial_step_s;
+        // The geometric schedule: the next scheduled time and step; a Newton failure cuts the
+        // step towards it, and the schedule resumes once the cut step converges.
+        let (mut scheduled_h, mut scheduled_t) = (c.initial_step_s, now.t + c.initial_step_s);
         let mut peak_kpa = now.p;
         // Flow scale: the largest flow so far, at least EDV per 0.25 s.
         let mut flow_scale = v_scale / 0.25;
@@ -209,6 +228,9 @@ impl Heart {
         loop {
             if now.t >= c.max_time_s {
                 return Err(BeatFailure::NoEnd { phase, time_s: now.t });
+            }
+            if let StepControl::Geometric { .. } = c.step_control {
+                h = h.min(scheduled_t - now.t);
             }
             h = h.min(c.max_step_s).min(c.max_time_s - now.t + c.min_step_s);
             if phase == Phase::Refilling {
@@ -252,7 +274,8 @@ impl Heart {
                 }
             };
             let factor = |err: f64| 0.9 * (c.tolerance / err).powf(1.0 / order as f64);
-            if err > c.tolerance && h > 2.0 * c.min_step_s {
+            let adaptive = c.step_control == StepControl::Adaptive;
+            if adaptive && err > c.tolerance && h > 2.0 * c.min_step_s {
                 beat.stats.rejected_steps += 1;
                 h *= factor(err).clamp(0.2, 0.9);
                 continue;
@@ -282,8 +305,16 @@ impl Heart {
             if done {
                 return Ok(now);
             }
-            let grow = if err > 0.0 { factor(err) } else { 2.0 };
-            h *= grow.clamp(0.5, 2.0);
+            match c.step_control {
+                StepControl::Adaptive => h *= if err > 0.0 { factor(err) } else { 2.0 }.clamp(0.5, 2.0),
+                StepControl::Geometric { growth } => {
+                    if now.t >= scheduled_t - c.min_step_s {
+                        scheduled_h = (scheduled_h * growth).min(c.max_step_s);
+                        scheduled_t += scheduled_h;
+                    }
+                    h = scheduled_t - now.t;
+                }
+            }
         }
     }
 
@@ -376,6 +407,29 @@ impl Heart {
     }
 }
 
+/// What the end-diastolic state depends on: the passive problem, the filling settings, and the
+/// active law only where it can act at t = 0 (a Guccione tension is zero there unless some
+/// point activates before end-diastole). Equal keys mean bit-identical fillings.
+fn filling_key(lv: &LeftVentricle) -> String {
+    let earliest = match lv.activation {
+        Activation::Uniform { time_s } => time_s,
+        Activation::Linear { time_s, per_transmural_s, per_longitudinal_s } => {
+            time_s + per_transmural_s.min(0.0) + per_longitudinal_s.min(0.0)
+        }
+    };
+    let active = match lv.active {
+        ActiveLaw::Guccione(_) if earliest >= 0.0 => None,
+        law => Some(law),
+    };
+    let c = &lv.cycle;
+    serde_json::to_string(&(
+        (&lv.geometry, &lv.discretisation, &lv.material, &lv.fibres, lv.penalty, &lv.newton),
+        (active, lv.activation, lv.rest_sarcomere_um),
+        (c.end_diastolic_pressure_kpa, c.filling_steps, c.newton_rtol),
+    ))
+    .expect("models serialise")
+}
+
 /// Lagrange weights at time `t` over the states `past` then `now` (polynomial extrapolation).
 fn extrapolation_weights(past: &[State], now: &State, t: f64) -> Vec<f64> {
     let times: Vec<f64> = past.iter().chain([now]).map(|s| s.t).collect();
@@ -399,7 +453,7 @@ fn phase_end(phase: Phase) -> &'static str {
 
 /// The pressure maximum of the trace, refined by a parabola through its neighbours; the volume
 /// interpolated linearly at that time.
-fn peak(trace: &[Sample]) -> Option<Landmark> {
+pub(crate) fn peak(trace: &[Sample]) -> Option<Landmark> {
     let k = (0..trace.len()).max_by(|&a, &b| trace[a].pressure_kpa.total_cmp(&trace[b].pressure_kpa))?;
     if k == 0 || k + 1 == trace.len() {
         return Some(Landmark::from(&trace[k]));

@@ -61,7 +61,9 @@ pub fn uncertainty(names: &[String], theta: &[f64], jr: &DMatrix<f64>, cost: f64
     let dof = m.saturating_sub(n);
     let s2 = if dof > 0 { 2.0 * cost / dof as f64 } else { f64::NAN };
     let h = jr.transpose() * jr;
-    let scale = DVector::from_iterator(n, (0..n).map(|i| h[(i, i)].sqrt().max(f64::MIN_POSITIVE)));
+    // A parameter the data do not see at all (a zero column) keeps scale 1, so its zero row and
+    // column of Ĥ give a zero eigenvalue rather than 0/0.
+    let scale = DVector::from_iterator(n, (0..n).map(|i| if h[(i, i)] > 0.0 { h[(i, i)].sqrt() } else { 1.0 }));
     let hs = DMatrix::from_fn(n, n, |i, j| h[(i, j)] / (scale[i] * scale[j]));
     let eig = hs.clone().symmetric_eigen();
     let lmax = eig.eigenvalues.max().max(f64::MIN_POSITIVE);
@@ -82,7 +84,14 @@ pub fn uncertainty(names: &[String], theta: &[f64], jr: &DMatrix<f64>, cost: f64
         }
     }
     let cov = DMatrix::from_fn(n, n, |i, j| s2 * inv[(i, j)] / (scale[i] * scale[j]));
-    let se: Vec<f64> = (0..n).map(|i| if weak[i] { f64::INFINITY } else { cov[(i, i)].max(0.0).sqrt() }).collect();
+    // (NaN.max(0.0) is 0.0: an undefined variance must stay NaN, not become a zero error.)
+    let se: Vec<f64> = (0..n)
+        .map(|i| match cov[(i, i)] {
+            _ if weak[i] => f64::INFINITY,
+            c if c.is_nan() => f64::NAN,
+            c => c.max(0.0).sqrt(),
+        })
+        .collect();
     let t = if dof > 0 {
         StudentsT::new(0.0, 1.0, dof as f64).map_or(f64::NAN, |d| d.inverse_cdf(0.975))
     } else {
@@ -155,6 +164,17 @@ mod tests {
         assert_eq!(u.dof, 0);
         assert!(u.residual_variance.is_nan());
         assert_eq!(u.unidentifiable.len(), 1);
+        assert!(u.std_errors.iter().all(|s| s.is_nan() || s.is_infinite()), "{:?}", u.std_errors);
+    }
+
+    #[test]
+    fn a_parameter_the_data_do_not_see_is_unidentifiable() {
+        let jr = DMatrix::from_fn(5, 2, |i, j| if j == 0 { i as f64 + 1.0 } else { 0.0 });
+        let u = uncertainty(&["a".into(), "b".into()], &[1.0, 1.0], &jr, 0.1, 1e-12).unwrap();
+        assert_eq!(u.unidentifiable.len(), 1);
+        let terms = &u.unidentifiable[0].terms;
+        assert!(terms.len() == 1 && terms[0].0 == "b" && (terms[0].1.abs() - 1.0).abs() < 1e-12, "{terms:?}");
+        assert!(u.std_errors[0].is_finite() && u.std_errors[1].is_infinite(), "{:?}", u.std_errors);
     }
 
     #[test]

@@ -1,0 +1,131 @@
+//! A calibration against a recorded beat: the objective, its data vector and weights, and the
+//! fit's tables and plots.
+//!
+//! Weights (7.17, DESIGN §7): the series parts get ω / (N s²), s the largest magnitude of that
+//! quantity in the recording — so each part weighs like its mean squared relative misfit and a
+//! pressure near zero (end of IVR) does not get the near-infinite weight 1/P̂² of (6.13); the
+//! landmarks keep the thesis's 1/d̂² (7.20–7.21), times ω_landmarks.
+
+use crate::job::BeatWeights;
+use lvcal_core::objective::Objective;
+use lvcal_core::recording::Recording;
+use lvcal_core::systolic::{BeatOutputs, Comparison};
+use lvcal_core::ventricle::LeftVentricle;
+use serde_json::{json, Value};
+
+/// The beat objective, the data vector and the weights.
+pub fn objective(
+    lv: &LeftVentricle,
+    names: &[String],
+    rec: &Recording,
+    compare: Comparison,
+    w: BeatWeights,
+) -> (Objective, Vec<f64>, Vec<f64>) {
+    let outputs = BeatOutputs { times_s: rec.time_s.clone(), comparison: compare };
+    let (mut data, mut weights) = (Vec::new(), Vec::new());
+    if compare != Comparison::Landmarks {
+        let n = rec.len() as f64;
+        for (values, omega) in [(&rec.pressure_kpa, w.pressure), (&rec.volume_mm3, w.volume)] {
+            let scale = values.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
+            data.extend(values.iter());
+            weights.extend(values.iter().map(|_| omega / (n * scale * scale)));
+        }
+    }
+    if compare != Comparison::Series {
+        let marks = rec.landmarks().expect("checked with the job");
+        let p: Vec<f64> = marks.iter().map(|m| m.pressure_kpa).collect();
+        let v: Vec<f64> = marks.iter().map(|m| m.volume_mm3).collect();
+        for (values, omega) in [(p, w.pressure), (v, w.volume)] {
+            weights.extend(values.iter().map(|d| w.landmarks * omega / (d * d).max(f64::MIN_POSITIVE)));
+            data.extend(values);
+        }
+    }
+    let objective = Objective::Beat { ventricle: Box::new(lv.clone()), names: names.to_vec(), outputs };
+    (objective, data, weights)
+}
+
+/// The fit as JSON rows, `fit.csv`, and the SVG plots (PV loop, P(t), V(t)) of data and model.
+pub fn fit_files(
+    rec: &Recording,
+    compare: Comparison,
+    fitted: Option<&[f64]>,
+) -> anyhow::Result<(Value, Vec<(String, String)>)> {
+    use crate::plot::{lines, Series};
+    let n = rec.len();
+    let model = |k: usize| fitted.map(|f| f[k]);
+    let mut files = Vec::new();
+    let mut fit = json!({});
+    if compare != Comparison::Landmarks {
+        let mut csv = String::from("time_s,pressure_kPa_data,pressure_kPa_model,volume_mm3_data,volume_mm3_model\n");
+        let cell = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+        for k in 0..n {
+            csv.push_str(&format!(
+                "{},{},{},{},{}\n",
+                rec.time_s[k],
+                rec.pressure_kpa[k],
+                cell(model(k)),
+                rec.volume_mm3[k],
+                cell(model(n + k))
+            ));
+        }
+        let rms = |off: usize, data: &[f64]| {
+            fitted.map(|f| {
+                (data.iter().enumerate().map(|(k, d)| (f[off + k] - d).powi(2)).sum::<f64>() / n as f64).sqrt()
+            })
+        };
+        fit["series_rms"] = json!({"pressure_kPa": rms(0, &rec.pressure_kpa), "volume_mm3": rms(n, &rec.volume_mm3)});
+        files.push(("fit.csv".to_string(), csv));
+        let data_pts = |ys: &[f64], xs: &[f64]| xs.iter().zip(ys).map(|(x, y)| (*x, *y)).collect::<Vec<_>>();
+        let model_pts = |off: usize, xs: &[f64]| {
+            fitted.map_or(Vec::new(), |f| xs.iter().enumerate().map(|(k, x)| (*x, f[off + k])).collect())
+        };
+        let ml: Vec<f64> = rec.volume_mm3.iter().map(|v| v / 1e3).collect();
+        let model_loop: Vec<(f64, f64)> =
+            fitted.map_or(Vec::new(), |f| (0..n).map(|k| (f[n + k] / 1e3, f[k])).collect());
+        let plots = [
+            ("fit-pv.svg", "PV loop", "volume (ml)", "pressure (kPa)", data_pts(&rec.pressure_kpa, &ml), model_loop),
+            (
+                "fit-pressure.svg",
+                "Pressure",
+                "time (s)",
+                "pressure (kPa)",
+                data_pts(&rec.pressure_kpa, &rec.time_s),
+                model_pts(0, &rec.time_s),
+            ),
+            (
+                "fit-volume.svg",
+                "Volume",
+                "time (s)",
+                "volume (mm³)",
+                data_pts(&rec.volume_mm3, &rec.time_s),
+                model_pts(n, &rec.time_s),
+            ),
+        ];
+        for (name, title, x, y, data, model) in plots {
+            let svg = lines(
+                title,
+                x,
+                y,
+                &[Series { label: "data", points: data }, Series { label: "model", points: model }],
+            )?;
+            files.push((name.to_string(), svg));
+        }
+    }
+    if compare != Comparison::Series {
+        let off = if compare == Comparison::Both { 2 * n } else { 0 };
+        let marks = rec.landmarks().map_err(anyhow::Error::msg)?;
+        let rows: Vec<Value> = ["end_ivc", "peak_pressure", "end_ejection"]
+            .iter()
+            .enumerate()
+            .map(|(k, name)| {
+                json!({
+                    "landmark": name,
+                    "pressure_kPa_data": marks[k].pressure_kpa, "pressure_kPa_model": model(off + k),
+                    "volume_mm3_data": marks[k].volume_mm3, "volume_mm3_model": model(off + 3 + k),
+                })
+            })
+            .collect();
+        fit["landmarks"] = json!(rows);
+    }
+    Ok((fit, files))
+}

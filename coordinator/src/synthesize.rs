@@ -1,0 +1,61 @@
+//! Runs a `synthesize` job: one beat of an LV model at documented true parameters, sampled at
+//! equal intervals from end-diastole, with documented Gaussian noise (ChaCha8 from a seed, so
+//! the file regenerates bit for bit) — the recording a calibration test or example fits.
+//! Writes `recording.csv` (with the phase column), `truth.json` ({name: value}) and
+//! `result.json`.
+
+use crate::cantilever::parallelism;
+use crate::job::SynthesizeJob;
+use crate::Outcome;
+use lvcal_core::recording::{phases, sample, Recording};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use serde_json::json;
+
+/// Simulates, samples and adds the noise.
+pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
+    let names: Vec<String> = job.truth.keys().cloned().collect();
+    let values: Vec<f64> = job.truth.values().copied().collect();
+    let lv = job.model.with_parameters(&names, &values)?;
+    let mut heart = lvcal_core::cycle::Heart::new(lv.clone(), lv.discretise()?, parallelism(threads))?;
+    let beat = heart.beat();
+    if let Some(f) = &beat.failure {
+        anyhow::bail!("the beat at the true parameters failed: {f}");
+    }
+    let end = job.duration_s.unwrap_or_else(|| beat.trace.last().map_or(0.0, |s| s.time_s));
+    let times: Vec<f64> = (0..).map(|k| k as f64 * job.interval_s).take_while(|t| *t <= end + 1e-12).collect();
+    let (mut p, mut v) = sample(&beat.trace, &times);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(job.noise.seed);
+    let noise = |sd: f64| Normal::new(0.0, sd).map_err(|e| anyhow::anyhow!("noise: {e}"));
+    let (np, nv) = (noise(job.noise.pressure_kpa)?, noise(job.noise.volume_mm3)?);
+    for k in 0..times.len() {
+        p[k] += np.sample(&mut rng);
+        v[k] += nv.sample(&mut rng);
+    }
+    let recording =
+        Recording { phase: Some(phases(&beat.trace, &times)), time_s: times, pressure_kpa: p, volume_mm3: v };
+    let l = &beat.landmarks;
+    let result = json!({
+        "kind": "synthesize",
+        "truth": job.truth,
+        "points": recording.len(),
+        "interval_s": job.interval_s,
+        "noise": {"pressure_kPa": job.noise.pressure_kpa, "volume_mm3": job.noise.volume_mm3, "seed": job.noise.seed},
+        "landmarks": l,
+        "durations_s": beat.durations_s(),
+    });
+    let summary = vec![format!(
+        "synthesized {} points every {} s to t = {:.3} s (noise sd {} kPa, {} mm³, seed {}): recording.csv, truth.json",
+        recording.len(),
+        job.interval_s,
+        end,
+        job.noise.pressure_kpa,
+        job.noise.volume_mm3,
+        job.noise.seed
+    )];
+    let files = vec![
+        ("recording.csv".to_string(), recording.to_csv()),
+        ("truth.json".to_string(), serde_json::to_string_pretty(&job.truth)? + "\n"),
+    ];
+    Ok(Outcome { result, summary, files })
+}

@@ -1,0 +1,139 @@
+//! The beat as a calibration model (thesis 7.3.2.2; DESIGN §7): θ (active, Windkessel or
+//! passive parameters) ↦ what a recording of the beat is compared with — the pressure and
+//! volume at the recording's own times (a fixed-length vector that varies smoothly with θ),
+//! the thesis's three landmarks (7.17–7.21), or both.
+//!
+//! Every evaluation simulates a whole beat on one prepared [`Heart`]; the end-diastolic state
+//! is reused while θ leaves the passive problem alone (a systolic θ), and the beat restarts
+//! from a fresh factorisation either way, so an evaluation is a pure function of θ.
+
+use crate::cycle::{Beat, Heart, Landmark, StepControl};
+use crate::optim::{EvalFailure, Evaluator};
+use crate::ventricle::{LeftVentricle, VentricleError, PASSIVE_PARAMETERS, SYSTOLIC_PARAMETERS};
+use faer::Par;
+use serde::{Deserialize, Serialize};
+
+/// What a beat is compared with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Comparison {
+    /// P(t_i) for every time, then V(t_i) (kPa, mm³).
+    Series,
+    /// (7.18–7.19): P at end-IVC, peak pressure, end-ejection, then V at the same three.
+    Landmarks,
+    /// The series, then the landmarks.
+    Both,
+}
+
+/// The model outputs of one evaluation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeatOutputs {
+    /// The recording's times since end-diastole (s).
+    pub times_s: Vec<f64>,
+    /// Which outputs.
+    pub comparison: Comparison,
+}
+
+impl BeatOutputs {
+    /// Length of the output vector.
+    pub fn len(&self) -> usize {
+        let series = 2 * self.times_s.len();
+        match self.comparison {
+            Comparison::Series => series,
+            Comparison::Landmarks => 6,
+            Comparison::Both => series + 6,
+        }
+    }
+
+    /// True when nothing is compared.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The outputs of a simulated beat; a beat that failed, or lacks a compared landmark, is an
+    /// error naming why.
+    pub fn of(&self, beat: &Beat) -> Result<Vec<f64>, String> {
+        if let Some(f) = &beat.failure {
+            return Err(f.to_string());
+        }
+        let mut out = Vec::with_capacity(self.len());
+        if self.comparison != Comparison::Landmarks {
+            let (p, v) = crate::recording::sample(&beat.trace, &self.times_s);
+            out.extend(p);
+            out.extend(v);
+        }
+        if self.comparison != Comparison::Series {
+            let l = &beat.landmarks;
+            let marks: Vec<Landmark> =
+                [("end_ivc", l.end_ivc), ("peak_pressure", l.peak_pressure), ("end_ejection", l.end_ejection)]
+                    .into_iter()
+                    .map(|(name, m)| m.ok_or(format!("the beat has no {name}")))
+                    .collect::<Result<_, _>>()?;
+            out.extend(marks.iter().map(|m| m.pressure_kpa));
+            out.extend(marks.iter().map(|m| m.volume_mm3));
+        }
+        Ok(out)
+    }
+
+    /// Checks the times, naming the field.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.times_s.is_empty() && self.comparison != Comparison::Landmarks {
+            return Err("times_s: the series needs at least one time".into());
+        }
+        if self.times_s.iter().any(|t| !(t.is_finite() && *t >= 0.0)) || self.times_s.windows(2).any(|w| w[1] <= w[0]) {
+            return Err("times_s: must be finite, ≥ 0 and strictly increasing".into());
+        }
+        Ok(())
+    }
+}
+
+/// The beat with θ mapped onto the model's parameters.
+pub struct BeatModel {
+    heart: Heart,
+    base: LeftVentricle,
+    names: Vec<String>,
+    outputs: BeatOutputs,
+}
+
+impl BeatModel {
+    /// Prepares `lv` for repeated beats setting the parameters `names`. Calibrations need a
+    /// fixed step schedule ([`StepControl::Geometric`]): adaptive steps make the outputs jump
+    /// with θ by up to the step tolerance, which a difference Jacobian cannot tell from signal.
+    pub fn new(lv: LeftVentricle, names: Vec<String>, outputs: BeatOutputs, par: Par) -> Result<Self, VentricleError> {
+        if lv.cycle.step_control == StepControl::Adaptive {
+            return Err(VentricleError::Field(
+                "cycle.step_control: a beat calibration needs a fixed schedule ({\"geometric\": {\"growth\": …}}); \
+                 adaptive steps make the outputs jump with θ (DESIGN §7)"
+                    .into(),
+            ));
+        }
+        outputs.validate().map_err(VentricleError::Field)?;
+        let known = |n: &&String| PASSIVE_PARAMETERS.contains(&n.as_str()) || SYSTOLIC_PARAMETERS.contains(&n.as_str());
+        if let Some(bad) = names.iter().find(|n| !known(n)) {
+            return Err(VentricleError::UnknownParameter(bad.clone(), "model"));
+        }
+        let disc = lv.discretise()?;
+        let heart = Heart::new(lv.clone(), disc, par)?;
+        Ok(Self { heart, base: lv, names, outputs })
+    }
+
+    /// The beat at θ.
+    pub fn beat(&mut self, theta: &[f64]) -> Result<Beat, String> {
+        let lv = self.base.with_parameters(&self.names, theta).map_err(|e| e.to_string())?;
+        self.heart.with_model(lv).map_err(|e| e.to_string())?;
+        Ok(self.heart.beat())
+    }
+}
+
+impl Evaluator for BeatModel {
+    fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
+        points
+            .iter()
+            .map(|theta| {
+                let beat = self.beat(theta).map_err(|reason| EvalFailure { reason })?;
+                self.outputs.of(&beat).map_err(|reason| EvalFailure { reason })
+            })
+            .collect()
+    }
+}

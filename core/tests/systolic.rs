@@ -1,0 +1,76 @@
+//! The beat as a calibration model: fixed-length outputs that vary smoothly with θ.
+
+use faer::Par;
+use lvcal_core::cycle::StepControl;
+use lvcal_core::optim::Evaluator;
+use lvcal_core::systolic::{BeatModel, BeatOutputs, Comparison};
+use lvcal_core::ventricle::LeftVentricle;
+
+fn model() -> LeftVentricle {
+    let mut lv = LeftVentricle::thesis([2, 6, 4]);
+    lv.cycle.step_control = StepControl::Geometric { growth: 1.25 };
+    lv.cycle.initial_step_s = 1e-3;
+    lv.cycle.max_step_s = 0.01;
+    lv
+}
+
+/// Samples every 5 ms to 1 s, past the end of the beat (≈ 0.65 s).
+fn outputs() -> BeatOutputs {
+    BeatOutputs { times_s: (0..=200).map(|k| k as f64 * 0.005).collect(), comparison: Comparison::Both }
+}
+
+fn beat_model(names: &[&str]) -> BeatModel {
+    BeatModel::new(model(), names.iter().map(|n| n.to_string()).collect(), outputs(), Par::Seq).unwrap()
+}
+
+#[test]
+fn outputs_keep_their_length_and_hold_the_end_state_past_the_beat() {
+    let mut m = beat_model(&["resistance_kpa_s_per_mm3"]);
+    let beat = m.beat(&[8.13e-5]).unwrap();
+    let y = outputs().of(&beat).unwrap();
+    assert_eq!(y.len(), 2 * 201 + 6);
+    let end = beat.landmarks.end_ivr.unwrap();
+    assert!(end.time_s < 0.9, "the beat ends at {}", end.time_s);
+    // The last samples (t ≥ 0.9 s) hold the end-IVR pressure and volume.
+    assert_eq!((y[200], y[401]), (end.pressure_kpa, end.volume_mm3));
+    // The landmark part: P at end-IVC, peak, end-ejection, then V at the same.
+    let l = beat.landmarks;
+    assert_eq!(
+        y[402..405],
+        [l.end_ivc.unwrap().pressure_kpa, l.peak_pressure.unwrap().pressure_kpa, l.end_ejection.unwrap().pressure_kpa]
+    );
+    // A shorter beat (lower resistance: faster ejection) gives a vector of the same length.
+    let shorter = m.evaluate(&[vec![4e-5]]).pop().unwrap().unwrap();
+    assert_eq!(shorter.len(), y.len());
+}
+
+#[test]
+fn difference_quotients_agree_across_step_sizes() {
+    // Smooth outputs: central differences at h = 1e-3 and 1e-4 (relative) agree; a jump
+    // anywhere in between would make them disagree by its size over h (a jump of 1e-6 of an
+    // output: by ≈ 1e-3 of it over 1e-3). What remains are kinks — a sample time crossing a
+    // step of the trace, the beat's end moving past a sample — measured ≤ 1.1e-3 here.
+    for (name, value) in [("resistance_kpa_s_per_mm3", 8.13e-5), ("m_s_per_um", 2.047), ("t_max_kpa", 136.9)] {
+        let mut m = beat_model(&[name]);
+        let mut slope = |h: f64| -> Vec<f64> {
+            let out = m.evaluate(&[vec![value * (1.0 + h)], vec![value * (1.0 - h)]]);
+            let (a, b) = (out[0].as_ref().unwrap(), out[1].as_ref().unwrap());
+            a.iter().zip(b).map(|(a, b)| (a - b) / (2.0 * h)).collect()
+        };
+        let (d1, d2) = (slope(1e-3), slope(1e-4));
+        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let diff: Vec<f64> = d1.iter().zip(&d2).map(|(a, b)| a - b).collect();
+        let disagreement = norm(&diff) / norm(&d2);
+        assert!(disagreement < 1e-2, "{name}: {disagreement:.2e}");
+    }
+}
+
+#[test]
+fn a_calibration_refuses_adaptive_steps_and_unknown_parameters() {
+    let mut lv = model();
+    lv.cycle.step_control = StepControl::Adaptive;
+    let e = BeatModel::new(lv, vec!["t_max_kpa".into()], outputs(), Par::Seq).err().unwrap().to_string();
+    assert!(e.contains("cycle.step_control"), "{e}");
+    let e = BeatModel::new(model(), vec!["heart_rate".into()], outputs(), Par::Seq).err().unwrap().to_string();
+    assert!(e.contains("heart_rate"), "{e}");
+}
