@@ -1,5 +1,5 @@
 //! The calibration over gRPC workers on loopback: in-process, one and two workers give
-//! bit-identical parameters; a worker killed with SIGKILL mid-batch, one that answers with
+//! bit-identical parameters (cantilever, passive and systolic LV); a worker killed with SIGKILL mid-batch, one that answers with
 //! errors and one that hangs change nothing; a killed coordinator resumes to the same result.
 //! Coarse models keep it fast.
 
@@ -36,6 +36,19 @@ fn passive_job(dir: &Path) -> PathBuf {
     path
 }
 
+/// The shipped systolic calibration (two iterations) on a 2 × (6 × 4 + 1) LV.
+fn systolic_job(dir: &Path) -> PathBuf {
+    let mut j = read(&root().join("examples/systolic.json"));
+    let mut lv = read(&root().join("examples/lv-coarse.json"));
+    lv["discretisation"]["particles"] = json!([2, 6, 4]);
+    j["ventricle"] = lv;
+    j["data"]["recording"] = json!(root().join("examples/data/systolic.csv"));
+    j["optimiser"]["max_iterations"] = json!(2);
+    let path = dir.join("systolic.json");
+    std::fs::write(&path, j.to_string()).unwrap();
+    path
+}
+
 fn parameters(out: &Path) -> Vec<u64> {
     read(&out.join("result.json"))["parameters"]
         .as_array()
@@ -53,7 +66,7 @@ fn run(job_file: &Path, out: &Path, dispatch: &Dispatch) -> Vec<u64> {
 
 fn remote(addresses: &[String]) -> Dispatch {
     Dispatch {
-        sources: Sources { addresses: addresses.to_vec(), hostfile: None },
+        sources: Sources { addresses: addresses.to_vec(), ..Default::default() },
         settings: PoolSettings { job_timeout: Duration::from_secs(5), ..Default::default() },
         ..Default::default()
     }
@@ -62,7 +75,7 @@ fn remote(addresses: &[String]) -> Dispatch {
 #[test]
 fn in_process_one_and_two_workers_give_identical_parameters() {
     let dir = scratch("distributed-identical");
-    for job in [beam_job(&dir), passive_job(&dir)] {
+    for job in [beam_job(&dir), passive_job(&dir), systolic_job(&dir)] {
         let name = job.file_stem().unwrap().to_string_lossy().into_owned();
         let reference = run(&job, &dir.join(format!("{name}-in-process")), &Dispatch::default());
         for n in [1, 2] {
@@ -154,7 +167,7 @@ fn workers_serve_tls_and_the_pool_verifies_them() {
         names: vec!["youngs_modulus_pa".into()],
         tractions: vec![0.25],
     };
-    let sources = Sources { addresses: workers.addresses.clone(), hostfile: None };
+    let sources = Sources { addresses: workers.addresses.clone(), ..Default::default() };
     let ca = std::fs::read(tls.join("ca.pem")).unwrap();
     let settings = PoolSettings { tls_ca: Some(ca), tls_domain: Some("localhost".into()), ..Default::default() };
     let mut pool = lvcal_coordinator::remote::Pool::new(&objective, sources.clone(), settings).unwrap();
@@ -196,7 +209,7 @@ fn a_worker_added_to_the_hostfile_joins_at_the_next_batch() {
         names: vec!["youngs_modulus_pa".into()],
         tractions: vec![0.25],
     };
-    let sources = Sources { addresses: vec![], hostfile: Some(hostfile.clone()) };
+    let sources = Sources { hostfile: Some(hostfile.clone()), ..Default::default() };
     let mut pool = lvcal_coordinator::remote::Pool::new(&objective, sources, PoolSettings::default()).unwrap();
     let batch = [vec![2100.0], vec![2200.0]];
     let before = pool.evaluate(&batch);

@@ -37,7 +37,7 @@ fn main() -> anyhow::Result<()> {
     println!("| in-process | 1 | {one:.3} | {nine:.3} | 1.00 |");
     for workers in [1, 2] {
         let local = LocalWorkers::spawn(workers, workers, None, &[])?;
-        let sources = Sources { addresses: local.addresses.clone(), hostfile: None };
+        let sources = Sources { addresses: local.addresses.clone(), ..Default::default() };
         let mut pool = Pool::new(&objective, sources, PoolSettings::default())?;
         time(&mut pool, &batch[..workers]);
         let job = (0..reps).map(|k| time(&mut pool, &[point(200 + k)])).sum::<f64>() / reps as f64;

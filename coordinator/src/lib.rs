@@ -6,6 +6,7 @@
 pub mod calibrate;
 pub mod cantilever;
 pub mod checkpoint;
+pub mod cluster;
 pub mod job;
 pub mod land2015;
 pub mod local;
@@ -32,12 +33,18 @@ pub struct Dispatch {
     pub settings: remote::PoolSettings,
     /// Continue from the evaluation log in the output directory.
     pub resume: bool,
+    /// Wait for this many workers in the rendezvous directory before the first batch.
+    pub expect_workers: Option<usize>,
 }
 
 impl Dispatch {
     /// No workers at all: evaluate in this process.
     pub fn in_process(&self) -> bool {
-        self.local == 0 && self.sources.addresses.is_empty() && self.sources.hostfile.is_none()
+        self.local == 0
+            && self.sources.addresses.is_empty()
+            && self.sources.hostfile.is_none()
+            && self.sources.rendezvous.is_none()
+            && self.sources.dns.is_empty()
     }
 
     /// A worker pool for `objective` (spawning the local workers, returned so they live as
@@ -52,6 +59,9 @@ impl Dispatch {
         if let Some(f) = &self.token_file {
             let t = std::fs::read_to_string(f).map_err(|e| anyhow::anyhow!("--token-file {}: {e}", f.display()))?;
             settings.token = Some(t.trim().to_string());
+        }
+        if let (Some(dir), Some(n)) = (&sources.rendezvous, self.expect_workers) {
+            cluster::wait_for_workers(dir, n, settings.wait_for_workers)?;
         }
         let local = if self.local > 0 {
             let w = local::LocalWorkers::spawn(self.local, threads, self.token_file.as_deref(), &[])?;

@@ -49,10 +49,43 @@ struct Args {
     /// Continue a killed calibration from the evaluation log in the output directory.
     #[arg(long)]
     resume: bool,
+    /// host:port names resolved before every batch; every address one resolves to is a worker
+    /// (a Kubernetes headless Service: deploy/k8s/).
+    #[arg(long, value_delimiter = ',')]
+    workers_dns: Vec<String>,
+    /// Rendezvous directory (shared file system) where workers publish their addresses
+    /// (`worker --publish DIR`); re-read before every batch.
+    #[arg(long)]
+    rendezvous: Option<PathBuf>,
+    /// Wait (up to --wait-for-workers) for this many workers in the rendezvous directory
+    /// before the first batch.
+    #[arg(long)]
+    expect_workers: Option<usize>,
+    /// Ask the rendezvous directory's workers to stop when the job ends.
+    #[arg(long)]
+    stop_workers: bool,
+    /// Inside a Slurm job: rendezvous in $LVCAL_RENDEZVOUS or
+    /// $SLURM_SUBMIT_DIR/.lvcal-rendezvous/$SLURM_JOB_ID, expect $LVCAL_EXPECT_WORKERS (else
+    /// $SLURM_NTASKS) workers, stop them at the end (deploy/slurm/).
+    #[arg(long)]
+    slurm: bool,
+    /// MPI-style launch of this one binary on K ranks (`srun -n K`, `mpirun -np K`): rank 0
+    /// runs the job, every other rank becomes a worker publishing in the rendezvous directory
+    /// (--rendezvous, or the Slurm job's).
+    #[arg(long)]
+    mpi: bool,
+    /// Address the worker ranks of --mpi listen on (port picked by the system); 0.0.0.0 to be
+    /// reachable from other nodes.
+    #[arg(long, default_value = "127.0.0.1")]
+    worker_bind: std::net::IpAddr,
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
+    let mut args = Args::parse();
+    if let Err(e) = cluster_roles(&mut args) {
+        eprintln!("error: {e:#}");
+        return ExitCode::from(2);
+    }
     let job = match lvcal_coordinator::job::load(&args.job) {
         Ok(j) => j,
         Err(e) => {
@@ -87,7 +120,10 @@ fn main() -> ExitCode {
                 return ExitCode::from(2);
             }
         };
-    let remote = !args.workers.is_empty() || args.hostfile.is_some();
+    let remote = !args.workers.is_empty()
+        || args.hostfile.is_some()
+        || args.rendezvous.is_some()
+        || !args.workers_dns.is_empty();
     let tls_ca =
         match args.tls_ca.as_ref().map(|f| std::fs::read(f).map_err(|e| format!("--tls-ca {}: {e}", f.display()))) {
             Some(Err(e)) => {
@@ -99,7 +135,12 @@ fn main() -> ExitCode {
         };
     let dispatch = lvcal_coordinator::Dispatch {
         local: args.local.unwrap_or(if remote { 0 } else { 2 }),
-        sources: lvcal_coordinator::remote::Sources { addresses: args.workers, hostfile: args.hostfile },
+        sources: lvcal_coordinator::remote::Sources {
+            addresses: args.workers,
+            hostfile: args.hostfile,
+            rendezvous: args.rendezvous.clone(),
+            dns: args.workers_dns,
+        },
         token_file: args.token_file,
         settings: lvcal_coordinator::remote::PoolSettings {
             job_timeout,
@@ -109,8 +150,15 @@ fn main() -> ExitCode {
             ..Default::default()
         },
         resume: args.resume,
+        expect_workers: args.expect_workers,
     };
-    match pool.install(|| lvcal_coordinator::run(&job, &out, threads, &dispatch)) {
+    let outcome = pool.install(|| lvcal_coordinator::run(&job, &out, threads, &dispatch));
+    if let (true, Some(dir)) = (args.stop_workers, &args.rendezvous) {
+        if let Err(e) = lvcal_proto::rendezvous::request_stop(dir) {
+            eprintln!("lvcal: could not ask the workers in {} to stop: {e}", dir.display());
+        }
+    }
+    match outcome {
         Ok(outcome) => {
             for line in outcome.summary {
                 println!("{line}");
@@ -123,6 +171,49 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Applies --slurm and --mpi: the rendezvous directory, the workers to expect, and — on a
+/// worker rank of an MPI-style launch — replaces this process by a worker (never returns).
+fn cluster_roles(args: &mut Args) -> anyhow::Result<()> {
+    use lvcal_coordinator::cluster;
+    if args.slurm {
+        args.rendezvous.get_or_insert(cluster::slurm_rendezvous()?);
+        if args.expect_workers.is_none() && !args.mpi {
+            let var = |k: &str| std::env::var(k).ok().and_then(|v| v.parse().ok());
+            args.expect_workers = var("LVCAL_EXPECT_WORKERS").or_else(|| var("SLURM_NTASKS"));
+        }
+        args.stop_workers = true;
+    }
+    if !args.mpi {
+        return Ok(());
+    }
+    let (rank, size) = cluster::rank_and_size()?;
+    if args.rendezvous.is_none() && std::env::var_os("SLURM_JOB_ID").is_some() {
+        args.rendezvous = Some(cluster::slurm_rendezvous()?);
+    }
+    let dir = args
+        .rendezvous
+        .clone()
+        .ok_or_else(|| anyhow::anyhow!("--mpi needs --rendezvous DIR on a shared file system"))?;
+    if rank > 0 {
+        use std::os::unix::process::CommandExt;
+        let mut cmd = std::process::Command::new(lvcal_coordinator::local::worker_binary()?);
+        cmd.arg("--listen").arg(std::net::SocketAddr::new(args.worker_bind, 0).to_string());
+        cmd.arg("--publish").arg(&dir).args(["--slots", "1"]);
+        if let Some(t) = args.threads {
+            cmd.arg("--threads").arg(t.to_string());
+        }
+        if let Some(f) = &args.token_file {
+            cmd.arg("--token-file").arg(f);
+        }
+        let err = cmd.exec();
+        anyhow::bail!("rank {rank}: cannot start the worker: {err}");
+    }
+    args.expect_workers = Some(size - 1);
+    args.stop_workers = true;
+    args.local = Some(0);
+    Ok(())
 }
 
 fn rayon_pool(threads: usize) -> Result<rayon::ThreadPool, rayon::ThreadPoolBuildError> {

@@ -64,6 +64,11 @@ pub struct Sources {
     pub addresses: Vec<String>,
     /// A file with one host:port per line (`#` comments).
     pub hostfile: Option<std::path::PathBuf>,
+    /// A rendezvous directory workers publish their addresses in (`worker --publish`).
+    pub rendezvous: Option<std::path::PathBuf>,
+    /// host:port names resolved before every batch, each address they resolve to a worker (a
+    /// Kubernetes headless Service resolves to every ready pod).
+    pub dns: Vec<String>,
 }
 
 impl Sources {
@@ -78,6 +83,16 @@ impl Sources {
                         .map(String::from),
                 );
             }
+        }
+        if let Some(dir) = &self.rendezvous {
+            out.extend(lvcal_proto::rendezvous::addresses(dir));
+        }
+        for name in &self.dns {
+            use std::net::ToSocketAddrs;
+            let mut found: Vec<String> =
+                name.to_socket_addrs().map(|a| a.map(|a| a.to_string()).collect()).unwrap_or_default();
+            found.sort();
+            out.extend(found);
         }
         let mut seen = std::collections::HashSet::new();
         out.retain(|a| seen.insert(a.clone()));

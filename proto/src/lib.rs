@@ -5,3 +5,5 @@
 pub mod v1 {
     tonic::include_proto!("lvcal.v1");
 }
+
+pub mod rendezvous;

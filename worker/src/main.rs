@@ -1,7 +1,7 @@
-//! `worker --listen ADDR [--slots N] [--threads T] [--token-file F] [--tls-cert F --tls-key F]`:
-//! serves simulations to a
-//! coordinator over gRPC (DESIGN §8). Binds loopback unless told otherwise; prints
-//! `listening on ADDR` once ready (port 0 picks a free port).
+//! `worker --listen ADDR [--slots N] [--threads T] [--token-file F] [--tls-cert F --tls-key F]
+//! [--publish DIR]`: serves simulations to a coordinator over gRPC (DESIGN §8). Binds loopback
+//! unless told otherwise; prints `listening on ADDR` once ready (port 0 picks a free port) and,
+//! with `--publish`, writes that address into a rendezvous directory.
 
 mod service;
 
@@ -43,6 +43,17 @@ struct Args {
     /// TLS private key (PEM) of --tls-cert.
     #[arg(long, requires = "tls_cert")]
     tls_key: Option<std::path::PathBuf>,
+    /// Publish this worker's address in this rendezvous directory (shared file system) once
+    /// it listens, and stop when a `stop` file appears there (coordinator `--rendezvous`).
+    #[arg(long)]
+    publish: Option<std::path::PathBuf>,
+    /// Host name or IP to publish [default: the listen IP, or this machine's host name when
+    /// listening on all interfaces].
+    #[arg(long, requires = "publish")]
+    advertise: Option<String>,
+    /// Seconds jobs in flight may take to finish after a stop signal before they are abandoned.
+    #[arg(long, default_value_t = 5.0)]
+    grace: f64,
     /// Objectives kept in the cache (least recently added dropped first).
     #[arg(long, default_value_t = 4)]
     cache: usize,
@@ -91,6 +102,19 @@ async fn main() -> anyhow::Result<()> {
     let listener = tokio::net::TcpListener::bind(args.listen).await?;
     let addr = listener.local_addr()?;
     tracing::info!(%addr, slots = args.slots, threads, "worker listening");
+    let published = match &args.publish {
+        Some(dir) => {
+            let host = args.advertise.clone().unwrap_or_else(|| match addr.ip() {
+                ip if ip.is_unspecified() => gethostname::gethostname().to_string_lossy().into_owned(),
+                ip => ip.to_string(),
+            });
+            let file = lvcal_proto::rendezvous::publish(dir, &host, addr.port())
+                .map_err(|e| anyhow::anyhow!("--publish {}: {e}", dir.display()))?;
+            tracing::info!(file = %file.display(), "address published");
+            Some(file)
+        }
+        None => None,
+    };
     println!("listening on {addr}");
     use std::io::Write;
     std::io::stdout().flush()?;
@@ -102,17 +126,49 @@ async fn main() -> anyhow::Result<()> {
             .tls_config(tonic::transport::ServerTlsConfig::new().identity(identity))
             .map_err(|e| anyhow::anyhow!("--tls-cert/--tls-key: {e}"))?;
     }
-    builder
+    // On the stop signal the server refuses new requests; jobs in flight get `--grace` seconds
+    // to finish, then are abandoned (the coordinator moves them), so a client that keeps its
+    // connection open cannot hold the worker past the workload manager's kill timeout.
+    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let serve = builder
         .add_service(health_service)
         .add_service(tonic::service::interceptor::InterceptedService::new(server, check))
-        .serve_with_incoming_shutdown(tonic::transport::server::TcpIncoming::from(listener), shutdown())
-        .await?;
+        .serve_with_incoming_shutdown(tonic::transport::server::TcpIncoming::from(listener), async {
+            let _ = stop_rx.await;
+        });
+    tokio::pin!(serve);
+    tokio::select! {
+        r = &mut serve => r?,
+        _ = shutdown(args.publish.clone()) => {
+            tracing::info!("stopping");
+            let _ = stop_tx.send(());
+            match tokio::time::timeout(std::time::Duration::from_secs_f64(args.grace.max(0.0)), &mut serve).await {
+                Ok(r) => r?,
+                Err(_) => tracing::warn!(grace_s = args.grace, "jobs still in flight abandoned"),
+            }
+        }
+    }
+    if let Some(file) = published {
+        let _ = std::fs::remove_file(file);
+    }
     tracing::info!("worker stopped");
     Ok(())
 }
 
-/// Resolves on Ctrl-C or SIGTERM: in-flight requests finish, new ones are refused.
-async fn shutdown() {
+/// Resolves on Ctrl-C, SIGTERM (what `scancel` and Kubernetes send) or a stop requested in the
+/// rendezvous directory: in-flight requests finish, new ones are refused.
+async fn shutdown(rendezvous: Option<std::path::PathBuf>) {
+    let stop = async {
+        match rendezvous {
+            Some(dir) => {
+                let mark = lvcal_proto::rendezvous::stop_mark(&dir);
+                while !lvcal_proto::rendezvous::stop_requested(&dir, mark) {
+                    tokio::time::sleep(std::time::Duration::from_millis(250)).await;
+                }
+            }
+            None => std::future::pending::<()>().await,
+        }
+    };
     let ctrl_c = async {
         let _ = tokio::signal::ctrl_c().await;
     };
@@ -124,5 +180,5 @@ async fn shutdown() {
     };
     #[cfg(not(unix))]
     let term = std::future::pending::<()>();
-    tokio::select! { _ = ctrl_c => {}, _ = term => {} }
+    tokio::select! { _ = ctrl_c => {}, _ = term => {}, _ = stop => {} }
 }

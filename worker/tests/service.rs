@@ -116,3 +116,27 @@ async fn bad_requests_get_clear_statuses_and_the_worker_keeps_serving() {
     let reply = c.simulate(neg).await.unwrap().into_inner();
     assert!(matches!(reply.outcome, Some(simulate_reply::Outcome::Failure(_))), "{reply:?}");
 }
+
+#[tokio::test]
+async fn a_published_worker_stops_on_request_even_with_a_client_connected() {
+    let dir = std::env::temp_dir().join(format!("lvcal-worker-publish-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut w = start(&["--publish", dir.to_str().unwrap(), "--grace", "1"]);
+    let published = lvcal_proto::rendezvous::addresses(&dir);
+    assert_eq!(published, [w.addr.clone()]);
+    // A connected client keeps its channel open, as a coordinator does.
+    let mut c = WorkerClient::connect(format!("http://{}", w.addr)).await.unwrap();
+    c.info(InfoRequest {}).await.unwrap();
+    lvcal_proto::rendezvous::request_stop(&dir).unwrap();
+    let start = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = w.child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(start.elapsed().as_secs() < 10, "the worker did not stop");
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    };
+    assert!(status.success(), "{status}");
+    assert!(lvcal_proto::rendezvous::addresses(&dir).is_empty(), "the address file is removed");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

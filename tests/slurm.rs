@@ -1,0 +1,161 @@
+//! Calibrations through a real workload manager (issue 8), on the local two-node Slurm cluster
+//! of `deploy/slurm/local-cluster.sh` and under Open MPI's `mpirun`: the fitted parameters are
+//! bit-identical to the in-process run, also when a worker node is cancelled mid-run.
+//!
+//! These need the cluster, so they are `#[ignore]`d in the plain test run; `.ci/run` brings
+//! the cluster up and runs them with
+//! `SLURM_CONF=/tmp/lvcal-slurm/slurm.conf cargo test --release --test slurm -- --ignored`.
+//! Everything listens on loopback (`LVCAL_WORKER_BIND=127.0.0.1`).
+
+use lvcal::{root, scratch};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn read(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
+}
+
+/// The shipped passive calibration on a 3 × (8 × 6 + 1) LV, written into `dir`.
+fn passive_job(dir: &Path) -> PathBuf {
+    let mut j = read(&root().join("examples/passive-calibrate.json"));
+    let mut lv = read(&root().join("examples/lv-coarse.json"));
+    lv["discretisation"]["particles"] = json!([3, 8, 6]);
+    j["ventricle"] = lv;
+    let path = dir.join("passive.json");
+    std::fs::write(&path, j.to_string()).unwrap();
+    path
+}
+
+fn parameters(out: &Path) -> Vec<u64> {
+    let r = read(&out.join("result.json"));
+    r["parameters"].as_array().unwrap().iter().map(|p| p["value"].as_f64().unwrap().to_bits()).collect()
+}
+
+fn in_process(job: &Path, out: &Path) -> Vec<u64> {
+    let j = lvcal_coordinator::job::load(job).unwrap();
+    lvcal_coordinator::run(&j, out, 2, &Default::default()).unwrap();
+    parameters(out)
+}
+
+fn bin() -> PathBuf {
+    root().join("target/release")
+}
+
+/// A Slurm command run in `dir` with the test's environment.
+fn slurm(program: &str, dir: &Path) -> Command {
+    assert!(
+        std::env::var_os("SLURM_CONF").is_some(),
+        "SLURM_CONF is not set: run deploy/slurm/local-cluster.sh up and export SLURM_CONF=/tmp/lvcal-slurm/slurm.conf"
+    );
+    let mut c = Command::new(program);
+    c.current_dir(dir).env("LVCAL_BIN", bin()).env("LVCAL_WORKER_BIND", "127.0.0.1");
+    c
+}
+
+fn run_ok(mut c: Command) -> String {
+    let out = c.output().unwrap_or_else(|e| panic!("{c:?}: {e}"));
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(out.status.success(), "{c:?}: {}\n{text}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
+    text
+}
+
+/// The job's Slurm output file, for failure messages.
+fn slurm_log(dir: &Path) -> String {
+    let mut text = String::new();
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        if e.file_name().to_string_lossy().ends_with(".out") {
+            text += &std::fs::read_to_string(e.path()).unwrap_or_default();
+        }
+    }
+    text
+}
+
+#[test]
+#[ignore = "needs the local Slurm cluster (deploy/slurm/local-cluster.sh up)"]
+fn an_sbatch_calibration_on_two_nodes_matches_the_in_process_run() {
+    let dir = scratch("slurm-sbatch");
+    let job = passive_job(&dir);
+    let reference = in_process(&job, &dir.join("in-process"));
+    let mut c = slurm("sbatch", &dir);
+    c.args(["--wait", "--nodes=2", "--ntasks-per-node=1", "--time=10", "--output=slurm-%j.out"]);
+    c.arg(root().join("deploy/slurm/calibrate.sbatch")).arg(&job).arg(dir.join("slurm"));
+    let out = c.output().unwrap();
+    assert!(out.status.success(), "sbatch: {}\n{}", String::from_utf8_lossy(&out.stderr), slurm_log(&dir));
+    assert_eq!(parameters(&dir.join("slurm")), reference, "{}", slurm_log(&dir));
+    let log = slurm_log(&dir);
+    assert!(log.contains("waiting for workers") || log.contains("calibration"), "{log}");
+}
+
+#[test]
+#[ignore = "needs the local Slurm cluster (deploy/slurm/local-cluster.sh up)"]
+fn a_worker_node_cancelled_mid_run_changes_nothing() {
+    let dir = scratch("slurm-cancel");
+    let job = passive_job(&dir);
+    let reference = in_process(&job, &dir.join("in-process"));
+    let mut c = slurm("sbatch", &dir);
+    c.args(["--parsable", "--nodes=2", "--ntasks-per-node=1", "--time=10", "--output=slurm-%j.out"]);
+    c.arg(root().join("deploy/slurm/calibrate.sbatch")).arg(&job).arg(dir.join("slurm"));
+    let id = run_ok(c).trim().split(';').next().unwrap().to_string();
+    let log = dir.join("slurm/evaluations.jsonl");
+    let deadline = Instant::now() + Duration::from_secs(300);
+    let evaluations = || std::fs::read_to_string(&log).map_or(0, |t| t.lines().count());
+    while evaluations() < 4 {
+        assert!(Instant::now() < deadline, "no progress:\n{}", slurm_log(&dir));
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // The worker step on node2 (step IDs are not in launch order: find it by name).
+    let mut q = slurm("squeue", &dir);
+    q.args(["-h", "-s", "-j", &id, "-o", "%i %j"]);
+    let steps = run_ok(q);
+    let step = steps.lines().find(|l| l.ends_with("lvcal-worker-node2")).unwrap_or_else(|| panic!("steps:\n{steps}"));
+    let mut cancel = slurm("scancel", &dir);
+    cancel.arg(step.split_whitespace().next().unwrap());
+    run_ok(cancel);
+    loop {
+        let mut q = slurm("squeue", &dir);
+        q.args(["-h", "-j", &id]);
+        if run_ok(q).trim().is_empty() {
+            break;
+        }
+        assert!(Instant::now() < deadline, "job {id} did not end:\n{}", slurm_log(&dir));
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    assert_eq!(parameters(&dir.join("slurm")), reference, "{}", slurm_log(&dir));
+}
+
+#[test]
+#[ignore = "needs the local Slurm cluster (deploy/slurm/local-cluster.sh up)"]
+fn an_mpi_style_launch_under_srun_matches_the_in_process_run() {
+    let dir = scratch("slurm-mpi");
+    let job = passive_job(&dir);
+    let reference = in_process(&job, &dir.join("in-process"));
+    let mut c = slurm("sbatch", &dir);
+    c.args(["--wait", "--ntasks=3", "--time=10", "--output=slurm-%j.out"]);
+    c.arg(root().join("deploy/slurm/mpi.sbatch")).arg(&job).arg(dir.join("mpi"));
+    let out = c.output().unwrap();
+    assert!(out.status.success(), "sbatch: {}\n{}", String::from_utf8_lossy(&out.stderr), slurm_log(&dir));
+    assert_eq!(parameters(&dir.join("mpi")), reference, "{}", slurm_log(&dir));
+}
+
+#[test]
+#[ignore = "needs Open MPI's mpirun (Debian package openmpi-bin)"]
+fn an_mpi_style_launch_under_mpirun_matches_the_in_process_run() {
+    let dir = scratch("mpirun");
+    let job = passive_job(&dir);
+    let reference = in_process(&job, &dir.join("in-process"));
+    let mut c = Command::new("mpirun");
+    c.args(["--allow-run-as-root", "--oversubscribe", "-np", "3"]);
+    c.arg(bin().join("coordinator")).arg("--mpi").arg("--rendezvous").arg(dir.join("rendezvous"));
+    c.arg("--job").arg(&job).arg("--out").arg(dir.join("mpi")).args(["--threads", "1"]);
+    let out = c.output().unwrap_or_else(|e| panic!("mpirun: {e} (install openmpi-bin)"));
+    assert!(
+        out.status.success(),
+        "mpirun: {}\n{}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(parameters(&dir.join("mpi")), reference);
+}
