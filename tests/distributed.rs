@@ -3,35 +3,20 @@
 //! errors and one that hangs change nothing; a killed coordinator resumes to the same result.
 //! Coarse models keep it fast.
 
-use lvcal::{root, scratch};
+use lvcal::{parameters, passive_job, read_json as read, root, scratch};
 use lvcal_coordinator::job;
 use lvcal_coordinator::local::LocalWorkers;
 use lvcal_coordinator::remote::{PoolSettings, Sources};
 use lvcal_coordinator::Dispatch;
-use serde_json::{json, Value};
+use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-
-fn read(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
 
 /// The shipped cantilever calibration on an 11 × 3 × 3 beam.
 fn beam_job(dir: &Path) -> PathBuf {
     let mut j = read(&root().join("examples/cantilever-calibrate.json"));
     j["beam"]["discretisation"]["particles"] = json!([11, 3, 3]);
     let path = dir.join("beam.json");
-    std::fs::write(&path, j.to_string()).unwrap();
-    path
-}
-
-/// The shipped passive calibration on a 3 × (8 × 6 + 1) LV.
-fn passive_job(dir: &Path) -> PathBuf {
-    let mut j = read(&root().join("examples/passive-calibrate.json"));
-    let mut lv = read(&root().join("examples/lv-coarse.json"));
-    lv["discretisation"]["particles"] = json!([3, 8, 6]);
-    j["ventricle"] = lv;
-    let path = dir.join("passive.json");
     std::fs::write(&path, j.to_string()).unwrap();
     path
 }
@@ -47,15 +32,6 @@ fn systolic_job(dir: &Path) -> PathBuf {
     let path = dir.join("systolic.json");
     std::fs::write(&path, j.to_string()).unwrap();
     path
-}
-
-fn parameters(out: &Path) -> Vec<u64> {
-    read(&out.join("result.json"))["parameters"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| p["value"].as_f64().unwrap().to_bits())
-        .collect()
 }
 
 fn run(job_file: &Path, out: &Path, dispatch: &Dispatch) -> Vec<u64> {

@@ -7,31 +7,10 @@
 //! `SLURM_CONF=/tmp/lvcal-slurm/slurm.conf cargo test --release --test slurm -- --ignored`.
 //! Everything listens on loopback (`LVCAL_WORKER_BIND=127.0.0.1`).
 
-use lvcal::{root, scratch};
-use serde_json::{json, Value};
+use lvcal::{parameters, passive_job, root, scratch};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
-
-fn read(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
-}
-
-/// The shipped passive calibration on a 3 × (8 × 6 + 1) LV, written into `dir`.
-fn passive_job(dir: &Path) -> PathBuf {
-    let mut j = read(&root().join("examples/passive-calibrate.json"));
-    let mut lv = read(&root().join("examples/lv-coarse.json"));
-    lv["discretisation"]["particles"] = json!([3, 8, 6]);
-    j["ventricle"] = lv;
-    let path = dir.join("passive.json");
-    std::fs::write(&path, j.to_string()).unwrap();
-    path
-}
-
-fn parameters(out: &Path) -> Vec<u64> {
-    let r = read(&out.join("result.json"));
-    r["parameters"].as_array().unwrap().iter().map(|p| p["value"].as_f64().unwrap().to_bits()).collect()
-}
 
 fn in_process(job: &Path, out: &Path) -> Vec<u64> {
     let j = lvcal_coordinator::job::load(job).unwrap();
@@ -61,6 +40,16 @@ fn run_ok(mut c: Command) -> String {
     text
 }
 
+/// `sbatch --wait` of a deploy/slurm script with `options`, the job file and an output
+/// directory; panics with the job's log if it fails.
+fn submit_and_wait(dir: &Path, options: &[&str], script: &str, job: &Path, out: &Path) {
+    let mut c = slurm("sbatch", dir);
+    c.args(["--wait", "--time=10", "--output=slurm-%j.out"]).args(options);
+    c.arg(root().join("deploy/slurm").join(script)).arg(job).arg(out);
+    let status = c.output().unwrap();
+    assert!(status.status.success(), "sbatch: {}\n{}", String::from_utf8_lossy(&status.stderr), slurm_log(dir));
+}
+
 /// The job's Slurm output file, for failure messages.
 fn slurm_log(dir: &Path) -> String {
     let mut text = String::new();
@@ -78,11 +67,7 @@ fn an_sbatch_calibration_on_two_nodes_matches_the_in_process_run() {
     let dir = scratch("slurm-sbatch");
     let job = passive_job(&dir);
     let reference = in_process(&job, &dir.join("in-process"));
-    let mut c = slurm("sbatch", &dir);
-    c.args(["--wait", "--nodes=2", "--ntasks-per-node=1", "--time=10", "--output=slurm-%j.out"]);
-    c.arg(root().join("deploy/slurm/calibrate.sbatch")).arg(&job).arg(dir.join("slurm"));
-    let out = c.output().unwrap();
-    assert!(out.status.success(), "sbatch: {}\n{}", String::from_utf8_lossy(&out.stderr), slurm_log(&dir));
+    submit_and_wait(&dir, &["--nodes=2", "--ntasks-per-node=1"], "calibrate.sbatch", &job, &dir.join("slurm"));
     assert_eq!(parameters(&dir.join("slurm")), reference, "{}", slurm_log(&dir));
     let log = slurm_log(&dir);
     assert!(log.contains("waiting for workers") || log.contains("calibration"), "{log}");
@@ -131,11 +116,7 @@ fn an_mpi_style_launch_under_srun_matches_the_in_process_run() {
     let dir = scratch("slurm-mpi");
     let job = passive_job(&dir);
     let reference = in_process(&job, &dir.join("in-process"));
-    let mut c = slurm("sbatch", &dir);
-    c.args(["--wait", "--ntasks=3", "--time=10", "--output=slurm-%j.out"]);
-    c.arg(root().join("deploy/slurm/mpi.sbatch")).arg(&job).arg(dir.join("mpi"));
-    let out = c.output().unwrap();
-    assert!(out.status.success(), "sbatch: {}\n{}", String::from_utf8_lossy(&out.stderr), slurm_log(&dir));
+    submit_and_wait(&dir, &["--ntasks=3"], "mpi.sbatch", &job, &dir.join("mpi"));
     assert_eq!(parameters(&dir.join("mpi")), reference, "{}", slurm_log(&dir));
 }
 

@@ -14,4 +14,31 @@ pub fn scratch(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("create scratch directory");
     dir
 }
+/// A JSON file, parsed.
+pub fn read_json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The shipped passive calibration on a coarse 3 × (8 × 6 + 1) LV, written into `dir`.
+pub fn passive_job(dir: &Path) -> PathBuf {
+    let mut j = read_json(&root().join("examples/passive-calibrate.json"));
+    let mut lv = read_json(&root().join("examples/lv-coarse.json"));
+    lv["discretisation"]["particles"] = serde_json::json!([3, 8, 6]);
+    j["ventricle"] = lv;
+    let path = dir.join("passive.json");
+    std::fs::write(&path, j.to_string()).unwrap();
+    path
+}
+
+/// The fitted parameters of the calibration in `out` as exact bit patterns.
+pub fn parameters(out: &Path) -> Vec<u64> {
+    read_json(&out.join("result.json"))["parameters"]
+        .as_array()
+        .expect("a calibration result")
+        .iter()
+        .map(|p| p["value"].as_f64().expect("a value").to_bits())
+        .collect()
+}
+
 pub mod nist;
