@@ -4,7 +4,7 @@
 //!
 //! These need the cluster, so they are `#[ignore]`d in the plain test run; `.ci/run` brings
 //! the cluster up and runs them with
-//! `SLURM_CONF=/tmp/lvcal-slurm/slurm.conf cargo test --release --test slurm -- --ignored`.
+//! `SLURM_CONF=/tmp/lvcal-slurm/slurm.conf cargo test --release --workspace --test slurm -- --ignored`.
 //! Everything listens on loopback (`LVCAL_WORKER_BIND=127.0.0.1`).
 
 use lvcal::{parameters, passive_job, root, scratch};
@@ -12,10 +12,15 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-fn in_process(job: &Path, out: &Path) -> Vec<u64> {
-    let j = lvcal_coordinator::job::load(job).unwrap();
-    lvcal_coordinator::run(&j, out, 2, &Default::default()).unwrap();
-    parameters(out)
+/// The in-process result of the passive job, computed once for all the tests.
+fn reference() -> &'static [u64] {
+    static REFERENCE: std::sync::OnceLock<Vec<u64>> = std::sync::OnceLock::new();
+    REFERENCE.get_or_init(|| {
+        let dir = scratch("slurm-reference");
+        let j = lvcal_coordinator::job::load(&passive_job(&dir)).unwrap();
+        lvcal_coordinator::run(&j, &dir.join("in-process"), 2, &Default::default()).unwrap();
+        parameters(&dir.join("in-process"))
+    })
 }
 
 fn bin() -> PathBuf {
@@ -66,7 +71,7 @@ fn slurm_log(dir: &Path) -> String {
 fn an_sbatch_calibration_on_two_nodes_matches_the_in_process_run() {
     let dir = scratch("slurm-sbatch");
     let job = passive_job(&dir);
-    let reference = in_process(&job, &dir.join("in-process"));
+    let reference = reference();
     submit_and_wait(&dir, &["--nodes=2", "--ntasks-per-node=1"], "calibrate.sbatch", &job, &dir.join("slurm"));
     assert_eq!(parameters(&dir.join("slurm")), reference, "{}", slurm_log(&dir));
     let log = slurm_log(&dir);
@@ -78,7 +83,7 @@ fn an_sbatch_calibration_on_two_nodes_matches_the_in_process_run() {
 fn a_worker_node_cancelled_mid_run_changes_nothing() {
     let dir = scratch("slurm-cancel");
     let job = passive_job(&dir);
-    let reference = in_process(&job, &dir.join("in-process"));
+    let reference = reference();
     let mut c = slurm("sbatch", &dir);
     c.args(["--parsable", "--nodes=2", "--ntasks-per-node=1", "--time=10", "--output=slurm-%j.out"]);
     c.arg(root().join("deploy/slurm/calibrate.sbatch")).arg(&job).arg(dir.join("slurm"));
@@ -115,7 +120,7 @@ fn a_worker_node_cancelled_mid_run_changes_nothing() {
 fn an_mpi_style_launch_under_srun_matches_the_in_process_run() {
     let dir = scratch("slurm-mpi");
     let job = passive_job(&dir);
-    let reference = in_process(&job, &dir.join("in-process"));
+    let reference = reference();
     submit_and_wait(&dir, &["--ntasks=3"], "mpi.sbatch", &job, &dir.join("mpi"));
     assert_eq!(parameters(&dir.join("mpi")), reference, "{}", slurm_log(&dir));
 }
@@ -125,7 +130,7 @@ fn an_mpi_style_launch_under_srun_matches_the_in_process_run() {
 fn an_mpi_style_launch_under_mpirun_matches_the_in_process_run() {
     let dir = scratch("mpirun");
     let job = passive_job(&dir);
-    let reference = in_process(&job, &dir.join("in-process"));
+    let reference = reference();
     let mut c = Command::new("mpirun");
     c.args(["--allow-run-as-root", "--oversubscribe", "-np", "3"]);
     c.arg(bin().join("coordinator")).arg("--mpi").arg("--rendezvous").arg(dir.join("rendezvous"));

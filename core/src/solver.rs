@@ -95,6 +95,8 @@ pub struct Solver {
     pub stats: SolverStats,
     /// Whether `lu` holds a factorisation (of some earlier tangent) to reuse.
     factored: bool,
+    /// Krylov steps of the last Krylov solve (0 after a direct one).
+    krylov_last: usize,
 }
 
 /// A reused factorisation is kept while each iteration reduces the residual at least this much.
@@ -105,6 +107,10 @@ const KRYLOV_RTOL: f64 = 1e-4;
 
 /// Krylov steps allowed before the factorisation is refreshed instead.
 const KRYLOV_STEPS: usize = 12;
+
+/// A solve that took more Krylov steps than this refreshes the factorisation at the next
+/// iteration: one assembly and LU cost about as much as this many steps at LV sizes.
+const KRYLOV_REFRESH: usize = 5;
 
 /// V(u) and dV/du, for the side condition of [`Solver::solve_bordered`].
 pub type VolumeFn<'a> = dyn Fn(&[f64]) -> (f64, Vec<f64>) + 'a;
@@ -150,13 +156,22 @@ impl Solver {
     pub fn new(problem: &Problem, settings: NewtonSettings, par: Par) -> Result<Self, SolveError> {
         let pattern = Pattern::new(&problem.disc);
         let lu = SparseLu::new(pattern.csc.clone(), par)?;
-        Ok(Self { pattern, lu, values: Vec::new(), settings, stats: SolverStats::default(), factored: false })
+        Ok(Self {
+            pattern,
+            lu,
+            values: Vec::new(),
+            settings,
+            stats: SolverStats::default(),
+            factored: false,
+            krylov_last: 0,
+        })
     }
 
     /// Drops the factorisation kept for reuse, so that the next bordered solve starts with a
     /// fresh one: a sequence of solves then depends on nothing before it.
     pub fn forget_factorisation(&mut self) {
         self.factored = false;
+        self.krylov_last = 0;
     }
 
     /// The assembly pattern.
@@ -251,7 +266,7 @@ impl Solver {
         let clock = std::time::Instant::now;
         // Modified Newton: keep the last factorisation (from an earlier iteration, step or
         // solve) while it contracts the error fast enough; refactorise where it does not.
-        let mut fresh = !self.factored || !self.settings.reuse_factorisation;
+        let mut fresh = !self.factored || !self.settings.reuse_factorisation || self.krylov_last > KRYLOV_REFRESH;
         let mut last_merit = f64::INFINITY;
         // The iterate before the last update, if that update used a reused factorisation.
         let mut saved: Option<(Vec<f64>, f64)> = None;
@@ -303,53 +318,94 @@ impl Solver {
                 continue;
             }
             last_merit = merit;
-            if fresh {
-                let start = clock();
-                self.pattern.tangent(&problem.disc, &terms, &mut self.values);
-                self.stats.assembly_s += start.elapsed().as_secs_f64();
-                let start = clock();
-                self.factored = false;
-                if self.lu.factor(&self.values).is_err() {
-                    return Err(fail(it, rn, *lambda));
-                }
-                self.factored = true;
-                self.stats.factorisations += 1;
-                self.stats.factorisation_s += start.elapsed().as_secs_f64();
-            }
-            let start = clock();
-            let mut b: Vec<f64> = rate.iter().map(|x| -x).collect();
-            if self.lu.solve(&mut b).is_err() {
-                return Err(fail(it, rn, *lambda));
-            }
-            let den = side.volume * dot(&dv, &b) + side.lambda;
-            if den == 0.0 || !den.is_finite() {
-                return Err(fail(it, rn, *lambda));
-            }
-            // The bordered solve with the factorised K: (r_u, r_c) ↦ (x_u, x_λ).
-            let lu = &mut self.lu;
-            let mut bordered = |r_u: &[f64], r_c: f64| -> Option<(Vec<f64>, f64)> {
-                let mut a = r_u.to_vec();
-                lu.solve(&mut a).ok()?;
-                let xl = (r_c - side.volume * dot(&dv, &a)) / den;
-                a.iter_mut().zip(&b).for_each(|(x, bi)| *x += xl * bi);
-                Some((a, xl))
-            };
+            // Inexact Newton: the linear solve need only be as accurate as this iteration's
+            // distance from the tolerance requires (forcing term η ∈ [KRYLOV_RTOL, 0.1]).
+            let forcing = (0.3 * self.settings.rtol / merit).clamp(KRYLOV_RTOL, 0.1);
             let minus_r: Vec<f64> = r.iter().map(|x| -x).collect();
-            let update = if fresh || !self.settings.krylov {
-                bordered(&minus_r, -c)
-            } else {
+            let mut update = None;
+            for krylov in [!fresh && self.settings.krylov, false] {
+                if fresh {
+                    let start = clock();
+                    self.pattern.tangent(&problem.disc, &terms, &mut self.values);
+                    self.stats.assembly_s += start.elapsed().as_secs_f64();
+                    let start = clock();
+                    self.factored = false;
+                    if self.lu.factor(&self.values).is_err() {
+                        return Err(fail(it, rn, *lambda));
+                    }
+                    self.factored = true;
+                    self.stats.factorisations += 1;
+                    self.stats.factorisation_s += start.elapsed().as_secs_f64();
+                }
+                let rhs = (minus_r.as_slice(), -c);
+                update = self.bordered_update(problem, &terms, rhs, (&rate, &dv), side, krylov.then_some(forcing));
+                if update.is_some() || !krylov {
+                    break;
+                }
+                // Krylov did not converge on the reused factorisation: refactorise here, with
+                // the point terms at hand.
+                fresh = true;
+            }
+            let Some((du, dl)) = update else { return Err(fail(it, rn, *lambda)) };
+            saved = (!fresh).then(|| (u.to_vec(), *lambda));
+            u.iter_mut().zip(&du).for_each(|(ui, d)| *ui += d);
+            *lambda += dl;
+            let step = norm(&du);
+            if fresh && side_met && step <= self.settings.xtol * norm(u) {
+                return Ok(it + 1);
+            }
+            // A factorisation that needs many Krylov steps costs more than a new one.
+            fresh = !self.settings.reuse_factorisation || self.krylov_last > KRYLOV_REFRESH;
+        }
+        unreachable!("the loop returns at max_iterations")
+    }
+
+    /// One bordered Newton update (du, dλ) for the right-hand side (−R, −c) with the current
+    /// factorisation: direct, or — with `krylov` = Some(η) — GMRES to relative residual η on the
+    /// current tangent, preconditioned by the (possibly older) factorisation. None if the solve
+    /// failed.
+    fn bordered_update(
+        &mut self,
+        problem: &Problem,
+        terms: &[crate::assembly::PointTerms],
+        (minus_r, minus_c): (&[f64], f64),
+        (rate, dv): (&[f64], &[f64]),
+        side: SideCondition,
+        krylov: Option<f64>,
+    ) -> Option<(Vec<f64>, f64)> {
+        let start = std::time::Instant::now();
+        self.krylov_last = 0;
+        let mut b: Vec<f64> = rate.iter().map(|x| -x).collect();
+        self.lu.solve(&mut b).ok()?;
+        let den = side.volume * dot(dv, &b) + side.lambda;
+        if den == 0.0 || !den.is_finite() {
+            return None;
+        }
+        // The bordered solve with the factorised K: (r_u, r_c) ↦ (x_u, x_λ).
+        let lu = &mut self.lu;
+        let mut bordered = |r_u: &[f64], r_c: f64| -> Option<(Vec<f64>, f64)> {
+            let mut a = r_u.to_vec();
+            lu.solve(&mut a).ok()?;
+            let xl = (r_c - side.volume * dot(dv, &a)) / den;
+            a.iter_mut().zip(&b).for_each(|(x, bi)| *x += xl * bi);
+            Some((a, xl))
+        };
+        let c = -minus_c;
+        let update = match krylov {
+            None => bordered(minus_r, minus_c),
+            Some(forcing) => {
                 // GMRES on the current bordered Jacobian (K applied from the point tangents),
                 // preconditioned by the reused factorisation.
-                let n = u.len();
-                let w = norm(&rate) / (side.volume.abs() * norm(&dv) + side.lambda.abs()).max(f64::MIN_POSITIVE);
+                let n = minus_r.len();
+                let w = norm(rate) / (side.volume.abs() * norm(dv) + side.lambda.abs()).max(f64::MIN_POSITIVE);
                 let w = if w > 0.0 && w.is_finite() { w } else { 1.0 };
-                let mut rhs = minus_r.clone();
+                let mut rhs = minus_r.to_vec();
                 rhs.push(-w * c);
                 let (pattern, disc) = (&self.pattern, &problem.disc);
                 let mut apply = |x: &[f64]| {
-                    let mut out = pattern.apply(disc, &terms, &x[..n]);
-                    out.iter_mut().zip(&rate).for_each(|(o, g)| *o += g * x[n]);
-                    out.push(w * (side.volume * dot(&dv, &x[..n]) + side.lambda * x[n]));
+                    let mut out = pattern.apply(disc, terms, &x[..n]);
+                    out.iter_mut().zip(rate).for_each(|(o, g)| *o += g * x[n]);
+                    out.push(w * (side.volume * dot(dv, &x[..n]) + side.lambda * x[n]));
                     out
                 };
                 let mut precondition = |r: &[f64]| match bordered(&r[..n], r[n] / w) {
@@ -359,31 +415,17 @@ impl Solver {
                     }
                     None => vec![f64::NAN; n + 1],
                 };
-                krylov::gmres(&rhs, &mut apply, &mut precondition, KRYLOV_RTOL, KRYLOV_STEPS).map(|(mut x, k)| {
+                let solved = krylov::gmres(&rhs, &mut apply, &mut precondition, forcing, KRYLOV_STEPS);
+                solved.map(|(mut x, k)| {
                     self.stats.krylov_steps += k;
+                    self.krylov_last = k;
                     let xl = x.pop().expect("n + 1 entries");
                     (x, xl)
                 })
-            };
-            self.stats.solves_s += start.elapsed().as_secs_f64();
-            let Some((du, dl)) = update.filter(|(du, dl)| dl.is_finite() && du.iter().all(|x| x.is_finite())) else {
-                if fresh {
-                    return Err(fail(it, rn, *lambda));
-                }
-                // Krylov did not converge on the reused factorisation: refactorise here.
-                fresh = true;
-                continue;
-            };
-            saved = (!fresh).then(|| (u.to_vec(), *lambda));
-            u.iter_mut().zip(&du).for_each(|(ui, d)| *ui += d);
-            *lambda += dl;
-            let step = norm(&du);
-            if fresh && side_met && step <= self.settings.xtol * norm(u) {
-                return Ok(it + 1);
             }
-            fresh = !self.settings.reuse_factorisation;
-        }
-        unreachable!("the loop returns at max_iterations")
+        };
+        self.stats.solves_s += start.elapsed().as_secs_f64();
+        update.filter(|(du, dl)| dl.is_finite() && du.iter().all(|x| x.is_finite()))
     }
 
     /// Newton iterations at fixed λ; Ok((iterations, ‖R‖)) or Err((iterations, ‖R‖)).

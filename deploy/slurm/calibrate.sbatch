@@ -19,8 +19,9 @@
 # LVCAL_WORKER_BIND (address workers listen on; default 0.0.0.0, 127.0.0.1 for a one-host
 # cluster), LVCAL_TOKEN_FILE (bearer token both sides use), LVCAL_RENDEZVOUS.
 #
-# scancel sends SIGTERM: workers finish or abandon their job and exit cleanly, and the
-# coordinator's evaluation log lets `coordinator --resume` continue in a new job.
+# `scancel JOB` sends SIGTERM: workers finish or abandon their job (--grace) and exit cleanly,
+# and the coordinator's evaluation log lets `coordinator --resume` continue in a new job.
+# One worker step: `scancel --signal=TERM JOB.STEP` (plain `scancel JOB.STEP` is a SIGKILL).
 set -euo pipefail
 JOB=${1:?usage: sbatch deploy/slurm/calibrate.sbatch JOB.json [OUT_DIR] [coordinator flags…]}
 OUT=${2:-out/slurm-$SLURM_JOB_ID}

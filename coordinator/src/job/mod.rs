@@ -307,6 +307,8 @@ pub enum JobError {
     Invalid { path: String, field: String, reason: String },
 }
 
+mod validate;
+
 /// Reads, parses and validates a job file.
 pub fn load(path: &Path) -> Result<Job, JobError> {
     let text =
@@ -377,7 +379,11 @@ fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
         }
         other => return Err(schema("kind", format!("unknown kind `{other}`; one of {KINDS:?}"))),
     };
-    validate(&job).map_err(|(field, reason)| JobError::Invalid { path: origin.to_string(), field, reason })?;
+    validate::validate(&job).map_err(|(field, reason)| JobError::Invalid {
+        path: origin.to_string(),
+        field,
+        reason,
+    })?;
     Ok(job)
 }
 
@@ -420,227 +426,6 @@ fn typed<T: serde::de::DeserializeOwned>(value: serde_json::Value, origin: &str)
             reason: e.into_inner().to_string(),
         }
     })
-}
-
-fn validate(job: &Job) -> Result<(), (String, String)> {
-    match job {
-        Job::Cantilever(c) => {
-            validate_beam(&c.beam, "beam")?;
-            for (k, r) in c.refinements.iter().enumerate() {
-                if r.iter().any(|&n| n < 2) {
-                    return Err((
-                        format!("refinements[{k}]"),
-                        format!("{r:?}: need at least 2 particles per direction"),
-                    ));
-                }
-            }
-            if !c.reference_tip_deflection_m.is_empty()
-                && c.reference_tip_deflection_m.len() != c.beam.tractions_pa.len()
-            {
-                return Err(("reference_tip_deflection_m".into(), "needs one value per traction".into()));
-            }
-            Ok(())
-        }
-        Job::Calibrate(c) => {
-            let allowed: &[&str] = match (&c.model, &c.data) {
-                (
-                    CalibrationModel::Beam(b),
-                    DataSpec { tip_deflection_m: Some(d), filling: None, recording: None, .. },
-                ) => {
-                    validate_beam(b, "beam")?;
-                    if d.len() != b.tractions_pa.len() {
-                        return Err((
-                            "data.tip_deflection_m".into(),
-                            format!("{} values for {} tractions", d.len(), b.tractions_pa.len()),
-                        ));
-                    }
-                    if d.iter().any(|v| !v.is_finite() || *v == 0.0) {
-                        return Err((
-                            "data.tip_deflection_m".into(),
-                            "values must be finite and non-zero (weights are 1/d²)".into(),
-                        ));
-                    }
-                    &BEAM_PARAMETERS
-                }
-                (
-                    CalibrationModel::Ventricle(lv),
-                    DataSpec { filling: Some(f), tip_deflection_m: None, recording: None, .. },
-                ) => {
-                    lv.validate().map_err(|e| ("ventricle".to_string(), e.to_string()))?;
-                    if f.is_empty()
-                        || f.iter().any(|p| !(p.pressure_kpa > 0.0 && p.volume_mm3 > 0.0 && p.volume_mm3.is_finite()))
-                    {
-                        return Err((
-                            "data.filling".into(),
-                            "needs points with positive pressure_kPa and volume_mm3".into(),
-                        ));
-                    }
-                    if f.windows(2).any(|w| w[1].pressure_kpa <= w[0].pressure_kpa) {
-                        return Err(("data.filling".into(), "pressures must be strictly ascending".into()));
-                    }
-                    &lvcal_core::ventricle::PASSIVE_PARAMETERS
-                }
-                (
-                    CalibrationModel::Ventricle(lv),
-                    DataSpec { recording: Some(_), tip_deflection_m: None, filling: None, .. },
-                ) => {
-                    lv.validate().map_err(|e| ("ventricle".to_string(), e.to_string()))?;
-                    validate_beat_data(c)?;
-                    &BEAT_PARAMETERS
-                }
-                (CalibrationModel::Beam(_), _) => {
-                    return Err(("data".into(), "a beam is fitted to `tip_deflection_m` only".into()))
-                }
-                (CalibrationModel::Ventricle(_), _) => {
-                    return Err(("data".into(), "a ventricle is fitted to one of `filling` or `recording`".into()))
-                }
-            };
-            if c.parameters.is_empty() {
-                return Err(("parameters".into(), "at least one parameter to calibrate is needed".into()));
-            }
-            for (k, p) in c.parameters.iter().enumerate() {
-                let field = |f: &str| format!("parameters[{k}].{f}");
-                if !allowed.contains(&p.name.as_str()) {
-                    return Err((
-                        field("name"),
-                        format!("`{}` is not a parameter of this model; one of {allowed:?}", p.name),
-                    ));
-                }
-                if c.parameters[..k].iter().any(|q| q.name == p.name) {
-                    return Err((field("name"), format!("`{}` is listed twice", p.name)));
-                }
-                if !(p.lower.is_finite() && p.upper.is_finite() && p.lower < p.upper) {
-                    return Err((
-                        field("lower"),
-                        format!("bounds [{}, {}] must be finite with lower < upper", p.lower, p.upper),
-                    ));
-                }
-                if !(p.start >= p.lower && p.start <= p.upper) {
-                    return Err((field("start"), format!("{} lies outside [{}, {}]", p.start, p.lower, p.upper)));
-                }
-            }
-            c.optimiser.validate().map_err(|e| ("optimiser".into(), e))
-        }
-        Job::Simulate(s) => validate_simulate(s),
-        Job::Synthesize(s) => {
-            let names: Vec<String> = s.truth.keys().cloned().collect();
-            let values: Vec<f64> = s.truth.values().copied().collect();
-            s.model.with_parameters(&names, &values).map_err(|e| ("truth".to_string(), e.to_string()))?;
-            if !(s.interval_s.is_finite() && s.interval_s > 0.0) {
-                return Err(("interval_s".into(), format!("{}: must be positive", s.interval_s)));
-            }
-            if let Some(d) = s.duration_s.filter(|d| !(d.is_finite() && *d > 0.0)) {
-                return Err(("duration_s".into(), format!("{d}: must be positive")));
-            }
-            for (field, sd) in [("noise.pressure_kPa", s.noise.pressure_kpa), ("noise.volume_mm3", s.noise.volume_mm3)]
-            {
-                if !(sd.is_finite() && sd >= 0.0) {
-                    return Err((field.into(), format!("{sd}: a standard deviation is finite and ≥ 0")));
-                }
-            }
-            Ok(())
-        }
-        Job::Land2015(l) => {
-            if !(1..=3).contains(&l.problem) {
-                return Err((
-                    "problem".into(),
-                    format!("{}: 1 (beam), 2 (ellipsoid inflation) or 3 (inflation and contraction)", l.problem),
-                ));
-            }
-            l.discretisation.validate().map_err(|e| ("discretisation".into(), e.to_string()))?;
-            if l.bulk_kpa.is_empty() || l.bulk_kpa.iter().any(|k| !(k.is_finite() && *k > 0.0)) {
-                return Err(("bulk_kpa".into(), "needs positive values".into()));
-            }
-            if l.load_steps == 0 {
-                return Err(("load_steps".into(), "at least one step".into()));
-            }
-            Ok(())
-        }
-    }
-}
-
-/// Parameters a beat calibration may fit: systolic, then passive.
-const BEAT_PARAMETERS: [&str; 19] = {
-    let (s, p) = (lvcal_core::ventricle::SYSTOLIC_PARAMETERS, lvcal_core::ventricle::PASSIVE_PARAMETERS);
-    let mut all = [""; 19];
-    let mut k = 0;
-    while k < 19 {
-        all[k] = if k < s.len() { s[k] } else { p[k - s.len()] };
-        k += 1;
-    }
-    all
-};
-
-fn validate_beat_data(c: &CalibrateJob) -> Result<(), (String, String)> {
-    let rec = c.recording.as_ref().expect("read with the job");
-    let compare = c.data.compare.unwrap_or(Comparison::Series);
-    if compare != Comparison::Series {
-        rec.landmarks().map_err(|e| ("data.compare".to_string(), format!("{e} (data.recording)")))?;
-    }
-    let w = c.data.weights;
-    for (field, v) in [("pressure", w.pressure), ("volume", w.volume), ("landmarks", w.landmarks)] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err((format!("data.weights.{field}"), format!("{v}: must be finite and ≥ 0")));
-        }
-    }
-    if matches!(c.model, CalibrationModel::Ventricle(ref lv) if lv.cycle.step_control == lvcal_core::cycle::StepControl::Adaptive)
-    {
-        return Err((
-            "cycle.step_control".into(),
-            "a beat calibration needs a fixed schedule ({\"geometric\": {\"growth\": 1.25}}): adaptive steps make \
-             the simulated beat jump with the parameters (DESIGN §7)"
-                .into(),
-        ));
-    }
-    Ok(())
-}
-
-fn validate_simulate(s: &SimulateJob) -> Result<(), (String, String)> {
-    s.model.validate().map_err(|e| ("model".to_string(), e.to_string()))?;
-    let [nt, nl, nc] = s.model.discretisation.particles;
-    if nt < 2 || nl < 2 || nc < 3 {
-        return Err((
-            "model.discretisation.particles".into(),
-            format!("[{nt}, {nl}, {nc}]: need ≥ 2 transmural, ≥ 2 rings, ≥ 3 around"),
-        ));
-    }
-    let f = &s.filling;
-    if !(f.end_diastolic_pressure_kpa.is_finite() && f.end_diastolic_pressure_kpa > 0.0) {
-        return Err((
-            "filling.end_diastolic_pressure_kpa".into(),
-            format!("{}: must be positive", f.end_diastolic_pressure_kpa),
-        ));
-    }
-    if f.steps == 0 {
-        return Err(("filling.steps".into(), "at least one step".into()));
-    }
-    if let Some(k) = s.vtu_steps.iter().find(|&&k| k > f.steps) {
-        return Err(("vtu_steps".into(), format!("step {k} beyond the {} filling steps", f.steps)));
-    }
-    Ok(())
-}
-
-fn validate_beam(b: &BeamSpec, at: &str) -> Result<(), (String, String)> {
-    let field = |f: &str| format!("{at}.{f}");
-    if b.size_m.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
-        return Err((field("size_m"), format!("{:?}: every edge must be positive", b.size_m)));
-    }
-    let m =
-        lvcal_core::material::StVenantKirchhoff { youngs_modulus: b.youngs_modulus_pa, poisson_ratio: b.poisson_ratio };
-    m.validate().map_err(|e| {
-        (field(if e.name == "youngs_modulus" { "youngs_modulus_pa" } else { "poisson_ratio" }), e.to_string())
-    })?;
-    if b.tractions_pa.is_empty() {
-        return Err((field("tractions_pa"), "at least one load step is needed".into()));
-    }
-    if b.tractions_pa.iter().any(|t| !t.is_finite()) || b.tractions_pa.windows(2).any(|w| w[1] <= w[0]) {
-        return Err((field("tractions_pa"), format!("{:?}: must be finite and strictly ascending", b.tractions_pa)));
-    }
-    b.discretisation.validate().map_err(|e| (field("discretisation"), e.to_string()))?;
-    if !(b.penalty.is_finite() && b.penalty > 0.0) {
-        return Err((field("penalty"), format!("{}: must be positive", b.penalty)));
-    }
-    Ok(())
 }
 
 #[cfg(test)]
