@@ -45,3 +45,20 @@ fn small_job_writes_result_json() {
     assert_eq!(code, 0, "{text}");
     assert!(text.contains("wrote") && text.contains("result.json"), "{text}");
 }
+
+#[test]
+fn every_shipped_example_job_parses() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples");
+    let mut jobs = 0;
+    for entry in std::fs::read_dir(&dir).unwrap().flatten() {
+        let path = entry.path();
+        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        let value: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+        // Job files have a top-level `kind`; model files (lv-coarse.json, …) do not.
+        if path.extension().is_some_and(|e| e == "json") && value.get("kind").is_some() {
+            lvcal_coordinator::job::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            jobs += 1;
+        }
+    }
+    assert!(jobs >= 10, "{jobs} example jobs");
+}
