@@ -8,7 +8,7 @@
 use crate::cantilever::{Cantilever, TipDeflectionModel};
 use crate::optim::{EvalFailure, Evaluator};
 use crate::systolic::{BeatModel, BeatOutputs};
-use crate::ventricle::{FillingModel, LeftVentricle, PASSIVE_PARAMETERS, SYSTOLIC_PARAMETERS};
+use crate::ventricle::{FillingModel, LeftVentricle, BEAT_PARAMETERS, PASSIVE_PARAMETERS};
 use faer::Par;
 use serde::{Deserialize, Serialize};
 
@@ -29,14 +29,13 @@ pub enum Objective {
     /// [`PASSIVE_PARAMETERS`]).
     Filling { ventricle: Box<LeftVentricle>, names: Vec<String>, pressures_kpa: Vec<f64> },
     /// A whole beat of the LV compared with a recording ([`BeatOutputs`]); θ sets `names` (of
-    /// [`SYSTOLIC_PARAMETERS`] and [`PASSIVE_PARAMETERS`]).
+    /// [`BEAT_PARAMETERS`]).
     Beat { ventricle: Box<LeftVentricle>, names: Vec<String>, outputs: BeatOutputs },
 }
 
 impl Objective {
     /// Checks the model and the parameter names, naming the bad field.
     pub fn validate(&self) -> Result<(), String> {
-        let beat_parameters: Vec<&str> = SYSTOLIC_PARAMETERS.iter().chain(&PASSIVE_PARAMETERS).copied().collect();
         let (names, allowed): (&[String], &[&str]) = match self {
             Objective::TipDeflection { beam, names, .. } => {
                 beam.material.validate().map_err(|e| format!("beam.material.{e}"))?;
@@ -50,7 +49,7 @@ impl Objective {
             Objective::Beat { ventricle, names, outputs } => {
                 ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;
                 outputs.validate().map_err(|e| format!("outputs.{e}"))?;
-                (names, &beat_parameters)
+                (names, &BEAT_PARAMETERS)
             }
         };
         match names.iter().find(|n| !allowed.contains(&n.as_str())) {

@@ -9,7 +9,7 @@
 
 use crate::cycle::{Beat, Heart, Landmark, StepControl};
 use crate::optim::{EvalFailure, Evaluator};
-use crate::ventricle::{LeftVentricle, VentricleError, PASSIVE_PARAMETERS, SYSTOLIC_PARAMETERS};
+use crate::ventricle::{LeftVentricle, VentricleError, BEAT_PARAMETERS};
 use faer::Par;
 use serde::{Deserialize, Serialize};
 
@@ -109,8 +109,7 @@ impl BeatModel {
             ));
         }
         outputs.validate().map_err(VentricleError::Field)?;
-        let known = |n: &&String| PASSIVE_PARAMETERS.contains(&n.as_str()) || SYSTOLIC_PARAMETERS.contains(&n.as_str());
-        if let Some(bad) = names.iter().find(|n| !known(n)) {
+        if let Some(bad) = names.iter().find(|n| !BEAT_PARAMETERS.contains(&n.as_str())) {
             return Err(VentricleError::UnknownParameter(bad.clone(), "model"));
         }
         let disc = lv.discretise()?;

@@ -337,6 +337,19 @@ pub const SYSTOLIC_PARAMETERS: [&str; 11] = [
     "characteristic_resistance_kpa_s_per_mm3",
 ];
 
+/// Every parameter a beat calibration may fit: [`SYSTOLIC_PARAMETERS`], then
+/// [`PASSIVE_PARAMETERS`].
+pub const BEAT_PARAMETERS: [&str; 19] = {
+    let (s, p) = (SYSTOLIC_PARAMETERS, PASSIVE_PARAMETERS);
+    let mut all = [""; 19];
+    let mut k = 0;
+    while k < 19 {
+        all[k] = if k < s.len() { s[k] } else { p[k - s.len()] };
+        k += 1;
+    }
+    all
+};
+
 impl LeftVentricle {
     /// The model with the parameters `names` (of [`PASSIVE_PARAMETERS`] and
     /// [`SYSTOLIC_PARAMETERS`]) set to θ, validated.

@@ -67,7 +67,7 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
                 ) => {
                     lv.validate().map_err(|e| ("ventricle".to_string(), e.to_string()))?;
                     validate_beat_data(c)?;
-                    &BEAT_PARAMETERS
+                    &lvcal_core::ventricle::BEAT_PARAMETERS
                 }
                 (CalibrationModel::Beam(_), _) => {
                     return Err(("data".into(), "a beam is fitted to `tip_deflection_m` only".into()))
@@ -139,18 +139,6 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
         }
     }
 }
-
-/// Parameters a beat calibration may fit: systolic, then passive.
-const BEAT_PARAMETERS: [&str; 19] = {
-    let (s, p) = (lvcal_core::ventricle::SYSTOLIC_PARAMETERS, lvcal_core::ventricle::PASSIVE_PARAMETERS);
-    let mut all = [""; 19];
-    let mut k = 0;
-    while k < 19 {
-        all[k] = if k < s.len() { s[k] } else { p[k - s.len()] };
-        k += 1;
-    }
-    all
-};
 
 fn validate_beat_data(c: &CalibrateJob) -> Result<(), (String, String)> {
     let rec = c.recording.as_ref().expect("read with the job");
