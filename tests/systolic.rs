@@ -7,7 +7,7 @@ use lvcal_coordinator::job;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
-/// True parameters: the thesis's final values (Tables 7.8 / 7.11–7.12), the model's defaults.
+/// True parameters: the thesis's final values (Tables 7.8 / 7.11–7.12).
 const TRUTH: [(&str, f64); 6] = [
     ("t_max_kpa", 136.9),
     ("b_per_um", 2.48),

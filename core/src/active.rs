@@ -20,7 +20,7 @@ use std::sync::Arc;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Guccione {
-    /// Peak isometric tension T_max (kPa); Table 7.11: 136.9.
+    /// Peak isometric tension T_max (kPa); Table 7.11: 136.9, default 90 (see [`Default`]).
     pub t_max_kpa: f64,
     /// Peak intracellular calcium Ca0 (µM); 4.35.
     pub ca0_um: f64,
@@ -42,18 +42,27 @@ pub struct Guccione {
     pub b_s: f64,
 }
 
+impl Guccione {
+    /// The thesis's final values (Table 7.11), with our b = −3.0 s.
+    pub const TABLE_7_11: Guccione = Guccione {
+        t_max_kpa: 136.9,
+        ca0_um: 4.35,
+        ca0_max_um: 4.35,
+        b_per_um: 2.48,
+        l0_um: 1.58,
+        t0_s: 0.1,
+        m_s_per_um: 2.047,
+        b_s: -3.0,
+    };
+}
+
+/// Table 7.11 with T_max = 90 kPa: with the default Windkessel the 363-particle beat then ends
+/// its ejection just below the unloaded volume at a physiological pressure (≈ 12.5 kPa), so the
+/// loop closes as in the thesis (7.3.4.5). With Table 7.11's 136.9 kPa our wall ejects to 31 ml,
+/// far below the unloaded 44 ml (README, "The beat").
 impl Default for Guccione {
     fn default() -> Self {
-        Self {
-            t_max_kpa: 136.9,
-            ca0_um: 4.35,
-            ca0_max_um: 4.35,
-            b_per_um: 2.48,
-            l0_um: 1.58,
-            t0_s: 0.1,
-            m_s_per_um: 2.047,
-            b_s: -3.0,
-        }
+        Guccione { t_max_kpa: 90.0, ..Guccione::TABLE_7_11 }
     }
 }
 

@@ -9,25 +9,33 @@
 use crate::ParamError;
 use serde::{Deserialize, Serialize};
 
-/// Windkessel parameters (Table 7.12 by default).
+/// Windkessel parameters (Table 7.12, with a higher peripheral resistance by default).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Windkessel {
     /// Arterial compliance C (mm³/kPa); Table 7.12: 4476.2.
     pub compliance_mm3_per_kpa: f64,
-    /// Peripheral resistance R (kPa·s/mm³); 8.13e-5.
+    /// Peripheral resistance R (kPa·s/mm³); Table 7.12: 8.13e-5, default 1.2e-4.
     pub resistance_kpa_s_per_mm3: f64,
     /// Characteristic (aortic) resistance R0 (kPa·s/mm³); 6.43e-6.
     pub characteristic_resistance_kpa_s_per_mm3: f64,
 }
 
+impl Windkessel {
+    /// The thesis's final values (Table 7.12).
+    pub const TABLE_7_12: Windkessel = Windkessel {
+        compliance_mm3_per_kpa: 4476.2,
+        resistance_kpa_s_per_mm3: 8.13e-5,
+        characteristic_resistance_kpa_s_per_mm3: 6.43e-6,
+    };
+}
+
+/// Table 7.12 with R = 1.2e-4 kPa·s/mm³: with the default (weaker) active tension it keeps the
+/// end-systolic pressure physiological (≈ 12.5 kPa, 94 mmHg) while the loop closes
+/// ([`crate::active::Guccione`]'s default).
 impl Default for Windkessel {
     fn default() -> Self {
-        Self {
-            compliance_mm3_per_kpa: 4476.2,
-            resistance_kpa_s_per_mm3: 8.13e-5,
-            characteristic_resistance_kpa_s_per_mm3: 6.43e-6,
-        }
+        Windkessel { resistance_kpa_s_per_mm3: 1.2e-4, ..Windkessel::TABLE_7_12 }
     }
 }
 

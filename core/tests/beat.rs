@@ -125,6 +125,22 @@ fn refilling_closes_the_loop() {
     assert!(((end.volume_mm3 - ed.volume_mm3) / ed.volume_mm3).abs() < 0.01, "{end:?} vs {ed:?}");
 }
 
+/// The default model closes its loop without refilling (thesis 7.3.4.5): on the 363 preset
+/// the ejection ends at a physiological pressure just below the unloaded volume, so the end of
+/// IVR (0 kPa) is back near the start of filling. (The one test on the 363 preset: ≈ 8 s.)
+#[test]
+fn the_default_363_beat_ends_near_the_start_of_filling() {
+    let b = beat(LeftVentricle::preset_363());
+    let unloaded = b.filling[0].volume_mm3;
+    assert!(b.failure.is_none(), "{:?}", b.failure);
+    let (es, end) = (b.landmarks.end_ejection.unwrap(), b.landmarks.end_ivr.unwrap());
+    assert!(end.pressure_kpa.abs() < 1e-6, "{end:?}");
+    let gap = (unloaded - end.volume_mm3) / unloaded;
+    assert!((0.0..0.05).contains(&gap), "end-IVR {end:?}, unloaded {unloaded} mm³");
+    // End-systolic pressure 80–120 mmHg.
+    assert!((10.7..16.0).contains(&es.pressure_kpa), "{es:?}");
+}
+
 #[test]
 fn impossible_beats_end_with_a_typed_reason() {
     let weak = LeftVentricle {

@@ -94,7 +94,8 @@ fn default_load_steps() -> usize {
 }
 
 /// The job-file form of a `simulate` job; `model` is an inline model or a model file's path
-/// (relative to the job file).
+/// (relative to the job file); `parameters` {name: value} (names and units as in a
+/// calibration's `parameters`) replace the model's values.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SimulateFile {
@@ -105,6 +106,8 @@ struct SimulateFile {
     vtu_steps: Vec<usize>,
     #[serde(default)]
     beat: bool,
+    #[serde(default)]
+    parameters: std::collections::BTreeMap<String, f64>,
 }
 
 /// A simulation of an LV model.
@@ -374,7 +377,11 @@ fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
         }
         "simulate" => {
             let f: SimulateFile = typed(value, origin)?;
-            let model = ventricle(f.model, origin, dir)?;
+            let names: Vec<String> = f.parameters.keys().cloned().collect();
+            let values: Vec<f64> = f.parameters.values().copied().collect();
+            let model = ventricle(f.model, origin, dir)?.with_parameters(&names, &values).map_err(|e| {
+                JobError::Invalid { path: origin.to_string(), field: "parameters".into(), reason: e.to_string() }
+            })?;
             Job::Simulate(SimulateJob { model, filling: f.filling, vtu_steps: f.vtu_steps, beat: f.beat })
         }
         other => return Err(schema("kind", format!("unknown kind `{other}`; one of {KINDS:?}"))),
