@@ -502,4 +502,17 @@ mod tests {
         let e = parse_in(&text.replace("lv-coarse.json", "missing.json"), "p.json", &root).unwrap_err();
         assert!(e.to_string().contains("missing.json"), "{e}");
     }
+
+    #[test]
+    fn simulate_parameters_replace_the_model_values_and_unknown_ones_are_named() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples");
+        let text = std::fs::read_to_string(root.join("lv-beat-thesis.json")).unwrap();
+        let Job::Simulate(s) = parse_in(&text, "t.json", &root).unwrap() else { panic!("a simulation") };
+        assert_eq!(s.model.active, lvcal_core::active::ActiveLaw::Guccione(lvcal_core::active::Guccione::TABLE_7_11));
+        assert_eq!(s.model.windkessel, lvcal_core::windkessel::Windkessel::TABLE_7_12);
+        let e = parse_in(&text.replace("t_max_kpa", "heart_rate"), "t.json", &root).unwrap_err().to_string();
+        assert!(e.contains("parameters") && e.contains("heart_rate"), "{e}");
+        let e = parse_in(&text.replace("136.9", "-1"), "t.json", &root).unwrap_err().to_string();
+        assert!(e.contains("parameters") && e.contains("t_max_kpa"), "{e}");
+    }
 }
