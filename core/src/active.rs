@@ -35,8 +35,8 @@ pub struct Guccione {
     /// Slope m of the relaxation duration t_r = m l + b (s/µm); Table 7.11: 2.047.
     pub m_s_per_um: f64,
     /// Intercept b of t_r = m l + b (s). Not in the thesis; the default −3.0 s gives
-    /// t_r = 0.07 s at l0 and 0.58 s at 1.7 µm, and with the thesis's other values a beat with
-    /// IVC / ejection / IVR ≈ 34 / 236 / 366 ms (README, "The beat"). Guccione's b = −1.429 s
+    /// t_r = 0.23 s at l0 and 0.48 s at 1.7 µm, and with the other defaults a 363-particle beat
+    /// with IVC / ejection / IVR ≈ 43 / 249 / 572 ms (README, "The beat"). Guccione's b = −1.429 s
     /// with the thesis's m gives t_r ≈ 2.5 s, slower than a heartbeat. Keep m·l0 + b > 0: a
     /// non-positive t_r drops the tension to zero at t0 discontinuously.
     pub b_s: f64,

@@ -72,6 +72,9 @@ pub struct Pattern {
     seen_ptr: Vec<usize>,
     /// (point, local index of the particle in that point's list), by particle, points ascending.
     seen: Vec<(u32, u16)>,
+    /// The test vector [φ_a, ∇̃φ_a] of each `seen` entry, stored in the same order so that the
+    /// residual gathers stream through memory instead of visiting every point's shape data.
+    seen_test: Vec<[f64; 4]>,
 }
 
 impl Pattern {
@@ -124,7 +127,8 @@ impl Pattern {
             }
         }
         let csc = CscPattern { n: 3 * n, col_ptr, row_idx };
-        Self { csc, block_ptr, block_rows, seen_ptr, seen }
+        let seen_test = seen.iter().map(|&(q, a)| test_vector(&disc.points[q as usize], a as usize)).collect();
+        Self { csc, block_ptr, block_rows, seen_ptr, seen, seen_test }
     }
 
     /// Particles coupled to particle `j` (its block column), ascending.
@@ -140,9 +144,8 @@ impl Pattern {
     pub fn residual(&self, disc: &Discretisation, terms: &[PointTerms]) -> Vec<f64> {
         let mut r = vec![0.0; disc.dofs()];
         r.par_chunks_mut(3).enumerate().for_each(|(i, ri)| {
-            for &(q, a) in self.seen_by(i) {
-                let p = &disc.points[q as usize];
-                let t = test_vector(p, a as usize);
+            let range = self.seen_ptr[i]..self.seen_ptr[i + 1];
+            for (&(q, _), t) in self.seen[range.clone()].iter().zip(&self.seen_test[range]) {
                 let terms = &terms[q as usize];
                 let g = &terms.g;
                 for (c, rc) in ri.iter_mut().enumerate() {

@@ -68,9 +68,15 @@ impl std::fmt::Debug for SparseLu {
     }
 }
 
+/// Below this many unknowns the numeric LU runs on one thread whatever `par` says: faer's
+/// parallel LU is slower there (363-particle beat, 1 089 DOFs, 75 factorisations: 2.30 s on two
+/// threads against 1.56 s on one, this machine).
+const PARALLEL_LU_MIN_DOFS: usize = 4000;
+
 impl SparseLu {
     /// Symbolic analysis of `pattern`, done once.
     pub fn new(pattern: CscPattern, par: Par) -> Result<Self, LinearError> {
+        let par = if pattern.n < PARALLEL_LU_MIN_DOFS { Par::Seq } else { par };
         let symbolic = factorize_symbolic_lu(pattern.symbolic(), Default::default())
             .map_err(|e| LinearError::Factorisation(format!("{e:?}")))?;
         let factor_buf = MemBuffer::new(symbolic.factorize_numeric_lu_scratch::<f64>(par, Default::default()));

@@ -81,6 +81,9 @@ pub struct SolverStats {
     pub solves_s: f64,
     /// Krylov steps (matrix-free products) taken on reused factorisations.
     pub krylov_steps: usize,
+    /// Newton updates halved because the full update inverted points.
+    #[serde(default)]
+    pub halved_updates: usize,
 }
 
 /// Reusable solver state for one discretisation.
@@ -97,6 +100,9 @@ pub struct Solver {
     factored: bool,
     /// Krylov steps of the last Krylov solve (0 after a direct one).
     krylov_last: usize,
+    /// K⁻¹(−∂R/∂λ) from the last direct bordered solve, reused by the Krylov preconditioner
+    /// (an approximate inverse either way) to save a triangular solve per iteration.
+    rate_solve: Vec<f64>,
 }
 
 /// A reused factorisation is kept while each iteration reduces the residual at least this much.
@@ -111,6 +117,40 @@ const KRYLOV_STEPS: usize = 12;
 /// A solve that took more Krylov steps than this refreshes the factorisation at the next
 /// iteration: one assembly and LU cost about as much as this many steps at LV sizes.
 const KRYLOV_REFRESH: usize = 5;
+
+/// Smallest fraction of a Newton update tried when the full one inverts points.
+const MIN_FRACTION: f64 = 1.0 / 64.0;
+
+/// A Newton update (du, dλ) from (u, λ), of which `fraction` was taken.
+struct Update {
+    u: Vec<f64>,
+    lambda: f64,
+    du: Vec<f64>,
+    dl: f64,
+    fraction: f64,
+    /// Computed with a reused factorisation.
+    stale: bool,
+}
+
+impl Update {
+    /// Writes u + fraction·du into `u`; returns λ + fraction·dλ.
+    fn apply(&self, u: &mut [f64]) -> f64 {
+        for ((x, x0), d) in u.iter_mut().zip(&self.u).zip(&self.du) {
+            *x = x0 + self.fraction * d;
+        }
+        self.lambda + self.fraction * self.dl
+    }
+
+    /// Writes the iterate before the update into `u`; returns its λ.
+    fn restore(&self, u: &mut [f64]) -> f64 {
+        u.copy_from_slice(&self.u);
+        self.lambda
+    }
+
+    fn halved(self) -> Self {
+        Self { fraction: 0.5 * self.fraction, ..self }
+    }
+}
 
 /// V(u) and dV/du, for the side condition of [`Solver::solve_bordered`].
 pub type VolumeFn<'a> = dyn Fn(&[f64]) -> (f64, Vec<f64>) + 'a;
@@ -164,6 +204,7 @@ impl Solver {
             stats: SolverStats::default(),
             factored: false,
             krylov_last: 0,
+            rate_solve: Vec::new(),
         })
     }
 
@@ -268,8 +309,8 @@ impl Solver {
         // solve) while it contracts the error fast enough; refactorise where it does not.
         let mut fresh = !self.factored || !self.settings.reuse_factorisation || self.krylov_last > KRYLOV_REFRESH;
         let mut last_merit = f64::INFINITY;
-        // The iterate before the last update, if that update used a reused factorisation.
-        let mut saved: Option<(Vec<f64>, f64)> = None;
+        // The last update and the iterate before it.
+        let mut last: Option<Update> = None;
         for it in 0..=self.settings.max_iterations {
             let start = clock();
             let terms = problem.point_terms(u, *lambda, fresh || self.settings.krylov);
@@ -284,15 +325,22 @@ impl Solver {
             let rn = norm(&r);
             reference = reference.max(rn).max(lambda.abs() * norm(&rate));
             if !rn.is_finite() || !c.is_finite() {
-                match saved.take() {
-                    // A reused factorisation threw the iterate out of the admissible set.
-                    Some((u0, l0)) => {
-                        u.copy_from_slice(&u0);
-                        *lambda = l0;
-                        fresh = true;
+                match last.take() {
+                    // A reused factorisation threw the iterate out of the admissible set
+                    // (inverted points): back to the previous iterate, with a fresh one.
+                    Some(l) if l.stale => {
+                        (*lambda, fresh) = (l.restore(u), true);
                         continue;
                     }
-                    None => return Err(fail(it, rn, *lambda)),
+                    // A Newton update did: take half of it.
+                    Some(l) if l.fraction > MIN_FRACTION => {
+                        self.stats.halved_updates += 1;
+                        let l = l.halved();
+                        *lambda = l.apply(u);
+                        last = Some(l);
+                        continue;
+                    }
+                    _ => return Err(fail(it, rn, *lambda)),
                 }
             }
             let side_met = c.abs() <= self.settings.rtol * c_scale;
@@ -309,9 +357,8 @@ impl Solver {
                 // The reused factorisation does not contract (enough): refactorise — at the
                 // previous iterate if its update made things worse.
                 if merit > last_merit {
-                    if let Some((u0, l0)) = saved.take() {
-                        u.copy_from_slice(&u0);
-                        *lambda = l0;
+                    if let Some(l) = last.take().filter(|l| l.stale) {
+                        *lambda = l.restore(u);
                     }
                 }
                 fresh = true;
@@ -347,10 +394,10 @@ impl Solver {
                 fresh = true;
             }
             let Some((du, dl)) = update else { return Err(fail(it, rn, *lambda)) };
-            saved = (!fresh).then(|| (u.to_vec(), *lambda));
-            u.iter_mut().zip(&du).for_each(|(ui, d)| *ui += d);
-            *lambda += dl;
             let step = norm(&du);
+            let l = Update { u: u.to_vec(), lambda: *lambda, du, dl, fraction: 1.0, stale: !fresh };
+            *lambda = l.apply(u);
+            last = Some(l);
             if fresh && side_met && step <= self.settings.xtol * norm(u) {
                 return Ok(it + 1);
             }
@@ -375,9 +422,14 @@ impl Solver {
     ) -> Option<(Vec<f64>, f64)> {
         let start = std::time::Instant::now();
         self.krylov_last = 0;
-        let mut b: Vec<f64> = rate.iter().map(|x| -x).collect();
-        self.lu.solve(&mut b).ok()?;
-        let den = side.volume * dot(dv, &b) + side.lambda;
+        if krylov.is_none() || self.rate_solve.len() != rate.len() {
+            self.rate_solve.clear();
+            let mut b: Vec<f64> = rate.iter().map(|x| -x).collect();
+            self.lu.solve(&mut b).ok()?;
+            self.rate_solve = b;
+        }
+        let b = &self.rate_solve;
+        let den = side.volume * dot(dv, b) + side.lambda;
         if den == 0.0 || !den.is_finite() {
             return None;
         }
@@ -387,7 +439,7 @@ impl Solver {
             let mut a = r_u.to_vec();
             lu.solve(&mut a).ok()?;
             let xl = (r_c - side.volume * dot(dv, &a)) / den;
-            a.iter_mut().zip(&b).for_each(|(x, bi)| *x += xl * bi);
+            a.iter_mut().zip(b).for_each(|(x, bi)| *x += xl * bi);
             Some((a, xl))
         };
         let c = -minus_c;

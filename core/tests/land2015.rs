@@ -37,3 +37,16 @@ fn problem2_apex_converges_in_the_bulk_penalty() {
     assert!((endo_a[2] - endo_b[2]).abs() < 0.1 && (epi_a[2] - epi_b[2]).abs() < 0.1);
     assert!(endo_b[0].hypot(endo_b[1]) < 0.1);
 }
+
+/// Problem 3 on the finer 4 × (16 × 16 + 1) lattice (where full Newton updates invert points
+/// — six are halved at 500 kPa): the load stepping gets through, and the apex lies within
+/// 0.75 mm of the coarse 3 × (12 × 12 + 1) lattice's (−11.24 / −15.37 mm at 500 kPa,
+/// `examples/land2015-problem3.json`): −11.78 / −15.16 mm.
+#[test]
+fn problem3_loads_through_on_the_finer_lattice() {
+    use lvcal_core::land2015::problem3;
+    let s = Settings { particles: [4, 16, 16], bulk_order: Some(1), ..Settings::default() };
+    let (endo, epi) = problem3(s, 500.0, 10, Par::rayon(0)).unwrap();
+    eprintln!("endo apex {endo:?}, epi apex {epi:?}");
+    assert!((endo[2] - -11.24).abs() < 0.75 && (epi[2] - -15.37).abs() < 0.75, "{endo:?} {epi:?}");
+}
