@@ -1,5 +1,6 @@
 //! One full beat (filling, IVC, ejection, IVR) with the default model: steps, Newton
-//! iterations, factorisations and the time split, for 1 and 2 threads.
+//! iterations, factorisations and the time split, for 1 and 2 threads; also with supports of
+//! 1.5 lattice spacings instead of 2, the measured way to a cheaper beat (README, Performance).
 //! Run: `cargo bench -p lvcal-core --bench beat` (363 particles; `-- --fine` adds 2884).
 
 use lvcal_core::cycle::Heart;
@@ -9,12 +10,14 @@ mod common;
 use common::{for_threads, time};
 
 fn main() {
-    let mut models = vec![LeftVentricle::preset_363()];
+    let mut narrow = LeftVentricle::preset_363();
+    narrow.discretisation.support = 1.5;
+    let mut models = vec![LeftVentricle::preset_363(), narrow];
     if std::env::args().any(|a| a == "--fine") {
         models.push(LeftVentricle::preset_2884());
     }
-    println!("| particles | threads | steps (rejected) | Newton its | factorisations | points (s) | assembly (s) | LU (s) | solves (s) | other (s) | beat (s) |");
-    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| particles | support | threads | steps (rejected) | Newton its | factorisations | points (s) | assembly (s) | LU (s) | solves (s) | other (s) | beat (s) |");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for lv in models {
         for_threads(|threads, par| {
             let disc = lv.discretise().unwrap();
@@ -23,8 +26,9 @@ fn main() {
             let s = beat.stats.solver;
             let other = total - s.points_s - s.assembly_s - s.factorisation_s - s.solves_s;
             println!(
-                "| {} | {threads} | {} ({}) | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {other:.2} | {total:.2} |",
+                "| {} | {} | {threads} | {} ({}) | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {other:.2} | {total:.2} |",
                 disc.particles.len(),
+                lv.discretisation.support,
                 beat.stats.steps,
                 beat.stats.rejected_steps,
                 s.newton_iterations,
