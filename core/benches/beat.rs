@@ -1,9 +1,11 @@
 //! One full beat (filling, IVC, ejection, IVR) with the default model: steps, Newton
 //! iterations, factorisations and the time split, for 1 and 2 threads; also with supports of
-//! 1.5 lattice spacings instead of 2, the measured way to a cheaper beat (README, Performance).
+//! 1.5 lattice spacings instead of 2, and of 2 across the wall and 1.5 along it — the measured
+//! way to a cheaper beat (README, Performance).
 //! Run: `cargo bench -p lvcal-core --bench beat` (363 particles; `-- --fine` adds 2884).
 
 use lvcal_core::cycle::Heart;
+use lvcal_core::discretisation::Support;
 use lvcal_core::ventricle::LeftVentricle;
 
 mod common;
@@ -11,8 +13,10 @@ use common::{for_threads, time};
 
 fn main() {
     let mut narrow = LeftVentricle::preset_363();
-    narrow.discretisation.support = 1.5;
-    let mut models = vec![LeftVentricle::preset_363(), narrow];
+    narrow.discretisation.support = Support::Uniform(1.5);
+    let mut wall = LeftVentricle::preset_363();
+    wall.discretisation.support = Support::PerDirection([2.0, 1.5, 1.5]);
+    let mut models = vec![LeftVentricle::preset_363(), narrow, wall];
     if std::env::args().any(|a| a == "--fine") {
         models.push(LeftVentricle::preset_2884());
     }

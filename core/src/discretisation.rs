@@ -19,14 +19,45 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
+/// Support half-widths in lattice spacings (dimensionless, each in (1, 10)): one value for
+/// every parameter direction, or one per direction in the lattice's order (for the ventricle
+/// [transmural, longitudinal, circumferential]) — supports that follow the wall (DESIGN §4).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum Support {
+    /// The same number of spacings in every direction.
+    Uniform(f64),
+    /// Spacings per parameter direction.
+    PerDirection([f64; 3]),
+}
+
+impl Support {
+    /// Spacings per parameter direction.
+    pub fn spacings(self) -> [f64; 3] {
+        match self {
+            Support::Uniform(s) => [s; 3],
+            Support::PerDirection(s) => s,
+        }
+    }
+}
+
+impl std::fmt::Display for Support {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Support::Uniform(s) => write!(f, "{s}"),
+            Support::PerDirection(s) => write!(f, "{s:?}"),
+        }
+    }
+}
+
 /// How a domain is discretised.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Settings {
     /// Particles per parameter direction (lattice including the faces).
     pub particles: Counts,
-    /// Support half-width per direction, in lattice spacings (dimensionless, > 1).
-    pub support: f64,
+    /// Support half-widths, in lattice spacings.
+    pub support: Support,
     /// Background cells per direction; `None` = one cell per particle interval.
     pub cells: Option<Counts>,
     /// Gauss points per direction per cell (1–10).
@@ -42,7 +73,14 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Self { particles: [5, 5, 5], support: 2.0, cells: None, order: 2, vci: true, bulk_order: None }
+        Self {
+            particles: [5, 5, 5],
+            support: Support::Uniform(2.0),
+            cells: None,
+            order: 2,
+            vci: true,
+            bulk_order: None,
+        }
     }
 }
 
@@ -119,8 +157,8 @@ impl Settings {
         if self.particles.iter().any(|&n| n < 2) {
             return bad("particles", format!("{:?}: need at least 2 per direction", self.particles));
         }
-        if !(self.support > 1.0 && self.support < 10.0) {
-            return bad("support", format!("{} spacings: must lie in (1, 10)", self.support));
+        if !self.support.spacings().iter().all(|s| *s > 1.0 && *s < 10.0) {
+            return bad("support", format!("{} spacings: each must lie in (1, 10)", self.support));
         }
         if let Some(c) = self.cells {
             if c.contains(&0) {
@@ -147,7 +185,9 @@ impl Discretisation {
         let n = settings.particles;
         let lat = domain.lattice(n);
         let x: Vec<[f64; 3]> = lat.xi.iter().map(|q| domain.map(*q).0).collect();
-        let mut h = vec![lat.spacing.map(|s| settings.support * s); lat.xi.len()];
+        let support = settings.support.spacings();
+        let spacing = lat.spacing;
+        let mut h = vec![[0, 1, 2].map(|k| support[k] * spacing[k]); lat.xi.len()];
         for &(i, k) in &lat.axis {
             h[i][k] = f64::INFINITY;
         }
@@ -416,5 +456,27 @@ mod tests {
         let domain = Arc::new(Block { origin: [0.0; 3], size: [1.0; 3] });
         let err = Discretisation::new(domain, Settings { order: 0, ..Settings::default() }).unwrap_err();
         assert!(err.to_string().contains("discretisation.order"), "{err}");
+    }
+
+    /// Supports per direction: the JSON takes a number or three; a narrower support in one
+    /// direction shrinks the particle lists between those of the uniform supports; each entry
+    /// is checked, the error naming `support`.
+    #[test]
+    fn supports_can_differ_per_direction() {
+        let parse = |t: &str| serde_json::from_str::<Settings>(t).unwrap().support;
+        assert_eq!(parse(r#"{"support": 1.5}"#), Support::Uniform(1.5));
+        assert_eq!(parse(r#"{"support": [2, 1.5, 1.5]}"#), Support::PerDirection([2.0, 1.5, 1.5]));
+        let mean = |support: Support| {
+            let domain = Arc::new(Block { origin: [0.0; 3], size: [4.0, 1.0, 1.0] });
+            let settings = Settings { particles: [9, 5, 5], support, ..Settings::default() };
+            let d = Discretisation::new(domain, settings).unwrap();
+            d.points.iter().map(|p| p.shape.index.len()).sum::<usize>() as f64 / d.points.len() as f64
+        };
+        let (narrow, mixed, wide) =
+            (mean(Support::Uniform(1.5)), mean(Support::PerDirection([1.5, 2.0, 2.0])), mean(Support::Uniform(2.0)));
+        assert!(narrow < mixed && mixed < wide, "{narrow} {mixed} {wide}");
+        let bad = Settings { support: Support::PerDirection([2.0, 0.9, 2.0]), ..Settings::default() };
+        let e = bad.validate().unwrap_err().to_string();
+        assert!(e.contains("support") && e.contains("0.9"), "{e}");
     }
 }

@@ -38,7 +38,7 @@ pub struct LeftVentricle {
     /// Newton settings.
     #[serde(default)]
     pub newton: NewtonSettings,
-    /// Active law (Guccione with Table 7.11 by default).
+    /// Active law (Guccione: Table 7.11 with T_max = 90 kPa by default).
     #[serde(default)]
     pub active: ActiveLaw,
     /// Local activation time (synchronous at t = 0 by default).
@@ -48,7 +48,7 @@ pub struct LeftVentricle {
     /// (DESIGN §5: 1.78 and 1.91).
     #[serde(default = "default_rest_sarcomere")]
     pub rest_sarcomere_um: [f64; 2],
-    /// Afterload (Table 7.12 by default).
+    /// Afterload (Table 7.12 with R = 1.2e-4 kPa·s/mm³ by default).
     #[serde(default)]
     pub windkessel: Windkessel,
     /// Valve pressures, filling, time stepping of the beat.

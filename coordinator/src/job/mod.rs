@@ -264,7 +264,7 @@ struct CalibrateFile {
 #[derive(Debug, Clone)]
 pub enum CalibrationModel {
     /// The cantilever, fitted to tip deflections.
-    Beam(BeamSpec),
+    Beam(Box<BeamSpec>),
     /// The LV, fitted to a filling curve or a recorded beat. A job's `cycle` (the beat's
     /// settings for the calibration) replaces the model file's.
     Ventricle(Box<LeftVentricle>),
@@ -341,7 +341,7 @@ fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
         "calibrate" => {
             let f: CalibrateFile = typed(value, origin)?;
             let model = match (f.beam, f.ventricle, f.cycle) {
-                (Some(b), None, None) => CalibrationModel::Beam(b),
+                (Some(b), None, None) => CalibrationModel::Beam(Box::new(b)),
                 (None, Some(v), cycle) => {
                     let mut lv = ventricle(v, origin, dir)?;
                     lv.cycle = cycle.unwrap_or(lv.cycle);
