@@ -81,9 +81,6 @@ pub struct SolverStats {
     pub solves_s: f64,
     /// Krylov steps (matrix-free products) taken on reused factorisations.
     pub krylov_steps: usize,
-    /// Newton updates halved because the full update inverted points.
-    #[serde(default)]
-    pub halved_updates: usize,
 }
 
 /// Reusable solver state for one discretisation.
@@ -117,40 +114,6 @@ const KRYLOV_STEPS: usize = 12;
 /// A solve that took more Krylov steps than this refreshes the factorisation at the next
 /// iteration: one assembly and LU cost about as much as this many steps at LV sizes.
 const KRYLOV_REFRESH: usize = 5;
-
-/// Smallest fraction of a Newton update tried when the full one inverts points.
-const MIN_FRACTION: f64 = 1.0 / 64.0;
-
-/// A Newton update (du, dλ) from (u, λ), of which `fraction` was taken.
-struct Update {
-    u: Vec<f64>,
-    lambda: f64,
-    du: Vec<f64>,
-    dl: f64,
-    fraction: f64,
-    /// Computed with a reused factorisation.
-    stale: bool,
-}
-
-impl Update {
-    /// Writes u + fraction·du into `u`; returns λ + fraction·dλ.
-    fn apply(&self, u: &mut [f64]) -> f64 {
-        for ((x, x0), d) in u.iter_mut().zip(&self.u).zip(&self.du) {
-            *x = x0 + self.fraction * d;
-        }
-        self.lambda + self.fraction * self.dl
-    }
-
-    /// Writes the iterate before the update into `u`; returns its λ.
-    fn restore(&self, u: &mut [f64]) -> f64 {
-        u.copy_from_slice(&self.u);
-        self.lambda
-    }
-
-    fn halved(self) -> Self {
-        Self { fraction: 0.5 * self.fraction, ..self }
-    }
-}
 
 /// V(u) and dV/du, for the side condition of [`Solver::solve_bordered`].
 pub type VolumeFn<'a> = dyn Fn(&[f64]) -> (f64, Vec<f64>) + 'a;
@@ -309,8 +272,8 @@ impl Solver {
         // solve) while it contracts the error fast enough; refactorise where it does not.
         let mut fresh = !self.factored || !self.settings.reuse_factorisation || self.krylov_last > KRYLOV_REFRESH;
         let mut last_merit = f64::INFINITY;
-        // The last update and the iterate before it.
-        let mut last: Option<Update> = None;
+        // The iterate before the last update, if that update used a reused factorisation.
+        let mut saved: Option<(Vec<f64>, f64)> = None;
         for it in 0..=self.settings.max_iterations {
             let start = clock();
             let terms = problem.point_terms(u, *lambda, fresh || self.settings.krylov);
@@ -325,22 +288,15 @@ impl Solver {
             let rn = norm(&r);
             reference = reference.max(rn).max(lambda.abs() * norm(&rate));
             if !rn.is_finite() || !c.is_finite() {
-                match last.take() {
-                    // A reused factorisation threw the iterate out of the admissible set
-                    // (inverted points): back to the previous iterate, with a fresh one.
-                    Some(l) if l.stale => {
-                        (*lambda, fresh) = (l.restore(u), true);
+                match saved.take() {
+                    // A reused factorisation threw the iterate out of the admissible set.
+                    Some((u0, l0)) => {
+                        u.copy_from_slice(&u0);
+                        *lambda = l0;
+                        fresh = true;
                         continue;
                     }
-                    // A Newton update did: take half of it.
-                    Some(l) if l.fraction > MIN_FRACTION => {
-                        self.stats.halved_updates += 1;
-                        let l = l.halved();
-                        *lambda = l.apply(u);
-                        last = Some(l);
-                        continue;
-                    }
-                    _ => return Err(fail(it, rn, *lambda)),
+                    None => return Err(fail(it, rn, *lambda)),
                 }
             }
             let side_met = c.abs() <= self.settings.rtol * c_scale;
@@ -357,8 +313,9 @@ impl Solver {
                 // The reused factorisation does not contract (enough): refactorise — at the
                 // previous iterate if its update made things worse.
                 if merit > last_merit {
-                    if let Some(l) = last.take().filter(|l| l.stale) {
-                        *lambda = l.restore(u);
+                    if let Some((u0, l0)) = saved.take() {
+                        u.copy_from_slice(&u0);
+                        *lambda = l0;
                     }
                 }
                 fresh = true;
@@ -394,10 +351,10 @@ impl Solver {
                 fresh = true;
             }
             let Some((du, dl)) = update else { return Err(fail(it, rn, *lambda)) };
+            saved = (!fresh).then(|| (u.to_vec(), *lambda));
+            u.iter_mut().zip(&du).for_each(|(ui, d)| *ui += d);
+            *lambda += dl;
             let step = norm(&du);
-            let l = Update { u: u.to_vec(), lambda: *lambda, du, dl, fraction: 1.0, stale: !fresh };
-            *lambda = l.apply(u);
-            last = Some(l);
             if fresh && side_met && step <= self.settings.xtol * norm(u) {
                 return Ok(it + 1);
             }

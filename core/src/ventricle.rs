@@ -339,11 +339,11 @@ pub const SYSTOLIC_PARAMETERS: [&str; 11] = [
 
 /// Every parameter a beat calibration may fit: [`SYSTOLIC_PARAMETERS`], then
 /// [`PASSIVE_PARAMETERS`].
-pub const BEAT_PARAMETERS: [&str; 19] = {
+pub const BEAT_PARAMETERS: [&str; SYSTOLIC_PARAMETERS.len() + PASSIVE_PARAMETERS.len()] = {
     let (s, p) = (SYSTOLIC_PARAMETERS, PASSIVE_PARAMETERS);
-    let mut all = [""; 19];
+    let mut all = [""; SYSTOLIC_PARAMETERS.len() + PASSIVE_PARAMETERS.len()];
     let mut k = 0;
-    while k < 19 {
+    while k < all.len() {
         all[k] = if k < s.len() { s[k] } else { p[k - s.len()] };
         k += 1;
     }
@@ -351,8 +351,7 @@ pub const BEAT_PARAMETERS: [&str; 19] = {
 };
 
 impl LeftVentricle {
-    /// The model with the parameters `names` (of [`PASSIVE_PARAMETERS`] and
-    /// [`SYSTOLIC_PARAMETERS`]) set to θ, validated.
+    /// The model with the parameters `names` (of [`BEAT_PARAMETERS`]) set to θ, validated.
     pub fn with_parameters(&self, names: &[String], theta: &[f64]) -> Result<LeftVentricle, VentricleError> {
         let mut lv = self.clone();
         let mut inv = lv.material.invariant();

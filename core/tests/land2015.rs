@@ -38,8 +38,8 @@ fn problem2_apex_converges_in_the_bulk_penalty() {
     assert!(endo_b[0].hypot(endo_b[1]) < 0.1);
 }
 
-/// Problem 3 on the finer 4 × (16 × 16 + 1) lattice (where full Newton updates invert points
-/// — six are halved at 500 kPa): the load stepping gets through, and the apex lies within
+/// Problem 3 on the finer 4 × (16 × 16 + 1) lattice (an earlier solver failed there near 8 %
+/// of the load): the load stepping gets through, and the apex lies within
 /// 0.75 mm of the coarse 3 × (12 × 12 + 1) lattice's (−11.24 / −15.37 mm at 500 kPa,
 /// `examples/land2015-problem3.json`): −11.78 / −15.16 mm.
 #[test]
