@@ -6,14 +6,14 @@
 
 use lvcal_coordinator::local::LocalWorkers;
 use lvcal_coordinator::remote::{Pool, PoolSettings, Sources};
+use lvcal_core::heart::HeartModel;
 use lvcal_core::objective::Objective;
 use lvcal_core::optim::Evaluator;
-use lvcal_core::ventricle::LeftVentricle;
 use std::time::Instant;
 
 fn main() -> anyhow::Result<()> {
     let objective = Objective::Filling {
-        ventricle: Box::new(LeftVentricle::thesis([3, 8, 6])),
+        ventricle: Box::new(HeartModel::thesis([3, 8, 6])),
         names: vec!["a".into(), "a_comp".into()],
         pressures_kpa: vec![0.2, 0.4, 0.6, 0.8, 1.0],
     };

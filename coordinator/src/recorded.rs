@@ -7,15 +7,15 @@
 //! landmarks keep the thesis's 1/d̂² (7.20–7.21), times ω_landmarks.
 
 use crate::job::BeatWeights;
+use lvcal_core::heart::HeartModel;
 use lvcal_core::objective::Objective;
 use lvcal_core::recording::Recording;
 use lvcal_core::systolic::{BeatOutputs, Comparison};
-use lvcal_core::ventricle::LeftVentricle;
 use serde_json::{json, Value};
 
 /// The beat objective, the data vector and the weights.
 pub fn objective(
-    lv: &LeftVentricle,
+    lv: &HeartModel,
     names: &[String],
     rec: &Recording,
     compare: Comparison,

@@ -20,7 +20,7 @@ pub fn run(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
     let disc = lv.discretise()?;
     let pressures = job.filling.pressures();
     let lvcal_core::ventricle::Filling { curve, states } =
-        lv.filling(disc.clone(), &pressures, parallelism(threads))?;
+        lv.ventricle.filling(disc.clone(), &pressures, parallelism(threads))?;
     let elapsed = start.elapsed().as_secs_f64();
     let mut csv = String::from("pressure_kPa,volume_mm3\n");
     for p in &curve {
@@ -57,7 +57,7 @@ fn beat(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
     let lv = &job.model;
     let start = Instant::now();
     let disc = lv.discretise()?;
-    let mut heart = lvcal_core::cycle::Heart::new(lv.clone(), disc.clone(), parallelism(threads))?;
+    let mut heart = lvcal_core::heart::Heart::new(lv.clone(), disc.clone(), parallelism(threads))?;
     let b = heart.beat();
     let elapsed = start.elapsed().as_secs_f64();
     let mut csv = String::from("time_s,pressure_kPa,volume_mm3,flow_mm3_per_s,phase\n");

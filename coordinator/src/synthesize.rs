@@ -17,7 +17,7 @@ pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
     let names: Vec<String> = job.truth.keys().cloned().collect();
     let values: Vec<f64> = job.truth.values().copied().collect();
     let lv = job.model.with_parameters(&names, &values)?;
-    let mut heart = lvcal_core::cycle::Heart::new(lv.clone(), lv.discretise()?, parallelism(threads))?;
+    let mut heart = lvcal_core::heart::Heart::new(lv.clone(), lv.discretise()?, parallelism(threads))?;
     let beat = heart.beat();
     if let Some(f) = &beat.failure {
         anyhow::bail!("the beat at the true parameters failed: {f}");

@@ -4,21 +4,21 @@
 //! way to a cheaper beat (README, Performance).
 //! Run: `cargo bench -p lvcal-core --bench beat` (363 particles; `-- --fine` adds 2884).
 
-use lvcal_core::cycle::Heart;
 use lvcal_core::discretisation::Support;
-use lvcal_core::ventricle::LeftVentricle;
+use lvcal_core::heart::Heart;
+use lvcal_core::heart::HeartModel;
 
 mod common;
 use common::{for_threads, time};
 
 fn main() {
-    let mut narrow = LeftVentricle::preset_363();
-    narrow.discretisation.support = Support::Uniform(1.5);
-    let mut wall = LeftVentricle::preset_363();
-    wall.discretisation.support = Support::PerDirection([2.0, 1.5, 1.5]);
-    let mut models = vec![LeftVentricle::preset_363(), narrow, wall];
+    let mut narrow = HeartModel::preset_363();
+    narrow.ventricle.discretisation.support = Support::Uniform(1.5);
+    let mut wall = HeartModel::preset_363();
+    wall.ventricle.discretisation.support = Support::PerDirection([2.0, 1.5, 1.5]);
+    let mut models = vec![HeartModel::preset_363(), narrow, wall];
     if std::env::args().any(|a| a == "--fine") {
-        models.push(LeftVentricle::preset_2884());
+        models.push(HeartModel::preset_2884());
     }
     println!("| particles | support | threads | steps (rejected) | Newton its | factorisations | points (s) | assembly (s) | LU (s) | solves (s) | other (s) | beat (s) |");
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
@@ -32,7 +32,7 @@ fn main() {
             println!(
                 "| {} | {} | {threads} | {} ({}) | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {other:.2} | {total:.2} |",
                 disc.particles.len(),
-                lv.discretisation.support,
+                lv.ventricle.discretisation.support,
                 beat.stats.steps,
                 beat.stats.rejected_steps,
                 s.newton_iterations,

@@ -4,7 +4,7 @@
 
 use lvcal_core::assembly::Pattern;
 use lvcal_core::linear::SparseLu;
-use lvcal_core::ventricle::LeftVentricle;
+use lvcal_core::ventricle::PassiveVentricle;
 
 mod common;
 use common::{for_threads, time};
@@ -20,7 +20,7 @@ fn main() {
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for n in sizes {
         for_threads(|threads, par| {
-            let lv = LeftVentricle::thesis(n);
+            let lv = PassiveVentricle::thesis(n);
             let (disc, t_pre) = time(|| lv.discretise().unwrap());
             let problem = lv.problem(disc.clone());
             let pattern = Pattern::new(&disc);
@@ -32,8 +32,7 @@ fn main() {
             let mut solver = lvcal_core::solver::Solver::new(&problem, lv.newton.clone(), par).unwrap();
             let (steps, t_fill) = time(|| solver.solve(&problem, &pressures).unwrap());
             let its: usize = steps.iter().map(|s| s.iterations).sum();
-            let edv =
-                lvcal_core::ventricle::cavity_volume(&disc, &steps.last().unwrap().u, lv.geometry.base_height_mm).0;
+            let edv = lvcal_core::cavity::cavity_volume(&disc, &steps.last().unwrap().u, lv.geometry.base_height_mm).0;
             println!(
                 "| {} | {} | {} | {threads} | {t_pre:.3} | {t_asm:.3} | {t_lu:.3} | {t_fill:.2} | {its} | {:.2} |",
                 disc.particles.len(),

@@ -1,20 +1,9 @@
-//! One heartbeat of the LV (chapters 3.5–3.6, 5.3–5.4; DESIGN §5–§6): quasi-static diastolic
-//! filling to the end-diastolic pressure, then in time (t = 0 at end-diastole) isovolumetric
-//! contraction until P ≥ P_open, ejection against the Windkessel until the flow reaches zero,
-//! isovolumetric relaxation until P ≤ P_end, and optionally refilling.
-//!
-//! Every step solves displacement and pressure together ([`Solver::solve_bordered`]): at fixed
-//! volume in IVC and IVR, with the implicitly discretised Windkessel P = a + bV during ejection,
-//! at prescribed pressure in filling and refilling. Steps adapt to an error estimate — the
-//! distance between the converged (P, V) and their linear extrapolation from the last two steps
-//! (the trace's curvature) — and shrink when Newton fails; events (valve opening and closing,
-//! mitral opening) are located inside the step by regula falsi on the step length. A beat that
-//! cannot complete ends with a [`BeatFailure`], never a panic or a hang.
-
-mod stepping;
-
-pub(crate) use stepping::peak;
-pub use stepping::Heart;
+//! One heartbeat of the LV (chapters 3.5–3.6, 5.3–5.4; DESIGN §5–§6), as settings and results:
+//! quasi-static diastolic filling to the end-diastolic pressure, then in time (t = 0 at
+//! end-diastole) isovolumetric contraction until P ≥ P_open, ejection against the afterload
+//! until the flow reaches zero, isovolumetric relaxation until P ≤ P_end, and optionally
+//! refilling. [`crate::heart::Heart`] simulates it; a beat that cannot complete ends with a
+//! [`BeatFailure`], never a panic or a hang.
 
 use serde::{Deserialize, Serialize};
 
@@ -241,7 +230,7 @@ pub struct BeatStats {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Beat {
     /// The quasi-static filling curve (kPa, mm³), unloaded first.
-    pub filling: Vec<crate::ventricle::PvPoint>,
+    pub filling: Vec<crate::cavity::PvPoint>,
     /// Accepted time steps from end-diastole (t = 0).
     pub trace: Vec<Sample>,
     /// Landmarks reached.
@@ -271,6 +260,20 @@ impl Beat {
     pub fn ejection_fraction(&self) -> Option<f64> {
         Some(self.stroke_volume_mm3()? / self.landmarks.end_diastole?.volume_mm3)
     }
+}
+
+/// The pressure maximum of the trace, refined by a parabola through its neighbours; the volume
+/// interpolated linearly at that time.
+pub(crate) fn peak(trace: &[Sample]) -> Option<Landmark> {
+    let k = (0..trace.len()).max_by(|&a, &b| trace[a].pressure_kpa.total_cmp(&trace[b].pressure_kpa))?;
+    if k == 0 || k + 1 == trace.len() {
+        return Some(Landmark::from(&trace[k]));
+    }
+    let pts = [k - 1, k, k + 1].map(|i| (trace[i].time_s, trace[i].pressure_kpa));
+    let (t, p) = parabola_vertex(pts);
+    let (a, b) = if t < trace[k].time_s { (&trace[k - 1], &trace[k]) } else { (&trace[k], &trace[k + 1]) };
+    let w = if b.time_s > a.time_s { (t - a.time_s) / (b.time_s - a.time_s) } else { 0.0 };
+    Some(Landmark { time_s: t, pressure_kpa: p, volume_mm3: a.volume_mm3 + w * (b.volume_mm3 - a.volume_mm3) })
 }
 
 /// The vertex of the parabola through three points (t, y) around a maximum; the middle point

@@ -6,19 +6,26 @@
 //! * [`statics::Problem`] and [`solver::Solver`] — quasi-static large-deformation equilibrium
 //!   with load stepping;
 //! * [`cantilever`] — the thesis's verification beam (section 7.2);
-//! * [`ventricle`] — the passive LV: wall, fibres, Usyk law, base conditions, cavity volume,
-//!   filling, and the filling curve as a calibration model;
+//! * [`ventricle`] — the passive LV: wall, fibres, Usyk law, base conditions, filling, and the
+//!   filling curve as a calibration model;
+//! * [`heart`] — the heart model composed of its parts (passive ventricle, [`contraction`],
+//!   [`afterload`], [`cycle`] settings) and [`heart::Heart`], which simulates its beats;
+//! * [`systolic`] — the beat as a calibration model against a recording;
 //! * [`optim`] — the projected Levenberg–Marquardt calibrator.
 //!
 //! Units: the mechanics is unit-consistent; the LV models use mm, kPa, s (DESIGN §3).
 
 pub mod active;
+pub mod afterload;
 pub mod assembly;
 pub mod cantilever;
+pub mod cavity;
+pub mod contraction;
 pub mod cycle;
 pub mod discretisation;
 pub mod fibres;
 pub mod geometry;
+pub mod heart;
 pub mod kinematics;
 pub mod krylov;
 pub mod land2015;
@@ -27,6 +34,7 @@ pub mod material;
 pub mod mls;
 pub mod objective;
 pub mod optim;
+pub mod parameters;
 pub mod quadrature;
 pub mod recording;
 pub mod solver;

@@ -6,9 +6,11 @@
 //! lets the coordinator retry, move or duplicate jobs freely (DESIGN §8).
 
 use crate::cantilever::{Cantilever, TipDeflectionModel};
+use crate::heart::HeartModel;
 use crate::optim::{EvalFailure, Evaluator};
+use crate::parameters::Parameters;
 use crate::systolic::{BeatModel, BeatOutputs};
-use crate::ventricle::{FillingModel, LeftVentricle, BEAT_PARAMETERS, PASSIVE_PARAMETERS};
+use crate::ventricle::{FillingModel, PassiveVentricle};
 use faer::Par;
 use serde::{Deserialize, Serialize};
 
@@ -25,17 +27,18 @@ pub enum Objective {
     /// Tip deflections (model units, downward) of the cantilever at `tractions`; θ sets the
     /// parameters `names` (of [`BEAM_PARAMETERS`]), the others keep the beam's values.
     TipDeflection { beam: Cantilever, names: Vec<String>, tractions: Vec<f64> },
-    /// Cavity volumes (mm³) of the LV at `pressures_kpa`; θ sets `names` (of
-    /// [`PASSIVE_PARAMETERS`]).
-    Filling { ventricle: Box<LeftVentricle>, names: Vec<String>, pressures_kpa: Vec<f64> },
+    /// Cavity volumes (mm³) of the LV at `pressures_kpa`; θ sets `names` (of the passive
+    /// ventricle's parameters). The model's other parts play no part in a filling.
+    Filling { ventricle: Box<HeartModel>, names: Vec<String>, pressures_kpa: Vec<f64> },
     /// A whole beat of the LV compared with a recording ([`BeatOutputs`]); θ sets `names` (of
-    /// [`BEAT_PARAMETERS`]).
-    Beat { ventricle: Box<LeftVentricle>, names: Vec<String>, outputs: BeatOutputs },
+    /// [`HeartModel::parameter_names`]).
+    Beat { ventricle: Box<HeartModel>, names: Vec<String>, outputs: BeatOutputs },
 }
 
 impl Objective {
     /// Checks the model and the parameter names, naming the bad field.
     pub fn validate(&self) -> Result<(), String> {
+        let beat = HeartModel::parameter_names();
         let (names, allowed): (&[String], &[&str]) = match self {
             Objective::TipDeflection { beam, names, .. } => {
                 beam.material.validate().map_err(|e| format!("beam.material.{e}"))?;
@@ -44,12 +47,12 @@ impl Objective {
             }
             Objective::Filling { ventricle, names, .. } => {
                 ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;
-                (names, &PASSIVE_PARAMETERS)
+                (names, PassiveVentricle::NAMES)
             }
             Objective::Beat { ventricle, names, outputs } => {
                 ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;
                 outputs.validate().map_err(|e| format!("outputs.{e}"))?;
-                (names, &BEAT_PARAMETERS)
+                (names, &beat)
             }
         };
         match names.iter().find(|n| !allowed.contains(&n.as_str())) {
@@ -72,7 +75,7 @@ impl Objective {
         let p = match self {
             Objective::TipDeflection { beam, .. } => beam.discretisation.particles,
             Objective::Filling { ventricle, .. } | Objective::Beat { ventricle, .. } => {
-                ventricle.discretisation.particles
+                ventricle.ventricle.discretisation.particles
             }
         };
         p.iter().product()
@@ -109,7 +112,7 @@ impl Objective {
                 Box::new(Beam { model, names: names.clone(), fixed })
             }
             Objective::Filling { ventricle, names, pressures_kpa } => Box::new(
-                FillingModel::new((**ventricle).clone(), names.clone(), pressures_kpa.clone(), par)
+                FillingModel::new(ventricle.ventricle.clone(), names.clone(), pressures_kpa.clone(), par)
                     .map_err(|e| e.to_string())?,
             ),
             Objective::Beat { ventricle, names, outputs } => Box::new(

@@ -7,9 +7,11 @@
 //! is reused while θ leaves the passive problem alone (a systolic θ), and the beat restarts
 //! from a fresh factorisation either way, so an evaluation is a pure function of θ.
 
-use crate::cycle::{Beat, Heart, Landmark, StepControl};
+use crate::cycle::{Beat, Landmark, StepControl};
+use crate::heart::{Heart, HeartModel};
 use crate::optim::{EvalFailure, Evaluator};
-use crate::ventricle::{LeftVentricle, VentricleError, BEAT_PARAMETERS};
+use crate::parameters::ParameterError;
+use crate::ventricle::VentricleError;
 use faer::Par;
 use serde::{Deserialize, Serialize};
 
@@ -91,7 +93,7 @@ impl BeatOutputs {
 /// The beat with θ mapped onto the model's parameters.
 pub struct BeatModel {
     heart: Heart,
-    base: LeftVentricle,
+    base: HeartModel,
     names: Vec<String>,
     outputs: BeatOutputs,
 }
@@ -100,7 +102,7 @@ impl BeatModel {
     /// Prepares `lv` for repeated beats setting the parameters `names`. Calibrations need a
     /// fixed step schedule ([`StepControl::Geometric`]): adaptive steps make the outputs jump
     /// with θ by up to the step tolerance, which a difference Jacobian cannot tell from signal.
-    pub fn new(lv: LeftVentricle, names: Vec<String>, outputs: BeatOutputs, par: Par) -> Result<Self, VentricleError> {
+    pub fn new(lv: HeartModel, names: Vec<String>, outputs: BeatOutputs, par: Par) -> Result<Self, VentricleError> {
         if lv.cycle.step_control == StepControl::Adaptive {
             return Err(VentricleError::Field(
                 "cycle.step_control: a beat calibration needs a fixed schedule ({\"geometric\": {\"growth\": …}}); \
@@ -109,8 +111,9 @@ impl BeatModel {
             ));
         }
         outputs.validate().map_err(VentricleError::Field)?;
-        if let Some(bad) = names.iter().find(|n| !BEAT_PARAMETERS.contains(&n.as_str())) {
-            return Err(VentricleError::UnknownParameter(bad.clone(), "model"));
+        let known = HeartModel::parameter_names();
+        if let Some(bad) = names.iter().find(|n| !known.contains(&n.as_str())) {
+            return Err(ParameterError::Unknown { name: bad.clone(), known }.into());
         }
         let disc = lv.discretise()?;
         let heart = Heart::new(lv.clone(), disc, par)?;

@@ -1,27 +1,26 @@
 //! The passive left ventricle (chapters 3–4, 7.3.1): the truncated ellipsoidal wall, Usyk
-//! material in the local fibre frame, endocardial follower pressure, the base conditions of
-//! 7.3.1.2 (endocardial base ring fixed in x, y, z; base plane fixed in z) and the cavity volume
-//! with its exact derivative. [`LeftVentricle::filling`] inflates it: the diastolic P–V curve.
+//! material in the local fibre frame, endocardial follower pressure and the base conditions of
+//! 7.3.1.2 (endocardial base ring fixed in x, y, z; base plane fixed in z) — everything the
+//! end-diastolic state depends on. [`PassiveVentricle::filling`] inflates it: the diastolic
+//! P–V curve. The beat's other parts compose with it in [`crate::heart::HeartModel`].
 
-use crate::active::{Activation, ActiveLaw};
-use crate::cycle::CycleSettings;
-use crate::discretisation::{Discretisation, DiscretisationError, Point, PointKind, Settings};
+use crate::cavity::{cavity_volume, PvPoint};
+use crate::discretisation::{Discretisation, DiscretisationError, PointKind, Settings};
 use crate::fibres::FibreField;
 use crate::geometry::TruncatedEllipsoid;
-use crate::kinematics::{cofactor, cofactor_derivative_dot};
 use crate::material::{PointMaterials, Usyk, UsykParams};
+use crate::parameters::{unknown, ParameterError, Parameters};
 use crate::solver::{NewtonSettings, SolveError, Solver};
 use crate::statics::{field_at, Constraint, Load, Problem};
-use crate::windkessel::Windkessel;
 use faer::Par;
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
-/// A passive LV model (lengths mm, stresses kPa).
+/// The passive LV (lengths mm, stresses kPa).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct LeftVentricle {
+pub struct PassiveVentricle {
     /// The wall.
     pub geometry: TruncatedEllipsoid,
     /// Particles `[transmural, rings, around]`, supports and quadrature.
@@ -38,29 +37,11 @@ pub struct LeftVentricle {
     /// Newton settings.
     #[serde(default)]
     pub newton: NewtonSettings,
-    /// Active law (Guccione: Table 7.11 with T_max = 90 kPa by default).
-    #[serde(default)]
-    pub active: ActiveLaw,
-    /// Local activation time (synchronous at t = 0 by default).
-    #[serde(default)]
-    pub activation: Activation,
-    /// Sarcomere rest length l_R (µm) at the endocardium and epicardium, linear across the wall
-    /// (DESIGN §5: 1.78 and 1.91).
-    #[serde(default = "default_rest_sarcomere")]
-    pub rest_sarcomere_um: [f64; 2],
-    /// Afterload (Table 7.12 with R = 1.2e-4 kPa·s/mm³ by default).
-    #[serde(default)]
-    pub windkessel: Windkessel,
-    /// Valve pressures, filling, time stepping of the beat.
-    #[serde(default)]
-    pub cycle: CycleSettings,
 }
 
-fn default_rest_sarcomere() -> [f64; 2] {
-    [1.78, 1.91]
-}
-
-fn default_penalty() -> f64 {
+/// The penalty γ of the base conditions (dimensionless; scaled by the wall's modulus and the
+/// particle spacing in [`Constraint::fixed`]).
+pub fn default_penalty() -> f64 {
     1000.0
 }
 
@@ -82,23 +63,13 @@ pub enum VentricleError {
     /// Another bad field (names it and says why).
     #[error("{0}")]
     Field(String),
-    /// A calibration names a parameter the model does not have.
-    #[error("`{0}` is not a {1} parameter; passive: {PASSIVE_PARAMETERS:?}, systolic: {SYSTOLIC_PARAMETERS:?}")]
-    UnknownParameter(String, &'static str),
+    /// A calibration names a parameter the model does not have, or one that does not apply.
+    #[error(transparent)]
+    Parameter(#[from] ParameterError),
 }
 
-/// One point of the filling curve.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PvPoint {
-    /// Cavity pressure (kPa).
-    #[serde(rename = "pressure_kPa")]
-    pub pressure_kpa: f64,
-    /// Cavity volume (mm³).
-    pub volume_mm3: f64,
-}
-
-impl LeftVentricle {
-    /// The thesis's model on `particles` = [transmural, rings, around].
+impl PassiveVentricle {
+    /// The thesis's wall (Tables 4.1, 4.3, 7.4) on `particles` = [transmural, rings, around].
     pub fn thesis(particles: [usize; 3]) -> Self {
         Self {
             geometry: TruncatedEllipsoid::table_4_1(),
@@ -107,37 +78,14 @@ impl LeftVentricle {
             fibres: FibreField::default(),
             penalty: default_penalty(),
             newton: NewtonSettings::default(),
-            active: ActiveLaw::default(),
-            activation: Activation::default(),
-            rest_sarcomere_um: default_rest_sarcomere(),
-            windkessel: Windkessel::default(),
-            cycle: CycleSettings::default(),
         }
     }
 
-    /// The 363-particle preset: 3 × (15 × 8 + 1).
-    pub fn preset_363() -> Self {
-        Self::thesis([3, 15, 8])
-    }
-
-    /// The 2884-particle preset: 4 × (30 × 24 + 1).
-    pub fn preset_2884() -> Self {
-        Self::thesis([4, 30, 24])
-    }
-
-    /// Checks the model, naming the field.
+    /// Checks the wall, naming the field.
     pub fn validate(&self) -> Result<(), VentricleError> {
         self.geometry.validate().map_err(VentricleError::Geometry)?;
         self.material.validate()?;
         self.discretisation.validate()?;
-        if let ActiveLaw::Guccione(g) = &self.active {
-            g.validate().map_err(|e| VentricleError::Field(format!("active.guccione.{e}")))?;
-        }
-        for (name, l) in ["rest_sarcomere_um[0]", "rest_sarcomere_um[1]"].iter().zip(self.rest_sarcomere_um) {
-            crate::ParamError::check(name, l, 0.0, f64::INFINITY).map_err(|e| VentricleError::Field(e.to_string()))?;
-        }
-        self.windkessel.validate().map_err(|e| VentricleError::Field(format!("windkessel.{e}")))?;
-        self.cycle.validate().map_err(VentricleError::Field)?;
         Ok(())
     }
 
@@ -207,61 +155,6 @@ pub struct Filling {
     pub states: Vec<Vec<f64>>,
 }
 
-/// Cavity volume V = −∫_endo (z − H) (cof F N)_z dA over the current endocardium (the base
-/// plane z = H closes the cavity and adds nothing), and dV/du (length 3N).
-pub fn cavity_volume(disc: &Discretisation, u: &[f64], base_height: f64) -> (f64, Vec<f64>) {
-    let endo = disc.face("endo").expect("an endocardium");
-    let mut v = 0.0;
-    let mut grad = vec![0.0; u.len()];
-    for p in disc.points.iter().filter(|p| p.kind == PointKind::Surface(endo)) {
-        volume_point(p, u, base_height, &mut v, &mut grad);
-    }
-    (v, grad)
-}
-
-fn volume_point(p: &Point, u: &[f64], h: f64, v: &mut f64, grad: &mut [f64]) {
-    let (up, f) = field_at(p, u);
-    let n = nalgebra::Vector3::from(p.normal);
-    let area_z = (cofactor(&f) * n)[2];
-    let height = p.x[2] + up[2] - h;
-    *v -= height * area_z * p.weight;
-    let d = cofactor_derivative_dot(&f, &p.normal);
-    for (m, &i) in p.shape.index.iter().enumerate() {
-        let (phi, g) = (p.shape.phi[m], p.shape.grad[m]);
-        for k in 0..3 {
-            let mut dv = if k == 2 { phi * area_z } else { 0.0 };
-            for (b, db) in d.iter().enumerate() {
-                dv += height * db[(2, k)] * g[b];
-            }
-            grad[3 * i as usize + k] -= dv * p.weight;
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn volume_derivative_matches_finite_differences() {
-        let lv = LeftVentricle::thesis([3, 8, 8]);
-        let disc = lv.discretise().unwrap();
-        let mut s = 3u64;
-        let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let u: Vec<f64> = (0..disc.dofs()).map(|_| 2.0 * rnd()).collect();
-        let dir: Vec<f64> = (0..disc.dofs()).map(|_| rnd()).collect();
-        let (_, g) = cavity_volume(&disc, &u, 24.8);
-        let h = 1e-5;
-        let at = |t: f64| cavity_volume(&disc, &u.iter().zip(&dir).map(|(a, b)| a + t * b).collect::<Vec<_>>(), 24.8).0;
-        let fd = (at(h) - at(-h)) / (2.0 * h);
-        let an: f64 = g.iter().zip(&dir).map(|(a, b)| a * b).sum();
-        assert!((fd - an).abs() < 1e-7 * an.abs(), "{fd} vs {an}");
-    }
-}
-
 /// Fields at one particle, for output.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ParticleField {
@@ -279,17 +172,16 @@ pub struct ParticleField {
     pub fibre_stress_kpa: f64,
 }
 
-impl LeftVentricle {
-    /// Sarcomere rest length l_R (µm) at transmural coordinate ξ₀ (0 endo, 1 epi): linear between
-    /// [`Self::rest_sarcomere_um`].
-    pub fn sarcomere_rest_length(&self, xi0: f64) -> f64 {
-        let [endo, epi] = self.rest_sarcomere_um;
-        endo + xi0 * (epi - endo)
-    }
-
+impl PassiveVentricle {
     /// Displacement, fibre direction, fibre strain, sarcomere length and fibre stress at every
-    /// particle for the displacement coefficients `u`.
-    pub fn particle_fields(&self, disc: &Discretisation, u: &[f64]) -> Result<Vec<ParticleField>, VentricleError> {
+    /// particle for the displacement coefficients `u`; `rest_length` gives l_R (µm) at a
+    /// transmural coordinate ([`crate::contraction::Contraction::sarcomere_rest_length`]).
+    pub fn particle_fields(
+        &self,
+        disc: &Discretisation,
+        u: &[f64],
+        rest_length: impl Fn(f64) -> f64,
+    ) -> Result<Vec<ParticleField>, VentricleError> {
         use crate::material::Material;
         disc.particles
             .xi
@@ -309,7 +201,7 @@ impl LeftVentricle {
                     u: up,
                     fibre: ef.into(),
                     fibre_strain: eff,
-                    sarcomere_length_um: self.sarcomere_rest_length(xi[0]) * (2.0 * eff + 1.0).max(0.0).sqrt(),
+                    sarcomere_length_um: rest_length(xi[0]) * (2.0 * eff + 1.0).max(0.0).sqrt(),
                     fibre_stress_kpa: a.dot(&(sigma * a)),
                 })
             })
@@ -317,85 +209,53 @@ impl LeftVentricle {
     }
 }
 
-/// Passive parameters a calibration may fit: A, A_comp and the invariant coefficients a1…a6.
-pub const PASSIVE_PARAMETERS: [&str; 8] = ["a", "a_comp", "a1", "a2", "a3", "a4", "a5", "a6"];
+impl Parameters for PassiveVentricle {
+    /// A, A_comp and the invariant coefficients a1…a6 of the Usyk law (3.7).
+    const NAMES: &'static [&'static str] = &["a", "a_comp", "a1", "a2", "a3", "a4", "a5", "a6"];
 
-/// Active (Guccione) and Windkessel parameters a beat calibration may fit (field names of
-/// [`crate::active::Guccione`] and [`Windkessel`]); the thesis's systolic θ (7.16) is
-/// `t_max_kpa`, `b_per_um`, `m_s_per_um` and the three Windkessel values.
-pub const SYSTOLIC_PARAMETERS: [&str; 11] = [
-    "t_max_kpa",
-    "ca0_um",
-    "ca0_max_um",
-    "b_per_um",
-    "l0_um",
-    "t0_s",
-    "m_s_per_um",
-    "b_s",
-    "compliance_mm3_per_kpa",
-    "resistance_kpa_s_per_mm3",
-    "characteristic_resistance_kpa_s_per_mm3",
-];
-
-/// Every parameter a beat calibration may fit: [`SYSTOLIC_PARAMETERS`], then
-/// [`PASSIVE_PARAMETERS`].
-pub const BEAT_PARAMETERS: [&str; SYSTOLIC_PARAMETERS.len() + PASSIVE_PARAMETERS.len()] = {
-    let (s, p) = (SYSTOLIC_PARAMETERS, PASSIVE_PARAMETERS);
-    let mut all = [""; SYSTOLIC_PARAMETERS.len() + PASSIVE_PARAMETERS.len()];
-    let mut k = 0;
-    while k < all.len() {
-        all[k] = if k < s.len() { s[k] } else { p[k - s.len()] };
-        k += 1;
+    fn value(&self, name: &str) -> Result<f64, ParameterError> {
+        match name {
+            "a" => Ok(self.material.a),
+            "a_comp" => Ok(self.material.a_comp),
+            _ => Ok(self.material.invariant()[invariant_index(name)?]),
+        }
     }
-    all
-};
 
-impl LeftVentricle {
-    /// The model with the parameters `names` (of [`BEAT_PARAMETERS`]) set to θ, validated.
-    pub fn with_parameters(&self, names: &[String], theta: &[f64]) -> Result<LeftVentricle, VentricleError> {
-        let mut lv = self.clone();
-        let mut inv = lv.material.invariant();
-        for (name, &v) in names.iter().zip(theta) {
-            let wk = &mut lv.windkessel;
-            let slot = match (name.as_str(), &mut lv.active) {
-                ("a", _) => &mut lv.material.a,
-                ("a_comp", _) => &mut lv.material.a_comp,
-                (n, _) if PASSIVE_PARAMETERS.contains(&n) => &mut inv[n[1..].parse::<usize>().expect("a1…a6") - 1],
-                ("compliance_mm3_per_kpa", _) => &mut wk.compliance_mm3_per_kpa,
-                ("resistance_kpa_s_per_mm3", _) => &mut wk.resistance_kpa_s_per_mm3,
-                ("characteristic_resistance_kpa_s_per_mm3", _) => &mut wk.characteristic_resistance_kpa_s_per_mm3,
-                (n, ActiveLaw::Guccione(g)) => match n {
-                    "t_max_kpa" => &mut g.t_max_kpa,
-                    "ca0_um" => &mut g.ca0_um,
-                    "ca0_max_um" => &mut g.ca0_max_um,
-                    "b_per_um" => &mut g.b_per_um,
-                    "l0_um" => &mut g.l0_um,
-                    "t0_s" => &mut g.t0_s,
-                    "m_s_per_um" => &mut g.m_s_per_um,
-                    "b_s" => &mut g.b_s,
-                    _ => return Err(VentricleError::UnknownParameter(name.clone(), "model")),
-                },
-                (n, _) if SYSTOLIC_PARAMETERS.contains(&n) => {
-                    return Err(VentricleError::Field(format!("{n}: needs the Guccione active law")))
+    /// The invariant coefficients are converted to the law's b's once, after all are set.
+    fn set(&mut self, values: &[(&str, f64)]) -> Result<(), ParameterError> {
+        let mut inv = self.material.invariant();
+        let mut invariants = false;
+        for &(name, v) in values {
+            match name {
+                "a" => self.material.a = v,
+                "a_comp" => self.material.a_comp = v,
+                _ => {
+                    inv[invariant_index(name)?] = v;
+                    invariants = true;
                 }
-                _ => return Err(VentricleError::UnknownParameter(name.clone(), "model")),
-            };
-            *slot = v;
+            }
         }
-        if names.iter().any(|n| n.starts_with('a') && n[1..].parse::<usize>().is_ok()) {
-            lv.material = UsykParams::from_invariant(lv.material.a, lv.material.a_comp, inv);
+        if invariants {
+            self.material = UsykParams::from_invariant(self.material.a, self.material.a_comp, inv);
         }
-        lv.validate()?;
-        Ok(lv)
+        Ok(())
     }
 }
 
-/// The passive LV as a calibration model: θ (named by [`PASSIVE_PARAMETERS`]) ↦ cavity volumes
+/// 0…5 for `a1`…`a6`.
+fn invariant_index(name: &str) -> Result<usize, ParameterError> {
+    match name.strip_prefix('a').and_then(|k| k.parse::<usize>().ok()) {
+        Some(k @ 1..=6) => Ok(k - 1),
+        _ => Err(unknown::<PassiveVentricle>(name)),
+    }
+}
+
+/// The passive LV as a calibration model: θ (of [`PassiveVentricle`]'s parameters) ↦ cavity volumes
 /// at the data's pressures — a fixed-length vector. The discretisation, pattern and symbolic
 /// factorisation are built once and reused by every evaluation.
 #[derive(Debug)]
 pub struct FillingModel {
-    lv: LeftVentricle,
+    lv: PassiveVentricle,
     disc: Arc<Discretisation>,
     solver: Solver,
     names: Vec<String>,
@@ -405,9 +265,14 @@ pub struct FillingModel {
 impl FillingModel {
     /// Prepares the LV for repeated fillings through `pressures` (kPa, ascending), fitting the
     /// parameters `names` (others keep the model's values).
-    pub fn new(lv: LeftVentricle, names: Vec<String>, pressures: Vec<f64>, par: Par) -> Result<Self, VentricleError> {
-        if let Some(bad) = names.iter().find(|n| !PASSIVE_PARAMETERS.contains(&n.as_str())) {
-            return Err(VentricleError::UnknownParameter(bad.clone(), "passive"));
+    pub fn new(
+        lv: PassiveVentricle,
+        names: Vec<String>,
+        pressures: Vec<f64>,
+        par: Par,
+    ) -> Result<Self, VentricleError> {
+        if let Some(bad) = names.iter().find(|n| !PassiveVentricle::owns(n)) {
+            return Err(unknown::<PassiveVentricle>(bad).into());
         }
         let disc = lv.discretise()?;
         let solver = Solver::new(&lv.problem(disc.clone()), lv.newton.clone(), par)?;
@@ -416,7 +281,9 @@ impl FillingModel {
 
     /// Cavity volumes (mm³) at the pressures for parameters θ.
     pub fn volumes(&mut self, theta: &[f64]) -> Result<Vec<f64>, VentricleError> {
-        let lv = self.lv.with_parameters(&self.names, theta)?;
+        let mut lv = self.lv.clone();
+        lv.set(&crate::parameters::owned_by::<PassiveVentricle>(&self.names, theta))?;
+        lv.validate()?;
         let problem = lv.problem(self.disc.clone());
         let steps = self.solver.solve(&problem, &self.pressures)?;
         let h = lv.geometry.base_height_mm;

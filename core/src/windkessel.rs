@@ -6,6 +6,7 @@
 //! hence the LV pressure follow, and P_lv is an affine function of V. The cycle solves that
 //! relation together with the mechanics every step ([`crate::cycle`]), so nothing is lagged.
 
+use crate::parameters::{unknown, ParameterError, Parameters};
 use crate::ParamError;
 use serde::{Deserialize, Serialize};
 
@@ -36,6 +37,34 @@ impl Windkessel {
 impl Default for Windkessel {
     fn default() -> Self {
         Windkessel { resistance_kpa_s_per_mm3: 1.2e-4, ..Windkessel::TABLE_7_12 }
+    }
+}
+
+impl Parameters for Windkessel {
+    const NAMES: &'static [&'static str] =
+        &["compliance_mm3_per_kpa", "resistance_kpa_s_per_mm3", "characteristic_resistance_kpa_s_per_mm3"];
+
+    fn value(&self, name: &str) -> Result<f64, ParameterError> {
+        let mut copy = *self;
+        Ok(*copy.slot(name)?)
+    }
+
+    fn set(&mut self, values: &[(&str, f64)]) -> Result<(), ParameterError> {
+        for &(name, v) in values {
+            *self.slot(name)? = v;
+        }
+        Ok(())
+    }
+}
+
+impl Windkessel {
+    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+        Ok(match name {
+            "compliance_mm3_per_kpa" => &mut self.compliance_mm3_per_kpa,
+            "resistance_kpa_s_per_mm3" => &mut self.resistance_kpa_s_per_mm3,
+            "characteristic_resistance_kpa_s_per_mm3" => &mut self.characteristic_resistance_kpa_s_per_mm3,
+            _ => return Err(unknown::<Windkessel>(name)),
+        })
     }
 }
 

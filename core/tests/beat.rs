@@ -3,15 +3,16 @@
 //! the loop closes with refilling, and impossible parameters end with a typed reason.
 
 use lvcal_core::active::ActiveLaw;
-use lvcal_core::cycle::{Beat, BeatFailure, Heart, Phase};
-use lvcal_core::ventricle::LeftVentricle;
+use lvcal_core::cycle::{Beat, BeatFailure, Phase};
+use lvcal_core::heart::Heart;
+use lvcal_core::heart::HeartModel;
 use lvcal_core::windkessel::bdf_weights;
 
-fn coarse() -> LeftVentricle {
-    LeftVentricle::thesis([3, 8, 6])
+fn coarse() -> HeartModel {
+    HeartModel::thesis([3, 8, 6])
 }
 
-fn beat(lv: LeftVentricle) -> Beat {
+fn beat(lv: HeartModel) -> Beat {
     let disc = lv.discretise().unwrap();
     Heart::new(lv, disc, faer::Par::Seq).unwrap().beat()
 }
@@ -34,7 +35,7 @@ fn phases_hold_volume_and_windkessel_at_every_step() {
         assert!(((s.volume_mm3 - held) / held).abs() < 1e-6, "{s:?}");
     }
     // Ejection: I = −V′ and C P_c′ = I − P_c/R with P_c = P − R0 I, both by the step's BDF.
-    let wk = coarse().windkessel;
+    let wk = *coarse().afterload.windkessel().unwrap();
     let ejection: Vec<_> = b.trace.iter().filter(|s| s.phase == Phase::Ejection).collect();
     let opening = b.trace.iter().rposition(|s| s.phase == Phase::Ivc).unwrap();
     let series: Vec<_> = std::iter::once(&b.trace[opening]).chain(ejection.iter().copied()).collect();
@@ -130,7 +131,7 @@ fn refilling_closes_the_loop() {
 /// IVR (0 kPa) is back near the start of filling. (The one test on the 363 preset: ≈ 8 s.)
 #[test]
 fn the_default_363_beat_ends_near_the_start_of_filling() {
-    let b = beat(LeftVentricle::preset_363());
+    let b = beat(HeartModel::preset_363());
     let unloaded = b.filling[0].volume_mm3;
     assert!(b.failure.is_none(), "{:?}", b.failure);
     let (es, end) = (b.landmarks.end_ejection.unwrap(), b.landmarks.end_ivr.unwrap());
@@ -143,10 +144,8 @@ fn the_default_363_beat_ends_near_the_start_of_filling() {
 
 #[test]
 fn impossible_beats_end_with_a_typed_reason() {
-    let weak = LeftVentricle {
-        active: ActiveLaw::Guccione(lvcal_core::active::Guccione { t_max_kpa: 5.0, ..Default::default() }),
-        ..coarse()
-    };
+    let mut weak = coarse();
+    weak.contraction.law = ActiveLaw::Guccione(lvcal_core::active::Guccione { t_max_kpa: 5.0, ..Default::default() });
     assert!(matches!(beat(weak).failure, Some(BeatFailure::ValveNeverOpens { .. })));
     let mut short = coarse();
     short.cycle.max_time_s = 0.1;
@@ -157,18 +156,25 @@ fn impossible_beats_end_with_a_typed_reason() {
 }
 
 /// A beat does not depend on what the heart simulated before (a calibration's evaluations
-/// must be pure functions of θ): the same model twice on one heart, with another beat in
-/// between, gives bit-identical traces.
+/// must be pure functions of θ): the same model twice on one heart, with other beats in
+/// between, gives bit-identical traces; and a heart switched to a model with another
+/// activation beats as one prepared for that model from the start.
 #[test]
 fn a_beat_is_independent_of_earlier_beats() {
     let lv = coarse();
     let disc = lv.discretise().unwrap();
-    let mut heart = Heart::new(lv.clone(), disc, faer::Par::Seq).unwrap();
+    let mut heart = Heart::new(lv.clone(), disc.clone(), faer::Par::Seq).unwrap();
     let first = heart.beat();
-    let mut other = lv.clone();
-    other.windkessel.resistance_kpa_s_per_mm3 *= 1.5;
+    let other = lv.with_parameters(&["resistance_kpa_s_per_mm3".into()], &[1.8e-4]).unwrap();
     heart.with_model(other).unwrap();
     heart.beat();
+    let mut late = lv.clone();
+    late.contraction.activation =
+        lvcal_core::active::Activation::Linear { time_s: 0.0, per_transmural_s: 0.01, per_longitudinal_s: 0.02 };
+    heart.with_model(late.clone()).unwrap();
+    let switched = heart.beat();
+    assert_ne!(switched.trace, first.trace);
+    assert_eq!(switched.trace, Heart::new(late, disc, faer::Par::Seq).unwrap().beat().trace);
     heart.with_model(lv).unwrap();
     assert_eq!(heart.beat().trace, first.trace);
 }

@@ -4,10 +4,10 @@
 
 use faer::Par;
 use lvcal_core::optim::{minimise, Options, Problem};
-use lvcal_core::ventricle::{FillingModel, LeftVentricle};
+use lvcal_core::ventricle::{FillingModel, PassiveVentricle};
 
-fn coarse() -> LeftVentricle {
-    LeftVentricle::thesis([3, 8, 6])
+fn coarse() -> PassiveVentricle {
+    PassiveVentricle::thesis([3, 8, 6])
 }
 
 const PRESSURES: [f64; 5] = [0.2, 0.4, 0.6, 0.8, 1.0];

@@ -3,16 +3,16 @@
 use faer::Par;
 use lvcal_core::active::{ActiveLaw, Guccione};
 use lvcal_core::cycle::StepControl;
+use lvcal_core::heart::HeartModel;
 use lvcal_core::optim::Evaluator;
 use lvcal_core::systolic::{BeatModel, BeatOutputs, Comparison};
-use lvcal_core::ventricle::LeftVentricle;
 use lvcal_core::windkessel::Windkessel;
 
 /// The coarse model with the thesis's active and Windkessel values (Tables 7.11–7.12).
-fn model() -> LeftVentricle {
-    let mut lv = LeftVentricle::thesis([2, 6, 4]);
-    lv.active = ActiveLaw::Guccione(Guccione::TABLE_7_11);
-    lv.windkessel = Windkessel::TABLE_7_12;
+fn model() -> HeartModel {
+    let mut lv = HeartModel::thesis([2, 6, 4]);
+    lv.contraction.law = ActiveLaw::Guccione(Guccione::TABLE_7_11);
+    lv.afterload = lvcal_core::afterload::Afterload::Windkessel(Windkessel::TABLE_7_12);
     lv.cycle.step_control = StepControl::Geometric { growth: 1.25 };
     lv.cycle.initial_step_s = 1e-3;
     lv.cycle.max_step_s = 0.01;

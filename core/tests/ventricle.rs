@@ -72,9 +72,9 @@ fn pressurised_hemisphere(
 /// refinement; and the cavity volume against (2/3)π (R_i + u(R_i))³.
 #[test]
 fn thick_hemisphere_matches_lame() {
+    use lvcal_core::cavity::cavity_volume;
     use lvcal_core::material::StVenantKirchhoff;
     use lvcal_core::statics::field_at;
-    use lvcal_core::ventricle::cavity_volume;
     let (ri, ro, e, nu, p): (f64, f64, f64, f64, f64) = (10.0, 15.0, 10.0, 0.3, 1e-4);
     let lame = |r: f64| {
         p * ri.powi(3) * ((1.0 - 2.0 * nu) * r + (1.0 + nu) * ro.powi(3) / (2.0 * r * r))
@@ -113,8 +113,8 @@ fn thick_hemisphere_matches_lame() {
 /// that pressure–radius relation at every load step and converge to it under refinement.
 #[test]
 fn finite_strain_hemisphere_follows_the_neo_hookean_pressure_radius_relation() {
+    use lvcal_core::cavity::cavity_volume;
     use lvcal_core::material::{NeoHookean, PointMaterials};
-    use lvcal_core::ventricle::cavity_volume;
     let (ri, ro, mu) = (10.0f64, 15.0f64, 10.0);
     let law = NeoHookean { shear_modulus: mu, bulk_modulus: 1000.0 * mu };
     let closed_form = |a: f64| {
@@ -164,10 +164,11 @@ fn finite_strain_hemisphere_follows_the_neo_hookean_pressure_radius_relation() {
 /// the thesis's 363 and 2884 presets among them (thesis: ≈ 81 and ≈ 92 ml).
 #[test]
 fn end_diastolic_volume_converges_under_refinement() {
-    use lvcal_core::ventricle::LeftVentricle;
+    use lvcal_core::heart::HeartModel;
     let edv = |n: [usize; 3]| {
-        let lv = LeftVentricle::thesis(n);
-        let pv = lv.filling(lv.discretise().unwrap(), &[0.25, 0.5, 0.75, 1.0], faer::Par::rayon(0)).unwrap().curve;
+        let lv = HeartModel::thesis(n);
+        let pv =
+            lv.ventricle.filling(lv.discretise().unwrap(), &[0.25, 0.5, 0.75, 1.0], faer::Par::rayon(0)).unwrap().curve;
         pv.last().unwrap().volume_mm3 / 1e3
     };
     let v: Vec<f64> = [[3, 15, 8], [4, 20, 12], [4, 30, 24]].into_iter().map(edv).collect();
@@ -175,4 +176,27 @@ fn end_diastolic_volume_converges_under_refinement() {
     assert!(v.windows(2).all(|w| w[1] > w[0]), "refinement softens the coarse wall: {v:?}");
     assert!((v[2] - v[1]).abs() < 0.3 * (v[1] - v[0]).abs(), "converging: {v:?}");
     assert!((v[0] / 81.0 - 1.0).abs() < 0.1 && (v[2] / 92.0 - 1.0).abs() < 0.1, "near the thesis's: {v:?}");
+}
+
+/// dV/du of the cavity volume against central differences along a random direction.
+#[test]
+fn volume_derivative_matches_finite_differences() {
+    let lv = lvcal_core::ventricle::PassiveVentricle::thesis([3, 8, 8]);
+    let disc = lv.discretise().unwrap();
+    let mut s = 3u64;
+    let mut rnd = || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let u: Vec<f64> = (0..disc.dofs()).map(|_| 2.0 * rnd()).collect();
+    let dir: Vec<f64> = (0..disc.dofs()).map(|_| rnd()).collect();
+    let (_, g) = lvcal_core::cavity::cavity_volume(&disc, &u, 24.8);
+    let h = 1e-5;
+    let at = |t: f64| {
+        lvcal_core::cavity::cavity_volume(&disc, &u.iter().zip(&dir).map(|(a, b)| a + t * b).collect::<Vec<_>>(), 24.8)
+            .0
+    };
+    let fd = (at(h) - at(-h)) / (2.0 * h);
+    let an: f64 = g.iter().zip(&dir).map(|(a, b)| a * b).sum();
+    assert!((fd - an).abs() < 1e-7 * an.abs(), "{fd} vs {an}");
 }

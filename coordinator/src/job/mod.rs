@@ -3,11 +3,11 @@
 
 use lvcal_core::cycle::CycleSettings;
 use lvcal_core::discretisation::Settings;
+use lvcal_core::heart::HeartModel;
 use lvcal_core::optim::Options;
 use lvcal_core::recording::Recording;
 use lvcal_core::solver::NewtonSettings;
 use lvcal_core::systolic::Comparison;
-use lvcal_core::ventricle::LeftVentricle;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -48,7 +48,7 @@ struct SynthesizeFile {
 pub struct SynthesizeJob {
     /// The model (a model file's path relative to the job file, or inline); a job's `cycle`
     /// replaces the model's.
-    pub model: LeftVentricle,
+    pub model: HeartModel,
     /// The true parameters {name: value}, each in its own unit (model field names, as in a
     /// calibration's `parameters`).
     pub truth: std::collections::BTreeMap<String, f64>,
@@ -114,7 +114,7 @@ struct SimulateFile {
 #[derive(Debug, Clone)]
 pub struct SimulateJob {
     /// The model.
-    pub model: LeftVentricle,
+    pub model: HeartModel,
     /// The filling phase.
     pub filling: FillingSpec,
     /// Filling steps (0 = unloaded, k = k-th pressure) to write as VTU files; for a beat,
@@ -222,7 +222,7 @@ pub struct DataSpec {
     pub tip_deflection_m: Option<Vec<f64>>,
     /// Filling curve: cavity volume at given pressures (kPa, mm³), pressures ascending.
     #[serde(default)]
-    pub filling: Option<Vec<lvcal_core::ventricle::PvPoint>>,
+    pub filling: Option<Vec<lvcal_core::cavity::PvPoint>>,
 }
 
 /// The weights ω of (7.17) for a recorded beat, dimensionless.
@@ -267,7 +267,7 @@ pub enum CalibrationModel {
     Beam(Box<BeamSpec>),
     /// The LV, fitted to a filling curve or a recorded beat. A job's `cycle` (the beat's
     /// settings for the calibration) replaces the model file's.
-    Ventricle(Box<LeftVentricle>),
+    Ventricle(Box<HeartModel>),
 }
 
 /// A calibration job.
@@ -406,7 +406,7 @@ pub fn recording(path: &Path, field: &str, origin: &str) -> Result<Recording, Jo
 }
 
 /// An LV model given inline or as a model file's path (relative to `dir`).
-fn ventricle(v: serde_json::Value, origin: &str, dir: &Path) -> Result<LeftVentricle, JobError> {
+fn ventricle(v: serde_json::Value, origin: &str, dir: &Path) -> Result<HeartModel, JobError> {
     match v {
         serde_json::Value::String(rel) => {
             let path = dir.join(&rel);
@@ -508,8 +508,14 @@ mod tests {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples");
         let text = std::fs::read_to_string(root.join("lv-beat-thesis.json")).unwrap();
         let Job::Simulate(s) = parse_in(&text, "t.json", &root).unwrap() else { panic!("a simulation") };
-        assert_eq!(s.model.active, lvcal_core::active::ActiveLaw::Guccione(lvcal_core::active::Guccione::TABLE_7_11));
-        assert_eq!(s.model.windkessel, lvcal_core::windkessel::Windkessel::TABLE_7_12);
+        assert_eq!(
+            s.model.contraction.law,
+            lvcal_core::active::ActiveLaw::Guccione(lvcal_core::active::Guccione::TABLE_7_11)
+        );
+        assert_eq!(
+            s.model.afterload,
+            lvcal_core::afterload::Afterload::Windkessel(lvcal_core::windkessel::Windkessel::TABLE_7_12)
+        );
         let e = parse_in(&text.replace("t_max_kpa", "heart_rate"), "t.json", &root).unwrap_err().to_string();
         assert!(e.contains("parameters") && e.contains("heart_rate"), "{e}");
         let e = parse_in(&text.replace("136.9", "-1"), "t.json", &root).unwrap_err().to_string();

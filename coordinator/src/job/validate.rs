@@ -23,6 +23,7 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
             Ok(())
         }
         Job::Calibrate(c) => {
+            let beat_parameters = lvcal_core::heart::HeartModel::parameter_names();
             let allowed: &[&str] = match (&c.model, &c.data) {
                 (
                     CalibrationModel::Beam(b),
@@ -59,7 +60,7 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
                     if f.windows(2).any(|w| w[1].pressure_kpa <= w[0].pressure_kpa) {
                         return Err(("data.filling".into(), "pressures must be strictly ascending".into()));
                     }
-                    &lvcal_core::ventricle::PASSIVE_PARAMETERS
+                    <lvcal_core::ventricle::PassiveVentricle as lvcal_core::parameters::Parameters>::NAMES
                 }
                 (
                     CalibrationModel::Ventricle(lv),
@@ -67,7 +68,7 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
                 ) => {
                     lv.validate().map_err(|e| ("ventricle".to_string(), e.to_string()))?;
                     validate_beat_data(c)?;
-                    &lvcal_core::ventricle::BEAT_PARAMETERS
+                    &beat_parameters
                 }
                 (CalibrationModel::Beam(_), _) => {
                     return Err(("data".into(), "a beam is fitted to `tip_deflection_m` only".into()))
@@ -166,7 +167,7 @@ fn validate_beat_data(c: &CalibrateJob) -> Result<(), (String, String)> {
 
 fn validate_simulate(s: &SimulateJob) -> Result<(), (String, String)> {
     s.model.validate().map_err(|e| ("model".to_string(), e.to_string()))?;
-    let [nt, nl, nc] = s.model.discretisation.particles;
+    let [nt, nl, nc] = s.model.ventricle.discretisation.particles;
     if nt < 2 || nl < 2 || nc < 3 {
         return Err((
             "model.discretisation.particles".into(),

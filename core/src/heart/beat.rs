@@ -1,26 +1,36 @@
-//! The time stepping of a beat: phases, adaptive steps, event location.
+//! The beat of a [`HeartModel`] in time (chapters 3.5–3.6, 5.3–5.4; DESIGN §5–§6).
+//!
+//! Every step solves displacement and pressure together ([`Solver::solve_bordered`]): at fixed
+//! volume in IVC and IVR, with the implicitly discretised afterload P = a + bV during ejection,
+//! at prescribed pressure in filling and refilling. Steps adapt to an error estimate — the
+//! distance between the converged (P, V) and their extrapolation from the last steps (the
+//! trace's curvature) — or follow a fixed geometric schedule, and shrink when Newton fails;
+//! events (valve opening and closing, mitral opening) are located inside the step by regula
+//! falsi on the step length.
 
-use super::{parabola_vertex, Beat, BeatFailure, Landmark, Phase, Sample, StepControl};
-use crate::active::{Activation, ActiveLaw, Contracting, FibreSite};
+use super::{FillingKey, HeartModel};
+use crate::active::{Contracting, FibreSite};
+use crate::cavity::{cavity_volume, PvPoint};
+use crate::cycle::{peak, Beat, BeatFailure, Landmark, Phase, Sample, StepControl};
 use crate::discretisation::Discretisation;
 use crate::solver::{NewtonSettings, SideCondition, Solver};
 use crate::statics::Problem;
-use crate::ventricle::{cavity_volume, LeftVentricle, PvPoint, VentricleError};
+use crate::ventricle::VentricleError;
 use crate::windkessel::History;
 use faer::Par;
 use std::sync::Arc;
 
-/// An LV prepared for beats: discretisation, passive laws, fibre sites, pattern and symbolic
+/// A heart model prepared for beats: discretisation, passive laws, fibre sites, pattern and symbolic
 /// factorisation, all reused by every beat (and every parameter set with the same geometry).
 #[derive(Debug)]
 pub struct Heart {
-    lv: LeftVentricle,
+    lv: HeartModel,
     disc: Arc<Discretisation>,
     passive: Problem,
     sites: Arc<Vec<Option<FibreSite>>>,
     solver: Solver,
-    /// The last end-diastolic state, under the key of what it depends on ([`filling_key`]).
-    filled: Option<(String, Vec<PvPoint>, State)>,
+    /// The last end-diastolic state, under the key of what it depends on.
+    filled: Option<(FillingKey, Vec<PvPoint>, State)>,
 }
 
 /// What a step of a phase depends on besides the state.
@@ -47,32 +57,36 @@ struct State {
 }
 
 impl Heart {
-    /// Prepares `lv` on the discretisation `disc` (from [`LeftVentricle::discretise`]).
-    pub fn new(lv: LeftVentricle, disc: Arc<Discretisation>, par: Par) -> Result<Self, VentricleError> {
+    /// Prepares `lv` on the discretisation `disc` (from [`HeartModel::discretise`]).
+    pub fn new(lv: HeartModel, disc: Arc<Discretisation>, par: Par) -> Result<Self, VentricleError> {
         lv.validate()?;
-        let passive = lv.problem(disc.clone());
-        let mut solver = Solver::new(&passive, lv.newton.clone(), par)?;
+        let wall = &lv.ventricle;
+        let passive = wall.problem(disc.clone());
+        let mut solver = Solver::new(&passive, wall.newton.clone(), par)?;
         solver.settings.rtol = lv.cycle.newton_rtol;
-        let sites = crate::active::sites(&disc, |p| FibreSite {
-            fibre: lv.fibres.frame(&lv.geometry, [p.xi[0], p.xi[1].max(1e-9), p.xi[2]]).column(0).into_owned(),
-            rest_length_um: lv.sarcomere_rest_length(p.xi[0]),
-            activation_s: lv.activation.at(p.xi[0], p.xi[1]),
-        });
-        Ok(Self { lv, disc, passive, sites: Arc::new(sites), solver, filled: None })
+        let sites = fibre_sites(&lv, &disc);
+        Ok(Self { lv, disc, passive, sites, solver, filled: None })
     }
 
     /// The same heart with other model parameters (same geometry and discretisation): reuses
     /// the discretisation, pattern and symbolic factorisation.
-    pub fn with_model(&mut self, lv: LeftVentricle) -> Result<(), VentricleError> {
+    pub fn with_model(&mut self, lv: HeartModel) -> Result<(), VentricleError> {
         lv.validate()?;
-        self.passive = lv.problem(self.disc.clone());
-        self.solver.settings = NewtonSettings { rtol: lv.cycle.newton_rtol, ..lv.newton.clone() };
+        self.passive = lv.ventricle.problem(self.disc.clone());
+        self.solver.settings = NewtonSettings { rtol: lv.cycle.newton_rtol, ..lv.ventricle.newton.clone() };
+        let (old, new) = (&self.lv, &lv);
+        let same_sites = old.ventricle.fibres == new.ventricle.fibres
+            && (old.contraction.activation, old.contraction.rest_sarcomere_um)
+                == (new.contraction.activation, new.contraction.rest_sarcomere_um);
+        if !same_sites {
+            self.sites = fibre_sites(&lv, &self.disc);
+        }
         self.lv = lv;
         Ok(())
     }
 
     /// The model.
-    pub fn model(&self) -> &LeftVentricle {
+    pub fn model(&self) -> &HeartModel {
         &self.lv
     }
 
@@ -86,14 +100,14 @@ impl Heart {
         let material = Contracting {
             passive: self.passive.material.clone(),
             sites: self.sites.clone(),
-            law: self.lv.active,
+            law: self.lv.contraction.law,
             time_s: t,
         };
         Problem { material: Arc::new(material), ..self.passive.clone() }
     }
 
     fn volume(&self, u: &[f64]) -> f64 {
-        cavity_volume(&self.disc, u, self.lv.geometry.base_height_mm).0
+        cavity_volume(&self.disc, u, self.lv.ventricle.geometry.base_height_mm).0
     }
 
     /// Simulates one beat; a beat that cannot complete carries its [`BeatFailure`].
@@ -112,7 +126,7 @@ impl Heart {
     }
 
     fn run(&mut self, beat: &mut Beat) -> Result<(), BeatFailure> {
-        let key = filling_key(&self.lv);
+        let key = self.lv.filling_key();
         let mut state = match &self.filled {
             Some((k, curve, state)) if *k == key => {
                 beat.filling = curve.clone();
@@ -155,7 +169,7 @@ impl Heart {
         let mut u = vec![0.0; self.disc.dofs()];
         let mut p = 0.0;
         beat.filling.push(PvPoint { pressure_kpa: 0.0, volume_mm3: self.volume(&u) });
-        let (disc, h) = (self.disc.clone(), self.lv.geometry.base_height_mm);
+        let (disc, h) = (self.disc.clone(), self.lv.ventricle.geometry.base_height_mm);
         let volume = |u: &[f64]| cavity_volume(&disc, u, h);
         let problem = self.problem_at(0.0);
         // Pressure steps edp/n, halved (up to the Newton settings' max_cuts times) where Newton
@@ -185,7 +199,7 @@ impl Heart {
                 Err(e) => {
                     cuts += 1;
                     beat.stats.rejected_steps += 1;
-                    if cuts > self.lv.newton.max_cuts {
+                    if cuts > self.lv.ventricle.newton.max_cuts {
                         return Err(BeatFailure::Filling { message: e.to_string() });
                     }
                     increment *= 0.5;
@@ -379,12 +393,12 @@ impl Heart {
             }
         }
         let mut p = states.iter().zip(&w).map(|(s, w)| w * s.p).sum();
-        let wk = self.lv.windkessel;
-        let relation = wk.step(h, &ctx.volume, &ctx.capacitor);
+        let afterload = self.lv.afterload;
+        let relation = afterload.step(h, &ctx.volume, &ctx.capacitor);
         let side = match ctx.phase {
             Phase::Ivc | Phase::Ivr => SideCondition::volume(ctx.fixed_volume),
             Phase::Ejection => {
-                let (a, b) = relation.pressure(&wk);
+                let (a, b) = afterload.pressure(&relation);
                 SideCondition::affine(a, b)
             }
             _ => {
@@ -393,7 +407,7 @@ impl Heart {
             }
         };
         let problem = self.problem_at(t);
-        let (disc, height) = (self.disc.clone(), self.lv.geometry.base_height_mm);
+        let (disc, height) = (self.disc.clone(), self.lv.ventricle.geometry.base_height_mm);
         self.solver
             .solve_bordered(&problem, &mut u, &mut p, side, &|u| cavity_volume(&disc, u, height))
             .map_err(|_| ())?;
@@ -407,27 +421,15 @@ impl Heart {
     }
 }
 
-/// What the end-diastolic state depends on: the passive problem, the filling settings, and the
-/// active law only where it can act at t = 0 (a Guccione tension is zero there unless some
-/// point activates before end-diastole). Equal keys mean bit-identical fillings.
-fn filling_key(lv: &LeftVentricle) -> String {
-    let earliest = match lv.activation {
-        Activation::Uniform { time_s } => time_s,
-        Activation::Linear { time_s, per_transmural_s, per_longitudinal_s } => {
-            time_s + per_transmural_s.min(0.0) + per_longitudinal_s.min(0.0)
-        }
-    };
-    let active = match lv.active {
-        ActiveLaw::Guccione(_) if earliest >= 0.0 => None,
-        law => Some(law),
-    };
-    let c = &lv.cycle;
-    serde_json::to_string(&(
-        (&lv.geometry, &lv.discretisation, &lv.material, &lv.fibres, lv.penalty, &lv.newton),
-        (active, lv.activation, lv.rest_sarcomere_um),
-        (c.end_diastolic_pressure_kpa, c.filling_steps, c.newton_rtol),
-    ))
-    .expect("models serialise")
+/// The fibre, sarcomere rest length and activation time at every point that carries active
+/// stress.
+fn fibre_sites(lv: &HeartModel, disc: &Discretisation) -> Arc<Vec<Option<FibreSite>>> {
+    let wall = &lv.ventricle;
+    Arc::new(crate::active::sites(disc, |p| FibreSite {
+        fibre: wall.fibres.frame(&wall.geometry, [p.xi[0], p.xi[1].max(1e-9), p.xi[2]]).column(0).into_owned(),
+        rest_length_um: lv.contraction.sarcomere_rest_length(p.xi[0]),
+        activation_s: lv.contraction.activation.at(p.xi[0], p.xi[1]),
+    }))
 }
 
 /// Lagrange weights at time `t` over the states `past` then `now` (polynomial extrapolation).
@@ -449,18 +451,4 @@ fn phase_end(phase: Phase) -> &'static str {
         Phase::Ivr => "end_ivr",
         _ => "end_refilling",
     }
-}
-
-/// The pressure maximum of the trace, refined by a parabola through its neighbours; the volume
-/// interpolated linearly at that time.
-pub(crate) fn peak(trace: &[Sample]) -> Option<Landmark> {
-    let k = (0..trace.len()).max_by(|&a, &b| trace[a].pressure_kpa.total_cmp(&trace[b].pressure_kpa))?;
-    if k == 0 || k + 1 == trace.len() {
-        return Some(Landmark::from(&trace[k]));
-    }
-    let pts = [k - 1, k, k + 1].map(|i| (trace[i].time_s, trace[i].pressure_kpa));
-    let (t, p) = parabola_vertex(pts);
-    let (a, b) = if t < trace[k].time_s { (&trace[k - 1], &trace[k]) } else { (&trace[k], &trace[k + 1]) };
-    let w = if b.time_s > a.time_s { (t - a.time_s) / (b.time_s - a.time_s) } else { 0.0 };
-    Some(Landmark { time_s: t, pressure_kpa: p, volume_mm3: a.volume_mm3 + w * (b.volume_mm3 - a.volume_mm3) })
 }

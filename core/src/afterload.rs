@@ -1,0 +1,68 @@
+//! The afterload the ventricle ejects into: the three-element Windkessel today (3.35,
+//! [`crate::windkessel`]), behind one type so another arterial model is another variant. Each
+//! step of ejection the afterload gives the LV pressure as an affine function of the cavity
+//! volume at the step's end, which the beat solves together with the mechanics.
+
+use crate::parameters::{ParameterError, Parameters};
+use crate::windkessel::{History, StepRelation, Windkessel};
+use serde::{Deserialize, Serialize};
+
+/// An arterial model.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Afterload {
+    /// The three-element Windkessel (Table 7.12 with R = 1.2e-4 kPa·s/mm³ by default).
+    Windkessel(Windkessel),
+}
+
+impl Default for Afterload {
+    fn default() -> Self {
+        Afterload::Windkessel(Windkessel::default())
+    }
+}
+
+impl Afterload {
+    /// Checks every field; the message names it as in the job file (`windkessel.…`).
+    pub fn validate(&self) -> Result<(), String> {
+        match self {
+            Afterload::Windkessel(w) => w.validate().map_err(|e| format!("windkessel.{e}")),
+        }
+    }
+
+    /// The step relation for a step `h` (s) from the histories of V (mm³) and P_c (kPa).
+    pub fn step(&self, h: f64, volume: &History, capacitor: &History) -> StepRelation {
+        match self {
+            Afterload::Windkessel(w) => w.step(h, volume, capacitor),
+        }
+    }
+
+    /// P_lv = a + b V at the step's end (kPa, kPa/mm³) for the step relation `relation`.
+    pub fn pressure(&self, relation: &StepRelation) -> (f64, f64) {
+        match self {
+            Afterload::Windkessel(w) => relation.pressure(w),
+        }
+    }
+
+    /// The Windkessel, if that is the model.
+    pub fn windkessel(&self) -> Option<&Windkessel> {
+        match self {
+            Afterload::Windkessel(w) => Some(w),
+        }
+    }
+}
+
+impl Parameters for Afterload {
+    const NAMES: &'static [&'static str] = Windkessel::NAMES;
+
+    fn value(&self, name: &str) -> Result<f64, ParameterError> {
+        match self {
+            Afterload::Windkessel(w) => w.value(name),
+        }
+    }
+
+    fn set(&mut self, values: &[(&str, f64)]) -> Result<(), ParameterError> {
+        match self {
+            Afterload::Windkessel(w) => w.set(values),
+        }
+    }
+}

@@ -1,0 +1,47 @@
+//! Fittable parameters, owned by the part of the model they name.
+//!
+//! Each part of a heart model (the passive ventricle, the contraction, the afterload) lists the
+//! parameters a calibration may fit and knows how to read and set them; the model composes
+//! the parts' lists ([`crate::heart::HeartModel::parameter_names`]). A new part, or a cause of
+//! the diagnosis catalogue, brings its parameters with it instead of growing a central list.
+
+/// Why a parameter cannot be set.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParameterError {
+    /// No part of the model owns the name.
+    #[error("`{name}` is not a parameter of this model; known: {known:?}")]
+    Unknown { name: String, known: Vec<&'static str> },
+    /// The part exists but the parameter does not apply to its current form (a Guccione
+    /// parameter with a constant active law, say).
+    #[error("`{name}`: {why}")]
+    Inapplicable { name: String, why: String },
+}
+
+/// A part of a model that owns fittable parameters (job-file names, in the job's units).
+pub trait Parameters {
+    /// The names this part owns.
+    const NAMES: &'static [&'static str];
+
+    /// The current value of `name`, one of [`Self::NAMES`].
+    fn value(&self, name: &str) -> Result<f64, ParameterError>;
+
+    /// Sets every `(name, value)` pair, all of [`Self::NAMES`], in one go (a part whose
+    /// parameters are a change of variables, such as the Usyk invariant coefficients,
+    /// converts once for the whole set).
+    fn set(&mut self, values: &[(&str, f64)]) -> Result<(), ParameterError>;
+
+    /// True when this part owns `name`.
+    fn owns(name: &str) -> bool {
+        Self::NAMES.contains(&name)
+    }
+}
+
+/// The pairs of `names`/`theta` that `P` owns, in their order.
+pub fn owned_by<'a, P: Parameters>(names: &'a [String], theta: &[f64]) -> Vec<(&'a str, f64)> {
+    names.iter().zip(theta).filter(|(n, _)| P::owns(n)).map(|(n, v)| (n.as_str(), *v)).collect()
+}
+
+/// The error for a name outside `P::NAMES`.
+pub fn unknown<P: Parameters>(name: &str) -> ParameterError {
+    ParameterError::Unknown { name: name.to_string(), known: P::NAMES.to_vec() }
+}
