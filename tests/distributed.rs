@@ -158,18 +158,27 @@ fn workers_serve_tls_and_the_pool_verifies_them() {
 }
 
 /// With no worker reachable the calibration waits, then fails with a clear message (no hang).
+/// The evaluations it could not have are not results: none is logged, and a resumed run with
+/// workers gives what a fresh run gives (replaying them as model failures would end it at the
+/// start point).
 #[test]
-fn no_worker_at_all_is_a_clear_error_after_the_wait() {
+fn no_worker_at_all_is_a_clear_error_and_a_resume_redoes_what_was_unavailable() {
     let dir = scratch("distributed-none");
-    let job = job::load(&beam_job(&dir)).unwrap();
+    let job_file = beam_job(&dir);
+    let job = job::load(&job_file).unwrap();
     // A port nothing listens on: bind one, then free it.
     let addr = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().to_string();
     let mut dispatch = remote(&[addr]);
     dispatch.settings.wait_for_workers = Duration::from_secs(2);
     let start = std::time::Instant::now();
-    let err = lvcal_coordinator::run(&job, &dir.join("out"), 2, &dispatch).unwrap_err();
+    let out = dir.join("out");
+    let err = lvcal_coordinator::run(&job, &out, 2, &dispatch).unwrap_err();
     assert!(err.to_string().contains("no worker answered"), "{err}");
     assert!(start.elapsed() < Duration::from_secs(60));
+    let log = std::fs::read_to_string(out.join("evaluations.jsonl")).unwrap();
+    assert_eq!(log.lines().count(), 0, "unavailable evaluations were logged as results:\n{log}");
+    let resumed = run(&job_file, &out, &Dispatch { local: 1, resume: true, ..Default::default() });
+    assert_eq!(resumed, run(&job_file, &dir.join("fresh"), &Dispatch::default()));
 }
 
 /// Workers listed in a host file that joins later are used from the next batch on.

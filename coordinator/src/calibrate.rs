@@ -157,7 +157,10 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
     drop(logged);
     progress.finish();
     if let Some(why) = pool.as_ref().and_then(|p| p.fatal.clone()) {
-        anyhow::bail!("the calibration stopped: {why}");
+        anyhow::bail!("the calibration stopped: {why}; `--resume` continues from the evaluation log");
+    }
+    if let lvcal_core::optim::Termination::Unavailable { reason } = &report.termination {
+        anyhow::bail!("the calibration stopped: {reason}; `--resume` continues from the evaluation log");
     }
     drop(local);
     let mut result = report_json(&problem, &report);

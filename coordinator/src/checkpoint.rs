@@ -1,10 +1,12 @@
 //! The evaluation log and checkpoints of a calibration.
 //!
-//! Every evaluation is appended to `evaluations.jsonl` (θ as exact bit patterns and its
-//! result) as it completes, and `checkpoint.json` is rewritten after every iteration. The
-//! optimiser is deterministic, so `--resume` simply runs it again with the log preloaded: the
-//! evaluations already done are answered from the log (none is redone) and the run continues
-//! to the same result as an uninterrupted one.
+//! Every evaluation with a result — values, or a model failure (the simulation failed for
+//! those parameters) — is appended to `evaluations.jsonl` (θ as exact bit patterns and its
+//! result) as it completes, and `checkpoint.json` is rewritten after every iteration. An
+//! evaluation that was unavailable (no worker, a deadline) has no result and is not logged.
+//! The optimiser is deterministic, so `--resume` simply runs it again with the log preloaded:
+//! the evaluations already done are answered from the log (none is redone) and the run
+//! continues to the same result as an uninterrupted one.
 
 use lvcal_core::optim::{EvalFailure, Evaluator, Iteration};
 use serde::{Deserialize, Serialize};
@@ -49,7 +51,7 @@ impl<'a> Logged<'a> {
             for e in text.lines().filter_map(|l| serde_json::from_str::<Entry>(l).ok()) {
                 let r = match (e.values_bits, e.failure) {
                     (Some(v), _) => Ok(v.into_iter().map(f64::from_bits).collect()),
-                    (None, reason) => Err(EvalFailure { reason: reason.unwrap_or_default() }),
+                    (None, reason) => Err(EvalFailure::model(reason.unwrap_or_default())),
                 };
                 known.insert(e.theta_bits, r);
             }
@@ -67,11 +69,18 @@ impl Evaluator for Logged<'_> {
     fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
         let missing: Vec<Vec<f64>> = points.iter().filter(|p| !self.known.contains_key(&bits(p))).cloned().collect();
         self.reused += points.len() - missing.len();
+        // Unavailable evaluations are answered this once and never remembered or logged: a later
+        // batch, or a resumed run, asks again.
+        let mut unavailable = HashMap::new();
         if !missing.is_empty() {
             for (p, r) in missing.iter().zip(self.inner.evaluate(&missing)) {
                 let (values_bits, failure) = match &r {
                     Ok(v) => (Some(bits(v)), None),
-                    Err(f) => (None, Some(f.reason.clone())),
+                    Err(f) if f.is_model() => (None, Some(f.reason.clone())),
+                    Err(f) => {
+                        unavailable.insert(bits(p), f.clone());
+                        continue;
+                    }
                 };
                 let line =
                     serde_json::to_string(&Entry { theta_bits: bits(p), theta: p.clone(), values_bits, failure })
@@ -81,7 +90,13 @@ impl Evaluator for Logged<'_> {
             }
             let _ = self.log.flush();
         }
-        points.iter().map(|p| self.known[&bits(p)].clone()).collect()
+        points
+            .iter()
+            .map(|p| {
+                let b = bits(p);
+                unavailable.get(&b).map_or_else(|| self.known[&b].clone(), |f| Err(f.clone()))
+            })
+            .collect()
     }
 
     fn iteration_done(&mut self, it: &Iteration) {

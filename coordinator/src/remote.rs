@@ -12,11 +12,11 @@ use futures::stream::{FuturesUnordered, StreamExt};
 use lvcal_core::objective::{Objective, SCHEMA};
 use lvcal_core::optim::{EvalFailure, Evaluator};
 use lvcal_proto::v1::worker_client::WorkerClient;
-use lvcal_proto::v1::{simulate_reply, InfoRequest, PutObjectiveRequest, SimulateRequest};
+use lvcal_proto::v1::{failure, simulate_reply, InfoRequest, PutObjectiveRequest, SimulateRequest};
 use std::collections::VecDeque;
 use std::time::Duration;
 use tonic::transport::{Channel, Endpoint};
-use tonic::{Code, Request};
+use tonic::Request;
 
 /// How the pool treats its workers.
 #[derive(Clone, Debug)]
@@ -223,7 +223,7 @@ impl Pool {
                     self.fatal = Some(why.clone());
                     return results
                         .into_iter()
-                        .map(|r| r.unwrap_or_else(|| Err(EvalFailure { reason: why.clone() })))
+                        .map(|r| r.unwrap_or_else(|| Err(EvalFailure::unavailable(why.clone()))))
                         .collect();
                 }
                 eprintln!(
@@ -274,7 +274,7 @@ impl Pool {
                         lost[job] += 1;
                         if lost[job] > self.settings.retries {
                             results[job] =
-                                Some(Err(EvalFailure { reason: format!("lost on {} workers: {why}", lost[job]) }));
+                                Some(Err(EvalFailure::unavailable(format!("lost on {} workers: {why}", lost[job]))));
                         } else if copies[job] == 0 && !queue.contains(&job) {
                             queue.push_front(job);
                         }
@@ -291,7 +291,7 @@ impl Pool {
 impl Evaluator for Pool {
     fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
         if let Some(why) = &self.fatal {
-            return points.iter().map(|_| Err(EvalFailure { reason: why.clone() })).collect();
+            return points.iter().map(|_| Err(EvalFailure::unavailable(why.clone()))).collect();
         }
         self.refresh();
         // The runtime is moved out for the duration of the batch so `batch` can borrow self.
@@ -348,7 +348,7 @@ async fn connect(addr: String, settings: &PoolSettings) -> anyhow::Result<Remote
     Ok(Remote { addr, client, slots: info.slots.max(1) as usize })
 }
 
-/// One job: a cache miss is answered by sending the objective, then the job is retried.
+/// One job: a cache miss is answered by sending the objective, then the job is repeated.
 async fn simulate(
     mut client: WorkerClient<Channel>,
     req: SimulateRequest,
@@ -357,24 +357,27 @@ async fn simulate(
 ) -> Result<Result<Vec<f64>, EvalFailure>, Fault> {
     for _ in 0..2 {
         match client.simulate(authorised(req.clone(), &token)).await {
-            Ok(reply) => {
-                return match reply.into_inner().outcome {
-                    Some(simulate_reply::Outcome::Values(v)) => Ok(Ok(v.values)),
-                    Some(simulate_reply::Outcome::Failure(reason)) => Ok(Err(EvalFailure { reason })),
-                    None => Err(Fault::Worker("empty reply".into())),
-                };
-            }
-            Err(s) if s.code() == Code::FailedPrecondition && s.message().starts_with("objective not cached") => {
-                let put = PutObjectiveRequest {
-                    hash: req.objective_hash.clone(),
-                    objective_json: objective_json.clone(),
-                    model_schema: SCHEMA,
-                };
-                client
-                    .put_objective(authorised(put, &token))
-                    .await
-                    .map_err(|s| Fault::Worker(s.message().to_string()))?;
-            }
+            Ok(reply) => match reply.into_inner().outcome {
+                Some(simulate_reply::Outcome::Values(v)) => return Ok(Ok(v.values)),
+                Some(simulate_reply::Outcome::Failure(f)) => {
+                    return Ok(Err(match f.kind() {
+                        failure::Kind::Model => EvalFailure::model(f.reason),
+                        failure::Kind::Unavailable => EvalFailure::unavailable(f.reason),
+                    }))
+                }
+                None => return Err(Fault::Worker("empty reply".into())),
+                Some(simulate_reply::Outcome::NotCached(_)) => {
+                    let put = PutObjectiveRequest {
+                        hash: req.objective_hash.clone(),
+                        objective_json: objective_json.clone(),
+                        model_schema: SCHEMA,
+                    };
+                    client
+                        .put_objective(authorised(put, &token))
+                        .await
+                        .map_err(|s| Fault::Worker(s.message().to_string()))?;
+                }
+            },
             Err(s) => return Err(Fault::Worker(format!("{:?}: {}", s.code(), s.message()))),
         }
     }

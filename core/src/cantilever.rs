@@ -156,7 +156,7 @@ impl crate::optim::Evaluator for TipDeflectionModel {
     fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, crate::optim::EvalFailure>> {
         points
             .iter()
-            .map(|t| self.deflections(t[0], t[1]).map_err(|e| crate::optim::EvalFailure { reason: e.to_string() }))
+            .map(|t| self.deflections(t[0], t[1]).map_err(|e| crate::optim::EvalFailure::model(e.to_string())))
             .collect()
     }
 }

@@ -139,7 +139,7 @@ impl Evaluator for Beam {
                 for (name, v) in self.names.iter().zip(theta) {
                     ev[if name == BEAM_PARAMETERS[0] { 0 } else { 1 }] = *v;
                 }
-                self.model.deflections(ev[0], ev[1]).map_err(|e| EvalFailure { reason: e.to_string() })
+                self.model.deflections(ev[0], ev[1]).map_err(|e| EvalFailure::model(e.to_string()))
             })
             .collect()
     }

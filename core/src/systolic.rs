@@ -133,8 +133,8 @@ impl Evaluator for BeatModel {
         points
             .iter()
             .map(|theta| {
-                let beat = self.beat(theta).map_err(|reason| EvalFailure { reason })?;
-                self.outputs.of(&beat).map_err(|reason| EvalFailure { reason })
+                let beat = self.beat(theta).map_err(EvalFailure::model)?;
+                self.outputs.of(&beat).map_err(EvalFailure::model)
             })
             .collect()
     }

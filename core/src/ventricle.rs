@@ -293,9 +293,6 @@ impl FillingModel {
 
 impl crate::optim::Evaluator for FillingModel {
     fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, crate::optim::EvalFailure>> {
-        points
-            .iter()
-            .map(|t| self.volumes(t).map_err(|e| crate::optim::EvalFailure { reason: e.to_string() }))
-            .collect()
+        points.iter().map(|t| self.volumes(t).map_err(|e| crate::optim::EvalFailure::model(e.to_string()))).collect()
     }
 }

@@ -185,12 +185,39 @@ fn central_differences_converge_too() {
 fn failed_trials_are_rejected_and_the_search_shortens() {
     // The model cannot be evaluated for x > 0.3 (a simulation that does not converge).
     let p = residual_problem(2, 2, vec![f64::NEG_INFINITY; 2], vec![f64::INFINITY; 2]);
-    let mut eval = |t: &[f64]| if t[0] > 0.3 { Err(EvalFailure { reason: "diverged".into() }) } else { rosenbrock(t) };
+    let mut eval = |t: &[f64]| if t[0] > 0.3 { Err(EvalFailure::model("diverged")) } else { rosenbrock(t) };
     let r = minimise(&p, &[-1.2, 1.0], &tight(), &mut eval);
     assert!(r.failed_evaluations > 0);
     assert!(r.theta[0] <= 0.3, "{:?}", r.theta);
     // Progress right up to the failure region (J = 0.245 is the best there), from J₀ = 12.1.
     assert!(r.cost < 0.26, "{} {:?} {:?}", r.cost, r.termination, r.theta);
+}
+
+/// An unavailable evaluation is not a result: the run stops at once with
+/// [`Termination::Unavailable`], where a model failure in the same place is only a rejected
+/// trial.
+#[test]
+fn an_unavailable_evaluation_stops_the_run_where_a_model_failure_does_not() {
+    let p = residual_problem(2, 2, vec![f64::NEG_INFINITY; 2], vec![f64::INFINITY; 2]);
+    for unavailable in [false, true] {
+        let mut calls = 0;
+        let mut eval = |t: &[f64]| {
+            calls += 1;
+            match (calls > 5, unavailable) {
+                (true, true) => Err(EvalFailure::unavailable("no worker")),
+                (true, false) if calls % 2 == 0 => Err(EvalFailure::model("diverged")),
+                _ => rosenbrock(t),
+            }
+        };
+        let r = minimise(&p, &[-1.2, 1.0], &tight(), &mut eval);
+        if unavailable {
+            assert_eq!(r.termination, Termination::Unavailable { reason: "no worker".into() });
+            assert!(r.evaluations <= 8, "stopped without wasting evaluations: {}", r.evaluations);
+        } else {
+            assert!(!matches!(r.termination, Termination::Unavailable { .. }), "{:?}", r.termination);
+            assert!(r.iterations > 1);
+        }
+    }
 }
 
 #[test]
@@ -203,7 +230,7 @@ fn failed_jacobian_points_are_retried_on_the_other_side_then_smaller() {
         let p = residual_problem(2, 2, vec![f64::NEG_INFINITY; 2], vec![f64::INFINITY; 2]);
         let mut eval = |t: &[f64]| -> Result<Vec<f64>, EvalFailure> {
             if band(t[0]) {
-                Err(EvalFailure { reason: "band".into() })
+                Err(EvalFailure::model("band"))
             } else {
                 Ok(vec![t[0] - 2.0, 3.0 * (t[1] - 1.0)])
             }
@@ -268,7 +295,7 @@ fn stop_rules_and_failures_are_reported_as_such() {
     let r = minimise(&one, &[0.0], &tight(), &mut |t: &[f64]| Ok(vec![1.0 + 10.0 * t[0].abs()]));
     assert_eq!(r.termination, Termination::NoProgress);
     // The start cannot be evaluated.
-    let r = minimise(&free, &[0.0, 0.0], &tight(), &mut |_: &[f64]| Err(EvalFailure { reason: "no".into() }));
+    let r = minimise(&free, &[0.0, 0.0], &tight(), &mut |_: &[f64]| Err(EvalFailure::model("no")));
     assert!(matches!(r.termination, Termination::EvaluationFailed { .. }));
     // Invalid input.
     let r = minimise(&one, &[2.0], &tight(), &mut |t: &[f64]| Ok(t.to_vec()));

@@ -94,7 +94,7 @@ async fn main() -> anyhow::Result<()> {
             None => Err(Status::unauthenticated("this worker requires a bearer token")),
         }
     };
-    let server = WorkerServer::new(Handle(service))
+    let server = WorkerServer::new(Handle(service.clone()))
         .max_decoding_message_size(args.max_request_bytes)
         .max_encoding_message_size(args.max_request_bytes);
     let (health, health_service) = tonic_health::server::health_reporter();
@@ -126,9 +126,10 @@ async fn main() -> anyhow::Result<()> {
             .tls_config(tonic::transport::ServerTlsConfig::new().identity(identity))
             .map_err(|e| anyhow::anyhow!("--tls-cert/--tls-key: {e}"))?;
     }
-    // On the stop signal the server refuses new requests; jobs in flight get `--grace` seconds
-    // to finish, then are abandoned (the coordinator moves them), so a client that keeps its
-    // connection open cannot hold the worker past the workload manager's kill timeout.
+    // On the stop signal the worker drains: health says NOT_SERVING, new jobs are refused with
+    // UNAVAILABLE (the coordinator moves them), and jobs in flight get `--grace` seconds to
+    // finish before the server stops — so a client that keeps its connection open cannot hold
+    // the worker past the workload manager's kill timeout.
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let serve = builder
         .add_service(health_service)
@@ -140,12 +141,18 @@ async fn main() -> anyhow::Result<()> {
     tokio::select! {
         r = &mut serve => r?,
         _ = shutdown(args.publish.clone()) => {
-            tracing::info!("stopping");
-            let _ = stop_tx.send(());
-            match tokio::time::timeout(std::time::Duration::from_secs_f64(args.grace.max(0.0)), &mut serve).await {
-                Ok(r) => r?,
-                Err(_) => tracing::warn!(grace_s = args.grace, "jobs still in flight abandoned"),
+            tracing::info!("draining");
+            health.set_not_serving::<WorkerServer<Handle>>().await;
+            service.drain();
+            let deadline = std::time::Instant::now() + std::time::Duration::from_secs_f64(args.grace.max(0.0));
+            while service.in_flight() > 0 && std::time::Instant::now() < deadline {
+                tokio::time::sleep(std::time::Duration::from_millis(20)).await;
             }
+            if service.in_flight() > 0 {
+                tracing::warn!(grace_s = args.grace, jobs = service.in_flight(), "jobs still in flight abandoned");
+            }
+            let _ = stop_tx.send(());
+            let _ = tokio::time::timeout(std::time::Duration::from_millis(500), &mut serve).await;
         }
     }
     if let Some(file) = published {

@@ -4,13 +4,14 @@
 
 use lvcal_core::objective::{Objective, SCHEMA};
 use lvcal_core::optim::Evaluator;
+use lvcal_core::optim::{EvalFailure, FailureKind};
 use lvcal_proto::v1::worker_server::Worker;
 use lvcal_proto::v1::{
-    simulate_event, simulate_reply, InfoReply, InfoRequest, PutObjectiveReply, PutObjectiveRequest, SimulateEvent,
-    SimulateReply, SimulateRequest, Values,
+    failure, simulate_event, simulate_reply, Failure, InfoReply, InfoRequest, NotCached, PutObjectiveReply,
+    PutObjectiveRequest, SimulateEvent, SimulateReply, SimulateRequest, Values,
 };
 use std::collections::VecDeque;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use tokio::sync::Semaphore;
 use tonic::{Request, Response, Status};
@@ -31,7 +32,7 @@ pub struct Limits {
 pub struct Faults {
     /// Answer every job after the first `n` with an INTERNAL error.
     pub fail_after: Option<usize>,
-    /// Never answer jobs after the first `n`.
+    /// Never answer jobs after the first `n`, holding their slot (a stuck simulation).
     pub hang_after: Option<usize>,
 }
 
@@ -55,6 +56,19 @@ pub struct Service {
     pools: Arc<Mutex<Vec<rayon::ThreadPool>>>,
     cache: Arc<Mutex<VecDeque<Entry>>>,
     jobs: AtomicUsize,
+    /// Jobs accepted and not yet answered.
+    in_flight: Arc<AtomicUsize>,
+    /// Set on a stop request: new jobs are refused, those in flight finish.
+    draining: AtomicBool,
+}
+
+/// Counts a job in flight for as long as it lives.
+struct InFlight(Arc<AtomicUsize>);
+
+impl Drop for InFlight {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
+    }
 }
 
 impl Service {
@@ -72,29 +86,44 @@ impl Service {
             pools: Arc::new(Mutex::new(pools)),
             cache: Arc::new(Mutex::new(VecDeque::new())),
             jobs: AtomicUsize::new(0),
+            in_flight: Arc::new(AtomicUsize::new(0)),
+            draining: AtomicBool::new(false),
         })
     }
 
-    /// Takes an evaluator of the objective `hash` (building one if none is idle).
-    fn checkout(&self, hash: &str) -> Result<(Arc<Objective>, Option<Prepared>), Status> {
-        let mut cache = self.cache.lock().expect("cache lock");
-        let entry = cache
-            .iter_mut()
-            .find(|e| e.hash == hash)
-            .ok_or_else(|| Status::failed_precondition(format!("objective not cached: {hash}")))?;
-        Ok((entry.objective.clone(), entry.idle.pop()))
+    /// Stops taking jobs; those in flight go on ([`Self::in_flight`]).
+    pub fn drain(&self) {
+        self.draining.store(true, Ordering::SeqCst);
     }
 
-    /// Runs one job on a free slot.
-    async fn run(&self, req: SimulateRequest) -> Result<SimulateReply, Status> {
+    /// Jobs accepted and not yet answered.
+    pub fn in_flight(&self) -> usize {
+        self.in_flight.load(Ordering::SeqCst)
+    }
+
+    /// Takes an evaluator of the objective `hash` (one is built later if none is idle); `None`
+    /// when the objective is not cached.
+    fn checkout(&self, hash: &str) -> Option<(Arc<Objective>, Option<Prepared>)> {
+        let mut cache = self.cache.lock().expect("cache lock");
+        let entry = cache.iter_mut().find(|e| e.hash == hash)?;
+        Some((entry.objective.clone(), entry.idle.pop()))
+    }
+
+    /// Runs one job on a free slot; `started` hears once the job holds it.
+    async fn run(&self, req: SimulateRequest, started: Option<&Events>) -> Result<SimulateReply, Status> {
+        if self.draining.load(Ordering::SeqCst) {
+            return Err(Status::unavailable("worker draining: it takes no new jobs"));
+        }
+        self.in_flight.fetch_add(1, Ordering::SeqCst);
+        let _counted = InFlight(self.in_flight.clone());
         let n = self.jobs.fetch_add(1, Ordering::SeqCst);
         if self.faults.fail_after.is_some_and(|k| n >= k) {
             return Err(Status::internal("injected fault"));
         }
-        if self.faults.hang_after.is_some_and(|k| n >= k) {
-            std::future::pending::<()>().await;
-        }
-        let (objective, evaluator) = self.checkout(&req.objective_hash)?;
+        let Some((objective, evaluator)) = self.checkout(&req.objective_hash) else {
+            let outcome = simulate_reply::Outcome::NotCached(NotCached { objective_hash: req.objective_hash });
+            return Ok(SimulateReply { job_id: req.job_id, outcome: Some(outcome), elapsed_s: 0.0 });
+        };
         let names = objective.names().len();
         if req.parameters.len() != names {
             return Err(Status::invalid_argument(format!(
@@ -105,6 +134,12 @@ impl Service {
         // The slot (permit and thread pool) and the evaluator travel with the computation, so
         // they come back when it ends even if the request is cancelled meanwhile.
         let permit = self.permits.clone().acquire_owned().await.map_err(|_| Status::unavailable("shutting down"))?;
+        if let Some(tx) = started {
+            let _ = tx.send(Ok(SimulateEvent { event: Some(simulate_event::Event::Started(true)) })).await;
+        }
+        if self.faults.hang_after.is_some_and(|k| n >= k) {
+            std::future::pending::<()>().await;
+        }
         let (pools, cache, threads) = (self.pools.clone(), self.cache.clone(), self.threads);
         let (hash, theta) = (req.objective_hash.clone(), req.parameters.clone());
         let outcome = tokio::task::spawn_blocking(move || {
@@ -131,11 +166,23 @@ impl Service {
         let (result, elapsed_s) = outcome??;
         let outcome = Some(match result {
             Ok(values) => simulate_reply::Outcome::Values(Values { values }),
-            Err(f) => simulate_reply::Outcome::Failure(f.reason),
+            Err(f) => simulate_reply::Outcome::Failure(failure_message(f)),
         });
         tracing::debug!(job = req.job_id, elapsed_s, "job done");
         Ok(SimulateReply { job_id: req.job_id, outcome, elapsed_s })
     }
+}
+
+/// The events of one streamed job.
+type Events = tokio::sync::mpsc::Sender<Result<SimulateEvent, Status>>;
+
+/// A failure as the protocol carries it, with its kind.
+fn failure_message(f: EvalFailure) -> Failure {
+    let kind = match f.kind {
+        FailureKind::Model => failure::Kind::Model,
+        FailureKind::Unavailable => failure::Kind::Unavailable,
+    };
+    Failure { kind: kind as i32, reason: f.reason }
 }
 
 /// The shared service, as tonic serves it.
@@ -205,7 +252,7 @@ impl Worker for Handle {
     }
 
     async fn simulate(&self, req: Request<SimulateRequest>) -> Result<Response<SimulateReply>, Status> {
-        self.run(req.into_inner()).await.map(Response::new)
+        self.run(req.into_inner(), None).await.map(Response::new)
     }
 
     type SimulateStreamStream = tokio_stream::wrappers::ReceiverStream<Result<SimulateEvent, Status>>;
@@ -220,8 +267,10 @@ impl Worker for Handle {
         tokio::spawn(async move {
             let event = |e| Ok(SimulateEvent { event: Some(e) });
             let _ = tx.send(event(simulate_event::Event::Queued(true))).await;
-            let _ = tx.send(event(simulate_event::Event::Started(true))).await;
-            let last = service.run(req).await.map(|r| SimulateEvent { event: Some(simulate_event::Event::Reply(r)) });
+            let last = service
+                .run(req, Some(&tx))
+                .await
+                .map(|r| SimulateEvent { event: Some(simulate_event::Event::Reply(r)) });
             let _ = tx.send(last).await;
         });
         Ok(Response::new(tokio_stream::wrappers::ReceiverStream::new(rx)))

@@ -3,7 +3,7 @@
 
 use lvcal_core::objective::{Objective, SCHEMA};
 use lvcal_proto::v1::worker_client::WorkerClient;
-use lvcal_proto::v1::{simulate_reply, InfoRequest, PutObjectiveRequest, SimulateRequest};
+use lvcal_proto::v1::{failure, simulate_event, simulate_reply, InfoRequest, PutObjectiveRequest, SimulateRequest};
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use tonic::{Code, Request};
@@ -84,9 +84,8 @@ async fn bad_requests_get_clear_statuses_and_the_worker_keeps_serving() {
     let o = beam();
     // A job for an objective the worker does not hold.
     let job = SimulateRequest { objective_hash: o.hash(), parameters: vec![2100.0], job_id: 1 };
-    let s = c.simulate(job.clone()).await.unwrap_err();
-    assert_eq!(s.code(), Code::FailedPrecondition);
-    assert!(s.message().starts_with("objective not cached"), "{}", s.message());
+    let reply = c.simulate(job.clone()).await.unwrap().into_inner();
+    assert!(matches!(&reply.outcome, Some(simulate_reply::Outcome::NotCached(m)) if m.objective_hash == o.hash()));
     // Malformed JSON, a wrong hash, an unknown schema, a too-large model.
     let bad = PutObjectiveRequest { objective_json: "{\"kind\": \"tip_deflection\"".into(), ..put(&o) };
     let s = c.put_objective(bad).await.unwrap_err();
@@ -114,7 +113,69 @@ async fn bad_requests_get_clear_statuses_and_the_worker_keeps_serving() {
     // A simulation that fails for its parameters is a typed result, not an error.
     let neg = SimulateRequest { objective_hash: o.hash(), parameters: vec![-5.0], job_id: 2 };
     let reply = c.simulate(neg).await.unwrap().into_inner();
-    assert!(matches!(reply.outcome, Some(simulate_reply::Outcome::Failure(_))), "{reply:?}");
+    assert!(
+        matches!(&reply.outcome, Some(simulate_reply::Outcome::Failure(f)) if f.kind() == failure::Kind::Model),
+        "{reply:?}"
+    );
+}
+
+/// A streamed job reports `started` only once it holds a slot: with the only slot taken by a
+/// stuck job, a second job is queued and stays so.
+#[tokio::test]
+async fn a_streamed_job_starts_only_when_it_holds_a_slot() {
+    let w = start(&["--slots", "1", "--fault-hang-after", "0"]);
+    let mut c = WorkerClient::connect(format!("http://{}", w.addr)).await.unwrap();
+    let o = beam();
+    c.put_objective(put(&o)).await.unwrap();
+    let job = SimulateRequest { objective_hash: o.hash(), parameters: vec![2100.0], job_id: 1 };
+    let mut first = c.simulate_stream(job.clone()).await.unwrap().into_inner();
+    let mut events = Vec::new();
+    while events.len() < 2 {
+        events.push(first.message().await.unwrap().unwrap().event.unwrap());
+    }
+    assert!(matches!(events[1], simulate_event::Event::Started(true)), "{events:?}");
+    let mut second = c.simulate_stream(SimulateRequest { job_id: 2, ..job }).await.unwrap().into_inner();
+    let queued = second.message().await.unwrap().unwrap().event.unwrap();
+    assert!(matches!(queued, simulate_event::Event::Queued(true)), "{queued:?}");
+    let next = tokio::time::timeout(std::time::Duration::from_millis(500), second.message()).await;
+    assert!(next.is_err(), "a job without a slot reported {next:?}");
+}
+
+/// While it drains after a stop request, the worker's health service says NOT_SERVING.
+#[tokio::test]
+async fn a_draining_worker_reports_not_serving() {
+    use tonic_health::pb::health_check_response::ServingStatus;
+    use tonic_health::pb::{health_client::HealthClient, HealthCheckRequest};
+    let dir = std::env::temp_dir().join(format!("lvcal-worker-drain-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let w = start(&["--publish", dir.to_str().unwrap(), "--grace", "5", "--fault-hang-after", "0"]);
+    let channel =
+        tonic::transport::Endpoint::from_shared(format!("http://{}", w.addr)).unwrap().connect().await.unwrap();
+    let mut health = HealthClient::new(channel.clone());
+    let status = |r: tonic_health::pb::HealthCheckResponse| r.status();
+    let service = HealthCheckRequest { service: "lvcal.v1.Worker".into() };
+    assert_eq!(status(health.check(service.clone()).await.unwrap().into_inner()), ServingStatus::Serving);
+    // A job in flight keeps the worker draining for its grace period.
+    let mut c = WorkerClient::new(channel);
+    let o = beam();
+    c.put_objective(put(&o)).await.unwrap();
+    let job = SimulateRequest { objective_hash: o.hash(), parameters: vec![2100.0], job_id: 1 };
+    let mut stream = c.simulate_stream(job).await.unwrap().into_inner();
+    stream.message().await.unwrap();
+    lvcal_proto::rendezvous::request_stop(&dir).unwrap();
+    let start = std::time::Instant::now();
+    loop {
+        let r = health.check(service.clone()).await.map(|r| status(r.into_inner()));
+        if r.as_ref().is_ok_and(|s| *s == ServingStatus::NotServing) {
+            break;
+        }
+        assert!(start.elapsed().as_secs() < 4, "still {r:?} while draining");
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
+    // New jobs are refused while it drains, so the coordinator moves them elsewhere.
+    let job = SimulateRequest { objective_hash: o.hash(), parameters: vec![2100.0], job_id: 2 };
+    assert_eq!(c.simulate(job).await.unwrap_err().code(), Code::Unavailable);
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[tokio::test]

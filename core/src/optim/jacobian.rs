@@ -9,14 +9,20 @@
 use super::{Differences, EvalFailure, Evaluator, Options, Problem};
 use nalgebra::DMatrix;
 
-/// Counts evaluations and failures around an evaluator.
+/// Counts evaluations and failures around an evaluator, and keeps the first reason an
+/// evaluation was unavailable (the optimiser stops on it).
 pub(crate) struct Counted<'a> {
     pub inner: &'a mut dyn Evaluator,
     pub evaluations: usize,
     pub failures: usize,
+    pub unavailable: Option<String>,
 }
 
-impl Counted<'_> {
+impl<'a> Counted<'a> {
+    pub fn new(inner: &'a mut dyn Evaluator) -> Self {
+        Self { inner, evaluations: 0, failures: 0, unavailable: None }
+    }
+
     pub fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
         self.evaluations += points.len();
         let mut out = self.inner.evaluate(points);
@@ -24,11 +30,15 @@ impl Counted<'_> {
         for r in &mut out {
             if let Ok(v) = r {
                 if v.iter().any(|x| !x.is_finite()) {
-                    *r = Err(EvalFailure { reason: "non-finite model output".into() });
+                    *r = Err(EvalFailure::model("non-finite model output"));
                 }
             }
         }
         self.failures += out.iter().filter(|r| r.is_err()).count();
+        if self.unavailable.is_none() {
+            self.unavailable =
+                out.iter().find_map(|r| r.as_ref().err().filter(|f| !f.is_model()).map(|f| f.reason.clone()));
+        }
         out
     }
 }
@@ -96,6 +106,10 @@ pub(crate) fn jacobian(
             }
         }
         let results = eval.evaluate(&points);
+        if let Some(reason) = &eval.unavailable {
+            // No result to retry around: the optimiser stops on it.
+            return Err(reason.clone());
+        }
         let mut next = Vec::new();
         let mut k = 0;
         for (idx, (i, s)) in plans.iter().enumerate() {

@@ -23,7 +23,7 @@
 
 use super::jacobian::{jacobian, Counted};
 use super::uncertainty::uncertainty;
-use super::{Criterion, Evaluator, Iteration, LineSearch, Options, Problem, Report, StepKind, Termination};
+use super::{Criterion, Evaluator, Iteration, Options, Problem, Report, StepKind, Termination};
 use nalgebra::{DMatrix, DVector};
 
 /// Kanzow's acceptance factor γ for the full projected step.
@@ -32,27 +32,71 @@ const GAMMA: f64 = 0.9999;
 const DESCENT_RHO: f64 = 1e-8;
 const DESCENT_P: f64 = 2.1;
 
-struct State {
-    theta: Vec<f64>,
-    model: Vec<f64>,
-    cost: f64,
+pub(super) struct State {
+    pub theta: Vec<f64>,
+    pub model: Vec<f64>,
+    pub cost: f64,
+}
+
+/// The damping of the LM step: Moré's running maximum of diag(H) as D_k (6.38), and the
+/// factor ν_k of μ_k = ν_k μ0 J(θ_k)/J(θ_0) (6.61), updated from the gain ratio of each full
+/// step (Nielsen 1999): shrink smoothly after good agreement, grow geometrically after failures.
+struct Damping {
+    more_d: DVector<f64>,
+    nu: f64,
+    growth: f64,
+}
+
+impl Damping {
+    fn new(n: usize) -> Self {
+        Self { more_d: DVector::zeros(n), nu: 1.0, growth: 2.0 }
+    }
+
+    /// D_k = max(D_{k−1}, diag(H)); a parameter with no influence yet still gets some damping.
+    fn scale_with(&mut self, h: &DMatrix<f64>) {
+        for i in 0..self.more_d.len() {
+            self.more_d[i] = f64::max(self.more_d[i], h[(i, i)]);
+        }
+        let floor = 1e-10 * self.more_d.amax().max(f64::MIN_POSITIVE);
+        self.more_d.iter_mut().for_each(|d| *d = d.max(floor));
+    }
+
+    fn mu(&self, mu0: f64, cost: f64, initial: f64) -> f64 {
+        self.nu * mu0 * cost / initial
+    }
+
+    /// After a full step with gain ratio ρ (actual over predicted reduction).
+    fn update(&mut self, rho: f64) {
+        if rho > 0.0 {
+            self.nu = (self.nu * f64::max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0).powi(3))).max(1e-12);
+            self.growth = 2.0;
+        } else {
+            self.nu = (self.nu * self.growth).min(1e12);
+            self.growth *= 2.0;
+        }
+    }
+
+    /// Plain LM (the thesis's): the same factor every iteration.
+    fn reset(&mut self) {
+        self.nu = 1.0;
+        self.growth = 2.0;
+    }
 }
 
 /// Minimises the problem from `start`, handing every model evaluation to `eval`.
 pub fn minimise(problem: &Problem, start: &[f64], opts: &Options, eval: &mut dyn Evaluator) -> Report {
-    let mut run =
-        Run { p: problem, opts, eval: Counted { inner: eval, evaluations: 0, failures: 0 }, history: Vec::new() };
+    let mut run = Run { p: problem, opts, eval: Counted::new(eval), history: Vec::new() };
     if let Err(reason) = problem.validate(start).and_then(|_| opts.validate()) {
         return run.report(start.to_vec(), f64::NAN, f64::NAN, f64::NAN, Termination::DidNotRun { reason }, 0, None);
     }
     run.go(start)
 }
 
-struct Run<'a> {
-    p: &'a Problem,
-    opts: &'a Options,
-    eval: Counted<'a>,
-    history: Vec<Iteration>,
+pub(super) struct Run<'a> {
+    pub p: &'a Problem,
+    pub opts: &'a Options,
+    pub eval: Counted<'a>,
+    pub history: Vec<Iteration>,
 }
 
 impl Run<'_> {
@@ -66,7 +110,7 @@ impl Run<'_> {
     }
 
     /// Evaluates a batch; failures become cost +∞.
-    fn states(&mut self, points: Vec<Vec<f64>>) -> Vec<State> {
+    pub(super) fn states(&mut self, points: Vec<Vec<f64>>) -> Vec<State> {
         let results = self.eval.evaluate(&points);
         points
             .into_iter()
@@ -103,31 +147,15 @@ impl Run<'_> {
         let scale: Vec<f64> = (0..n).map(|i| parameter_scale(start[i], self.p.lower[i], self.p.upper[i])).collect();
         let mut cur = self.states(vec![start.to_vec()]).pop().expect("one state");
         if !cur.cost.is_finite() {
-            let reason = "the model could not be evaluated at the start point".to_string();
-            return self.report(
-                start.to_vec(),
-                f64::NAN,
-                f64::NAN,
-                f64::NAN,
-                Termination::EvaluationFailed { reason },
-                0,
-                None,
-            );
+            let termination = self.unavailable().unwrap_or(Termination::EvaluationFailed {
+                reason: "the model could not be evaluated at the start point".to_string(),
+            });
+            return self.report(start.to_vec(), f64::NAN, f64::NAN, f64::NAN, termination, 0, None);
         }
         let initial = cur.cost;
-        // Cost of residuals at the data's rounding level: below it nothing is resolvable.
-        let floor = 0.5
-            * self
-                .p
-                .data
-                .iter()
-                .zip(&self.p.weights)
-                .map(|(d, w)| w * (1e3 * self.opts.evaluation_precision * d).powi(2))
-                .sum::<f64>();
+        let floor = self.rounding_floor();
         let cost_tol = self.opts.eps_cost.max(floor);
-        let mut more_d = DVector::zeros(n);
-        let mut nu = 1.0;
-        let mut growth = 2.0;
+        let mut damping = Damping::new(n);
         let mut last_jacobian: Option<(Vec<f64>, DMatrix<f64>)> = None;
         let mut pg = f64::NAN;
         let mut termination = Termination::MaxIterations;
@@ -143,7 +171,7 @@ impl Run<'_> {
                     j * DMatrix::from_diagonal(&DVector::from(scale.clone()))
                 }
                 Err(reason) => {
-                    termination = Termination::EvaluationFailed { reason };
+                    termination = self.unavailable().unwrap_or(Termination::EvaluationFailed { reason });
                     break;
                 }
             };
@@ -157,66 +185,36 @@ impl Run<'_> {
                 break;
             }
             let h = jr.transpose() * &jr;
-            for i in 0..n {
-                more_d[i] = f64::max(more_d[i], h[(i, i)]);
-            }
-            // A parameter with no influence yet still gets some damping.
-            let d_floor = 1e-10 * more_d.amax().max(f64::MIN_POSITIVE);
-            more_d.iter_mut().for_each(|d| *d = d.max(d_floor));
-            let mu = nu * self.opts.mu0 * cur.cost / initial;
+            damping.scale_with(&h);
+            let mu = damping.mu(self.opts.mu0, cur.cost, initial);
             let free = self.free_variables(&z, &g, &scale);
-            let delta = lm_step(&jr, &r, &more_d, mu, &free).unwrap_or_else(|| DVector::zeros(n));
+            let delta = lm_step(&jr, &r, &damping.more_d, mu, &free).unwrap_or_else(|| DVector::zeros(n));
             let trial_z = self.project_scaled(&(&z + &delta), &scale);
             let d = &trial_z - &z;
             let slope = g.dot(&d);
-            let unscale = |v: &DVector<f64>| (0..n).map(|i| v[i] * scale[i]).collect::<Vec<f64>>();
-            let full = self.states(vec![self.p.project(&unscale(&trial_z))]).pop().expect("one state");
+            let unscaled: Vec<f64> = (0..n).map(|i| trial_z[i] * scale[i]).collect();
+            let full = self.states(vec![self.p.project(&unscaled)]).pop().expect("one state");
             let predicted = -(slope + 0.5 * (&jr * &d).norm_squared());
-            // The Gauss–Newton step (barely regularised), componentwise relative: if the model's
-            // own optimum is that close, the point is converged whatever the damping has become.
-            let gn_small = lm_step(&jr, &r, &more_d, 1e-12, &free)
-                .is_some_and(|gn| (0..n).all(|i| gn[i].abs() <= (10.0 * self.opts.eps_step).max(1e-10) * z[i].abs()));
-            // First-order optimality per free variable, to the resolution of a difference
-            // Jacobian: its column error ≈ √ε ‖J_r,i‖ puts ≈ √ε ‖J_r,i‖ ‖r‖ into g_i.
-            let resolution = 10.0 * self.opts.evaluation_precision.sqrt() * r.norm();
-            let first_order = (0..n).all(|i| {
-                !free[i]
-                    || g[i].abs() <= (self.opts.eps_gradient.sqrt() * cur.cost).max(resolution * jr.column(i).norm())
-            });
-            let optimal = first_order || cur.cost <= 1e6 * floor || gn_small;
-            // Gain ratio of the full step updates the damping factor (Nielsen 1999): shrink
-            // smoothly after good agreement, grow geometrically after failures.
-            let rho = (cur.cost - full.cost) / predicted.max(f64::MIN_POSITIVE);
-            if rho > 0.0 {
-                nu = (nu * f64::max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0).powi(3))).max(1e-12);
-                growth = 2.0;
-            } else {
-                nu = (nu * growth).min(1e12);
-                growth *= 2.0;
+            let optimal = self.optimal(&jr, &r, &g, &z, &damping.more_d, &free, cur.cost, floor);
+            damping.update((cur.cost - full.cost) / predicted.max(f64::MIN_POSITIVE));
+            if let Some(t) = self.unavailable() {
+                termination = t;
+                break;
             }
             if optimal && full.cost >= cur.cost {
                 // At the optimum to the model's resolution: no search could gain anything.
                 termination = Termination::Converged { criterion: Criterion::NoFurtherDecrease };
                 break;
             }
-            let (next, step) = if full.cost <= GAMMA * GAMMA * cur.cost {
-                (Some(full), StepKind::Lm)
-            } else {
-                let descent = slope <= -DESCENT_RHO * d.norm().powf(DESCENT_P);
-                let searched = if descent { self.line_search(&cur, &z, &d, slope, &scale, full) } else { None };
-                match searched {
-                    Some(found) => (Some(found.0), found.1),
-                    None => match self.projected_gradient_search(&cur, &z, &g, &h, &scale) {
-                        Some((s, alpha)) => (Some(s), StepKind::ProjectedGradient { alpha }),
-                        None => (None, StepKind::Lm),
-                    },
-                }
-            };
+            let next = self.next_point(&cur, &z, &d, slope, &scale, full, (&g, &h));
             if !self.opts.adaptive_damping {
-                nu = 1.0;
-                growth = 2.0;
+                damping.reset();
             }
-            let Some(next) = next else {
+            if let Some(t) = self.unavailable() {
+                termination = t;
+                break;
+            }
+            let Some((next, step)) = next else {
                 termination = if optimal {
                     Termination::Converged { criterion: Criterion::NoFurtherDecrease }
                 } else {
@@ -237,23 +235,8 @@ impl Run<'_> {
                 evaluations: self.eval.evaluations,
             });
             self.eval.inner.iteration_done(self.history.last().expect("just pushed"));
-            if cur.cost < cost_tol {
-                termination = Termination::Converged { criterion: Criterion::Cost };
-                break;
-            }
-            let small = if rel_step < self.opts.eps_step {
-                Some(Criterion::Step)
-            } else if reduction < self.opts.eps_reduction {
-                Some(Criterion::Reduction)
-            } else {
-                None
-            };
-            if let Some(criterion) = small {
-                termination = if optimal {
-                    Termination::Converged { criterion }
-                } else {
-                    Termination::Stalled { criterion, projected_gradient: pg }
-                };
+            if let Some(t) = self.stop_rule(cur.cost, cost_tol, rel_step, reduction, optimal, pg) {
+                termination = t;
                 break;
             }
         }
@@ -268,6 +251,98 @@ impl Run<'_> {
             .and_then(|jr| uncertainty(&self.p.names, &cur.theta, &jr, cur.cost, 1e3 * self.opts.evaluation_precision));
         let theta = cur.theta.clone();
         self.report(theta, cur.cost, initial, pg, termination, k, unc)
+    }
+
+    /// Cost of residuals at the data's rounding level: below it nothing is resolvable.
+    fn rounding_floor(&self) -> f64 {
+        let precision = self.opts.evaluation_precision;
+        0.5 * self.p.data.iter().zip(&self.p.weights).map(|(d, w)| w * (1e3 * precision * d).powi(2)).sum::<f64>()
+    }
+
+    /// The stop once an evaluation could not be carried out: its results are not the model's,
+    /// so no decision may rest on them.
+    fn unavailable(&self) -> Option<Termination> {
+        self.eval.unavailable.clone().map(|reason| Termination::Unavailable { reason })
+    }
+
+    /// Whether the current point is optimal to the model's resolution: first-order optimal per
+    /// free variable to the resolution of a difference Jacobian (its column error ≈ √ε ‖J_r,i‖
+    /// puts ≈ √ε ‖J_r,i‖ ‖r‖ into g_i), or at the rounding floor, or so near the Gauss–Newton
+    /// optimum (barely regularised, componentwise relative) that the damping does not matter.
+    #[allow(clippy::too_many_arguments)]
+    fn optimal(
+        &self,
+        jr: &DMatrix<f64>,
+        r: &DVector<f64>,
+        g: &DVector<f64>,
+        z: &DVector<f64>,
+        more_d: &DVector<f64>,
+        free: &[bool],
+        cost: f64,
+        floor: f64,
+    ) -> bool {
+        let n = z.len();
+        let gn_small = lm_step(jr, r, more_d, 1e-12, free)
+            .is_some_and(|gn| (0..n).all(|i| gn[i].abs() <= (10.0 * self.opts.eps_step).max(1e-10) * z[i].abs()));
+        let resolution = 10.0 * self.opts.evaluation_precision.sqrt() * r.norm();
+        let first_order = (0..n).all(|i| {
+            !free[i] || g[i].abs() <= (self.opts.eps_gradient.sqrt() * cost).max(resolution * jr.column(i).norm())
+        });
+        first_order || cost <= 1e6 * floor || gn_small
+    }
+
+    /// The next point: the full projected LM step if it reduces the cost by Kanzow's factor,
+    /// else a line search along it (when it is a descent direction), else the projected
+    /// gradient; `None` when none of them reduced the cost.
+    #[allow(clippy::too_many_arguments)]
+    fn next_point(
+        &mut self,
+        cur: &State,
+        z: &DVector<f64>,
+        d: &DVector<f64>,
+        slope: f64,
+        scale: &[f64],
+        full: State,
+        (g, h): (&DVector<f64>, &DMatrix<f64>),
+    ) -> Option<(State, StepKind)> {
+        if full.cost <= GAMMA * GAMMA * cur.cost {
+            return Some((full, StepKind::Lm));
+        }
+        let descent = slope <= -DESCENT_RHO * d.norm().powf(DESCENT_P);
+        let searched = if descent { self.line_search(cur, z, d, slope, scale, full) } else { None };
+        searched.or_else(|| {
+            let (s, alpha) = self.projected_gradient_search(cur, z, g, h, scale)?;
+            Some((s, StepKind::ProjectedGradient { alpha }))
+        })
+    }
+
+    /// The stop rules after an accepted step (6.73–6.76): the cost below its tolerance, or a
+    /// negligible step or reduction — convergence where the point is optimal, a stall where it
+    /// is not.
+    fn stop_rule(
+        &self,
+        cost: f64,
+        cost_tol: f64,
+        rel_step: f64,
+        reduction: f64,
+        optimal: bool,
+        pg: f64,
+    ) -> Option<Termination> {
+        if cost < cost_tol {
+            return Some(Termination::Converged { criterion: Criterion::Cost });
+        }
+        let criterion = if rel_step < self.opts.eps_step {
+            Criterion::Step
+        } else if reduction < self.opts.eps_reduction {
+            Criterion::Reduction
+        } else {
+            return None;
+        };
+        Some(if optimal {
+            Termination::Converged { criterion }
+        } else {
+            Termination::Stalled { criterion, projected_gradient: pg }
+        })
     }
 
     /// Variables not held at a bound by the gradient (the others keep δ_i = 0).
@@ -288,111 +363,11 @@ impl Run<'_> {
         (z - moved).amax()
     }
 
-    fn project_scaled(&self, z: &DVector<f64>, scale: &[f64]) -> DVector<f64> {
+    pub(super) fn project_scaled(&self, z: &DVector<f64>, scale: &[f64]) -> DVector<f64> {
         DVector::from_iterator(
             z.len(),
             (0..z.len()).map(|i| z[i].clamp(self.p.lower[i] / scale[i], self.p.upper[i] / scale[i])),
         )
-    }
-
-    /// Backtracking along d from the already evaluated full step; `trial_batch` steps at a time.
-    fn line_search(
-        &mut self,
-        cur: &State,
-        z: &DVector<f64>,
-        d: &DVector<f64>,
-        slope: f64,
-        scale: &[f64],
-        full: State,
-    ) -> Option<(State, StepKind)> {
-        let sigma = self.opts.armijo_sigma;
-        let at = |alpha: f64| -> Vec<f64> {
-            self.p.project(&(0..z.len()).map(|i| (z[i] + alpha * d[i]) * scale[i]).collect::<Vec<_>>())
-        };
-        let armijo = |s: &State, alpha: f64| s.cost <= cur.cost + sigma * alpha * slope;
-        match self.opts.line_search {
-            LineSearch::Armijo => {
-                let alphas: Vec<f64> = (0..self.opts.t_max)
-                    .map(|t| self.opts.armijo_alpha0 * self.opts.armijo_delta.powi(t as i32))
-                    .collect();
-                let mut known = if self.opts.armijo_alpha0 == 1.0 { Some(full) } else { None };
-                for chunk in alphas.chunks(self.opts.trial_batch) {
-                    let mut states = Vec::with_capacity(chunk.len());
-                    let mut todo = Vec::new();
-                    for &a in chunk {
-                        if a == 1.0 {
-                            if let Some(s) = known.take() {
-                                states.push(Some(s));
-                                continue;
-                            }
-                        }
-                        todo.push(at(a));
-                        states.push(None);
-                    }
-                    let mut fresh = self.states(todo).into_iter();
-                    for (slot, &a) in states.iter_mut().zip(chunk) {
-                        let s = slot.take().unwrap_or_else(|| fresh.next().expect("one state per trial"));
-                        if a < self.opts.min_step {
-                            return None;
-                        }
-                        if armijo(&s, a) {
-                            return Some((s, StepKind::Armijo { alpha: a }));
-                        }
-                    }
-                }
-                None
-            }
-            LineSearch::Cubic => {
-                // J(α) cubic through J(0), J'(0) = gᵀd, J(α₁), J'(α₁) (6.46–6.52); J'(α₁) by a
-                // forward difference along d (the thesis's (6.50) scales θ instead, which is
-                // not the derivative along the search direction).
-                let eta = self.opts.evaluation_precision.sqrt().max(1e-7);
-                let mut alpha = 1.0;
-                let mut s_alpha = full;
-                for _ in 0..self.opts.t_max {
-                    if s_alpha.cost.is_finite() && armijo(&s_alpha, alpha) {
-                        return Some((s_alpha, StepKind::Cubic { alpha }));
-                    }
-                    let next = if s_alpha.cost.is_finite() {
-                        let probe = self.states(vec![at(alpha * (1.0 + eta))]).pop().expect("one state");
-                        let d1 = (probe.cost - s_alpha.cost) / (alpha * eta);
-                        cubic_minimiser(cur.cost, slope, alpha, s_alpha.cost, d1)
-                    } else {
-                        None
-                    };
-                    alpha = next.map_or(0.5 * alpha, |a| a.clamp(0.1 * alpha, 0.9 * alpha));
-                    if alpha < self.opts.min_step {
-                        return None;
-                    }
-                    s_alpha = self.states(vec![at(alpha)]).pop().expect("one state");
-                }
-                None
-            }
-        }
-    }
-
-    /// θ(α) = P(θ − α g) with α from the Cauchy step, backtracked (6.59–6.60).
-    fn projected_gradient_search(
-        &mut self,
-        cur: &State,
-        z: &DVector<f64>,
-        g: &DVector<f64>,
-        h: &DMatrix<f64>,
-        scale: &[f64],
-    ) -> Option<(State, f64)> {
-        let ghg = (h * g).dot(g);
-        let alpha0 = if ghg > 0.0 { g.norm_squared() / ghg } else { 1.0 / g.amax().max(f64::MIN_POSITIVE) };
-        let alphas: Vec<f64> = (0..self.opts.t_max).map(|t| alpha0 * self.opts.armijo_delta.powi(t as i32)).collect();
-        for chunk in alphas.chunks(self.opts.trial_batch) {
-            let pts: Vec<DVector<f64>> = chunk.iter().map(|a| self.project_scaled(&(z - g * *a), scale)).collect();
-            let thetas = pts.iter().map(|p| (0..p.len()).map(|i| p[i] * scale[i]).collect()).collect();
-            for ((s, p), &a) in self.states(thetas).into_iter().zip(&pts).zip(chunk) {
-                if s.cost <= cur.cost + self.opts.armijo_sigma * g.dot(&(p - z)) && s.cost < cur.cost {
-                    return Some((s, a));
-                }
-            }
-        }
-        None
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -478,39 +453,9 @@ fn lm_step(j: &DMatrix<f64>, r: &DVector<f64>, d: &DVector<f64>, mu: f64, free: 
     x.iter().all(|v| v.is_finite()).then_some(delta)
 }
 
-/// Minimiser in (0, α₁) of the cubic through (0, f0, d0) and (α₁, f1, d1), if it has one.
-fn cubic_minimiser(f0: f64, d0: f64, a1: f64, f1: f64, d1: f64) -> Option<f64> {
-    // J(α) = aα³ + bα² + cα + d with c = d0, d = f0 (6.51).
-    let c = d0;
-    let rhs1 = f1 - f0 - c * a1;
-    let rhs2 = d1 - c;
-    let a = (rhs2 * a1 - 2.0 * rhs1) / (a1 * a1 * a1);
-    let b = (3.0 * rhs1 - rhs2 * a1) / (a1 * a1);
-    if a.abs() < 1e-300 {
-        return (b > 0.0).then(|| -c / (2.0 * b));
-    }
-    let disc = 4.0 * b * b - 12.0 * a * c;
-    if disc < 0.0 {
-        return None;
-    }
-    // (6.52), choosing the root with a positive second derivative (6.48).
-    [(-2.0 * b + disc.sqrt()) / (6.0 * a), (-2.0 * b - disc.sqrt()) / (6.0 * a)]
-        .into_iter()
-        .find(|&x| 6.0 * a * x + 2.0 * b > 0.0 && x > 0.0)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn cubic_minimiser_finds_the_minimum_of_a_cubic() {
-        // J(α) = (α − 0.3)² (α + 1) = α³ + 0.4α² − 0.51α + 0.09, minimum at 0.3.
-        let f = |x: f64| (x - 0.3) * (x - 0.3) * (x + 1.0);
-        let df = |x: f64| 2.0 * (x - 0.3) * (x + 1.0) + (x - 0.3) * (x - 0.3);
-        let a = cubic_minimiser(f(0.0), df(0.0), 1.0, f(1.0), df(1.0)).unwrap();
-        assert!((a - 0.3).abs() < 1e-12);
-    }
 
     #[test]
     fn lm_step_with_zero_damping_is_gauss_newton() {

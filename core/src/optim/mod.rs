@@ -12,6 +12,7 @@
 
 mod jacobian;
 mod lm;
+mod search;
 mod uncertainty;
 
 pub use lm::minimise;
@@ -19,12 +20,57 @@ pub use uncertainty::{Combination, Uncertainty};
 
 use serde::{Deserialize, Serialize};
 
-/// Why one model evaluation failed (a simulation that did not converge, say). A normal
-/// outcome: the optimiser rejects the trial or retries the Jacobian column.
+/// Why one model evaluation produced no values.
+///
+/// Two kinds that must never be confused: a [`FailureKind::Model`] failure is a *result* —
+/// the simulation failed for these parameters, the optimiser rejects the trial or retries the
+/// Jacobian column, and a log may replay it; a [`FailureKind::Unavailable`] evaluation has no
+/// result at all (no worker, a deadline, a transport error) — the optimiser stops, and nothing
+/// of it is logged as an answer.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EvalFailure {
+    /// Which kind.
+    #[serde(default)]
+    pub kind: FailureKind,
     /// Human-readable reason.
     pub reason: String,
+}
+
+/// The kind of an [`EvalFailure`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureKind {
+    /// The model failed for these parameters: a result.
+    #[default]
+    Model,
+    /// The evaluation could not be carried out: not a result.
+    Unavailable,
+}
+
+impl EvalFailure {
+    /// The model failed for these parameters.
+    pub fn model(reason: impl Into<String>) -> Self {
+        Self { kind: FailureKind::Model, reason: reason.into() }
+    }
+
+    /// The evaluation could not be carried out.
+    pub fn unavailable(reason: impl Into<String>) -> Self {
+        Self { kind: FailureKind::Unavailable, reason: reason.into() }
+    }
+
+    /// True for a model failure (a result).
+    pub fn is_model(&self) -> bool {
+        self.kind == FailureKind::Model
+    }
+}
+
+impl std::fmt::Display for EvalFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.kind {
+            FailureKind::Model => write!(f, "{}", self.reason),
+            FailureKind::Unavailable => write!(f, "unavailable: {}", self.reason),
+        }
+    }
 }
 
 /// Evaluates the model at a batch of parameter vectors.
@@ -276,6 +322,9 @@ pub enum Termination {
     /// The model could not be evaluated where it had to be (start point, or every Jacobian
     /// retry of a column).
     EvaluationFailed { reason: String },
+    /// An evaluation could not be carried out at all (no worker answered, say): the run
+    /// stopped where it was; a resumed run continues from its log.
+    Unavailable { reason: String },
     /// The problem or options are invalid.
     DidNotRun { reason: String },
 }
@@ -297,6 +346,7 @@ impl Termination {
                     .to_lowercase()
             }
             Termination::EvaluationFailed { reason } => format!("evaluation failed: {reason}"),
+            Termination::Unavailable { reason } => format!("evaluations unavailable: {reason}"),
             Termination::DidNotRun { reason } => format!("did not run: {reason}"),
         }
     }
