@@ -1,16 +1,10 @@
-//! A calibration against a recorded beat: the objective, its data vector and weights, and the
-//! fit's tables and plots.
-//!
-//! Weights (7.17, DESIGN §7): the series parts get ω / (N s²), s the largest magnitude of that
-//! quantity in the recording — so each part weighs like its mean squared relative misfit and a
-//! pressure near zero (end of IVR) does not get the near-infinite weight 1/P̂² of (6.13); the
-//! landmarks keep the thesis's 1/d̂² (7.20–7.21), times ω_landmarks.
+//! A calibration against a recorded beat: the objective (its data and weights come from
+//! [`lvcal_core::systolic::BeatData`]), and the fit's tables and plots.
 
-use crate::job::BeatWeights;
 use lvcal_core::heart::HeartModel;
 use lvcal_core::objective::Objective;
 use lvcal_core::recording::Recording;
-use lvcal_core::systolic::{BeatOutputs, Comparison};
+use lvcal_core::systolic::{BeatData, BeatWeights, Comparison};
 use serde_json::{json, Value};
 
 /// The beat objective, the data vector and the weights.
@@ -21,25 +15,7 @@ pub fn objective(
     compare: Comparison,
     w: BeatWeights,
 ) -> (Objective, Vec<f64>, Vec<f64>) {
-    let outputs = BeatOutputs { times_s: rec.time_s.clone(), comparison: compare };
-    let (mut data, mut weights) = (Vec::new(), Vec::new());
-    if compare != Comparison::Landmarks {
-        let n = rec.len() as f64;
-        for (values, omega) in [(&rec.pressure_kpa, w.pressure), (&rec.volume_mm3, w.volume)] {
-            let scale = values.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
-            data.extend(values.iter());
-            weights.extend(values.iter().map(|_| omega / (n * scale * scale)));
-        }
-    }
-    if compare != Comparison::Series {
-        let marks = rec.landmarks().expect("checked with the job");
-        let p: Vec<f64> = marks.iter().map(|m| m.pressure_kpa).collect();
-        let v: Vec<f64> = marks.iter().map(|m| m.volume_mm3).collect();
-        for (values, omega) in [(p, w.pressure), (v, w.volume)] {
-            weights.extend(values.iter().map(|d| w.landmarks * omega / (d * d).max(f64::MIN_POSITIVE)));
-            data.extend(values);
-        }
-    }
+    let BeatData { outputs, data, weights } = BeatData::new(rec, compare, w).expect("checked with the job");
     let objective = Objective::Beat { ventricle: Box::new(lv.clone()), names: names.to_vec(), outputs };
     (objective, data, weights)
 }

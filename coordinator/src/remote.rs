@@ -146,8 +146,7 @@ impl Pool {
 
     /// (Re)connects to every source not connected; keeps the connected ones.
     fn refresh(&mut self) {
-        let wanted: Vec<String> =
-            self.sources.all().into_iter().filter(|a| !self.workers.iter().any(|w| &w.addr == a)).collect();
+        let wanted = self.unconnected();
         let settings = self.settings.clone();
         let found = self.runtime.block_on(async {
             let probes = wanted.into_iter().map(|addr| connect(addr, &settings));
@@ -161,44 +160,38 @@ impl Pool {
         }
     }
 
+    /// The sources' addresses not connected now.
+    fn unconnected(&self) -> Vec<String> {
+        self.sources.all().into_iter().filter(|a| !self.workers.iter().any(|w| &w.addr == a)).collect()
+    }
+
+    /// Every free slot of the connected workers, as (worker index, address).
+    fn slots(&self) -> Vec<(usize, String)> {
+        self.workers.iter().enumerate().flat_map(|(i, w)| (0..w.slots).map(move |_| (i, w.addr.clone()))).collect()
+    }
+
+    /// Evaluates a batch on the workers; results in the order of `points`.
     async fn batch(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
         let n = points.len();
-        let mut results: Vec<Option<Result<Vec<f64>, EvalFailure>>> = vec![None; n];
-        let mut queue: VecDeque<usize> = (0..n).collect();
-        let mut lost = vec![0usize; n];
-        let mut copies = vec![0usize; n];
-        let mut started: Vec<Option<std::time::Instant>> = vec![None; n];
-        let mut durations: Vec<f64> = Vec::new();
-        let mut free: Vec<(usize, String)> =
-            self.workers.iter().enumerate().flat_map(|(i, w)| (0..w.slots).map(move |_| (i, w.addr.clone()))).collect();
+        let mut jobs = Jobs::new(n);
+        let mut free = self.slots();
         let mut dead: Vec<String> = Vec::new();
         let mut running = FuturesUnordered::new();
         let mut waiting_since: Option<std::time::Instant> = None;
         loop {
-            let done = results.iter().filter(|r| r.is_some()).count();
+            let done = jobs.done();
             if let Some(p) = &self.progress {
                 p.batch(done, n, self.workers.len().saturating_sub(dead.len()));
             }
             if done == n {
                 break;
             }
-            // Hand out work: queued jobs first, then copies of jobs still running (stragglers).
             free.retain(|(_, addr)| !dead.contains(addr));
             while let Some(slot) = free.pop() {
-                // A straggler: running once for more than twice the median job so far.
-                let slow = median(&durations).map(|m| 2.0 * m);
-                let job = queue.pop_front().or_else(|| {
-                    let slow = slow?;
-                    (0..n)
-                        .filter(|&j| results[j].is_none() && copies[j] == 1 && !queue.contains(&j))
-                        .find(|&j| started[j].is_some_and(|t| t.elapsed().as_secs_f64() > slow))
-                });
-                let Some(job) = job else {
+                let Some(job) = jobs.choose() else {
                     free.push(slot);
                     break;
                 };
-                copies[job] += 1;
-                started[job].get_or_insert_with(std::time::Instant::now);
                 let w = self.workers[slot.0].clone();
                 self.next_job += 1;
                 let req = SimulateRequest {
@@ -221,31 +214,15 @@ impl Pool {
                 if since.elapsed() > self.settings.wait_for_workers {
                     let why = format!("no worker answered for {:?}", self.settings.wait_for_workers);
                     self.fatal = Some(why.clone());
-                    return results
-                        .into_iter()
-                        .map(|r| r.unwrap_or_else(|| Err(EvalFailure::unavailable(why.clone()))))
-                        .collect();
+                    return jobs.finish(|| EvalFailure::unavailable(why.clone()));
                 }
                 eprintln!(
                     "lvcal: no worker alive; waiting for one ({:.0} s left)",
                     (self.settings.wait_for_workers - since.elapsed()).as_secs_f64()
                 );
                 tokio::time::sleep(Duration::from_secs(1)).await;
-                self.workers.retain(|w| !dead.contains(&w.addr));
-                dead.clear();
-                let wanted: Vec<String> =
-                    self.sources.all().into_iter().filter(|a| !self.workers.iter().any(|w| &w.addr == a)).collect();
-                for addr in wanted {
-                    if let Ok(w) = connect(addr, &self.settings).await {
-                        self.workers.push(w);
-                    }
-                }
-                free = self
-                    .workers
-                    .iter()
-                    .enumerate()
-                    .flat_map(|(i, w)| (0..w.slots).map(move |_| (i, w.addr.clone())))
-                    .collect();
+                self.reconnect(&mut dead).await;
+                free = self.slots();
                 continue;
             }
             waiting_since = None;
@@ -255,13 +232,9 @@ impl Pool {
                 _ = tokio::time::sleep(Duration::from_millis(100)), if !free.is_empty() => continue,
             };
             let Some((slot, job, out)) = next else { continue };
-            copies[job] = copies[job].saturating_sub(1);
             match out {
                 Ok(r) => {
-                    if results[job].is_none() {
-                        results[job] = Some(r);
-                        durations.extend(started[job].map(|t| t.elapsed().as_secs_f64()));
-                    }
+                    jobs.answered(job, r);
                     free.push(slot);
                 }
                 Err(Fault::Worker(why)) => {
@@ -270,21 +243,101 @@ impl Pool {
                     if !dead.contains(&slot.1) {
                         dead.push(slot.1.clone());
                     }
-                    if results[job].is_none() {
-                        lost[job] += 1;
-                        if lost[job] > self.settings.retries {
-                            results[job] =
-                                Some(Err(EvalFailure::unavailable(format!("lost on {} workers: {why}", lost[job]))));
-                        } else if copies[job] == 0 && !queue.contains(&job) {
-                            queue.push_front(job);
-                        }
-                    }
+                    jobs.lost(job, self.settings.retries, &why);
                 }
             }
         }
         // Faulty workers are dropped now and re-probed before the next batch.
         self.workers.retain(|w| !dead.contains(&w.addr));
-        results.into_iter().map(|r| r.expect("all done")).collect()
+        jobs.finish(|| unreachable!("all done"))
+    }
+
+    /// The refresh while no worker is alive: drops the dead, connects every source not
+    /// connected.
+    async fn reconnect(&mut self, dead: &mut Vec<String>) {
+        self.workers.retain(|w| !dead.contains(&w.addr));
+        dead.clear();
+        for addr in self.unconnected() {
+            if let Ok(w) = connect(addr, &self.settings).await {
+                self.workers.push(w);
+            }
+        }
+    }
+}
+
+/// The jobs of one batch: results so far, the queue, and what each job's copies are doing.
+struct Jobs {
+    results: Vec<Option<Result<Vec<f64>, EvalFailure>>>,
+    queue: VecDeque<usize>,
+    /// Times each job was lost to a faulty worker.
+    lost: Vec<usize>,
+    /// Copies of each job running now.
+    copies: Vec<usize>,
+    /// When each job first started.
+    started: Vec<Option<std::time::Instant>>,
+    /// Wall times of the jobs answered (s).
+    durations: Vec<f64>,
+}
+
+impl Jobs {
+    fn new(n: usize) -> Self {
+        Self {
+            results: vec![None; n],
+            queue: (0..n).collect(),
+            lost: vec![0; n],
+            copies: vec![0; n],
+            started: vec![None; n],
+            durations: Vec::new(),
+        }
+    }
+
+    fn done(&self) -> usize {
+        self.results.iter().filter(|r| r.is_some()).count()
+    }
+
+    /// The job for a free slot: the next queued one, else a straggler — a job running once for
+    /// more than twice the median job so far — to duplicate (the first answer wins).
+    fn choose(&mut self) -> Option<usize> {
+        let slow = median(&self.durations).map(|m| 2.0 * m);
+        let job = self.queue.pop_front().or_else(|| {
+            let slow = slow?;
+            (0..self.results.len())
+                .filter(|&j| self.results[j].is_none() && self.copies[j] == 1 && !self.queue.contains(&j))
+                .find(|&j| self.started[j].is_some_and(|t| t.elapsed().as_secs_f64() > slow))
+        })?;
+        self.copies[job] += 1;
+        self.started[job].get_or_insert_with(std::time::Instant::now);
+        Some(job)
+    }
+
+    /// A worker answered `job` (a later copy's answer is dropped).
+    fn answered(&mut self, job: usize, r: Result<Vec<f64>, EvalFailure>) {
+        self.copies[job] = self.copies[job].saturating_sub(1);
+        if self.results[job].is_none() {
+            self.results[job] = Some(r);
+            self.durations.extend(self.started[job].map(|t| t.elapsed().as_secs_f64()));
+        }
+    }
+
+    /// `job`'s worker failed: queue it again, or give up on it after `retries` losses — an
+    /// unavailable evaluation, not a model result.
+    fn lost(&mut self, job: usize, retries: usize, why: &str) {
+        self.copies[job] = self.copies[job].saturating_sub(1);
+        if self.results[job].is_some() {
+            return;
+        }
+        self.lost[job] += 1;
+        if self.lost[job] > retries {
+            self.results[job] =
+                Some(Err(EvalFailure::unavailable(format!("lost on {} workers: {why}", self.lost[job]))));
+        } else if self.copies[job] == 0 && !self.queue.contains(&job) {
+            self.queue.push_front(job);
+        }
+    }
+
+    /// The results, each missing one from `missing`.
+    fn finish(self, missing: impl Fn() -> EvalFailure) -> Vec<Result<Vec<f64>, EvalFailure>> {
+        self.results.into_iter().map(|r| r.unwrap_or_else(|| Err(missing()))).collect()
     }
 }
 

@@ -57,7 +57,7 @@ impl Cantilever {
             size: [10.0, 1.0, 1.0],
             material: StVenantKirchhoff { youngs_modulus: 2100.0, poisson_ratio: 0.3 },
             discretisation: Settings { particles: [21, 3, 3], ..Settings::default() },
-            penalty: 1000.0,
+            penalty: crate::statics::default_penalty(),
             newton: NewtonSettings::default(),
         }
     }

@@ -80,6 +80,19 @@ impl Default for CycleSettings {
 }
 
 impl CycleSettings {
+    /// Checks the settings can serve a calibration: a fixed step schedule. Adaptive steps make
+    /// the simulated beat jump with the parameters by up to the step tolerance, which a
+    /// difference Jacobian cannot tell from signal (DESIGN §7). Err names `cycle.step_control`.
+    pub fn calibration_ready(&self) -> Result<(), String> {
+        match self.step_control {
+            StepControl::Adaptive => Err("cycle.step_control: a beat calibration needs a fixed schedule \
+                 ({\"geometric\": {\"growth\": 1.25}}): adaptive steps make the simulated beat jump with the \
+                 parameters (DESIGN §7)"
+                .into()),
+            StepControl::Geometric { .. } => Ok(()),
+        }
+    }
+
     /// Checks every field, naming it (the message is `cycle.<field> …`).
     pub fn validate(&self) -> Result<(), String> {
         let bad = |field: &str, why: &str| Err(format!("cycle.{field}: {why}"));

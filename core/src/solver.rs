@@ -43,7 +43,8 @@ impl Default for NewtonSettings {
 /// Why a solve stopped.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SolveError {
-    /// Newton did not converge even with the smallest allowed increment.
+    /// Newton did not converge even with the smallest allowed increment (`iterations`: all of
+    /// the solve).
     #[error("Newton did not converge at load factor {load_factor:.6} (last converged {last_converged:.6}, residual {residual:.3e} after {iterations} iterations)")]
     NotConverged { load_factor: f64, last_converged: f64, residual: f64, iterations: usize },
     /// The linear solver failed.
@@ -62,6 +63,67 @@ pub struct LoadStep {
     pub iterations: usize,
     /// Final residual norm.
     pub residual: f64,
+}
+
+/// A load stepping that could not reach its next load.
+#[derive(Clone, Debug)]
+pub struct Stuck<E> {
+    /// The last failure.
+    pub error: E,
+    /// The load it failed at.
+    pub load: f64,
+    /// The last load reached.
+    pub last_converged: f64,
+}
+
+/// Load stepping, the one routine of every quasi-static loading (a solve through load
+/// factors, the beat's diastolic filling): from λ = 0 and `u`, each of `targets` (ascending) is
+/// reached from the last converged load in one increment, halved where `solve_at` fails — up to
+/// `max_cuts` times per target — with a secant predictor through the last two converged
+/// states. `solve_at(λ, u)` solves at load λ from the prediction `u` (left there on success).
+/// Returns the state and the last output of `solve_at` at every target.
+pub fn load_steps<T, E>(
+    mut u: Vec<f64>,
+    targets: &[f64],
+    max_cuts: usize,
+    mut solve_at: impl FnMut(f64, &mut Vec<f64>) -> Result<T, E>,
+) -> Result<Vec<(Vec<f64>, T)>, Stuck<E>> {
+    let mut lambda = 0.0;
+    // Last converged (λ, u) before the current one, for the secant predictor.
+    let mut previous: Option<(f64, Vec<f64>)> = None;
+    let mut out = Vec::with_capacity(targets.len());
+    for &target in targets {
+        let mut increment = target - lambda;
+        let mut cuts = 0;
+        let last = loop {
+            let trial = if (target - lambda).abs() <= increment.abs() { target } else { lambda + increment };
+            let mut v = match &previous {
+                Some((l0, u0)) if lambda != *l0 => {
+                    let s = (trial - lambda) / (lambda - l0);
+                    u.iter().zip(u0).map(|(a, b)| a + s * (a - b)).collect()
+                }
+                _ => u.clone(),
+            };
+            match solve_at(trial, &mut v) {
+                Ok(t) => {
+                    previous = Some((lambda, std::mem::replace(&mut u, v)));
+                    lambda = trial;
+                    if trial == target {
+                        break t;
+                    }
+                }
+                Err(error) => {
+                    cuts += 1;
+                    if cuts > max_cuts {
+                        return Err(Stuck { error, load: trial, last_converged: lambda });
+                    }
+                    increment *= 0.5;
+                }
+            }
+        };
+        out.push((u.clone(), last));
+    }
+    Ok(out)
 }
 
 /// Work done by [`Solver::solve_bordered`] since the counters were last reset.
@@ -196,54 +258,36 @@ impl Solver {
     }
 
     /// Solves from u = 0 through the requested load factors (ascending), returning the
-    /// converged state at each.
+    /// converged state at each ([`load_steps`]).
     pub fn solve(&mut self, problem: &Problem, load_factors: &[f64]) -> Result<Vec<LoadStep>, SolveError> {
-        let mut u = vec![0.0; problem.disc.dofs()];
-        let mut lambda = 0.0;
-        // Last converged (λ, u) before the current one, for the secant predictor.
-        let mut previous: Option<(f64, Vec<f64>)> = None;
-        let mut out = Vec::with_capacity(load_factors.len());
-        for &target in load_factors {
-            let mut iterations = 0;
-            let mut increment = target - lambda;
-            let mut cuts = 0;
-            let residual = loop {
-                let trial = if (target - lambda).abs() <= increment.abs() { target } else { lambda + increment };
-                // Secant predictor: extrapolate the last two converged states to λ_trial.
-                let mut v = match &previous {
-                    Some((l0, u0)) if lambda != *l0 => {
-                        let s = (trial - lambda) / (lambda - l0);
-                        u.iter().zip(u0).map(|(a, b)| a + s * (a - b)).collect()
-                    }
-                    _ => u.clone(),
-                };
-                match self.newton(problem, &mut v, trial) {
-                    Ok((its, res)) => {
-                        iterations += its;
-                        previous = Some((lambda, std::mem::replace(&mut u, v)));
-                        lambda = trial;
-                        if trial == target {
-                            break res;
-                        }
-                    }
-                    Err((its, res)) => {
-                        iterations += its;
-                        cuts += 1;
-                        if cuts > self.settings.max_cuts {
-                            return Err(SolveError::NotConverged {
-                                load_factor: trial,
-                                last_converged: lambda,
-                                residual: res,
-                                iterations,
-                            });
-                        }
-                        increment *= 0.5;
-                    }
-                }
+        let (mut iterations, max_cuts) = (0, self.settings.max_cuts);
+        let reached = load_steps(vec![0.0; problem.disc.dofs()], load_factors, max_cuts, |lambda, v| {
+            let out = self.newton(problem, v, lambda);
+            iterations += match out {
+                Ok((its, _)) | Err((its, _)) => its,
             };
-            out.push(LoadStep { load_factor: target, u: u.clone(), iterations, residual });
+            out.map(|(_, res)| (iterations, res)).map_err(|(_, res)| (iterations, res))
+        });
+        match reached {
+            Ok(steps) => {
+                let mut before = 0;
+                Ok(load_factors
+                    .iter()
+                    .zip(steps)
+                    .map(|(&load_factor, (u, (total, residual)))| {
+                        let step = LoadStep { load_factor, u, iterations: total - before, residual };
+                        before = total;
+                        step
+                    })
+                    .collect())
+            }
+            Err(stuck) => Err(SolveError::NotConverged {
+                load_factor: stuck.load,
+                last_converged: stuck.last_converged,
+                residual: stuck.error.1,
+                iterations: stuck.error.0,
+            }),
         }
-        Ok(out)
     }
 
     /// Newton on (u, λ) together: R(u, λ) = 0 and the side condition κ_V V(u) + κ_λ λ = c, where

@@ -37,6 +37,12 @@ impl Affine {
     }
 }
 
+/// The dimensionless penalty γ of essential conditions unless a model says otherwise: the
+/// value at which the thesis's LV and beam have converged in γ (README, verification).
+pub fn default_penalty() -> f64 {
+    1000.0
+}
+
 /// Displacement components prescribed on a boundary face (see the module docs for the method).
 #[derive(Clone, Debug)]
 pub struct Constraint {

@@ -3,14 +3,18 @@
 //! volume at the recording's own times (a fixed-length vector that varies smoothly with θ),
 //! the thesis's three landmarks (7.17–7.21), or both.
 //!
+//! [`BeatData`] is the other half: the recording as a data vector in the outputs' order, with
+//! the weights of (7.17, 7.20–7.21) — one place for both, tested together.
+//!
 //! Every evaluation simulates a whole beat on one prepared [`Heart`]; the end-diastolic state
 //! is reused while θ leaves the passive problem alone (a systolic θ), and the beat restarts
 //! from a fresh factorisation either way, so an evaluation is a pure function of θ.
 
-use crate::cycle::{Beat, Landmark, StepControl};
+use crate::cycle::{Beat, Landmark};
 use crate::heart::{Heart, HeartModel};
 use crate::optim::{EvalFailure, Evaluator};
 use crate::parameters::ParameterError;
+use crate::recording::Recording;
 use crate::ventricle::VentricleError;
 use faer::Par;
 use serde::{Deserialize, Serialize};
@@ -90,6 +94,80 @@ impl BeatOutputs {
     }
 }
 
+/// The weights ω of (7.17) for a recorded beat, dimensionless.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BeatWeights {
+    /// ω₁: pressures.
+    pub pressure: f64,
+    /// ω₂: volumes.
+    pub volume: f64,
+    /// The landmarks relative to the series (with `compare: both`).
+    pub landmarks: f64,
+}
+
+impl Default for BeatWeights {
+    fn default() -> Self {
+        Self { pressure: 1.0, volume: 1.0, landmarks: 1.0 }
+    }
+}
+
+impl BeatWeights {
+    /// Checks that every weight is finite and ≥ 0: Err((field, why)).
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        for (field, v) in [("pressure", self.pressure), ("volume", self.volume), ("landmarks", self.landmarks)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err((field, format!("{v}: must be finite and ≥ 0")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A recording as a calibration sees it: the outputs compared, the data in their order and the
+/// weight of each datum.
+///
+/// Weights (7.17, DESIGN §7): the series parts get ω / (N s²), s the largest magnitude of that
+/// quantity in the recording — so each part weighs like its mean squared relative misfit and a
+/// pressure near zero (end of IVR) does not get the near-infinite weight 1/P̂² of (6.13); the
+/// landmarks keep the thesis's 1/d̂² (7.20–7.21), times ω_landmarks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BeatData {
+    /// What is compared, at the recording's times.
+    pub outputs: BeatOutputs,
+    /// The recording's values in the order of [`BeatOutputs::of`].
+    pub data: Vec<f64>,
+    /// One weight per datum.
+    pub weights: Vec<f64>,
+}
+
+impl BeatData {
+    /// The data vector and weights of `rec` for the comparison `compare`; an error when the
+    /// landmarks are compared and the recording has no phases to find them by.
+    pub fn new(rec: &Recording, compare: Comparison, w: BeatWeights) -> Result<Self, String> {
+        let outputs = BeatOutputs { times_s: rec.time_s.clone(), comparison: compare };
+        let (mut data, mut weights) = (Vec::with_capacity(outputs.len()), Vec::with_capacity(outputs.len()));
+        if compare != Comparison::Landmarks {
+            let n = rec.len() as f64;
+            for (values, omega) in [(&rec.pressure_kpa, w.pressure), (&rec.volume_mm3, w.volume)] {
+                let scale = values.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
+                data.extend(values.iter());
+                weights.extend(values.iter().map(|_| omega / (n * scale * scale)));
+            }
+        }
+        if compare != Comparison::Series {
+            let marks = rec.landmarks()?;
+            let p: Vec<f64> = marks.iter().map(|m| m.pressure_kpa).collect();
+            let v: Vec<f64> = marks.iter().map(|m| m.volume_mm3).collect();
+            for (values, omega) in [(p, w.pressure), (v, w.volume)] {
+                weights.extend(values.iter().map(|d| w.landmarks * omega / (d * d).max(f64::MIN_POSITIVE)));
+                data.extend(values);
+            }
+        }
+        Ok(Self { outputs, data, weights })
+    }
+}
+
 /// The beat with θ mapped onto the model's parameters.
 pub struct BeatModel {
     heart: Heart,
@@ -100,16 +178,10 @@ pub struct BeatModel {
 
 impl BeatModel {
     /// Prepares `lv` for repeated beats setting the parameters `names`. Calibrations need a
-    /// fixed step schedule ([`StepControl::Geometric`]): adaptive steps make the outputs jump
+    /// fixed step schedule ([`crate::cycle::StepControl::Geometric`]): adaptive steps make the outputs jump
     /// with θ by up to the step tolerance, which a difference Jacobian cannot tell from signal.
     pub fn new(lv: HeartModel, names: Vec<String>, outputs: BeatOutputs, par: Par) -> Result<Self, VentricleError> {
-        if lv.cycle.step_control == StepControl::Adaptive {
-            return Err(VentricleError::Field(
-                "cycle.step_control: a beat calibration needs a fixed schedule ({\"geometric\": {\"growth\": …}}); \
-                 adaptive steps make the outputs jump with θ (DESIGN §7)"
-                    .into(),
-            ));
-        }
+        lv.cycle.calibration_ready().map_err(VentricleError::Field)?;
         outputs.validate().map_err(VentricleError::Field)?;
         let known = HeartModel::parameter_names();
         if let Some(bad) = names.iter().find(|n| !known.contains(&n.as_str())) {
@@ -120,10 +192,10 @@ impl BeatModel {
         Ok(Self { heart, base: lv, names, outputs })
     }
 
-    /// The beat at θ.
-    pub fn beat(&mut self, theta: &[f64]) -> Result<Beat, String> {
-        let lv = self.base.with_parameters(&self.names, theta).map_err(|e| e.to_string())?;
-        self.heart.with_model(lv).map_err(|e| e.to_string())?;
+    /// The beat at θ; an error when θ gives no valid model (a parameter out of its range).
+    pub fn beat(&mut self, theta: &[f64]) -> Result<Beat, VentricleError> {
+        let lv = self.base.with_parameters(&self.names, theta)?;
+        self.heart.with_model(lv)?;
         Ok(self.heart.beat())
     }
 }
@@ -133,7 +205,7 @@ impl Evaluator for BeatModel {
         points
             .iter()
             .map(|theta| {
-                let beat = self.beat(theta).map_err(EvalFailure::model)?;
+                let beat = self.beat(theta).map_err(|e| EvalFailure::model(e.to_string()))?;
                 self.outputs.of(&beat).map_err(EvalFailure::model)
             })
             .collect()

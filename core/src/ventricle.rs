@@ -11,7 +11,7 @@ use crate::geometry::TruncatedEllipsoid;
 use crate::material::{PointMaterials, Usyk, UsykParams};
 use crate::parameters::{unknown, ParameterError, Parameters};
 use crate::solver::{NewtonSettings, SolveError, Solver};
-use crate::statics::{field_at, Constraint, Load, Problem};
+use crate::statics::{default_penalty, field_at, Constraint, Load, Problem};
 use faer::Par;
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
@@ -37,12 +37,6 @@ pub struct PassiveVentricle {
     /// Newton settings.
     #[serde(default)]
     pub newton: NewtonSettings,
-}
-
-/// The penalty γ of the base conditions (dimensionless; scaled by the wall's modulus and the
-/// particle spacing in [`Constraint::fixed`]).
-pub fn default_penalty() -> f64 {
-    1000.0
 }
 
 /// Failure to set up or solve the LV.

@@ -178,3 +178,42 @@ fn a_beat_is_independent_of_earlier_beats() {
     heart.with_model(lv).unwrap();
     assert_eq!(heart.beat().trace, first.trace);
 }
+
+/// Full Newton, modified Newton on a reused factorisation and Newton–Krylov on it solve the same
+/// bordered step to the same answer: from the state at 0.5 kPa (whose factorisation the reusing
+/// solvers keep), a volume-controlled step to that volume + 1 ml.
+#[test]
+fn full_modified_and_krylov_newton_solve_the_same_bordered_step() {
+    use lvcal_core::cavity::cavity_volume;
+    use lvcal_core::solver::{NewtonSettings, SideCondition, Solver};
+    let lv = coarse();
+    let disc = lv.discretise().unwrap();
+    let problem = lv.ventricle.problem(disc.clone());
+    let h = lv.ventricle.geometry.base_height_mm;
+    let volume = |u: &[f64]| cavity_volume(&disc, u, h);
+    let variants = [(false, false), (true, false), (true, true)];
+    let answers: Vec<(Vec<f64>, f64, usize)> = variants
+        .iter()
+        .map(|&(reuse, krylov)| {
+            let settings =
+                NewtonSettings { reuse_factorisation: reuse, krylov, rtol: 1e-10, ..lv.ventricle.newton.clone() };
+            let mut solver = Solver::new(&problem, settings, faer::Par::Seq).unwrap();
+            let (mut u, mut p) = (vec![0.0; disc.dofs()], 0.5);
+            solver.solve_bordered(&problem, &mut u, &mut p, SideCondition::load(0.5), &volume).unwrap();
+            let target = volume(&u).0 + 1000.0;
+            let factorisations = solver.stats.factorisations;
+            solver.solve_bordered(&problem, &mut u, &mut p, SideCondition::volume(target), &volume).unwrap();
+            assert!((volume(&u).0 - target).abs() < 1e-6 * target);
+            (u, p, solver.stats.factorisations - factorisations)
+        })
+        .collect();
+    let (u0, p0, full) = &answers[0];
+    let scale = u0.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    for ((u, p, refactorised), variant) in answers.iter().zip(variants).skip(1) {
+        let du = u.iter().zip(u0).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(du < 1e-7 * scale, "{variant:?}: displacements differ by {du:e} (scale {scale})");
+        assert!((p - p0).abs() < 1e-8 * p0.abs(), "{variant:?}: pressure {p} vs {p0}");
+        eprintln!("{variant:?}: {refactorised} factorisations (full Newton: {full})");
+        assert!(refactorised < full, "{variant:?} reused the factorisation: {refactorised} vs {full}");
+    }
+}

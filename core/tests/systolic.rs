@@ -79,3 +79,27 @@ fn a_calibration_refuses_adaptive_steps_and_unknown_parameters() {
     let e = BeatModel::new(model(), vec!["heart_rate".into()], outputs(), Par::Seq).err().unwrap().to_string();
     assert!(e.contains("heart_rate"), "{e}");
 }
+
+/// The data vector of a recording and the model outputs of a beat come in one order: a
+/// recording made of a beat's own steps (its times, values and phases) is reproduced exactly
+/// by that beat — series and landmarks — and every weight is finite and positive.
+#[test]
+fn a_recording_of_a_beat_is_that_beats_outputs_in_the_same_order() {
+    use lvcal_core::recording::Recording;
+    use lvcal_core::systolic::{BeatData, BeatWeights};
+    let mut m = beat_model(&["t_max_kpa"]);
+    let beat = m.beat(&[136.9]).unwrap();
+    let rec = Recording {
+        time_s: beat.trace.iter().map(|s| s.time_s).collect(),
+        pressure_kpa: beat.trace.iter().map(|s| s.pressure_kpa).collect(),
+        volume_mm3: beat.trace.iter().map(|s| s.volume_mm3).collect(),
+        phase: Some(beat.trace.iter().map(|s| s.phase).collect()),
+    };
+    let d = BeatData::new(&rec, Comparison::Both, BeatWeights::default()).unwrap();
+    assert_eq!(d.data.len(), d.outputs.len());
+    assert_eq!(d.outputs.of(&beat).unwrap(), d.data);
+    assert!(d.weights.iter().all(|w| w.is_finite() && *w > 0.0));
+    // Without phases the landmarks cannot be found: a clear error, not a panic.
+    let bare = Recording { phase: None, ..rec };
+    assert!(BeatData::new(&bare, Comparison::Landmarks, BeatWeights::default()).unwrap_err().contains("phase"));
+}

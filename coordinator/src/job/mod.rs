@@ -135,9 +135,12 @@ pub struct FillingSpec {
     pub steps: usize,
 }
 
+/// The beat's filling defaults ([`CycleSettings`]): one end-diastolic pressure and one step
+/// count whether a filling is simulated alone or as the start of a beat.
 impl Default for FillingSpec {
     fn default() -> Self {
-        Self { end_diastolic_pressure_kpa: 1.0, steps: 10 }
+        let c = CycleSettings::default();
+        Self { end_diastolic_pressure_kpa: c.end_diastolic_pressure_kpa, steps: c.filling_steps }
     }
 }
 
@@ -165,7 +168,7 @@ pub struct BeamSpec {
     #[serde(default = "default_beam_discretisation")]
     pub discretisation: Settings,
     /// Dimensionless clamp penalty γ (β = γ E / h).
-    #[serde(default = "default_penalty")]
+    #[serde(default = "lvcal_core::statics::default_penalty")]
     pub penalty: f64,
     /// Newton settings.
     #[serde(default)]
@@ -216,31 +219,13 @@ pub struct DataSpec {
     pub compare: Option<Comparison>,
     /// Weights of the recording's parts (dimensionless, default 1 each; see `calibrate`).
     #[serde(default)]
-    pub weights: BeatWeights,
+    pub weights: lvcal_core::systolic::BeatWeights,
     /// Vertical (downward) tip deflection per traction of the beam (m).
     #[serde(default)]
     pub tip_deflection_m: Option<Vec<f64>>,
     /// Filling curve: cavity volume at given pressures (kPa, mm³), pressures ascending.
     #[serde(default)]
     pub filling: Option<Vec<lvcal_core::cavity::PvPoint>>,
-}
-
-/// The weights ω of (7.17) for a recorded beat, dimensionless.
-#[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct BeatWeights {
-    /// ω₁: pressures.
-    pub pressure: f64,
-    /// ω₂: volumes.
-    pub volume: f64,
-    /// The landmarks relative to the series (with `compare: both`).
-    pub landmarks: f64,
-}
-
-impl Default for BeatWeights {
-    fn default() -> Self {
-        Self { pressure: 1.0, volume: 1.0, landmarks: 1.0 }
-    }
 }
 
 /// The job-file form of a calibration: the model is a `beam`, or a `ventricle` (inline or a
@@ -285,15 +270,8 @@ pub struct CalibrateJob {
     pub optimiser: Options,
 }
 
-/// Parameter names a cantilever calibration may fit.
-pub const BEAM_PARAMETERS: [&str; 2] = ["youngs_modulus_pa", "poisson_ratio"];
-
 fn default_beam_discretisation() -> Settings {
     Settings { particles: [21, 3, 3], ..Settings::default() }
-}
-
-fn default_penalty() -> f64 {
-    1000.0
 }
 
 /// A job file that cannot be run, with the field and the reason.

@@ -42,7 +42,7 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
                             "values must be finite and non-zero (weights are 1/d²)".into(),
                         ));
                     }
-                    &BEAM_PARAMETERS
+                    &lvcal_core::objective::BEAM_PARAMETERS
                 }
                 (
                     CalibrationModel::Ventricle(lv),
@@ -91,15 +91,7 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
                 if c.parameters[..k].iter().any(|q| q.name == p.name) {
                     return Err((field("name"), format!("`{}` is listed twice", p.name)));
                 }
-                if !(p.lower.is_finite() && p.upper.is_finite() && p.lower < p.upper) {
-                    return Err((
-                        field("lower"),
-                        format!("bounds [{}, {}] must be finite with lower < upper", p.lower, p.upper),
-                    ));
-                }
-                if !(p.start >= p.lower && p.start <= p.upper) {
-                    return Err((field("start"), format!("{} lies outside [{}, {}]", p.start, p.lower, p.upper)));
-                }
+                lvcal_core::optim::check_bounds(p.start, p.lower, p.upper, true).map_err(|(f, why)| (field(f), why))?;
             }
             c.optimiser.validate().map_err(|e| ("optimiser".into(), e))
         }
@@ -147,20 +139,9 @@ fn validate_beat_data(c: &CalibrateJob) -> Result<(), (String, String)> {
     if compare != Comparison::Series {
         rec.landmarks().map_err(|e| ("data.compare".to_string(), format!("{e} (data.recording)")))?;
     }
-    let w = c.data.weights;
-    for (field, v) in [("pressure", w.pressure), ("volume", w.volume), ("landmarks", w.landmarks)] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err((format!("data.weights.{field}"), format!("{v}: must be finite and ≥ 0")));
-        }
-    }
-    if matches!(c.model, CalibrationModel::Ventricle(ref lv) if lv.cycle.step_control == lvcal_core::cycle::StepControl::Adaptive)
-    {
-        return Err((
-            "cycle.step_control".into(),
-            "a beat calibration needs a fixed schedule ({\"geometric\": {\"growth\": 1.25}}): adaptive steps make \
-             the simulated beat jump with the parameters (DESIGN §7)"
-                .into(),
-        ));
+    c.data.weights.validate().map_err(|(field, why)| (format!("data.weights.{field}"), why))?;
+    if let CalibrationModel::Ventricle(lv) = &c.model {
+        lv.cycle.calibration_ready().map_err(|e| ("cycle.step_control".to_string(), e))?;
     }
     Ok(())
 }

@@ -8,12 +8,13 @@
 //! events (valve opening and closing, mitral opening) are located inside the step by regula
 //! falsi on the step length.
 
+use super::steps::{error_estimate, extrapolation_weights, Scales, Schedule, State};
 use super::{FillingKey, HeartModel};
 use crate::active::{Contracting, FibreSite};
 use crate::cavity::{cavity_volume, PvPoint};
-use crate::cycle::{peak, Beat, BeatFailure, Landmark, Phase, Sample, StepControl};
+use crate::cycle::{peak, Beat, BeatFailure, Landmark, Phase, Sample};
 use crate::discretisation::Discretisation;
-use crate::solver::{NewtonSettings, SideCondition, Solver};
+use crate::solver::{load_steps, NewtonSettings, SideCondition, Solver};
 use crate::statics::Problem;
 use crate::ventricle::VentricleError;
 use crate::windkessel::History;
@@ -43,17 +44,6 @@ struct PhaseContext {
     fixed_volume: f64,
     /// Start and end of refilling (s).
     refill: (f64, f64),
-}
-
-/// A converged state of the beat.
-#[derive(Clone, Debug)]
-struct State {
-    t: f64,
-    u: Vec<f64>,
-    p: f64,
-    v: f64,
-    flow: f64,
-    capacitor: f64,
 }
 
 impl Heart {
@@ -162,59 +152,44 @@ impl Heart {
         Ok(())
     }
 
-    /// Quasi-static filling to the end-diastolic pressure.
+    /// Quasi-static filling to the end-diastolic pressure in `filling_steps` equal pressure
+    /// steps ([`load_steps`]), each a bordered solve at prescribed pressure.
     fn fill(&mut self, beat: &mut Beat) -> Result<State, BeatFailure> {
         let c = &self.lv.cycle;
         let (edp, n) = (c.end_diastolic_pressure_kpa, c.filling_steps);
-        let mut u = vec![0.0; self.disc.dofs()];
-        let mut p = 0.0;
-        beat.filling.push(PvPoint { pressure_kpa: 0.0, volume_mm3: self.volume(&u) });
+        let (increment, mut targets, mut p) = (edp / n as f64, Vec::with_capacity(n), 0.0);
+        while p < edp {
+            p = (p + increment).min(edp);
+            targets.push(p);
+        }
         let (disc, h) = (self.disc.clone(), self.lv.ventricle.geometry.base_height_mm);
         let volume = |u: &[f64]| cavity_volume(&disc, u, h);
         let problem = self.problem_at(0.0);
-        // Pressure steps edp/n, halved (up to the Newton settings' max_cuts times) where Newton
-        // fails; a secant predictor from the last two converged steps.
-        let mut previous: Option<(f64, Vec<f64>)> = None;
-        let (mut increment, mut cuts) = (edp / n as f64, 0);
-        while p < edp {
-            let target = (p + increment).min(edp);
-            let mut trial: Vec<f64> = match &previous {
-                Some((p0, u0)) => {
-                    let w = (target - p) / (p - p0);
-                    u.iter().zip(u0).map(|(a, b)| a + w * (a - b)).collect()
-                }
-                None => u.clone(),
-            };
-            let mut pt = target;
-            match self.solver.solve_bordered(&problem, &mut trial, &mut pt, SideCondition::load(target), &volume) {
-                Ok(_) => {
-                    previous = Some((p, std::mem::replace(&mut u, trial)));
-                    p = target;
-                    let on_grid = (p * n as f64 / edp - (p * n as f64 / edp).round()).abs() < 1e-9;
-                    if on_grid {
-                        beat.filling.push(PvPoint { pressure_kpa: p, volume_mm3: self.volume(&u) });
-                    }
-                    beat.stats.steps += 1;
-                }
-                Err(e) => {
-                    cuts += 1;
-                    beat.stats.rejected_steps += 1;
-                    if cuts > self.lv.ventricle.newton.max_cuts {
-                        return Err(BeatFailure::Filling { message: e.to_string() });
-                    }
-                    increment *= 0.5;
-                }
+        let stats = &mut beat.stats;
+        let solver = &mut self.solver;
+        let reached = load_steps(vec![0.0; disc.dofs()], &targets, self.lv.ventricle.newton.max_cuts, |p, u| {
+            let mut pt = p;
+            let out = solver.solve_bordered(&problem, u, &mut pt, SideCondition::load(p), &volume);
+            match out {
+                Ok(_) => stats.steps += 1,
+                Err(_) => stats.rejected_steps += 1,
             }
+            out
+        })
+        .map_err(|stuck| BeatFailure::Filling { message: stuck.error.to_string() })?;
+        beat.filling.push(PvPoint { pressure_kpa: 0.0, volume_mm3: volume(&vec![0.0; disc.dofs()]).0 });
+        for (p, (u, _)) in targets.iter().zip(&reached) {
+            beat.filling.push(PvPoint { pressure_kpa: *p, volume_mm3: volume(u).0 });
         }
-        let v = self.volume(&u);
-        Ok(State { t: 0.0, u, p, v, flow: 0.0, capacitor: p })
+        let (u, _) = reached.into_iter().last().expect("at least one filling step");
+        let v = volume(&u).0;
+        Ok(State { t: 0.0, u, p: edp, v, flow: 0.0, capacitor: edp })
     }
 
     /// Steps one phase from `start` until its event; returns the state at the event.
     fn phase(&mut self, beat: &mut Beat, phase: Phase, start: State) -> Result<State, BeatFailure> {
         let c = self.lv.cycle.clone();
-        let p_scale = c.aortic_opening_kpa.abs().max(1.0);
-        let v_scale = start.v.abs().max(1.0);
+        let mut scales = Scales::new(&c, &start);
         let mut ctx = PhaseContext {
             phase,
             volume: History::start(start.v),
@@ -222,76 +197,36 @@ impl Heart {
             fixed_volume: start.v,
             refill: (start.t, start.t + c.refill_s.unwrap_or(0.0)),
         };
-        let t_end_refill = ctx.refill.1;
+        let t_end_refill = (phase == Phase::Refilling).then_some(ctx.refill.1);
+        let mut schedule = Schedule::start(&c, start.t);
         let mut now = start;
         // Up to two accepted states before `now` in this phase, oldest first.
         let mut past: Vec<State> = Vec::new();
-        let mut h = c.initial_step_s;
-        // The geometric schedule: the next scheduled time and step; a Newton failure cuts the
-        // step towards it, and the schedule resumes once the cut step converges.
-        let (mut scheduled_h, mut scheduled_t) = (c.initial_step_s, now.t + c.initial_step_s);
         let mut peak_kpa = now.p;
-        // Flow scale: the largest flow so far, at least EDV per 0.25 s.
-        let mut flow_scale = v_scale / 0.25;
         let event = |s: &State| match phase {
-            Phase::Ivc => (s.p - c.aortic_opening_kpa) / p_scale,
-            Phase::Ejection => -s.flow / v_scale,
-            Phase::Ivr => (c.mitral_opening_kpa - s.p) / p_scale,
-            _ => s.t - t_end_refill,
+            Phase::Ivc => (s.p - c.aortic_opening_kpa) / scales.pressure,
+            Phase::Ejection => -s.flow / scales.volume,
+            Phase::Ivr => (c.mitral_opening_kpa - s.p) / scales.pressure,
+            _ => s.t - ctx.refill.1,
         };
         loop {
             if now.t >= c.max_time_s {
                 return Err(BeatFailure::NoEnd { phase, time_s: now.t });
             }
-            if let StepControl::Geometric { .. } = c.step_control {
-                h = h.min(scheduled_t - now.t);
-            }
-            h = h.min(c.max_step_s).min(c.max_time_s - now.t + c.min_step_s);
-            if phase == Phase::Refilling {
-                h = h.min(t_end_refill - now.t);
-            }
-            let trial = match self.step(&ctx, &now, &past, h) {
-                Ok(s) => s,
-                Err(()) => {
-                    beat.stats.rejected_steps += 1;
-                    h *= 0.5;
-                    if h < c.min_step_s {
-                        return Err(BeatFailure::NotConverged { phase, time_s: now.t });
-                    }
-                    continue;
+            let h = schedule.next(&c, now.t, t_end_refill);
+            let Ok(trial) = self.step(&ctx, &now, &past, h) else {
+                beat.stats.rejected_steps += 1;
+                if !schedule.cut(&c) {
+                    return Err(BeatFailure::NotConverged { phase, time_s: now.t });
                 }
+                continue;
             };
             if trial.v <= 0.0 {
                 return Err(BeatFailure::NegativeVolume { phase, time_s: trial.t });
             }
-            // Local error from the distance to the extrapolation through the last steps (Milne's
-            // device): ≈ 0.2 × it for the quadratic (BDF2's error constant 2/9 against the
-            // extrapolation's 1), h/(h + h₁) × it for the linear one.
-            let (err, order) = match past.len() {
-                0 => (0.0, 1),
-                n => {
-                    let w = extrapolation_weights(&past, &now, trial.t);
-                    let at = |f: &dyn Fn(&State) -> f64| {
-                        past.iter().chain([&now]).zip(&w).map(|(s, w)| w * f(s)).sum::<f64>()
-                    };
-                    let mut d =
-                        ((trial.p - at(&|s| s.p)) / p_scale).abs().max(((trial.v - at(&|s| s.v)) / v_scale).abs());
-                    if phase == Phase::Ejection {
-                        // The end of ejection is where the flow vanishes: resolve the flow too.
-                        d = d.max(((trial.flow - at(&|s| s.flow)) / flow_scale).abs());
-                    }
-                    if n == 1 {
-                        (d * h / (trial.t - past[0].t), 2)
-                    } else {
-                        (0.2 * d, 3)
-                    }
-                }
-            };
-            let factor = |err: f64| 0.9 * (c.tolerance / err).powf(1.0 / order as f64);
-            let adaptive = c.step_control == StepControl::Adaptive;
-            if adaptive && err > c.tolerance && h > 2.0 * c.min_step_s {
+            let estimate = error_estimate(&past, &now, &trial, h, phase, &scales);
+            if schedule.rejects(&c, estimate) {
                 beat.stats.rejected_steps += 1;
-                h *= factor(err).clamp(0.2, 0.9);
                 continue;
             }
             let done = event(&trial) >= 0.0;
@@ -301,7 +236,7 @@ impl Heart {
                 trial
             };
             if phase == Phase::Ivc {
-                if accepted.p < now.p && accepted.t > self.lv.cycle.initial_step_s && !done {
+                if accepted.p < now.p && accepted.t > c.initial_step_s && !done {
                     return Err(BeatFailure::ValveNeverOpens { time_s: now.t, peak_kpa });
                 }
                 peak_kpa = peak_kpa.max(accepted.p);
@@ -311,7 +246,7 @@ impl Heart {
             ctx.capacitor = ctx.capacitor.advance(accepted.capacitor, hh);
             beat.trace.push(sample(&accepted, phase));
             beat.stats.steps += 1;
-            flow_scale = flow_scale.max(accepted.flow.abs());
+            scales.flow = scales.flow.max(accepted.flow.abs());
             past.push(std::mem::replace(&mut now, accepted));
             if past.len() > 2 {
                 past.remove(0);
@@ -319,16 +254,7 @@ impl Heart {
             if done {
                 return Ok(now);
             }
-            match c.step_control {
-                StepControl::Adaptive => h *= if err > 0.0 { factor(err) } else { 2.0 }.clamp(0.5, 2.0),
-                StepControl::Geometric { growth } => {
-                    if now.t >= scheduled_t - c.min_step_s {
-                        scheduled_h = (scheduled_h * growth).min(c.max_step_s);
-                        scheduled_t += scheduled_h;
-                    }
-                    h = scheduled_t - now.t;
-                }
-            }
+            schedule.accepted(&c, now.t, estimate);
         }
     }
 
@@ -430,14 +356,6 @@ fn fibre_sites(lv: &HeartModel, disc: &Discretisation) -> Arc<Vec<Option<FibreSi
         rest_length_um: lv.contraction.sarcomere_rest_length(p.xi[0]),
         activation_s: lv.contraction.activation.at(p.xi[0], p.xi[1]),
     }))
-}
-
-/// Lagrange weights at time `t` over the states `past` then `now` (polynomial extrapolation).
-fn extrapolation_weights(past: &[State], now: &State, t: f64) -> Vec<f64> {
-    let times: Vec<f64> = past.iter().chain([now]).map(|s| s.t).collect();
-    (0..times.len())
-        .map(|j| (0..times.len()).filter(|&k| k != j).map(|k| (t - times[k]) / (times[j] - times[k])).product())
-        .collect()
 }
 
 fn sample(s: &State, phase: Phase) -> Sample {

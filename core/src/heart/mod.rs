@@ -13,6 +13,7 @@
 //! every job file and every objective hash stays what it was.
 
 mod beat;
+mod steps;
 
 pub use beat::Heart;
 
@@ -26,7 +27,8 @@ use crate::geometry::TruncatedEllipsoid;
 use crate::material::UsykParams;
 use crate::parameters::{owned_by, ParameterError, Parameters};
 use crate::solver::NewtonSettings;
-use crate::ventricle::{default_penalty, PassiveVentricle, VentricleError};
+use crate::statics::default_penalty;
+use crate::ventricle::{PassiveVentricle, VentricleError};
 use crate::windkessel::Windkessel;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;

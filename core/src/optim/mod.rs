@@ -139,18 +139,8 @@ impl Problem {
             return Err(format!("datum {j} is not finite"));
         }
         for i in 0..n {
-            if self.lower[i].is_nan() || self.upper[i].is_nan() || self.lower[i] >= self.upper[i] {
-                return Err(format!(
-                    "{}: lower bound {} must be below upper bound {}",
-                    self.names[i], self.lower[i], self.upper[i]
-                ));
-            }
-            if !(start[i].is_finite() && start[i] >= self.lower[i] && start[i] <= self.upper[i]) {
-                return Err(format!(
-                    "{}: start {} outside [{}, {}]",
-                    self.names[i], start[i], self.lower[i], self.upper[i]
-                ));
-            }
+            check_bounds(start[i], self.lower[i], self.upper[i], false)
+                .map_err(|(field, why)| format!("{}: {field} {why}", self.names[i]))?;
         }
         Ok(())
     }
@@ -159,6 +149,21 @@ impl Problem {
     pub fn project(&self, theta: &[f64]) -> Vec<f64> {
         theta.iter().enumerate().map(|(i, t)| t.clamp(self.lower[i], self.upper[i])).collect()
     }
+}
+
+/// The one check of a parameter's box and start: lower < upper (both finite where `finite`,
+/// else ±∞ allowed) and a finite start inside. Err((field, why)), `field` being `lower` or
+/// `start`.
+pub fn check_bounds(start: f64, lower: f64, upper: f64, finite: bool) -> Result<(), (&'static str, String)> {
+    let finite_ok = !finite || (lower.is_finite() && upper.is_finite());
+    if !(finite_ok && lower < upper) {
+        let need = if finite { "finite with lower < upper" } else { "lower < upper" };
+        return Err(("lower", format!("bounds [{lower}, {upper}] must be {need}")));
+    }
+    if !(start.is_finite() && start >= lower && start <= upper) {
+        return Err(("start", format!("{start} lies outside [{lower}, {upper}]")));
+    }
+    Ok(())
 }
 
 /// The line search used when the projected LM step is not accepted outright.
