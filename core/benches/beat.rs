@@ -1,7 +1,7 @@
 //! One full beat (filling, IVC, ejection, IVR) with the default model: steps, Newton
 //! iterations, factorisations and the time split, for 1 and 2 threads; also with supports of
 //! 1.5 lattice spacings instead of 2, and of 2 across the wall and 1.5 along it — the measured
-//! way to a cheaper beat (README, Performance).
+//! way to a cheaper beat (`docs/performance.md`).
 //! Run: `cargo bench -p lvcal-core --bench beat` (363 particles; `-- --fine` adds 2884).
 
 use lvcal_core::discretisation::Support;

@@ -36,7 +36,7 @@ pub struct Guccione {
     pub m_s_per_um: f64,
     /// Intercept b of t_r = m l + b (s). Not in the thesis; the default −3.0 s gives
     /// t_r = 0.23 s at l0 and 0.48 s at 1.7 µm, and with the other defaults a 363-particle beat
-    /// with IVC / ejection / IVR ≈ 43 / 249 / 572 ms (README, "The beat"). Guccione's b = −1.429 s
+    /// with IVC / ejection / IVR ≈ 43 / 249 / 572 ms (`docs/verification.md`, "The beat"). Guccione's b = −1.429 s
     /// with the thesis's m gives t_r ≈ 2.5 s, slower than a heartbeat. Keep m·l0 + b > 0: a
     /// non-positive t_r drops the tension to zero at t0 discontinuously.
     pub b_s: f64,
@@ -59,7 +59,7 @@ impl Guccione {
 /// Table 7.11 with T_max = 90 kPa: with the default Windkessel the 363-particle beat then ends
 /// its ejection just below the unloaded volume at a physiological pressure (≈ 12.5 kPa), so the
 /// loop closes as in the thesis (7.3.4.5). With Table 7.11's 136.9 kPa our wall ejects to 31 ml,
-/// far below the unloaded 44 ml (README, "The beat").
+/// far below the unloaded 44 ml (`docs/verification.md`, "The beat").
 impl Default for Guccione {
     fn default() -> Self {
         Guccione { t_max_kpa: 90.0, ..Guccione::TABLE_7_11 }

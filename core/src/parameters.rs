@@ -4,6 +4,16 @@
 //! parameters a calibration may fit and knows how to read and set them; the model composes
 //! the parts' lists ([`crate::heart::HeartModel::parameter_names`]). A new part, or a cause of
 //! the diagnosis catalogue, brings its parameters with it instead of growing a central list.
+//!
+//! ```
+//! use lvcal_core::parameters::Parameters;
+//! use lvcal_core::windkessel::Windkessel;
+//! let mut wk = Windkessel::default();
+//! assert!(Windkessel::owns("compliance_mm3_per_kpa"));
+//! wk.set(&[("compliance_mm3_per_kpa", 3000.0)]).unwrap();
+//! assert_eq!(wk.value("compliance_mm3_per_kpa").unwrap(), 3000.0);
+//! assert!(wk.value("t_max_kpa").is_err());
+//! ```
 
 /// Why a parameter cannot be set.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

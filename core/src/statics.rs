@@ -38,7 +38,7 @@ impl Affine {
 }
 
 /// The dimensionless penalty γ of essential conditions unless a model says otherwise: the
-/// value at which the thesis's LV and beam have converged in γ (README, verification).
+/// answer converges like 1/γ and γ = 1000 is within 1e-4 of the limit (`docs/methods.md`).
 pub fn default_penalty() -> f64 {
     1000.0
 }

@@ -6,6 +6,17 @@
 //! [`BeatData`] is the other half: the recording as a data vector in the outputs' order, with
 //! the weights of (7.17, 7.20–7.21) — one place for both, tested together.
 //!
+//! ```
+//! use lvcal_core::recording::Recording;
+//! use lvcal_core::systolic::{BeatData, BeatWeights, Comparison};
+//! let rec = Recording::from_csv("time_s,pressure_mmHg,volume_ml\n0,7.5,80\n0.05,90,80\n0.1,110,60\n").unwrap();
+//! let d = BeatData::new(&rec, Comparison::Series, BeatWeights::default()).unwrap();
+//! // P at every time, then V, in kPa and mm³.
+//! assert_eq!(d.data.len(), 6);
+//! assert!((d.data[1] - 12.0).abs() < 1e-2 && d.data[5] == 60_000.0);
+//! assert_eq!(d.outputs.len(), d.data.len());
+//! ```
+//!
 //! Every evaluation simulates a whole beat on one prepared [`Heart`]; the end-diastolic state
 //! is reused while θ leaves the passive problem alone (a systolic θ), and the beat restarts
 //! from a fresh factorisation either way, so an evaluation is a pure function of θ.

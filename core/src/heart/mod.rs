@@ -11,6 +11,21 @@
 //! In job files the model keeps the flat shape it always had (`geometry`, …, `active`,
 //! `activation`, `rest_sarcomere_um`, `windkessel`, `cycle`), converted by [`ModelFile`], so
 //! every job file and every objective hash stays what it was.
+//!
+//! ```
+//! use lvcal_core::heart::HeartModel;
+//! // The thesis's model on a coarse lattice; a calibration sets parameters by name, each in the
+//! // part that owns it.
+//! let model = HeartModel::thesis([2, 6, 4]);
+//! let names = ["t_max_kpa".to_string(), "resistance_kpa_s_per_mm3".to_string()];
+//! let stiffer = model.with_parameters(&names, &[100.0, 2e-4]).unwrap();
+//! assert_eq!(stiffer.parameter("t_max_kpa").unwrap(), 100.0);
+//! // A systolic parameter leaves the end-diastolic state alone.
+//! assert_eq!(stiffer.filling_key(), model.filling_key());
+//! // Job files keep their flat shape.
+//! let json = serde_json::to_value(&model).unwrap();
+//! assert!(json.get("windkessel").is_some() && json.get("cycle").is_some());
+//! ```
 
 mod beat;
 mod steps;

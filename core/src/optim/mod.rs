@@ -9,6 +9,25 @@
 //! Cost (6.13): J(θ) = ½ Σ_j w_j (d_j(θ) − d̂_j)², weights w = ω_k W_k folded per datum.
 //!
 //! Entry point: [`minimise`].
+//!
+//! ```
+//! use lvcal_core::optim::{minimise, EvalFailure, Options, Problem};
+//! // Fit y = a·exp(b·x) to exact data from a = 2, b = −0.5, with b held in [−1, 0].
+//! let x = [0.0f64, 1.0, 2.0, 3.0];
+//! let data: Vec<f64> = x.iter().map(|x| 2.0 * (-0.5 * x).exp()).collect();
+//! let problem = Problem {
+//!     names: vec!["a".into(), "b".into()],
+//!     lower: vec![0.0, -1.0],
+//!     upper: vec![10.0, 0.0],
+//!     weights: Problem::relative_weights(&data),
+//!     data,
+//! };
+//! let mut model =
+//!     |t: &[f64]| -> Result<Vec<f64>, EvalFailure> { Ok(x.iter().map(|x| t[0] * (t[1] * x).exp()).collect()) };
+//! let report = minimise(&problem, &[1.0, -0.1], &Options::default(), &mut model);
+//! assert!(report.termination.is_converged());
+//! assert!((report.theta[0] - 2.0).abs() < 1e-4 && (report.theta[1] + 0.5).abs() < 1e-4, "{:?}", report.theta);
+//! ```
 
 mod jacobian;
 mod lm;
