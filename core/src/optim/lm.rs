@@ -92,6 +92,16 @@ pub fn minimise(problem: &Problem, start: &[f64], opts: &Options, eval: &mut dyn
     run.go(start)
 }
 
+/// A search direction from the current point, in scaled variables z = θ/s: the projected LM
+/// step d and the slope gᵀd of the cost along it.
+pub(super) struct Direction<'a> {
+    pub cur: &'a State,
+    pub z: &'a DVector<f64>,
+    pub d: &'a DVector<f64>,
+    pub slope: f64,
+    pub scale: &'a [f64],
+}
+
 pub(super) struct Run<'a> {
     pub p: &'a Problem,
     pub opts: &'a Options,
@@ -206,7 +216,8 @@ impl Run<'_> {
                 termination = Termination::Converged { criterion: Criterion::NoFurtherDecrease };
                 break;
             }
-            let next = self.next_point(&cur, &z, &d, slope, &scale, full, (&g, &h));
+            let direction = Direction { cur: &cur, z: &z, d: &d, slope, scale: &scale };
+            let next = self.next_point(&direction, full, (&g, &h));
             if !self.opts.adaptive_damping {
                 damping.reset();
             }
@@ -294,24 +305,19 @@ impl Run<'_> {
     /// The next point: the full projected LM step if it reduces the cost by Kanzow's factor,
     /// else a line search along it (when it is a descent direction), else the projected
     /// gradient; `None` when none of them reduced the cost.
-    #[allow(clippy::too_many_arguments)]
     fn next_point(
         &mut self,
-        cur: &State,
-        z: &DVector<f64>,
-        d: &DVector<f64>,
-        slope: f64,
-        scale: &[f64],
+        dir: &Direction,
         full: State,
         (g, h): (&DVector<f64>, &DMatrix<f64>),
     ) -> Option<(State, StepKind)> {
-        if full.cost <= GAMMA * GAMMA * cur.cost {
+        if full.cost <= GAMMA * GAMMA * dir.cur.cost {
             return Some((full, StepKind::Lm));
         }
-        let descent = slope <= -DESCENT_RHO * d.norm().powf(DESCENT_P);
-        let searched = if descent { self.line_search(cur, z, d, slope, scale, full) } else { None };
+        let descent = dir.slope <= -DESCENT_RHO * dir.d.norm().powf(DESCENT_P);
+        let searched = if descent { self.line_search(dir, full) } else { None };
         searched.or_else(|| {
-            let (s, alpha) = self.projected_gradient_search(cur, z, g, h, scale)?;
+            let (s, alpha) = self.projected_gradient_search(dir.cur, dir.z, g, h, dir.scale)?;
             Some((s, StepKind::ProjectedGradient { alpha }))
         })
     }

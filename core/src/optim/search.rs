@@ -3,21 +3,14 @@
 //! direction, and the projected-gradient fallback (6.59–6.60). Trials go to the evaluator in
 //! batches of `trial_batch`, so the search costs the same on any number of workers.
 
-use super::lm::{Run, State};
+use super::lm::{Direction, Run, State};
 use super::{LineSearch, StepKind};
 use nalgebra::{DMatrix, DVector};
 
 impl Run<'_> {
     /// Backtracking along d from the already evaluated full step; `trial_batch` steps at a time.
-    pub(super) fn line_search(
-        &mut self,
-        cur: &State,
-        z: &DVector<f64>,
-        d: &DVector<f64>,
-        slope: f64,
-        scale: &[f64],
-        full: State,
-    ) -> Option<(State, StepKind)> {
+    pub(super) fn line_search(&mut self, dir: &Direction, full: State) -> Option<(State, StepKind)> {
+        let Direction { cur, z, d, slope, scale } = *dir;
         let sigma = self.opts.armijo_sigma;
         let at = |alpha: f64| -> Vec<f64> {
             self.p.project(&(0..z.len()).map(|i| (z[i] + alpha * d[i]) * scale[i]).collect::<Vec<_>>())
