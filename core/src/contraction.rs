@@ -64,22 +64,54 @@ impl Contraction {
     }
 }
 
+/// The activation delays across the wall (s per unit of the normalised coordinate): how much
+/// later the epicardium activates than the endocardium, and the base than the apex. Zero:
+/// synchronous activation, the thesis's assumption.
+const DELAYS: [&str; 2] = ["activation_transmural_s", "activation_longitudinal_s"];
+
 impl Parameters for Contraction {
-    /// The Guccione parameters (field names of [`Guccione`]); the thesis's systolic θ (7.16)
-    /// holds `t_max_kpa`, `b_per_um` and `m_s_per_um`.
-    const NAMES: &'static [&'static str] =
-        &["t_max_kpa", "ca0_um", "ca0_max_um", "b_per_um", "l0_um", "t0_s", "m_s_per_um", "b_s"];
+    /// The Guccione parameters (field names of [`Guccione`]) — the thesis's systolic θ (7.16)
+    /// holds `t_max_kpa`, `b_per_um` and `m_s_per_um` — and the activation delays.
+    const NAMES: &'static [&'static str] = &[
+        "t_max_kpa",
+        "ca0_um",
+        "ca0_max_um",
+        "b_per_um",
+        "l0_um",
+        "t0_s",
+        "m_s_per_um",
+        "b_s",
+        DELAYS[0],
+        DELAYS[1],
+    ];
 
     fn value(&self, name: &str) -> Result<f64, ParameterError> {
         let mut copy = *self;
-        Ok(*guccione_slot(&mut copy, name)?)
+        Ok(*copy.slot(name)?)
     }
 
     fn set(&mut self, values: &[(&str, f64)]) -> Result<(), ParameterError> {
         for &(name, v) in values {
-            *guccione_slot(self, name)? = v;
+            *self.slot(name)? = v;
         }
         Ok(())
+    }
+}
+
+impl Contraction {
+    /// The field a parameter names; an activation delay turns a uniform activation into the
+    /// linear one with the same start and zero delays (the same activation times exactly).
+    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+        if DELAYS.contains(&name) {
+            if let Activation::Uniform { time_s } = self.activation {
+                self.activation = Activation::Linear { time_s, per_transmural_s: 0.0, per_longitudinal_s: 0.0 };
+            }
+            let Activation::Linear { per_transmural_s, per_longitudinal_s, .. } = &mut self.activation else {
+                unreachable!("made linear above")
+            };
+            return Ok(if name == DELAYS[0] { per_transmural_s } else { per_longitudinal_s });
+        }
+        guccione_slot(self, name)
     }
 }
 

@@ -22,6 +22,7 @@ pub mod cantilever;
 pub mod cavity;
 pub mod contraction;
 pub mod cycle;
+pub mod diagnosis;
 pub mod discretisation;
 pub mod fibres;
 pub mod geometry;

@@ -31,14 +31,14 @@ pub enum Objective {
     /// ventricle's parameters). The model's other parts play no part in a filling.
     Filling { ventricle: Box<HeartModel>, names: Vec<String>, pressures_kpa: Vec<f64> },
     /// A whole beat of the LV compared with a recording ([`BeatOutputs`]); θ sets `names` (of
-    /// [`HeartModel::parameter_names`]).
+    /// [`crate::systolic::beat_parameter_names`]).
     Beat { ventricle: Box<HeartModel>, names: Vec<String>, outputs: BeatOutputs },
 }
 
 impl Objective {
     /// Checks the model and the parameter names, naming the bad field.
     pub fn validate(&self) -> Result<(), String> {
-        let beat = HeartModel::parameter_names();
+        let beat = crate::systolic::beat_parameter_names();
         let (names, allowed): (&[String], &[&str]) = match self {
             Objective::TipDeflection { beam, names, .. } => {
                 beam.material.validate().map_err(|e| format!("beam.material.{e}"))?;

@@ -24,7 +24,7 @@
 use crate::cycle::{Beat, Landmark};
 use crate::heart::{Heart, HeartModel};
 use crate::optim::{EvalFailure, Evaluator};
-use crate::parameters::ParameterError;
+use crate::parameters::{owned_by, unknown, ParameterError, Parameters};
 use crate::recording::Recording;
 use crate::ventricle::VentricleError;
 use faer::Par;
@@ -50,6 +50,59 @@ pub struct BeatOutputs {
     pub times_s: Vec<f64>,
     /// Which outputs.
     pub comparison: Comparison,
+    /// How the recording measured the beat (neutral by default: the beat itself).
+    #[serde(default, skip_serializing_if = "Measurement::is_neutral")]
+    pub measurement: Measurement,
+}
+
+/// How a recording relates to the simulated beat: additive offsets of the recorded signals
+/// (a pressure transducer's zero, a volume calibration's intercept) and a delay of the
+/// recorded pressure behind the volume (sensor or filter lag). All zero: the recording is the
+/// beat plus noise. These are parameters of the objective, not of the heart: the diagnosis's
+/// measurement causes fit them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Measurement {
+    /// Added to every simulated pressure (kPa).
+    pub pressure_offset_kpa: f64,
+    /// Added to every simulated volume (mm³).
+    pub volume_offset_mm3: f64,
+    /// The recorded pressure at t is the beat's at t − lag (s); the volume is not delayed.
+    pub pressure_lag_s: f64,
+}
+
+impl Measurement {
+    /// True when the recording is the beat itself.
+    pub fn is_neutral(&self) -> bool {
+        *self == Measurement::default()
+    }
+}
+
+impl Parameters for Measurement {
+    const NAMES: &'static [&'static str] = &["pressure_offset_kpa", "volume_offset_mm3", "pressure_lag_s"];
+
+    fn value(&self, name: &str) -> Result<f64, ParameterError> {
+        let mut copy = *self;
+        Ok(*copy.slot(name)?)
+    }
+
+    fn set(&mut self, values: &[(&str, f64)]) -> Result<(), ParameterError> {
+        for &(name, v) in values {
+            *self.slot(name)? = v;
+        }
+        Ok(())
+    }
+}
+
+impl Measurement {
+    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+        Ok(match name {
+            "pressure_offset_kpa" => &mut self.pressure_offset_kpa,
+            "volume_offset_mm3" => &mut self.volume_offset_mm3,
+            "pressure_lag_s" => &mut self.pressure_lag_s,
+            _ => return Err(unknown::<Measurement>(name)),
+        })
+    }
 }
 
 impl BeatOutputs {
@@ -74,11 +127,16 @@ impl BeatOutputs {
         if let Some(f) = &beat.failure {
             return Err(f.to_string());
         }
+        let m = &self.measurement;
         let mut out = Vec::with_capacity(self.len());
         if self.comparison != Comparison::Landmarks {
-            let (p, v) = crate::recording::sample(&beat.trace, &self.times_s);
-            out.extend(p);
-            out.extend(v);
+            let (mut p, v) = crate::recording::sample(&beat.trace, &self.times_s);
+            if m.pressure_lag_s != 0.0 {
+                let delayed: Vec<f64> = self.times_s.iter().map(|t| t - m.pressure_lag_s).collect();
+                p = crate::recording::sample(&beat.trace, &delayed).0;
+            }
+            out.extend(p.iter().map(|p| p + m.pressure_offset_kpa));
+            out.extend(v.iter().map(|v| v + m.volume_offset_mm3));
         }
         if self.comparison != Comparison::Series {
             let l = &beat.landmarks;
@@ -87,8 +145,8 @@ impl BeatOutputs {
                     .into_iter()
                     .map(|(name, m)| m.ok_or(format!("the beat has no {name}")))
                     .collect::<Result<_, _>>()?;
-            out.extend(marks.iter().map(|m| m.pressure_kpa));
-            out.extend(marks.iter().map(|m| m.volume_mm3));
+            out.extend(marks.iter().map(|l| l.pressure_kpa + m.pressure_offset_kpa));
+            out.extend(marks.iter().map(|l| l.volume_mm3 + m.volume_offset_mm3));
         }
         Ok(out)
     }
@@ -156,7 +214,7 @@ impl BeatData {
     /// The data vector and weights of `rec` for the comparison `compare`; an error when the
     /// landmarks are compared and the recording has no phases to find them by.
     pub fn new(rec: &Recording, compare: Comparison, w: BeatWeights) -> Result<Self, String> {
-        let outputs = BeatOutputs { times_s: rec.time_s.clone(), comparison: compare };
+        let outputs = BeatOutputs { times_s: rec.time_s.clone(), comparison: compare, measurement: Measurement::default() };
         let (mut data, mut weights) = (Vec::with_capacity(outputs.len()), Vec::with_capacity(outputs.len()));
         if compare != Comparison::Landmarks {
             let n = rec.len() as f64;
@@ -179,7 +237,13 @@ impl BeatData {
     }
 }
 
-/// The beat with θ mapped onto the model's parameters.
+/// Every parameter a beat objective may fit: the heart model's
+/// ([`HeartModel::parameter_names`]), then the measurement's.
+pub fn beat_parameter_names() -> Vec<&'static str> {
+    [HeartModel::parameter_names(), Measurement::NAMES.to_vec()].concat()
+}
+
+/// The beat with θ mapped onto the model's parameters and the measurement's.
 pub struct BeatModel {
     heart: Heart,
     base: HeartModel,
@@ -188,13 +252,14 @@ pub struct BeatModel {
 }
 
 impl BeatModel {
-    /// Prepares `lv` for repeated beats setting the parameters `names`. Calibrations need a
-    /// fixed step schedule ([`crate::cycle::StepControl::Geometric`]): adaptive steps make the outputs jump
-    /// with θ by up to the step tolerance, which a difference Jacobian cannot tell from signal.
+    /// Prepares `lv` for repeated beats setting the parameters `names` (of
+    /// [`beat_parameter_names`]). Calibrations need a fixed step schedule
+    /// ([`crate::cycle::StepControl::Geometric`]): adaptive steps make the outputs jump with θ by
+    /// up to the step tolerance, which a difference Jacobian cannot tell from signal.
     pub fn new(lv: HeartModel, names: Vec<String>, outputs: BeatOutputs, par: Par) -> Result<Self, VentricleError> {
         lv.cycle.calibration_ready().map_err(VentricleError::Field)?;
         outputs.validate().map_err(VentricleError::Field)?;
-        let known = HeartModel::parameter_names();
+        let known = beat_parameter_names();
         if let Some(bad) = names.iter().find(|n| !known.contains(&n.as_str())) {
             return Err(ParameterError::Unknown { name: bad.clone(), known }.into());
         }
@@ -203,22 +268,35 @@ impl BeatModel {
         Ok(Self { heart, base: lv, names, outputs })
     }
 
-    /// The beat at θ; an error when θ gives no valid model (a parameter out of its range).
+    /// The beat at θ (its heart parameters); an error when θ gives no valid model (a parameter
+    /// out of its range).
     pub fn beat(&mut self, theta: &[f64]) -> Result<Beat, VentricleError> {
-        let lv = self.base.with_parameters(&self.names, theta)?;
+        let (names, values): (Vec<String>, Vec<f64>) = self
+            .names
+            .iter()
+            .zip(theta)
+            .filter(|(n, _)| !Measurement::owns(n))
+            .map(|(n, v)| (n.clone(), *v))
+            .unzip();
+        let lv = self.base.with_parameters(&names, &values)?;
         self.heart.with_model(lv)?;
         Ok(self.heart.beat())
+    }
+
+    /// The outputs at θ: the beat, measured with θ's measurement parameters.
+    pub fn outputs(&mut self, theta: &[f64]) -> Result<Vec<f64>, EvalFailure> {
+        let mut outputs = self.outputs.clone();
+        outputs
+            .measurement
+            .set(&owned_by::<Measurement>(&self.names, theta))
+            .map_err(|e| EvalFailure::model(e.to_string()))?;
+        let beat = self.beat(theta).map_err(|e| EvalFailure::model(e.to_string()))?;
+        outputs.of(&beat).map_err(EvalFailure::model)
     }
 }
 
 impl Evaluator for BeatModel {
     fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
-        points
-            .iter()
-            .map(|theta| {
-                let beat = self.beat(theta).map_err(|e| EvalFailure::model(e.to_string()))?;
-                self.outputs.of(&beat).map_err(EvalFailure::model)
-            })
-            .collect()
+        points.iter().map(|theta| self.outputs(theta)).collect()
     }
 }

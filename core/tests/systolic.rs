@@ -21,7 +21,11 @@ fn model() -> HeartModel {
 
 /// Samples every 5 ms to 1 s, past the end of the beat (≈ 0.65 s).
 fn outputs() -> BeatOutputs {
-    BeatOutputs { times_s: (0..=200).map(|k| k as f64 * 0.005).collect(), comparison: Comparison::Both }
+    BeatOutputs {
+        times_s: (0..=200).map(|k| k as f64 * 0.005).collect(),
+        comparison: Comparison::Both,
+        measurement: Default::default(),
+    }
 }
 
 fn beat_model(names: &[&str]) -> BeatModel {

@@ -23,7 +23,7 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
             Ok(())
         }
         Job::Calibrate(c) => {
-            let beat_parameters = lvcal_core::heart::HeartModel::parameter_names();
+            let beat_parameters = lvcal_core::systolic::beat_parameter_names();
             let allowed: &[&str] = match (&c.model, &c.data) {
                 (
                     CalibrationModel::Beam(b),

@@ -1,0 +1,114 @@
+//! The catalogue of candidate causes: nested extensions of the baseline model, one file per
+//! cause. Each names the parameters ψ it adds (job-file names of the heart model or of the
+//! measurement, [`crate::systolic::beat_parameter_names`]), the value ψ₀ at which the
+//! extended model gives back the baseline exactly, and the range a fit may move ψ in. Adding a
+//! cause is adding a file and a line in [`all`].
+
+mod asynchronous_activation;
+mod passive_stiffness;
+mod pressure_offset;
+mod relaxation_timing;
+mod time_lag;
+mod volume_offset;
+
+use crate::heart::HeartModel;
+
+/// A candidate cause of misfit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cause {
+    /// Its name in job files and reports.
+    pub name: &'static str,
+    /// What it means, for the report.
+    pub meaning: &'static str,
+    /// The parameters it adds.
+    pub parameters: Vec<Extension>,
+}
+
+/// One parameter a cause adds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Extension {
+    /// Job-file name.
+    pub name: &'static str,
+    /// Unit, for reports.
+    pub unit: &'static str,
+    /// Where the baseline has it.
+    pub neutral: Neutral,
+    /// The range a fit may move it in.
+    pub range: Range,
+    /// A typical size (the unit's), for difference steps when ψ₀ = 0.
+    pub scale: f64,
+}
+
+/// The neutral value ψ₀ of an extension.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Neutral {
+    /// ψ₀ = 0: an effect the baseline does not have (an offset, a delay).
+    Zero,
+    /// ψ₀ = the baseline model's own value: a parameter the baseline keeps fixed, freed.
+    Model,
+}
+
+/// The bounds of an extension.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Range {
+    /// [lower, upper] in the parameter's unit.
+    Absolute(f64, f64),
+    /// [lower × ψ₀, upper × ψ₀] (ψ₀ > 0).
+    Relative(f64, f64),
+    /// ψ₀ ± width.
+    Around(f64),
+}
+
+impl Extension {
+    /// ψ₀ for `model`.
+    pub fn neutral_value(&self, model: &HeartModel) -> Result<f64, String> {
+        match self.neutral {
+            Neutral::Zero => Ok(0.0),
+            Neutral::Model => model.parameter(self.name).map_err(|e| e.to_string()),
+        }
+    }
+
+    /// (lower, upper) around ψ₀.
+    pub fn bounds(&self, neutral: f64) -> (f64, f64) {
+        match self.range {
+            Range::Absolute(lo, hi) => (lo, hi),
+            Range::Relative(lo, hi) => (lo * neutral, hi * neutral),
+            Range::Around(w) => (neutral - w, neutral + w),
+        }
+    }
+
+    /// The size that sets its difference step.
+    pub fn step_scale(&self, neutral: f64) -> f64 {
+        if neutral != 0.0 {
+            neutral.abs()
+        } else {
+            self.scale
+        }
+    }
+}
+
+/// Every cause, in the order reports list them.
+pub fn all() -> Vec<Cause> {
+    vec![
+        asynchronous_activation::cause(),
+        relaxation_timing::cause(),
+        passive_stiffness::cause(),
+        volume_offset::cause(),
+        pressure_offset::cause(),
+        time_lag::cause(),
+    ]
+}
+
+/// The causes named, in the order given; an error names an unknown one.
+pub fn named(names: &[String]) -> Result<Vec<Cause>, String> {
+    let every = all();
+    names
+        .iter()
+        .map(|n| {
+            every.iter().find(|c| c.name == n).cloned().ok_or_else(|| {
+                let known: Vec<&str> = every.iter().map(|c| c.name).collect();
+                format!("unknown cause `{n}`; the catalogue: {known:?}")
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,18 @@
+//! Pressure offset: the recorded pressure is off by a constant (a transducer zeroed at the
+//! wrong height, a drifting zero).
+
+use super::{Cause, Extension, Neutral, Range};
+
+pub fn cause() -> Cause {
+    Cause {
+        name: "pressure_offset",
+        meaning: "the recorded pressure is off by a constant",
+        parameters: vec![Extension {
+            name: "pressure_offset_kpa",
+            unit: "kPa",
+            neutral: Neutral::Zero,
+            range: Range::Absolute(-5.0, 5.0),
+            scale: 0.1,
+        }],
+    }
+}

@@ -1,0 +1,18 @@
+//! Time lag: the recorded pressure runs behind (or ahead of) the recorded volume — a fluid-
+//! filled line's or a filter's delay, or two signals aligned by hand.
+
+use super::{Cause, Extension, Neutral, Range};
+
+pub fn cause() -> Cause {
+    Cause {
+        name: "time_lag",
+        meaning: "the recorded pressure is delayed against the recorded volume",
+        parameters: vec![Extension {
+            name: "pressure_lag_s",
+            unit: "s",
+            neutral: Neutral::Zero,
+            range: Range::Absolute(-0.04, 0.04),
+            scale: 0.002,
+        }],
+    }
+}

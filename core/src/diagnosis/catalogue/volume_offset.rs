@@ -1,0 +1,18 @@
+//! Volume offset: the recorded volume is off by a constant (a volume calibration's intercept,
+//! the conductance catheter's parallel conductance).
+
+use super::{Cause, Extension, Neutral, Range};
+
+pub fn cause() -> Cause {
+    Cause {
+        name: "volume_offset",
+        meaning: "the recorded volume is off by a constant",
+        parameters: vec![Extension {
+            name: "volume_offset_mm3",
+            unit: "mm³",
+            neutral: Neutral::Zero,
+            range: Range::Absolute(-30_000.0, 30_000.0),
+            scale: 1000.0,
+        }],
+    }
+}

@@ -1,0 +1,33 @@
+//! Diagnosis (DESIGN §9): given a recorded beat, what the calibrated model gets wrong, which
+//! cause of a catalogue of nested extensions explains it, and what fitting that cause gains.
+//!
+//! 1. **Baseline fit** of θ by the projected LM method, weighted by the noise.
+//! 2. **Noise from the data** ([`noise`]): each signal's σ̂ from its second differences, so
+//!    "the fit is at the noise" is a test: the lack-of-fit ratio RSS_q/(n_q − p_q) of each
+//!    quantity against F(n_q − p_q, ν_q), ν_q the estimate's own degrees of freedom.
+//! 3. **Where** ([`report`]): per quantity and phase, the mean misfit, a timing shift and a
+//!    runs test of the residual signs, the largest in words.
+//! 4. **Ranking** by the score test ([`score`]) of every candidate at the baseline fit, from
+//!    one batch of sensitivity columns (θ's and every ψ's), Holm-corrected for the number of
+//!    candidates.
+//! 5. **Extended fits** of the best candidates from the baseline's solution; the F form of the
+//!    likelihood-ratio test (the extended fit's residual variance, the χ² mixture at a bound),
+//!    ΔAIC and ΔBIC (n ln(RSS₁/RSS₀) + k·{2, ln n}), RMS before and after, here and on held-out
+//!    beats.
+//! 6. **Verdict**: `explained` — the best candidate by BIC is significant, preferred by BIC
+//!    and leaves no lack of fit; `no_misfit` — no lack of fit and no significant candidate;
+//!    `unexplained` otherwise. Candidates within 2 of the best BIC that are significant too are
+//!    named as alternatives.
+//!
+//! Every simulation goes through an [`Evaluators`]' evaluator in batches, so the diagnosis
+//! runs in-process or on workers with the same result.
+
+pub mod catalogue;
+pub mod noise;
+mod procedure;
+pub mod report;
+pub mod score;
+pub mod statistics;
+
+pub use procedure::{diagnose, Evaluators, Heldout, Setup};
+pub use report::Diagnosis;

@@ -1,0 +1,445 @@
+//! The diagnosis, step by step (module docs of [`super`]).
+
+use super::catalogue::Cause;
+use super::noise::{self, Noise};
+use super::report::{
+    in_words, lack_of_fit, structure, Baseline, Candidate, Diagnosis, Estimate, NoiseLevels, Quantity, Rms,
+    ScoreReport, Test, Verdict,
+};
+use super::score::{alignment, project_off, score};
+use super::statistics::{f_sf, holm};
+use crate::cycle::CycleSettings;
+use crate::heart::HeartModel;
+use crate::objective::Objective;
+use crate::optim::{minimise, Evaluator, Options, Problem, Report};
+use crate::recording::Recording;
+use crate::systolic::{BeatOutputs, Comparison, Measurement};
+use nalgebra::{DMatrix, DVector};
+
+/// Where the diagnosis gets evaluators: one per objective (in-process, or a pool of workers).
+pub trait Evaluators {
+    /// An evaluator of `objective`.
+    fn evaluator(&mut self, objective: &Objective) -> Result<Box<dyn Evaluator + '_>, String>;
+}
+
+/// A beat predicted, never fitted: its recording and the cycle it was recorded with (another
+/// preload, say).
+#[derive(Clone, Debug)]
+pub struct Heldout {
+    pub recording: Recording,
+    pub cycle: CycleSettings,
+}
+
+/// What a diagnosis needs.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    /// The baseline model (its cycle: the recorded beat's).
+    pub model: HeartModel,
+    /// The baseline θ: names, start, bounds.
+    pub names: Vec<String>,
+    pub start: Vec<f64>,
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    /// The recorded beat (with its phase column).
+    pub recording: Recording,
+    pub optimiser: Options,
+    /// The candidates.
+    pub causes: Vec<Cause>,
+    pub heldout: Vec<Heldout>,
+    /// Family-wise α.
+    pub significance: f64,
+    /// How many of the best candidates get a full extended fit.
+    pub fit_best: usize,
+}
+
+/// The baseline fitted, and what every later step reads from it.
+struct Fitted {
+    theta: Vec<f64>,
+    report: Report,
+    model: Vec<f64>,
+}
+
+/// Runs the diagnosis; `progress` hears each step.
+pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut(&str)) -> Result<Diagnosis, String> {
+    let rec = &setup.recording;
+    let phase = rec.phase.as_deref().ok_or("the recording needs its `phase` column")?;
+    let estimate = |y: &[f64], what: &str| {
+        noise::estimate(y, Some(phase)).ok_or(format!("too few samples within phases to estimate the {what} noise"))
+    };
+    let (np, nv) = (estimate(&rec.pressure_kpa, "pressure")?, estimate(&rec.volume_mm3, "volume")?);
+    let data: Vec<f64> = rec.pressure_kpa.iter().chain(&rec.volume_mm3).copied().collect();
+    let weights = noise_weights(rec.len(), np, nv);
+    let outputs =
+        BeatOutputs { times_s: rec.time_s.clone(), comparison: Comparison::Series, measurement: Measurement::default() };
+    let mut simulations = 0;
+
+    progress("baseline fit");
+    let objective = |names: &[String], model: &HeartModel, outputs: &BeatOutputs| Objective::Beat {
+        ventricle: Box::new(model.clone()),
+        names: names.to_vec(),
+        outputs: outputs.clone(),
+    };
+    let problem =
+        Problem { names: setup.names.clone(), lower: setup.lower.clone(), upper: setup.upper.clone(), data, weights };
+    let base = fit(ev, &objective(&setup.names, &setup.model, &outputs), &problem, &setup.start, &setup.optimiser)?;
+    simulations += base.report.evaluations + 1;
+    let (n, p) = (problem.data.len(), setup.names.len());
+
+    // Every ψ of every candidate, after θ, in one objective: one batch gives all the columns.
+    let mut psi_names = Vec::new();
+    let mut psi0 = Vec::new();
+    let mut psi_bounds = Vec::new();
+    let mut psi_scale = Vec::new();
+    for c in &setup.causes {
+        for x in &c.parameters {
+            if setup.names.iter().any(|n| n == x.name) {
+                return Err(format!("catalogue: `{}` of cause `{}` is a baseline parameter", x.name, c.name));
+            }
+            if !psi_names.contains(&x.name.to_string()) {
+                let v = x.neutral_value(&setup.model)?;
+                psi_names.push(x.name.to_string());
+                psi0.push(v);
+                psi_bounds.push(x.bounds(v));
+                psi_scale.push(x.step_scale(v));
+            }
+        }
+    }
+    progress(&format!("score tests: {} sensitivity columns in one batch", p + psi_names.len()));
+    let all_names: Vec<String> = setup.names.iter().cloned().chain(psi_names.iter().cloned()).collect();
+    let centre: Vec<f64> = base.theta.iter().chain(&psi0).copied().collect();
+    let upper: Vec<f64> = setup.upper.iter().copied().chain(psi_bounds.iter().map(|b| b.1)).collect();
+    let scale: Vec<f64> = (0..p).map(|i| base.theta[i].abs().max(1e-300)).chain(psi_scale.iter().copied()).collect();
+    let (jac, centre_model) = {
+        let full = objective(&all_names, &setup.model, &outputs);
+        let mut e = ev.evaluator(&full)?;
+        columns(e.as_mut(), &centre, &upper, &scale, setup.optimiser.evaluation_precision)?
+    };
+    simulations += all_names.len() + 1;
+    let sw: Vec<f64> = problem.weights.iter().map(|w| w.sqrt()).collect();
+    let resid: Vec<f64> = problem.data.iter().zip(&centre_model).map(|(d, m)| d - m).collect();
+    let e = DVector::from_iterator(n, resid.iter().zip(&sw).map(|(r, s)| r * s));
+    let weighted = |cols: &[usize]| DMatrix::from_fn(n, cols.len(), |i, j| sw[i] * jac[(i, cols[j])]);
+    let a = weighted(&(0..p).collect::<Vec<_>>());
+    let rss0 = e.norm_squared();
+    let s0 = rss0 / (n - p).max(1) as f64;
+
+    let rms = |model: &[f64]| {
+        let [qp, qv] = quantities(rec, model, np, nv);
+        Rms { pressure_kpa: qp.rms(), volume_mm3: qv.rms() }
+    };
+    let [qp, qv] = quantities(rec, &centre_model, np, nv);
+    let baseline_lof = lack_of_fit([&qp, &qv], p);
+    let mut phases_misfit = structure(&qp, &rec.time_s, phase);
+    phases_misfit.extend(structure(&qv, &rec.time_s, phase));
+    let words = in_words(&phases_misfit, [&qp, &qv], &rec.time_s, 4);
+
+    // Score tests of every candidate.
+    let mut scores = Vec::new();
+    let mut projected: Vec<DVector<f64>> = Vec::new();
+    for c in &setup.causes {
+        let cols: Vec<usize> =
+            c.parameters.iter().map(|x| p + psi_names.iter().position(|n| n == x.name).expect("listed")).collect();
+        let b = weighted(&cols);
+        scores.push(score(&a, &b, &e, s0));
+        let bt = project_off(&a, &b);
+        projected.push(bt.column_sum());
+    }
+    let adjusted = holm(&scores.iter().map(|s| s.p_value).collect::<Vec<_>>());
+    let alpha = setup.significance;
+    let mut order: Vec<usize> = (0..setup.causes.len()).collect();
+    order.sort_by(|&x, &y| scores[x].p_value.total_cmp(&scores[y].p_value));
+    let misfit = baseline_lof.p_value <= alpha;
+    let any_significant = adjusted.iter().any(|q| *q <= alpha);
+    let to_fit: Vec<usize> = if misfit || any_significant {
+        order.iter().copied().filter(|&k| misfit || adjusted[k] <= alpha).take(setup.fit_best).collect()
+    } else {
+        Vec::new()
+    };
+
+    // Held-out beats at the baseline.
+    let heldout_objectives: Vec<(Objective, Vec<f64>)> = setup
+        .heldout
+        .iter()
+        .map(|h| {
+            let mut m = setup.model.clone();
+            m.cycle = h.cycle.clone();
+            let out = BeatOutputs {
+                times_s: h.recording.time_s.clone(),
+                comparison: Comparison::Series,
+                measurement: Measurement::default(),
+            };
+            let d = h.recording.pressure_kpa.iter().chain(&h.recording.volume_mm3).copied().collect();
+            (objective(&all_names, &m, &out), d)
+        })
+        .collect();
+    let heldout_rms = |ev: &mut dyn Evaluators, point: &[f64]| -> Result<Vec<Rms>, String> {
+        heldout_objectives
+            .iter()
+            .map(|(o, d)| {
+                let y = ev.evaluator(o)?.evaluate(&[point.to_vec()]).pop().expect("one").map_err(|f| f.to_string())?;
+                let half = d.len() / 2;
+                let rmsq = |r: std::ops::Range<usize>| {
+                    (r.clone().map(|i| (d[i] - y[i]).powi(2)).sum::<f64>() / r.len().max(1) as f64).sqrt()
+                };
+                Ok(Rms { pressure_kpa: rmsq(0..half), volume_mm3: rmsq(half..d.len()) })
+            })
+            .collect()
+    };
+    let baseline_heldout = heldout_rms(ev, &centre)?;
+    simulations += heldout_objectives.len();
+
+    // Extended fits.
+    let mut candidates = Vec::new();
+    for (k, c) in setup.causes.iter().enumerate() {
+        let psi_idx: Vec<usize> =
+            c.parameters.iter().map(|x| psi_names.iter().position(|n| n == x.name).expect("listed")).collect();
+        let neutral: Vec<f64> = psi_idx.iter().map(|&j| psi0[j]).collect();
+        let mut cand = Candidate {
+            cause: c.name.to_string(),
+            meaning: c.meaning.to_string(),
+            parameters: c
+                .parameters
+                .iter()
+                .zip(&neutral)
+                .map(|(x, v)| Estimate { name: x.name.into(), value: *v, std_error: None, ci95: None, neutral: Some(*v) })
+                .collect(),
+            score: ScoreReport {
+                statistic: scores[k].statistic,
+                dof: scores[k].dof,
+                p_value: scores[k].p_value,
+                p_adjusted: adjusted[k],
+            },
+            fitted: false,
+            lr: None,
+            delta_aic: None,
+            delta_bic: None,
+            rms: None,
+            lack_of_fit: None,
+            heldout_rms: Vec::new(),
+            confounded_with: most_aligned(k, &projected, &setup.causes),
+        };
+        if to_fit.contains(&k) {
+            progress(&format!("fitting `{}` ({} of {})", c.name, candidates.iter().filter(|c: &&Candidate| c.fitted).count() + 1, to_fit.len()));
+            let names: Vec<String> = setup.names.iter().cloned().chain(c.parameters.iter().map(|x| x.name.to_string())).collect();
+            let start: Vec<f64> = base.theta.iter().copied().chain(neutral.iter().copied()).collect();
+            let ext = Problem {
+                names: names.clone(),
+                lower: setup.lower.iter().copied().chain(psi_idx.iter().map(|&j| psi_bounds[j].0)).collect(),
+                upper: setup.upper.iter().copied().chain(psi_idx.iter().map(|&j| psi_bounds[j].1)).collect(),
+                ..problem.clone()
+            };
+            let f = fit(ev, &objective(&names, &setup.model, &outputs), &ext, &start, &setup.optimiser)?;
+            simulations += f.report.evaluations + 1;
+            let kk = c.parameters.len();
+            let rss1 = weighted_rss(&problem, &f.model);
+            let dof1 = (n - p - kk).max(1) as f64;
+            let fstat = ((rss0 - rss1) / kk as f64) / (rss1 / dof1);
+            let at_bound = f.report.active_bounds.iter().any(|(i, _)| *i >= p);
+            let mut p_lr = f_sf(fstat, kk as f64, dof1);
+            if at_bound && kk == 1 {
+                p_lr *= 0.5;
+            }
+            let unc = f.report.uncertainty.as_ref();
+            for (j, est) in cand.parameters.iter_mut().enumerate() {
+                est.value = f.theta[p + j];
+                est.std_error = unc.map(|u| u.std_errors[p + j]).filter(|s| s.is_finite());
+                est.ci95 = unc.map(|u| [u.ci95[p + j].0, u.ci95[p + j].1]).filter(|c| c[0].is_finite());
+            }
+            let ln = (rss1 / rss0).ln() * n as f64;
+            cand.fitted = true;
+            cand.lr = Some(Test { statistic: (rss0 - rss1) / (rss1 / dof1), p_value: p_lr });
+            cand.delta_aic = Some(ln + 2.0 * kk as f64);
+            cand.delta_bic = Some(ln + kk as f64 * (n as f64).ln());
+            cand.rms = Some(rms(&f.model));
+            let [ep, evv] = quantities(rec, &f.model, np, nv);
+            cand.lack_of_fit = Some(lack_of_fit([&ep, &evv], p + kk));
+            let point: Vec<f64> = all_names
+                .iter()
+                .enumerate()
+                .map(|(i, nm)| match names.iter().position(|x| x == nm) {
+                    Some(j) => f.theta[j],
+                    None => centre[i],
+                })
+                .collect();
+            cand.heldout_rms = heldout_rms(ev, &point)?;
+            simulations += heldout_objectives.len();
+        }
+        candidates.push(cand);
+    }
+
+    let (verdict, cause, alternatives, closest) =
+        verdict(&mut candidates, setup.causes.len(), alpha, misfit, any_significant);
+    Ok(Diagnosis {
+        verdict,
+        cause,
+        alternatives,
+        closest,
+        noise: NoiseLevels { pressure_kpa: np.sd, volume_mm3: nv.sd, dof: [np.dof, nv.dof] },
+        baseline: Baseline {
+            parameters: estimates(&setup.names, &base),
+            lack_of_fit: baseline_lof,
+            rms: rms(&centre_model),
+            structure: phases_misfit,
+            misfits: words,
+            stop_reason: base.report.termination.brief(),
+            heldout_rms: baseline_heldout,
+        },
+        candidates,
+        significance: alpha,
+        simulations,
+    })
+}
+
+/// The recorded pressure and volume beside a model's.
+fn quantities<'a>(rec: &'a Recording, model: &'a [f64], np: Noise, nv: Noise) -> [Quantity<'a>; 2] {
+    let nt = rec.len();
+    let q = |name, unit, data: &'a [f64], model: &'a [f64], noise: Noise| Quantity {
+        name,
+        unit,
+        data,
+        model,
+        sd: noise.sd,
+        noise_dof: noise.dof,
+    };
+    [q("pressure", "kPa", &rec.pressure_kpa, &model[..nt], np), q("volume", "mm³", &rec.volume_mm3, &model[nt..], nv)]
+}
+
+/// Weights 1/σ̂² of the pressure samples, then of the volume samples.
+fn noise_weights(n: usize, p: Noise, v: Noise) -> Vec<f64> {
+    let w = |s: f64| 1.0 / (s * s).max(f64::MIN_POSITIVE);
+    std::iter::repeat_n(w(p.sd), n).chain(std::iter::repeat_n(w(v.sd), n)).collect()
+}
+
+fn weighted_rss(problem: &Problem, model: &[f64]) -> f64 {
+    problem.data.iter().zip(model).zip(&problem.weights).map(|((d, m), w)| w * (d - m).powi(2)).sum()
+}
+
+/// Fits `problem` from `start` on an evaluator of `objective`, and evaluates the fit once more
+/// for its outputs.
+fn fit(
+    ev: &mut dyn Evaluators,
+    objective: &Objective,
+    problem: &Problem,
+    start: &[f64],
+    opts: &Options,
+) -> Result<Fitted, String> {
+    let mut e = ev.evaluator(objective)?;
+    let report = minimise(problem, start, opts, e.as_mut());
+    if !report.cost.is_finite() {
+        return Err(format!("the fit of {:?} did not run: {}", problem.names, report.termination.brief()));
+    }
+    let model = e.evaluate(std::slice::from_ref(&report.theta)).pop().expect("one").map_err(|f| f.to_string())?;
+    Ok(Fitted { theta: report.theta.clone(), report, model })
+}
+
+/// Forward-difference columns of every parameter at `centre` in one batch (the step away from
+/// a bound it would cross), and the outputs at `centre`.
+fn columns(
+    e: &mut dyn Evaluator,
+    centre: &[f64],
+    upper: &[f64],
+    scale: &[f64],
+    precision: f64,
+) -> Result<(DMatrix<f64>, Vec<f64>), String> {
+    let k = centre.len();
+    let steps: Vec<f64> = (0..k)
+        .map(|i| {
+            let h = precision.sqrt() * scale[i];
+            if centre[i] + h > upper[i] {
+                -h
+            } else {
+                h
+            }
+        })
+        .collect();
+    let mut points = vec![centre.to_vec()];
+    for i in 0..k {
+        let mut t = centre.to_vec();
+        t[i] += steps[i];
+        points.push(t);
+    }
+    let results = e.evaluate(&points);
+    let mut results = results.into_iter();
+    let base = results.next().expect("the centre").map_err(|f| format!("at the baseline fit: {f}"))?;
+    let mut jac = DMatrix::zeros(base.len(), k);
+    for (i, r) in results.enumerate() {
+        let y = r.map_err(|f| format!("sensitivity column {i}: {f}"))?;
+        for (row, (a, b)) in y.iter().zip(&base).enumerate() {
+            jac[(row, i)] = (a - b) / steps[i];
+        }
+    }
+    Ok((jac, base))
+}
+
+/// The baseline's parameters with their uncertainty.
+fn estimates(names: &[String], f: &Fitted) -> Vec<Estimate> {
+    let unc = f.report.uncertainty.as_ref();
+    names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| Estimate {
+            name: n.clone(),
+            value: f.theta[i],
+            std_error: unc.map(|u| u.std_errors[i]).filter(|s| s.is_finite()),
+            ci95: unc.map(|u| [u.ci95[i].0, u.ci95[i].1]).filter(|c| c[0].is_finite()),
+            neutral: None,
+        })
+        .collect()
+}
+
+/// The other candidate whose projected (summed) column is most aligned with candidate `k`'s,
+/// where |cos| ≥ 0.95.
+fn most_aligned(k: usize, projected: &[DVector<f64>], causes: &[Cause]) -> Option<(String, f64)> {
+    (0..projected.len())
+        .filter(|&j| j != k)
+        .map(|j| (j, alignment(&projected[k], &projected[j])))
+        .filter(|(_, c)| *c >= 0.95)
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(j, c)| (causes[j].name.to_string(), c))
+}
+
+/// Orders the candidates (fitted by BIC, then the rest by score) and decides the verdict.
+fn verdict(
+    candidates: &mut [Candidate],
+    tried: usize,
+    alpha: f64,
+    misfit: bool,
+    any_significant: bool,
+) -> (Verdict, Option<String>, Vec<String>, Option<String>) {
+    candidates.sort_by(|a, b| match (a.delta_bic, b.delta_bic) {
+        (Some(x), Some(y)) => x.total_cmp(&y),
+        (Some(_), None) => std::cmp::Ordering::Less,
+        (None, Some(_)) => std::cmp::Ordering::Greater,
+        (None, None) => a.score.p_value.total_cmp(&b.score.p_value),
+    });
+    // The LR test of each fitted candidate, Holm-corrected over every candidate tried.
+    let significant = |c: &Candidate, rank: usize| {
+        c.lr.is_some_and(|t| t.p_value * (tried - rank.min(tried - 1)) as f64 <= alpha)
+    };
+    let fitted: Vec<&Candidate> = candidates.iter().filter(|c| c.fitted).collect();
+    let Some(best) = fitted.first() else {
+        return if misfit || any_significant {
+            (Verdict::Unexplained, None, Vec::new(), None)
+        } else {
+            (Verdict::NoMisfit, None, Vec::new(), None)
+        };
+    };
+    let best_ok = significant(best, 0)
+        && best.delta_bic.is_some_and(|d| d < 0.0)
+        && best.lack_of_fit.is_some_and(|l| l.p_value > alpha);
+    if !best_ok {
+        if !misfit && !fitted.iter().enumerate().any(|(r, c)| significant(c, r)) {
+            return (Verdict::NoMisfit, None, Vec::new(), None);
+        }
+        return (Verdict::Unexplained, None, Vec::new(), Some(best.cause.clone()));
+    }
+    let bic = best.delta_bic.expect("fitted");
+    let alternatives = fitted
+        .iter()
+        .enumerate()
+        .skip(1)
+        .filter(|(r, c)| significant(c, *r) && c.delta_bic.is_some_and(|d| d - bic < 2.0))
+        .map(|(_, c)| c.cause.clone())
+        .collect();
+    (Verdict::Explained, Some(best.cause.clone()), alternatives, None)
+}

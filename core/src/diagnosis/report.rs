@@ -1,0 +1,278 @@
+//! What a diagnosis reports (`diagnosis.json`), and the description of a misfit: per quantity
+//! and phase the mean misfit, the timing shift that best explains it and the runs test of the
+//! residual signs; the largest of them, and the landmark differences, in words.
+
+use super::statistics::{f_sf, runs_test, Runs};
+use crate::cycle::Phase;
+use serde::Serialize;
+
+/// The diagnosis of one recorded beat.
+#[derive(Clone, Debug, Serialize)]
+pub struct Diagnosis {
+    pub verdict: Verdict,
+    /// The cause named, with `explained`.
+    pub cause: Option<String>,
+    /// Causes that fit as well as the one named (ΔBIC < 2), which these data cannot separate.
+    pub alternatives: Vec<String>,
+    /// With `unexplained`: the candidate that came closest.
+    pub closest: Option<String>,
+    /// The noise estimated from the data.
+    pub noise: NoiseLevels,
+    pub baseline: Baseline,
+    /// Every candidate, best first (by BIC among the fitted, then by score p-value).
+    pub candidates: Vec<Candidate>,
+    /// Family-wise α.
+    pub significance: f64,
+    /// Simulations run.
+    pub simulations: usize,
+}
+
+/// The three verdicts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    Explained,
+    NoMisfit,
+    Unexplained,
+}
+
+/// σ̂ of each signal.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct NoiseLevels {
+    #[serde(rename = "pressure_kPa")]
+    pub pressure_kpa: f64,
+    pub volume_mm3: f64,
+    /// Effective degrees of freedom of σ̂² (pressure, volume).
+    pub dof: [f64; 2],
+}
+
+/// A fitted parameter in the job's units.
+#[derive(Clone, Debug, Serialize)]
+pub struct Estimate {
+    pub name: String,
+    pub value: f64,
+    pub std_error: Option<f64>,
+    pub ci95: Option<[f64; 2]>,
+    /// ψ₀, for an extension.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub neutral: Option<f64>,
+}
+
+/// RMS misfit per quantity.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Rms {
+    #[serde(rename = "pressure_kPa")]
+    pub pressure_kpa: f64,
+    pub volume_mm3: f64,
+}
+
+/// A lack-of-fit test against the data's noise.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct LackOfFit {
+    /// RSS / (n − p), weighted by 1/σ̂² (≈ 1 at the noise).
+    pub statistic: f64,
+    /// Bonferroni over the two quantities.
+    pub p_value: f64,
+    /// (ratio, p-value) of the pressure and of the volume.
+    pub pressure: [f64; 2],
+    pub volume: [f64; 2],
+}
+
+/// The baseline fit.
+#[derive(Clone, Debug, Serialize)]
+pub struct Baseline {
+    pub parameters: Vec<Estimate>,
+    pub lack_of_fit: LackOfFit,
+    pub rms: Rms,
+    /// Per quantity and phase.
+    pub structure: Vec<PhaseMisfit>,
+    /// The largest systematic misfits, in words.
+    pub misfits: Vec<String>,
+    /// The optimiser's stop.
+    pub stop_reason: String,
+    /// RMS on each held-out beat.
+    pub heldout_rms: Vec<Rms>,
+}
+
+/// The residuals of one quantity in one phase.
+#[derive(Clone, Debug, Serialize)]
+pub struct PhaseMisfit {
+    pub quantity: &'static str,
+    pub phase: Phase,
+    pub points: usize,
+    /// Mean of data − model (kPa or mm³) and its z against the noise.
+    pub mean: f64,
+    pub mean_z: f64,
+    /// The shift δ (s) with data(t) ≈ model(t − δ), and its z.
+    pub shift_s: f64,
+    pub shift_z: f64,
+    pub runs: Option<Runs>,
+}
+
+/// A candidate cause.
+#[derive(Clone, Debug, Serialize)]
+pub struct Candidate {
+    pub cause: String,
+    pub meaning: String,
+    /// ψ: fitted values where fitted, else the neutral ones.
+    pub parameters: Vec<Estimate>,
+    pub score: ScoreReport,
+    pub fitted: bool,
+    pub lr: Option<Test>,
+    pub delta_aic: Option<f64>,
+    pub delta_bic: Option<f64>,
+    pub rms: Option<Rms>,
+    pub lack_of_fit: Option<LackOfFit>,
+    /// Per held-out beat.
+    pub heldout_rms: Vec<Rms>,
+    /// The most aligned other candidate's projected column (|cos| ≥ 0.95: not separable).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub confounded_with: Option<(String, f64)>,
+}
+
+/// The score test of a candidate, with its Holm-adjusted p-value.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ScoreReport {
+    pub statistic: f64,
+    pub dof: usize,
+    pub p_value: f64,
+    pub p_adjusted: f64,
+}
+
+/// A test statistic and its p-value.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Test {
+    pub statistic: f64,
+    pub p_value: f64,
+}
+
+/// One recorded quantity: its name, unit, data, model and noise.
+pub struct Quantity<'a> {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub data: &'a [f64],
+    pub model: &'a [f64],
+    pub sd: f64,
+    pub noise_dof: f64,
+}
+
+impl Quantity<'_> {
+    /// RMS of data − model.
+    pub fn rms(&self) -> f64 {
+        let n = self.data.len().max(1) as f64;
+        (self.data.iter().zip(self.model).map(|(d, m)| (d - m).powi(2)).sum::<f64>() / n).sqrt()
+    }
+
+    /// (RSS/σ̂²/(n − p), p-value against F(n − p, ν)) with `p` parameters' share of the dofs.
+    pub fn lack_of_fit(&self, p: f64) -> [f64; 2] {
+        let dof = (self.data.len() as f64 - p).max(1.0);
+        let ratio = self.data.iter().zip(self.model).map(|(d, m)| ((d - m) / self.sd).powi(2)).sum::<f64>() / dof;
+        [ratio, f_sf(ratio, dof, self.noise_dof)]
+    }
+}
+
+/// The two quantities' lack of fit, `p` parameters fitted in all (shared by their data).
+pub fn lack_of_fit(q: [&Quantity; 2], p: usize) -> LackOfFit {
+    let n = (q[0].data.len() + q[1].data.len()) as f64;
+    let share = |k: usize| p as f64 * q[k].data.len() as f64 / n;
+    let (lp, lv) = (q[0].lack_of_fit(share(0)), q[1].lack_of_fit(share(1)));
+    let total = (lp[0] * (q[0].data.len() as f64 - share(0)) + lv[0] * (q[1].data.len() as f64 - share(1)))
+        / (n - p as f64).max(1.0);
+    LackOfFit { statistic: total, p_value: (2.0 * lp[1].min(lv[1])).min(1.0), pressure: lp, volume: lv }
+}
+
+/// Per phase of `phase`: mean misfit, timing shift and runs of one quantity at `times`.
+pub fn structure(q: &Quantity, times: &[f64], phase: &[Phase]) -> Vec<PhaseMisfit> {
+    let n = times.len();
+    // The model's time derivative by central differences on the recording's times.
+    let slope: Vec<f64> = (0..n)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+            if b > a {
+                (q.model[b] - q.model[a]) / (times[b] - times[a])
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let mut out = Vec::new();
+    for ph in [Phase::Ivc, Phase::Ejection, Phase::Ivr, Phase::Refilling] {
+        let idx: Vec<usize> = (0..n).filter(|&i| phase[i] == ph).collect();
+        if idx.len() < 3 {
+            continue;
+        }
+        let r: Vec<f64> = idx.iter().map(|&i| q.data[i] - q.model[i]).collect();
+        let m = idx.len() as f64;
+        let mean = r.iter().sum::<f64>() / m;
+        let s2: f64 = idx.iter().map(|&i| slope[i] * slope[i]).sum();
+        let shift_s = if s2 > 0.0 { -idx.iter().zip(&r).map(|(&i, r)| r * slope[i]).sum::<f64>() / s2 } else { 0.0 };
+        out.push(PhaseMisfit {
+            quantity: q.name,
+            phase: ph,
+            points: idx.len(),
+            mean,
+            mean_z: mean / (q.sd / m.sqrt()),
+            shift_s,
+            shift_z: if s2 > 0.0 { shift_s * s2.sqrt() / q.sd } else { 0.0 },
+            runs: runs_test(&r),
+        });
+    }
+    out
+}
+
+/// The largest systematic misfits in words (|z| > 3, at most `most`), then the landmark
+/// differences: end-diastolic and end-systolic (smallest) volume, peak pressure.
+pub fn in_words(structure: &[PhaseMisfit], q: [&Quantity; 2], times: &[f64], most: usize) -> Vec<String> {
+    let mut items: Vec<(f64, String)> = Vec::new();
+    for s in structure {
+        let unit = if s.quantity == "pressure" { "kPa" } else { "ml" };
+        let scale = if s.quantity == "pressure" { 1.0 } else { 1e-3 };
+        let phase = s.phase.name().to_uppercase();
+        if s.mean_z.abs() > 3.0 {
+            let side = if s.mean > 0.0 { "low" } else { "high" };
+            items.push((
+                s.mean_z.abs(),
+                format!("model {} {:.3} {unit} {side} in {phase} (z = {:.1})", s.quantity, (s.mean * scale).abs(), s.mean_z),
+            ));
+        }
+        if s.shift_z.abs() > 3.0 {
+            let when = if s.shift_s > 0.0 { "ahead of" } else { "behind" };
+            items.push((
+                s.shift_z.abs(),
+                format!(
+                    "model {} runs {:.1} ms {when} the recording in {phase} (z = {:.1})",
+                    s.quantity,
+                    (s.shift_s * 1e3).abs(),
+                    s.shift_z
+                ),
+            ));
+        }
+    }
+    items.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut words: Vec<String> = items.into_iter().take(most).map(|(_, w)| w).collect();
+    let [p, v] = q;
+    let argmin = |y: &[f64]| (0..y.len()).min_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap_or(0);
+    let argmax = |y: &[f64]| (0..y.len()).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap_or(0);
+    if !v.data.is_empty() {
+        let (dv, mv) = (argmin(v.data), argmin(v.model));
+        words.push(format!(
+            "end-diastolic volume {:+.2} ml, end-systolic (smallest) volume {:+.2} ml (model − data; data {:.1} ml at {:.0} ms, model at {:.0} ms)",
+            (v.model[0] - v.data[0]) / 1e3,
+            (v.model[mv] - v.data[dv]) / 1e3,
+            v.data[dv] / 1e3,
+            times[dv] * 1e3,
+            times[mv] * 1e3
+        ));
+    }
+    if !p.data.is_empty() {
+        let (dp, mp) = (argmax(p.data), argmax(p.model));
+        words.push(format!(
+            "peak pressure {:+.2} kPa (model − data; data {:.2} kPa at {:.0} ms, model at {:.0} ms)",
+            p.model[mp] - p.data[dp],
+            p.data[dp],
+            times[dp] * 1e3,
+            times[mp] * 1e3
+        ));
+    }
+    words
+}

@@ -1,0 +1,111 @@
+//! The score (Rao, Lagrange-multiplier) test of a nested extension at the baseline fit
+//! (DESIGN §9). With A = √W J_θ the baseline's weighted sensitivity columns, B = √W J_ψ the
+//! extension's, and e = √W r the weighted residual, the extension's columns are first
+//! projected off everything refitting θ could absorb, B̃ = (I − A A⁺) B, and then
+//! S = (B̃ᵀ e)ᵀ (B̃ᵀ B̃)⁺ (B̃ᵀ e) / s² ≈ χ²(rank B̃) under the baseline. One Jacobian's extra
+//! columns rank every candidate; no extended model is fitted.
+
+use super::statistics::chi2_sf;
+use nalgebra::{DMatrix, DVector};
+
+/// A score test's outcome.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Score {
+    pub statistic: f64,
+    /// Degrees of freedom: the rank of the projected columns.
+    pub dof: usize,
+    pub p_value: f64,
+}
+
+/// B projected off the column space of A (both weighted).
+pub fn project_off(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+    if a.ncols() == 0 {
+        return b.clone();
+    }
+    let svd = a.clone().svd(true, false);
+    let u = svd.u.expect("requested");
+    let smax = svd.singular_values.max();
+    let keep: Vec<usize> = (0..svd.singular_values.len()).filter(|&i| svd.singular_values[i] > 1e-12 * smax).collect();
+    let u = u.select_columns(&keep);
+    b - &u * (u.transpose() * b)
+}
+
+/// The score test of the (weighted) extension columns `b` against the baseline columns `a`,
+/// weighted residual `e` and residual variance `s2`.
+pub fn score(a: &DMatrix<f64>, b: &DMatrix<f64>, e: &DVector<f64>, s2: f64) -> Score {
+    let bt = project_off(a, b);
+    let g = bt.transpose() * &bt;
+    let q = bt.transpose() * e;
+    let svd = g.svd(true, true);
+    let smax = svd.singular_values.max();
+    let tol = 1e-10 * smax.max(f64::MIN_POSITIVE);
+    let dof = svd.singular_values.iter().filter(|s| **s > tol).count();
+    let statistic = match svd.pseudo_inverse(tol) {
+        Ok(ginv) if dof > 0 => (q.transpose() * ginv * &q)[(0, 0)] / s2,
+        _ => 0.0,
+    };
+    Score { statistic, dof, p_value: if dof > 0 { chi2_sf(statistic, dof as f64) } else { 1.0 } }
+}
+
+/// |cos| of the angle between two projected columns: near 1, the data cannot tell the two
+/// extensions apart.
+pub fn alignment(x: &DVector<f64>, y: &DVector<f64>) -> f64 {
+    let d = x.norm() * y.norm();
+    if d > 0.0 {
+        (x.dot(y) / d).abs()
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
+            // Sum of 12 uniforms − 6: near-normal, unit variance.
+            (0..12)
+                .map(|_| {
+                    s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    (s >> 11) as f64 / (1u64 << 53) as f64
+                })
+                .sum::<f64>()
+                - 6.0
+        }
+    }
+
+    /// Linear model y = Aθ + Bψ + ε fitted with θ only: under ψ = 0 the statistic averages its
+    /// degrees of freedom; a ψ of a few standard errors makes it large. For one column it is the
+    /// closed form (b̃ᵀe)² / (b̃ᵀb̃ s²).
+    #[test]
+    fn the_score_is_chi_square_under_the_null_and_large_under_the_alternative() {
+        let n = 80;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 / n as f64).collect();
+        let a = DMatrix::from_fn(n, 2, |i, j| if j == 0 { 1.0 } else { t[i] });
+        // Neither column lies in A's span: a parabola and a bump.
+        let b = DMatrix::from_fn(n, 2, |i, j| if j == 0 { t[i] * t[i] } else { (-(t[i] - 0.7).powi(2) * 50.0).exp() });
+        let fit = |y: &DVector<f64>| {
+            let theta = a.clone().svd(true, true).solve(y, 1e-12).unwrap();
+            y - &a * theta
+        };
+        let mut draw = lcg(11);
+        let (mut sum, runs) = (0.0, 400);
+        for _ in 0..runs {
+            let y = DVector::from_fn(n, |i, _| 1.0 + 2.0 * t[i] + draw());
+            sum += score(&a, &b, &fit(&y), 1.0).statistic;
+        }
+        assert!((sum / runs as f64 - 2.0).abs() < 0.3, "mean {}", sum / runs as f64);
+        let y = DVector::from_fn(n, |i, _| 1.0 + 2.0 * t[i] + 3.0 * t[i] * t[i] + draw());
+        let s = score(&a, &b, &fit(&y), 1.0);
+        assert!(s.dof == 2 && s.p_value < 1e-6, "{s:?}");
+        let one = b.columns(0, 1).into_owned();
+        let e = fit(&y);
+        let bt = project_off(&a, &one);
+        let closed = bt.column(0).dot(&e).powi(2) / bt.column(0).norm_squared();
+        assert!((score(&a, &one, &e, 1.0).statistic - closed).abs() < 1e-9 * closed);
+        // A column inside A's span has nothing left to test.
+        assert_eq!(score(&a, &a.columns(1, 1).into_owned(), &e, 1.0).dof, 0);
+    }
+}
