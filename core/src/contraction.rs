@@ -72,18 +72,8 @@ const DELAYS: [&str; 2] = ["activation_transmural_s", "activation_longitudinal_s
 impl Parameters for Contraction {
     /// The Guccione parameters (field names of [`Guccione`]) — the thesis's systolic θ (7.16)
     /// holds `t_max_kpa`, `b_per_um` and `m_s_per_um` — and the activation delays.
-    const NAMES: &'static [&'static str] = &[
-        "t_max_kpa",
-        "ca0_um",
-        "ca0_max_um",
-        "b_per_um",
-        "l0_um",
-        "t0_s",
-        "m_s_per_um",
-        "b_s",
-        DELAYS[0],
-        DELAYS[1],
-    ];
+    const NAMES: &'static [&'static str] =
+        &["t_max_kpa", "ca0_um", "ca0_max_um", "b_per_um", "l0_um", "t0_s", "m_s_per_um", "b_s", DELAYS[0], DELAYS[1]];
 
     fn value(&self, name: &str) -> Result<f64, ParameterError> {
         let mut copy = *self;

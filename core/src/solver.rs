@@ -405,7 +405,9 @@ impl Solver {
             // A factorisation that needs many Krylov steps costs more than a new one.
             fresh = !self.settings.reuse_factorisation || self.krylov_last > KRYLOV_REFRESH;
         }
-        unreachable!("the loop returns at max_iterations")
+        // The last iteration asked for a refactorisation (or undid a bad update) instead of
+        // testing convergence: out of iterations all the same.
+        Err(fail(self.settings.max_iterations, f64::NAN, *lambda))
     }
 
     /// One bordered Newton update (du, dλ) for the right-hand side (−R, −c) with the current

@@ -214,7 +214,8 @@ impl BeatData {
     /// The data vector and weights of `rec` for the comparison `compare`; an error when the
     /// landmarks are compared and the recording has no phases to find them by.
     pub fn new(rec: &Recording, compare: Comparison, w: BeatWeights) -> Result<Self, String> {
-        let outputs = BeatOutputs { times_s: rec.time_s.clone(), comparison: compare, measurement: Measurement::default() };
+        let outputs =
+            BeatOutputs { times_s: rec.time_s.clone(), comparison: compare, measurement: Measurement::default() };
         let (mut data, mut weights) = (Vec::with_capacity(outputs.len()), Vec::with_capacity(outputs.len()));
         if compare != Comparison::Landmarks {
             let n = rec.len() as f64;
@@ -271,13 +272,8 @@ impl BeatModel {
     /// The beat at θ (its heart parameters); an error when θ gives no valid model (a parameter
     /// out of its range).
     pub fn beat(&mut self, theta: &[f64]) -> Result<Beat, VentricleError> {
-        let (names, values): (Vec<String>, Vec<f64>) = self
-            .names
-            .iter()
-            .zip(theta)
-            .filter(|(n, _)| !Measurement::owns(n))
-            .map(|(n, v)| (n.clone(), *v))
-            .unzip();
+        let (names, values): (Vec<String>, Vec<f64>) =
+            self.names.iter().zip(theta).filter(|(n, _)| !Measurement::owns(n)).map(|(n, v)| (n.clone(), *v)).unzip();
         let lv = self.base.with_parameters(&names, &values)?;
         self.heart.with_model(lv)?;
         Ok(self.heart.beat())

@@ -1,12 +1,19 @@
-//! Noise from the data, not from the fit (DESIGN §9): the difference-based estimator
-//! σ̂² = Σ (y_{i+1} − 2y_i + y_{i−1})² / (6 (n − 2)) of consecutive samples. Second differences
-//! cancel a locally linear signal; where the signal bends sharply — the corners at valve
-//! events — they do not, so triplets that straddle a phase change are left out, and so are
-//! triplets whose difference lies beyond four robust standard deviations (the median absolute
-//! difference's scale), which catches corners a recording does not label. Equal spacing is
-//! assumed (the recordings' own).
+//! Noise from the data, not from the fit (DESIGN §9): a difference-based estimator of each
+//! signal's noise from consecutive samples. The k-th differences Δᵏy_i = Σ_j (−1)ʲ C(k, j)
+//! y_{i+j} of white noise have variance C(2k, k) σ², and they cancel a polynomial signal of
+//! degree below k, so σ̂² = mean (Δᵏy)² / C(2k, k) sees the noise and not the beat's smooth
+//! curvature. The order is 3: on beats sampled every 8 ms second differences still read 10–35 %
+//! of curvature as noise, third ones are within the estimate's own error, higher ones lose
+//! degrees of freedom for nothing (measured on the coarse LV of `tests/diagnosis.rs`).
+//! Where the signal bends sharply — the corners at valve events — no order cancels it, so
+//! windows that straddle a phase change are left out, and so are differences beyond four
+//! robust standard deviations (the median absolute difference's scale), which catches corners
+//! a recording does not label. Equal spacing is assumed (the recordings' own).
 
 use crate::cycle::Phase;
+
+/// The order of the differences.
+pub const ORDER: usize = 3;
 
 /// A noise estimate: the standard deviation and the effective degrees of freedom of its
 /// square, for tests that account for the estimate's own uncertainty.
@@ -14,30 +21,60 @@ use crate::cycle::Phase;
 pub struct Noise {
     /// σ̂ in the signal's unit.
     pub sd: f64,
-    /// Second differences used.
+    /// Differences used.
     pub differences: usize,
-    /// Effective degrees of freedom of σ̂²: second differences of white noise are correlated
-    /// (lag 1: −2/3, lag 2: 1/6), so Var(σ̂²)/σ⁴ ≈ 2 · (1 + 2(4/9 + 1/36)) / n = 2 / (n / 1.944).
+    /// Effective degrees of freedom of σ̂²: differences of white noise are correlated, so
+    /// Var(σ̂²)/σ⁴ ≈ 2 Σ_l ρ_l² / n with ρ_l their autocorrelation at lag l: ν = n / Σ_l ρ_l².
     pub dof: f64,
 }
 
-/// The noise of `y` (samples at equal times), leaving out triplets across a change of `phase`.
+/// Binomial coefficients of the k-th difference, with alternating signs.
+fn stencil(k: usize) -> Vec<f64> {
+    let mut c = vec![1.0];
+    for _ in 0..k {
+        let mut next = vec![0.0; c.len() + 1];
+        for (j, v) in c.iter().enumerate() {
+            next[j] += v;
+            next[j + 1] -= v;
+        }
+        c = next;
+    }
+    c
+}
+
+/// The noise of `y` (samples at equal times) by differences of order [`ORDER`], leaving out
+/// windows across a change of `phase`.
 pub fn estimate(y: &[f64], phase: Option<&[Phase]>) -> Option<Noise> {
-    let d: Vec<f64> = (1..y.len().saturating_sub(1))
-        .filter(|&i| phase.is_none_or(|p| p[i - 1] == p[i] && p[i] == p[i + 1]))
-        .map(|i| y[i + 1] - 2.0 * y[i] + y[i - 1])
+    estimate_with(y, phase, ORDER)
+}
+
+/// As [`estimate`], with differences of order `k` ≥ 1.
+pub fn estimate_with(y: &[f64], phase: Option<&[Phase]>, k: usize) -> Option<Noise> {
+    let c = stencil(k);
+    let w = c.len();
+    let d: Vec<f64> = (0..y.len().saturating_sub(w - 1))
+        .filter(|&i| phase.is_none_or(|p| p[i..i + w].iter().all(|q| *q == p[i])))
+        .map(|i| c.iter().zip(&y[i..i + w]).map(|(a, b)| a * b).sum::<f64>())
         .filter(|d| d.is_finite())
         .collect();
     if d.len() < 8 {
         return None;
     }
+    let norm: f64 = c.iter().map(|v| v * v).sum();
     let mut abs: Vec<f64> = d.iter().map(|v| v.abs()).collect();
     abs.sort_by(f64::total_cmp);
     let robust = abs[abs.len() / 2] / 0.674_489_750_196_081_7;
     let kept: Vec<f64> = d.iter().copied().filter(|v| robust == 0.0 || v.abs() <= 4.0 * robust).collect();
     let n = kept.len();
-    let var = kept.iter().map(|v| v * v).sum::<f64>() / (6.0 * n as f64);
-    Some(Noise { sd: var.sqrt(), differences: n, dof: n as f64 / 1.944 })
+    let var = kept.iter().map(|v| v * v).sum::<f64>() / (norm * n as f64);
+    // Σ_l ρ_l² over all lags of the difference filter's autocorrelation.
+    let rho2: f64 = (-(w as isize) + 1..w as isize)
+        .map(|l| {
+            let r: f64 = (0..w).filter_map(|j| c.get((j as isize + l) as usize).map(|x| x * c[j])).sum();
+            (r / norm).powi(2)
+        })
+        .sum();
+    Some(Noise { sd: var.sqrt(), differences: n, dof: n as f64 / rho2 })
 }
 
 #[cfg(test)]
@@ -55,7 +92,7 @@ mod tests {
         let clean: Vec<f64> = (0..n)
             .map(|i| {
                 let t = i as f64 / n as f64;
-                10.0 * (3.0 * t).sin() + if t > 0.4 { 400.0 * (t - 0.4) } else { 0.0 }
+                10.0 * (3.0 * t).sin() + if t > 0.4 { 800.0 * (t - 0.4) } else { 0.0 }
             })
             .collect();
         for seed in 0..20 {
@@ -72,9 +109,14 @@ mod tests {
 
     #[test]
     fn phase_changes_are_left_out_and_short_signals_give_none() {
-        let y = [0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0];
+        let y: Vec<f64> = (0..15).map(|i| if i < 3 { 0.0 } else { (i - 2) as f64 }).collect();
         let p: Vec<Phase> = (0..y.len()).map(|i| if i < 3 { Phase::Ivc } else { Phase::Ejection }).collect();
-        assert!(estimate(&y, Some(&p)).is_none(), "only 8 triplets within a phase, all exact");
+        // Within the ejection the line is exact: zero noise; across the corner it is not.
+        assert_eq!(estimate_with(&y, Some(&p), 2).unwrap().sd, 0.0);
         assert!(estimate(&y[..5], None).is_none());
+        // The autocorrelation sum of second differences: 1 + 2(4/9 + 1/36) = 1.944….
+        let white: Vec<f64> = (0..40).map(|i| ((i * 7919) % 13) as f64).collect();
+        let e = estimate_with(&white, None, 2).unwrap();
+        assert!((e.differences as f64 / e.dof - 1.944_444).abs() < 1e-5, "{e:?}");
     }
 }

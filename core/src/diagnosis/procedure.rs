@@ -69,8 +69,11 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     let (np, nv) = (estimate(&rec.pressure_kpa, "pressure")?, estimate(&rec.volume_mm3, "volume")?);
     let data: Vec<f64> = rec.pressure_kpa.iter().chain(&rec.volume_mm3).copied().collect();
     let weights = noise_weights(rec.len(), np, nv);
-    let outputs =
-        BeatOutputs { times_s: rec.time_s.clone(), comparison: Comparison::Series, measurement: Measurement::default() };
+    let outputs = BeatOutputs {
+        times_s: rec.time_s.clone(),
+        comparison: Comparison::Series,
+        measurement: Measurement::default(),
+    };
     let mut simulations = 0;
 
     progress("baseline fit");
@@ -201,7 +204,13 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
                 .parameters
                 .iter()
                 .zip(&neutral)
-                .map(|(x, v)| Estimate { name: x.name.into(), value: *v, std_error: None, ci95: None, neutral: Some(*v) })
+                .map(|(x, v)| Estimate {
+                    name: x.name.into(),
+                    value: *v,
+                    std_error: None,
+                    ci95: None,
+                    neutral: Some(*v),
+                })
                 .collect(),
             score: ScoreReport {
                 statistic: scores[k].statistic,
@@ -219,8 +228,14 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
             confounded_with: most_aligned(k, &projected, &setup.causes),
         };
         if to_fit.contains(&k) {
-            progress(&format!("fitting `{}` ({} of {})", c.name, candidates.iter().filter(|c: &&Candidate| c.fitted).count() + 1, to_fit.len()));
-            let names: Vec<String> = setup.names.iter().cloned().chain(c.parameters.iter().map(|x| x.name.to_string())).collect();
+            progress(&format!(
+                "fitting `{}` ({} of {})",
+                c.name,
+                candidates.iter().filter(|c: &&Candidate| c.fitted).count() + 1,
+                to_fit.len()
+            ));
+            let names: Vec<String> =
+                setup.names.iter().cloned().chain(c.parameters.iter().map(|x| x.name.to_string())).collect();
             let start: Vec<f64> = base.theta.iter().copied().chain(neutral.iter().copied()).collect();
             let ext = Problem {
                 names: names.clone(),
@@ -413,9 +428,8 @@ fn verdict(
         (None, None) => a.score.p_value.total_cmp(&b.score.p_value),
     });
     // The LR test of each fitted candidate, Holm-corrected over every candidate tried.
-    let significant = |c: &Candidate, rank: usize| {
-        c.lr.is_some_and(|t| t.p_value * (tried - rank.min(tried - 1)) as f64 <= alpha)
-    };
+    let significant =
+        |c: &Candidate, rank: usize| c.lr.is_some_and(|t| t.p_value * (tried - rank.min(tried - 1)) as f64 <= alpha);
     let fitted: Vec<&Candidate> = candidates.iter().filter(|c| c.fitted).collect();
     let Some(best) = fitted.first() else {
         return if misfit || any_significant {

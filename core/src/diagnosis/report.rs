@@ -232,7 +232,12 @@ pub fn in_words(structure: &[PhaseMisfit], q: [&Quantity; 2], times: &[f64], mos
             let side = if s.mean > 0.0 { "low" } else { "high" };
             items.push((
                 s.mean_z.abs(),
-                format!("model {} {:.3} {unit} {side} in {phase} (z = {:.1})", s.quantity, (s.mean * scale).abs(), s.mean_z),
+                format!(
+                    "model {} {:.3} {unit} {side} in {phase} (z = {:.1})",
+                    s.quantity,
+                    (s.mean * scale).abs(),
+                    s.mean_z
+                ),
             ));
         }
         if s.shift_z.abs() > 3.0 {

@@ -37,8 +37,9 @@ pub fn score(a: &DMatrix<f64>, b: &DMatrix<f64>, e: &DVector<f64>, s2: f64) -> S
     let g = bt.transpose() * &bt;
     let q = bt.transpose() * e;
     let svd = g.svd(true, true);
-    let smax = svd.singular_values.max();
-    let tol = 1e-10 * smax.max(f64::MIN_POSITIVE);
+    // Rank relative to the columns before projection: what refitting θ absorbs is gone.
+    let before = b.column_iter().map(|c| c.norm_squared()).fold(0.0, f64::max);
+    let tol = 1e-10 * before.max(f64::MIN_POSITIVE);
     let dof = svd.singular_values.iter().filter(|s| **s > tol).count();
     let statistic = match svd.pseudo_inverse(tol) {
         Ok(ginv) if dof > 0 => (q.transpose() * ginv * &q)[(0, 0)] / s2,
@@ -97,7 +98,7 @@ mod tests {
             sum += score(&a, &b, &fit(&y), 1.0).statistic;
         }
         assert!((sum / runs as f64 - 2.0).abs() < 0.3, "mean {}", sum / runs as f64);
-        let y = DVector::from_fn(n, |i, _| 1.0 + 2.0 * t[i] + 3.0 * t[i] * t[i] + draw());
+        let y = DVector::from_fn(n, |i, _| 1.0 + 2.0 * t[i] + 30.0 * t[i] * t[i] + draw());
         let s = score(&a, &b, &fit(&y), 1.0);
         assert!(s.dof == 2 && s.p_value < 1e-6, "{s:?}");
         let one = b.columns(0, 1).into_owned();

@@ -1,14 +1,25 @@
 //! Asynchronous activation: the wall does not activate at once (the thesis assumes it does).
-//! Activation is delayed linearly endo → epi and apex → base (`activation.linear`); the delays
-//! are zero in the baseline.
+//! Activation is delayed linearly from apex to base (`activation.linear`,
+//! `per_longitudinal_s`); the delay is zero in the baseline.
+//!
+//! The endocardium → epicardium delay (`activation_transmural_s`) is a model parameter too but
+//! not part of this cause: from the cavity's pressure and volume alone it is confounded with
+//! the apex → base delay (on the coarse LV of `tests/diagnosis.rs` a fit of both to a beat with
+//! a 22 ms apex → base delay returned 12 ms of each with standard errors of 0.005–0.03 ms —
+//! the two directions trade off along a valley the linearised errors do not see).
 
 use super::{Cause, Extension, Neutral, Range};
 
 pub fn cause() -> Cause {
-    let delay = |name| Extension { name, unit: "s", neutral: Neutral::Zero, range: Range::Absolute(-0.05, 0.05), scale: 0.01 };
     Cause {
         name: "asynchronous_activation",
-        meaning: "the wall activates with a delay from endocardium to epicardium and from apex to base",
-        parameters: vec![delay("activation_transmural_s"), delay("activation_longitudinal_s")],
+        meaning: "the wall activates later towards the base than at the apex",
+        parameters: vec![Extension {
+            name: "activation_longitudinal_s",
+            unit: "s",
+            neutral: Neutral::Zero,
+            range: Range::Absolute(-0.05, 0.05),
+            scale: 0.01,
+        }],
     }
 }

@@ -7,6 +7,12 @@ pub fn cause() -> Cause {
     Cause {
         name: "passive_stiffness",
         meaning: "the wall is stiffer or softer than the model's, which moves the whole loop along the volume axis",
-        parameters: vec![Extension { name: "a", unit: "kPa", neutral: Neutral::Model, range: Range::Relative(0.25, 4.0), scale: 0.3 }],
+        parameters: vec![Extension {
+            name: "a",
+            unit: "kPa",
+            neutral: Neutral::Model,
+            range: Range::Relative(0.25, 4.0),
+            scale: 0.3,
+        }],
     }
 }

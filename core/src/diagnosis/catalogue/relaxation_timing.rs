@@ -9,7 +9,13 @@ pub fn cause() -> Cause {
         name: "relaxation_timing",
         meaning: "the active tension peaks or relaxes at other times than the model's",
         parameters: vec![
-            Extension { name: "t0_s", unit: "s", neutral: Neutral::Model, range: Range::Relative(0.5, 2.0), scale: 0.1 },
+            Extension {
+                name: "t0_s",
+                unit: "s",
+                neutral: Neutral::Model,
+                range: Range::Relative(0.5, 2.0),
+                scale: 0.1,
+            },
             Extension { name: "b_s", unit: "s", neutral: Neutral::Model, range: Range::Around(0.5), scale: 1.0 },
         ],
     }
