@@ -7,6 +7,8 @@ pub mod calibrate;
 pub mod cantilever;
 pub mod checkpoint;
 pub mod cluster;
+pub mod diagnose;
+pub mod diagnose_report;
 pub mod job;
 pub mod land2015;
 pub mod local;
@@ -93,6 +95,7 @@ pub fn run(job: &job::Job, out_dir: &Path, threads: usize, dispatch: &Dispatch) 
         job::Job::Simulate(s) => simulate::run(s, threads)?,
         job::Job::Land2015(l) => land2015::run(l, threads)?,
         job::Job::Synthesize(s) => synthesize::run(s, threads)?,
+        job::Job::Diagnose(d) => diagnose::run(d, threads, dispatch)?,
     };
     std::fs::create_dir_all(out_dir)
         .map_err(|e| anyhow::anyhow!("cannot create output directory {}: {e}", out_dir.display()))?;

@@ -1,22 +1,30 @@
 //! Runs a `synthesize` job: one beat of an LV model at documented true parameters, sampled at
 //! equal intervals from end-diastole, with documented Gaussian noise (ChaCha8 from a seed, so
-//! the file regenerates bit for bit) — the recording a calibration test or example fits.
+//! the file regenerates bit for bit) — the recording a calibration test or example fits. Any
+//! effect of the diagnosis catalogue can be switched on: heart parameters change the beat,
+//! measurement parameters (offsets, the pressure's lag) the sampled signals, before the noise.
 //! Writes `recording.csv` (with the phase column), `truth.json` ({name: value}) and
 //! `result.json`.
 
 use crate::cantilever::parallelism;
 use crate::job::SynthesizeJob;
 use crate::Outcome;
-use lvcal_core::recording::{phases, sample, Recording};
+use lvcal_core::recording::{phases, Recording};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use serde_json::json;
 
 /// Simulates, samples and adds the noise.
 pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
-    let names: Vec<String> = job.truth.keys().cloned().collect();
-    let values: Vec<f64> = job.truth.values().copied().collect();
+    use lvcal_core::parameters::Parameters;
+    use lvcal_core::systolic::{BeatOutputs, Comparison, Measurement};
+    let heart = job.truth.iter().chain(job.effects.iter().filter(|(k, _)| !Measurement::owns(k)));
+    let (names, values): (Vec<String>, Vec<f64>) = heart.map(|(k, v)| (k.clone(), *v)).unzip();
     let lv = job.model.with_parameters(&names, &values)?;
+    let mut measurement = Measurement::default();
+    let measured: Vec<(&str, f64)> =
+        job.effects.iter().filter(|(k, _)| Measurement::owns(k)).map(|(k, v)| (k.as_str(), *v)).collect();
+    measurement.set(&measured)?;
     let mut heart = lvcal_core::heart::Heart::new(lv.clone(), lv.discretise()?, parallelism(threads))?;
     let beat = heart.beat();
     if let Some(f) = &beat.failure {
@@ -24,7 +32,9 @@ pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
     }
     let end = job.duration_s.unwrap_or_else(|| beat.trace.last().map_or(0.0, |s| s.time_s));
     let times: Vec<f64> = (0..).map(|k| k as f64 * job.interval_s).take_while(|t| *t <= end + 1e-12).collect();
-    let (mut p, mut v) = sample(&beat.trace, &times);
+    let outputs = BeatOutputs { times_s: times.clone(), comparison: Comparison::Series, measurement };
+    let series = outputs.of(&beat).map_err(anyhow::Error::msg)?;
+    let (mut p, mut v) = (series[..times.len()].to_vec(), series[times.len()..].to_vec());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(job.noise.seed);
     let noise = |sd: f64| Normal::new(0.0, sd).map_err(|e| anyhow::anyhow!("noise: {e}"));
     let (np, nv) = (noise(job.noise.pressure_kpa)?, noise(job.noise.volume_mm3)?);
@@ -38,6 +48,7 @@ pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
     let result = json!({
         "kind": "synthesize",
         "truth": job.truth,
+        "effects": job.effects,
         "points": recording.len(),
         "interval_s": job.interval_s,
         "noise": {"pressure_kPa": job.noise.pressure_kpa, "volume_mm3": job.noise.volume_mm3, "seed": job.noise.seed},
@@ -56,6 +67,7 @@ pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
     let files = vec![
         ("recording.csv".to_string(), recording.to_csv()),
         ("truth.json".to_string(), serde_json::to_string_pretty(&job.truth)? + "\n"),
+        ("effects.json".to_string(), serde_json::to_string_pretty(&job.effects)? + "\n"),
     ];
     Ok(Outcome { result, summary, files })
 }

@@ -24,10 +24,13 @@ pub enum Job {
     Land2015(Land2015Job),
     /// `"kind": "synthesize"` — a recorded beat generated from true parameters plus noise.
     Synthesize(SynthesizeJob),
+    /// `"kind": "diagnose"` — what the calibrated model gets wrong on a recorded beat, the
+    /// cause, and the gain of fitting it ([`diagnose::DiagnoseJob`]).
+    Diagnose(diagnose::DiagnoseJob),
 }
 
 /// The `kind` values a job file may have.
-pub const KINDS: [&str; 5] = ["cantilever", "calibrate", "simulate", "land2015", "synthesize"];
+pub const KINDS: [&str; 6] = ["cantilever", "calibrate", "simulate", "land2015", "synthesize", "diagnose"];
 
 /// The job-file form of a `synthesize` job.
 #[derive(Debug, Clone, Deserialize)]
@@ -37,6 +40,8 @@ struct SynthesizeFile {
     #[serde(default)]
     cycle: Option<CycleSettings>,
     truth: std::collections::BTreeMap<String, f64>,
+    #[serde(default)]
+    effects: std::collections::BTreeMap<String, f64>,
     interval_s: f64,
     #[serde(default)]
     duration_s: Option<f64>,
@@ -52,6 +57,12 @@ pub struct SynthesizeJob {
     /// The true parameters {name: value}, each in its own unit (model field names, as in a
     /// calibration's `parameters`).
     pub truth: std::collections::BTreeMap<String, f64>,
+    /// Effects switched on {name: value}: any parameter of a diagnosis cause
+    /// (`lvcal_core::diagnosis::catalogue`), each in its own unit — heart parameters
+    /// (`activation_longitudinal_s`, …) change the beat, measurement ones
+    /// (`pressure_offset_kpa`, `volume_offset_mm3`, `pressure_lag_s`) the sampled signals
+    /// before the noise is added.
+    pub effects: std::collections::BTreeMap<String, f64>,
     /// Sampling interval (s) from end-diastole.
     pub interval_s: f64,
     /// Last sampled time (s); default: the end of the simulated beat.
@@ -288,6 +299,7 @@ pub enum JobError {
     Invalid { path: String, field: String, reason: String },
 }
 
+pub mod diagnose;
 mod validate;
 
 /// Reads, parses and validates a job file.
@@ -316,30 +328,8 @@ fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
     };
     let job = match kind.as_str() {
         "cantilever" => Job::Cantilever(typed(value, origin)?),
-        "calibrate" => {
-            let f: CalibrateFile = typed(value, origin)?;
-            let model = match (f.beam, f.ventricle, f.cycle) {
-                (Some(b), None, None) => CalibrationModel::Beam(Box::new(b)),
-                (None, Some(v), cycle) => {
-                    let mut lv = ventricle(v, origin, dir)?;
-                    lv.cycle = cycle.unwrap_or(lv.cycle);
-                    CalibrationModel::Ventricle(Box::new(lv))
-                }
-                (Some(_), _, Some(_)) => return Err(schema("cycle", "a beam has no cycle".into())),
-                _ => return Err(schema("beam", "give exactly one model: `beam` or `ventricle`".into())),
-            };
-            let recording = match &f.data.recording {
-                Some(rel) => Some(recording(&dir.join(rel), "data.recording", origin)?),
-                None => None,
-            };
-            Job::Calibrate(CalibrateJob {
-                model,
-                parameters: f.parameters,
-                data: f.data,
-                recording,
-                optimiser: f.optimiser,
-            })
-        }
+        "calibrate" => Job::Calibrate(calibrate_job(value, origin, dir)?),
+        "diagnose" => Job::Diagnose(diagnose::parse(value, origin, dir)?),
         "land2015" => Job::Land2015(typed(value, origin)?),
         "synthesize" => {
             let f: SynthesizeFile = typed(value, origin)?;
@@ -348,6 +338,7 @@ fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
             Job::Synthesize(SynthesizeJob {
                 model,
                 truth: f.truth,
+                effects: f.effects,
                 interval_s: f.interval_s,
                 duration_s: f.duration_s,
                 noise: f.noise,
@@ -370,6 +361,28 @@ fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
         reason,
     })?;
     Ok(job)
+}
+
+/// A calibration's file form, its model and recording read.
+fn calibrate_job(value: serde_json::Value, origin: &str, dir: &Path) -> Result<CalibrateJob, JobError> {
+    let schema =
+        |field: &str, reason: String| JobError::Schema { path: origin.to_string(), field: field.to_string(), reason };
+    let f: CalibrateFile = typed(value, origin)?;
+    let model = match (f.beam, f.ventricle, f.cycle) {
+        (Some(b), None, None) => CalibrationModel::Beam(Box::new(b)),
+        (None, Some(v), cycle) => {
+            let mut lv = ventricle(v, origin, dir)?;
+            lv.cycle = cycle.unwrap_or(lv.cycle);
+            CalibrationModel::Ventricle(Box::new(lv))
+        }
+        (Some(_), _, Some(_)) => return Err(schema("cycle", "a beam has no cycle".into())),
+        _ => return Err(schema("beam", "give exactly one model: `beam` or `ventricle`".into())),
+    };
+    let recording = match &f.data.recording {
+        Some(rel) => Some(recording(&dir.join(rel), "data.recording", origin)?),
+        None => None,
+    };
+    Ok(CalibrateJob { model, parameters: f.parameters, data: f.data, recording, optimiser: f.optimiser })
 }
 
 /// Reads and validates a recorded beat, naming the job field, the file, line and column.

@@ -96,10 +96,33 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
             c.optimiser.validate().map_err(|e| ("optimiser".into(), e))
         }
         Job::Simulate(s) => validate_simulate(s),
+        Job::Diagnose(d) => {
+            validate(&Job::Calibrate(d.calibrate.clone()))?;
+            let rec = d.calibrate.recording.as_ref().ok_or_else(|| {
+                ("data.recording".to_string(), "a diagnosis needs a recorded beat".to_string())
+            })?;
+            if rec.phase.is_none() {
+                return Err((
+                    "data.recording".into(),
+                    "a diagnosis needs the recording's `phase` column (the noise is estimated within phases)".into(),
+                ));
+            }
+            if d.calibrate.data.compare.is_some_and(|c| c != Comparison::Series) {
+                return Err(("data.compare".into(), "a diagnosis compares the series".into()));
+            }
+            Ok(())
+        }
         Job::Synthesize(s) => {
             let names: Vec<String> = s.truth.keys().cloned().collect();
             let values: Vec<f64> = s.truth.values().copied().collect();
             s.model.with_parameters(&names, &values).map_err(|e| ("truth".to_string(), e.to_string()))?;
+            let known = lvcal_core::systolic::beat_parameter_names();
+            if let Some(bad) = s.effects.keys().find(|k| !known.contains(&k.as_str()) || s.truth.contains_key(*k)) {
+                return Err((
+                    "effects".into(),
+                    format!("`{bad}`: an effect is a model or measurement parameter not in `truth`; one of {known:?}"),
+                ));
+            }
             if !(s.interval_s.is_finite() && s.interval_s > 0.0) {
                 return Err(("interval_s".into(), format!("{}: must be positive", s.interval_s)));
             }

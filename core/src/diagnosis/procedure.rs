@@ -225,6 +225,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
             rms: None,
             lack_of_fit: None,
             heldout_rms: Vec::new(),
+            model: None,
             confounded_with: most_aligned(k, &projected, &setup.causes),
         };
         if to_fit.contains(&k) {
@@ -277,6 +278,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
                 })
                 .collect();
             cand.heldout_rms = heldout_rms(ev, &point)?;
+            cand.model = Some(f.model);
             simulations += heldout_objectives.len();
         }
         candidates.push(cand);
@@ -298,6 +300,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
             misfits: words,
             stop_reason: base.report.termination.brief(),
             heldout_rms: baseline_heldout,
+            model: centre_model,
         },
         candidates,
         significance: alpha,

@@ -92,6 +92,9 @@ pub struct Baseline {
     pub stop_reason: String,
     /// RMS on each held-out beat.
     pub heldout_rms: Vec<Rms>,
+    /// The fitted outputs (pressures, then volumes, at the recording's times), for plots.
+    #[serde(skip)]
+    pub model: Vec<f64>,
 }
 
 /// The residuals of one quantity in one phase.
@@ -125,6 +128,9 @@ pub struct Candidate {
     pub lack_of_fit: Option<LackOfFit>,
     /// Per held-out beat.
     pub heldout_rms: Vec<Rms>,
+    /// The fitted outputs, for plots.
+    #[serde(skip)]
+    pub model: Option<Vec<f64>>,
     /// The most aligned other candidate's projected column (|cos| ≥ 0.95: not separable).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub confounded_with: Option<(String, f64)>,

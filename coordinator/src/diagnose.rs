@@ -1,0 +1,133 @@
+//! Runs a `diagnose` job ([`lvcal_core::diagnosis`]): every simulation on the job's evaluators
+//! — in-process, local workers spawned once for the whole diagnosis, or any workers the
+//! dispatch names — then `diagnosis.json`, `report.md`, the plots and `result.json`.
+//! Progress goes to stderr as plain lines, so a log file under Slurm shows each step.
+
+use crate::cantilever::parallelism;
+use crate::job::diagnose::DiagnoseJob;
+use crate::job::CalibrationModel;
+use crate::{Dispatch, Outcome};
+use lvcal_core::diagnosis::report::{Diagnosis, Verdict};
+use lvcal_core::diagnosis::{diagnose, Evaluators, Setup};
+use lvcal_core::objective::Objective;
+use lvcal_core::optim::Evaluator;
+use serde_json::json;
+
+/// Evaluators for every objective of a diagnosis.
+struct Dispatched {
+    dispatch: Dispatch,
+    threads: usize,
+}
+
+impl Evaluators for Dispatched {
+    fn evaluator(&mut self, objective: &Objective) -> Result<Box<dyn Evaluator + '_>, String> {
+        if self.dispatch.in_process() {
+            let e: Box<dyn Evaluator> = objective.evaluator(parallelism(self.threads))?;
+            return Ok(e);
+        }
+        let (pool, _) = self.dispatch.pool(objective, self.threads).map_err(|e| e.to_string())?;
+        Ok(Box::new(pool))
+    }
+}
+
+/// Runs the diagnosis.
+pub fn run(job: &DiagnoseJob, threads: usize, dispatch: &Dispatch) -> anyhow::Result<Outcome> {
+    let c = &job.calibrate;
+    let CalibrationModel::Ventricle(model) = &c.model else { anyhow::bail!("a diagnosis needs a ventricle") };
+    let recording = c.recording.clone().expect("validated with the job");
+    let setup = Setup {
+        model: (**model).clone(),
+        names: c.parameters.iter().map(|p| p.name.clone()).collect(),
+        start: c.parameters.iter().map(|p| p.start).collect(),
+        lower: c.parameters.iter().map(|p| p.lower).collect(),
+        upper: c.parameters.iter().map(|p| p.upper).collect(),
+        recording,
+        optimiser: c.optimiser.clone(),
+        causes: job.causes.clone(),
+        heldout: job.heldout.clone(),
+        significance: job.significance,
+        fit_best: job.fit_best,
+    };
+    // Local workers are spawned once and every objective's pool connects to them.
+    let mut dispatch = dispatch.clone();
+    let local = if dispatch.local > 0 {
+        let w = crate::local::LocalWorkers::spawn(dispatch.local, threads, dispatch.token_file.as_deref(), &[])?;
+        dispatch.sources.addresses.extend(w.addresses.iter().cloned());
+        dispatch.local = 0;
+        Some(w)
+    } else {
+        None
+    };
+    let start = std::time::Instant::now();
+    let mut evaluators = Dispatched { dispatch, threads };
+    let d = diagnose(&setup, &mut evaluators, &mut |step| {
+        eprintln!("lvcal: diagnose [{:>6.1} s] {step}", start.elapsed().as_secs_f64());
+    })
+    .map_err(anyhow::Error::msg)?;
+    drop(local);
+    let mut result = json!({
+        "kind": "diagnose",
+        "verdict": d.verdict,
+        "cause": d.cause,
+        "alternatives": d.alternatives,
+        "closest": d.closest,
+        "simulations": d.simulations,
+        "elapsed_s": start.elapsed().as_secs_f64(),
+    });
+    result["baseline_rms"] = json!(d.baseline.rms);
+    let mut files = vec![
+        ("diagnosis.json".to_string(), serde_json::to_string_pretty(&d)? + "\n"),
+        ("report.md".to_string(), crate::diagnose_report::markdown(&d)),
+    ];
+    files.extend(crate::diagnose_report::plots(&d, &setup.recording)?);
+    Ok(Outcome { result, summary: summary(&d), files })
+}
+
+/// The terminal summary.
+fn summary(d: &Diagnosis) -> Vec<String> {
+    let mut out = vec![match d.verdict {
+        Verdict::Explained => format!(
+            "diagnosis: explained by `{}`{}",
+            d.cause.as_deref().unwrap_or("?"),
+            if d.alternatives.is_empty() {
+                String::new()
+            } else {
+                format!(" (equally well: {})", d.alternatives.join(", "))
+            }
+        ),
+        Verdict::NoMisfit => "diagnosis: no misfit — the baseline fits at the noise".into(),
+        Verdict::Unexplained => format!(
+            "diagnosis: unexplained misfit{}",
+            d.closest.as_ref().map_or(String::new(), |c| format!("; closest: `{c}`"))
+        ),
+    }];
+    out.push(format!(
+        "  baseline lack of fit {:.2} (p = {:.2e}); noise {:.3} kPa, {:.0} mm³; {} simulations",
+        d.baseline.lack_of_fit.statistic,
+        d.baseline.lack_of_fit.p_value,
+        d.noise.pressure_kpa,
+        d.noise.volume_mm3,
+        d.simulations
+    ));
+    for m in &d.baseline.misfits {
+        out.push(format!("  {m}"));
+    }
+    for c in d.candidates.iter().take(3) {
+        let params: Vec<String> = c
+            .parameters
+            .iter()
+            .map(|p| match p.std_error {
+                Some(se) => format!("{} = {:.4e} ± {:.1e}", p.name, p.value, se),
+                None => format!("{} = {:.4e}", p.name, p.value),
+            })
+            .collect();
+        out.push(format!(
+            "  {:<24} score p {:.1e}{}  {}",
+            c.cause,
+            c.score.p_value,
+            c.delta_bic.map_or(String::new(), |b| format!(", ΔBIC {b:.1}")),
+            params.join(", ")
+        ));
+    }
+    out
+}

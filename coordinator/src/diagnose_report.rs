@@ -1,0 +1,228 @@
+//! The diagnosis as a page (`report.md`) and plots: residuals against time with the phases
+//! shaded, data beside the baseline and the best extended model, and the candidates' tests.
+
+use crate::plot::{lines, Series};
+use lvcal_core::cycle::Phase;
+use lvcal_core::diagnosis::report::{Diagnosis, Verdict};
+use lvcal_core::recording::Recording;
+use plotters::prelude::*;
+
+/// `report.md`: what is wrong, the cause, the gain.
+pub fn markdown(d: &Diagnosis) -> String {
+    let mut s = String::from("# Diagnosis of a recorded beat\n\n");
+    s += &match d.verdict {
+        Verdict::Explained => format!(
+            "**Verdict: explained** by `{}` — {}.{}\n\n",
+            d.cause.as_deref().unwrap_or("?"),
+            d.candidates.first().map_or("", |c| c.meaning.as_str()),
+            if d.alternatives.is_empty() {
+                String::new()
+            } else {
+                format!(" These data fit {} equally well (ΔBIC < 2).", d.alternatives.join(", "))
+            }
+        ),
+        Verdict::NoMisfit => "**Verdict: no misfit.** The baseline fits the recording at its noise and no candidate \
+                              cause is significant.\n\n"
+            .into(),
+        Verdict::Unexplained => format!(
+            "**Verdict: unexplained.** The baseline misfits the recording and no candidate removes it{}.\n\n",
+            d.closest.as_ref().map_or(String::new(), |c| format!("; `{c}` comes closest"))
+        ),
+    };
+    let lof = &d.baseline.lack_of_fit;
+    s += &format!(
+        "## What the model gets wrong\n\nNoise estimated from the data alone (third differences within phases): \
+         {:.3} kPa, {:.0} mm³. The baseline fit ({}) leaves a weighted residual {:.2} times the noise variance \
+         (pressure {:.2}, volume {:.2}; 1 is the noise), lack-of-fit p = {:.2e}. RMS misfit {:.3} kPa, {:.0} mm³.\n\n",
+        d.noise.pressure_kpa,
+        d.noise.volume_mm3,
+        d.baseline.stop_reason,
+        lof.statistic,
+        lof.pressure[0],
+        lof.volume[0],
+        lof.p_value,
+        d.baseline.rms.pressure_kpa,
+        d.baseline.rms.volume_mm3
+    );
+    for m in &d.baseline.misfits {
+        s += &format!("- {m}\n");
+    }
+    s += "\n| quantity | phase | points | mean misfit (data − model) | z | timing shift (ms) | z | runs p |\n|---|---|---:|---:|---:|---:|---:|---:|\n";
+    for p in &d.baseline.structure {
+        s += &format!(
+            "| {} | {} | {} | {:.4} | {:.1} | {:.1} | {:.1} | {} |\n",
+            p.quantity,
+            p.phase.name(),
+            p.points,
+            p.mean,
+            p.mean_z,
+            p.shift_s * 1e3,
+            p.shift_z,
+            p.runs.map_or("–".into(), |r| format!("{:.1e}", r.p_value))
+        );
+    }
+    s += &format!(
+        "\n## Candidate causes\n\nScore tests at the baseline fit (Holm-adjusted over {} candidates, family-wise α = {}); \
+         the best fitted in full from the baseline's solution.\n\n\
+         | cause | score p (adjusted) | fitted ψ ± se | LR p | ΔAIC | ΔBIC | RMS after (kPa, mm³) | lack of fit after |\n\
+         |---|---:|---|---:|---:|---:|---|---:|\n",
+        d.candidates.len(),
+        d.significance
+    );
+    for c in &d.candidates {
+        let psi: Vec<String> = c
+            .parameters
+            .iter()
+            .map(|p| match p.std_error {
+                Some(se) if c.fitted => format!("{} = {:.4e} ± {:.1e}", p.name, p.value, se),
+                _ => p.name.clone(),
+            })
+            .collect();
+        let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("–".to_string(), f);
+        s += &format!(
+            "| `{}` | {:.1e} ({:.1e}) | {} | {} | {} | {} | {} | {} |\n",
+            c.cause,
+            c.score.p_value,
+            c.score.p_adjusted,
+            psi.join("; "),
+            opt(c.lr.map(|t| t.p_value), &|v| format!("{v:.1e}")),
+            opt(c.delta_aic, &|v| format!("{v:.1}")),
+            opt(c.delta_bic, &|v| format!("{v:.1}")),
+            c.rms.map_or("–".into(), |r| format!("{:.3}, {:.0}", r.pressure_kpa, r.volume_mm3)),
+            opt(c.lack_of_fit.map(|l| l.statistic), &|v| format!("{v:.2}")),
+        );
+    }
+    if !d.baseline.heldout_rms.is_empty() {
+        s += "\n## Held-out beats (predicted, never fitted)\n\n| beat | baseline RMS (kPa, mm³) | with the cause |\n|---:|---|---|\n";
+        for (k, b) in d.baseline.heldout_rms.iter().enumerate() {
+            let after = d.candidates.first().and_then(|c| c.heldout_rms.get(k));
+            s += &format!(
+                "| {k} | {:.3}, {:.0} | {} |\n",
+                b.pressure_kpa,
+                b.volume_mm3,
+                after.map_or("–".into(), |a| format!("{:.3}, {:.0}", a.pressure_kpa, a.volume_mm3))
+            );
+        }
+    }
+    s += &format!("\n{} simulations. Files: diagnosis.json, residuals.svg, fit-pressure.svg, fit-volume.svg, candidates.svg.\n", d.simulations);
+    s
+}
+
+/// The plots, as (file name, SVG).
+pub fn plots(d: &Diagnosis, rec: &Recording) -> anyhow::Result<Vec<(String, String)>> {
+    let n = rec.len();
+    let t = &rec.time_s;
+    let best = d.candidates.first().filter(|c| c.fitted).and_then(|c| c.model.as_ref().map(|m| (c.cause.as_str(), m)));
+    let mut files = Vec::new();
+    for (name, k0, data, unit) in
+        [("pressure", 0, &rec.pressure_kpa, "pressure (kPa)"), ("volume", n, &rec.volume_mm3, "volume (mm³)")]
+    {
+        let curve = |y: &[f64]| t.iter().zip(y).map(|(a, b)| (*a, *b)).collect::<Vec<_>>();
+        let mut series = vec![
+            Series { label: "data", points: curve(data) },
+            Series { label: "baseline", points: curve(&d.baseline.model[k0..k0 + n]) },
+        ];
+        if let Some((cause, m)) = best {
+            series.push(Series { label: cause, points: curve(&m[k0..k0 + n]) });
+        }
+        files.push((format!("fit-{name}.svg"), lines(&format!("Recorded {name} and models"), "time (s)", unit, &series)?));
+    }
+    files.push(("residuals.svg".into(), residuals(d, rec)?));
+    files.push(("candidates.svg".into(), candidates(d)?));
+    Ok(files)
+}
+
+/// Baseline residuals (data − model) in noise units against time, pressure and volume, with
+/// the recording's phases shaded.
+fn residuals(d: &Diagnosis, rec: &Recording) -> anyhow::Result<String> {
+    let n = rec.len();
+    let z = |k: usize, sd: f64, data: &[f64]| -> Vec<(f64, f64)> {
+        (0..n).map(|i| (rec.time_s[i], (data[i] - d.baseline.model[k + i]) / sd)).collect()
+    };
+    let p = z(0, d.noise.pressure_kpa, &rec.pressure_kpa);
+    let v = z(n, d.noise.volume_mm3, &rec.volume_mm3);
+    let ymax = p.iter().chain(&v).fold(3.0f64, |m, (_, y)| m.max(y.abs())) * 1.05;
+    let (t0, t1) = (rec.time_s[0], rec.time_s[n - 1]);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (720, 480)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption("Baseline residuals, phases shaded", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(t0..t1, -ymax..ymax)?;
+        chart.configure_mesh().x_desc("time (s)").y_desc("(data − model) / noise σ̂ (dimensionless)").draw()?;
+        if let Some(phase) = &rec.phase {
+            let shade = |ph: Phase| match ph {
+                Phase::Ivc => RGBColor(255, 236, 210),
+                Phase::Ejection => RGBColor(214, 234, 248),
+                Phase::Ivr => RGBColor(226, 245, 224),
+                Phase::Refilling => RGBColor(240, 240, 240),
+            };
+            let mut k = 0;
+            while k < n {
+                let j = (k..n).find(|&j| phase[j] != phase[k]).unwrap_or(n);
+                let (a, b) = (rec.time_s[k], rec.time_s[(j).min(n - 1)]);
+                chart.draw_series(std::iter::once(Rectangle::new([(a, -ymax), (b, ymax)], shade(phase[k]).filled())))?;
+                k = j;
+            }
+        }
+        for (k, (label, pts)) in [("pressure", p), ("volume", v)].into_iter().enumerate() {
+            let colour = Palette99::pick(k).to_rgba();
+            chart
+                .draw_series(LineSeries::new(pts, colour.stroke_width(2)))?
+                .label(label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour));
+        }
+        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+        root.present()?;
+    }
+    Ok(svg)
+}
+
+/// −log10 of each candidate's score p-value and, where fitted, its LR p-value.
+fn candidates(d: &Diagnosis) -> anyhow::Result<String> {
+    let m = d.candidates.len().max(1);
+    let lg = |p: f64| -(p.max(1e-300)).log10();
+    let top = d.candidates.iter().fold(-d.significance.log10() + 1.0, |a, c| {
+        a.max(lg(c.score.p_value)).max(c.lr.map_or(0.0, |t| lg(t.p_value)))
+    });
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (720, 60 + 40 * m as u32)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption("Candidate causes: score (blue) and likelihood-ratio (red) tests", ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(170)
+            .build_cartesian_2d(0.0..top * 1.05, 0.0..m as f64)?;
+        let names: Vec<String> = d.candidates.iter().map(|c| c.cause.clone()).collect();
+        chart
+            .configure_mesh()
+            .disable_y_mesh()
+            .y_labels(m)
+            .y_label_formatter(&|y| names.get(*y as usize).cloned().unwrap_or_default())
+            .x_desc("−log10 p-value (dimensionless); dashed: family-wise α")
+            .draw()?;
+        for (k, c) in d.candidates.iter().enumerate() {
+            let y = k as f64;
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(0.0, y + 0.15), (lg(c.score.p_value), y + 0.45)],
+                BLUE.mix(0.7).filled(),
+            )))?;
+            if let Some(t) = c.lr {
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(0.0, y + 0.55), (lg(t.p_value), y + 0.85)],
+                    RED.mix(0.7).filled(),
+                )))?;
+            }
+        }
+        let a = -d.significance.log10();
+        chart.draw_series(DashedLineSeries::new(vec![(a, 0.0), (a, m as f64)], 5, 5, BLACK.stroke_width(1)))?;
+        root.present()?;
+    }
+    Ok(svg)
+}

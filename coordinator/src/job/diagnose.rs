@@ -1,0 +1,116 @@
+//! The `diagnose` job: everything a beat `calibrate` job takes, plus the catalogue of causes to
+//! try, held-out beats and the family-wise significance.
+
+use super::{calibrate_job, recording, typed, CalibrateJob, CalibrationModel, JobError};
+use lvcal_core::cycle::CycleSettings;
+use lvcal_core::diagnosis::catalogue::{self, Cause};
+use lvcal_core::diagnosis::Heldout;
+use serde::Deserialize;
+use std::path::Path;
+
+/// The fields a diagnosis adds to a calibration's.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Extras {
+    /// Cause names to try (default: the whole catalogue).
+    #[serde(default)]
+    catalogue: Option<Vec<String>>,
+    /// Beats predicted, never fitted.
+    #[serde(default)]
+    heldout: Vec<HeldoutFile>,
+    /// Family-wise α (default 0.01).
+    #[serde(default = "default_significance")]
+    significance: f64,
+    /// How many of the best candidates get a full extended fit (default 3).
+    #[serde(default = "default_fit_best")]
+    fit_best: usize,
+}
+
+/// A held-out beat: its recording (path relative to the job file) and the cycle fields that
+/// differ from the job's (`end_diastolic_pressure_kpa`, say).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HeldoutFile {
+    recording: String,
+    #[serde(default)]
+    cycle: serde_json::Map<String, serde_json::Value>,
+}
+
+fn default_significance() -> f64 {
+    0.01
+}
+
+fn default_fit_best() -> usize {
+    3
+}
+
+/// A diagnosis job.
+#[derive(Debug, Clone)]
+pub struct DiagnoseJob {
+    /// The baseline calibration (a ventricle and a recorded beat).
+    pub calibrate: CalibrateJob,
+    /// The candidates.
+    pub causes: Vec<Cause>,
+    /// Held-out beats with their cycles.
+    pub heldout: Vec<Heldout>,
+    /// Family-wise α.
+    pub significance: f64,
+    /// Extended fits of the best candidates.
+    pub fit_best: usize,
+}
+
+/// Parses a diagnose job's body (the `kind` removed).
+pub(super) fn parse(mut value: serde_json::Value, origin: &str, dir: &Path) -> Result<DiagnoseJob, JobError> {
+    let invalid = |field: &str, reason: String| JobError::Invalid { path: origin.to_string(), field: field.into(), reason };
+    let object = value.as_object_mut().expect("checked by the caller");
+    let mut extras = serde_json::Map::new();
+    for key in ["catalogue", "heldout", "significance", "fit_best"] {
+        if let Some(v) = object.remove(key) {
+            extras.insert(key.to_string(), v);
+        }
+    }
+    let extras: Extras = typed(serde_json::Value::Object(extras), origin)?;
+    let calibrate = calibrate_job(value, origin, dir)?;
+    let causes = match &extras.catalogue {
+        Some(names) => catalogue::named(names).map_err(|e| invalid("catalogue", e))?,
+        None => catalogue::all(),
+    };
+    let CalibrationModel::Ventricle(model) = &calibrate.model else {
+        return Err(invalid("ventricle", "a diagnosis needs a ventricle and a recorded beat".into()));
+    };
+    let mut heldout = Vec::new();
+    for (k, h) in extras.heldout.iter().enumerate() {
+        let field = format!("heldout[{k}]");
+        let recording = recording(&dir.join(&h.recording), &format!("{field}.recording"), origin)?;
+        let mut cycle = serde_json::to_value(&model.cycle).expect("settings serialise");
+        for (key, v) in &h.cycle {
+            cycle[key] = v.clone();
+        }
+        let cycle: CycleSettings = typed(cycle, &format!("{origin}: {field}.cycle"))?;
+        cycle.validate().map_err(|e| invalid(&format!("{field}.cycle"), e))?;
+        heldout.push(Heldout { recording, cycle });
+    }
+    if !(extras.significance > 0.0 && extras.significance < 0.5) {
+        return Err(invalid("significance", format!("{}: a family-wise α in (0, 0.5)", extras.significance)));
+    }
+    if extras.fit_best == 0 {
+        return Err(invalid("fit_best", "at least one candidate is fitted".into()));
+    }
+    for c in &causes {
+        for x in &c.parameters {
+            if calibrate.parameters.iter().any(|p| p.name == x.name) {
+                return Err(invalid(
+                    "catalogue",
+                    format!("cause `{}` adds `{}`, which the baseline already fits (parameters)", c.name, x.name),
+                ));
+            }
+        }
+    }
+    Ok(DiagnoseJob {
+        calibrate,
+        causes,
+        heldout,
+        significance: extras.significance,
+        fit_best: extras.fit_best,
+    })
+}
