@@ -37,10 +37,11 @@ fn synthesize(dir: &Path, name: &str, effects: Value, edp: f64, seed: u64) -> Pa
 
 /// The diagnose job's JSON: T_max, C and R fitted from 3 % off the truth.
 fn diagnose_job(rec: &Path, heldout: &Path) -> Value {
-    let parameters: Vec<Value> = [("t_max_kpa", 136.9), ("compliance_mm3_per_kpa", 4476.2), ("resistance_kpa_s_per_mm3", 8.13e-5)]
-        .iter()
-        .map(|(n, v)| json!({"name": n, "start": 1.03 * v, "lower": 0.5 * v, "upper": 2.0 * v}))
-        .collect();
+    let parameters: Vec<Value> =
+        [("t_max_kpa", 136.9), ("compliance_mm3_per_kpa", 4476.2), ("resistance_kpa_s_per_mm3", 8.13e-5)]
+            .iter()
+            .map(|(n, v)| json!({"name": n, "start": 1.03 * v, "lower": 0.5 * v, "upper": 2.0 * v}))
+            .collect();
     json!({
         "kind": "diagnose", "ventricle": "lv.json", "cycle": cycle(), "parameters": parameters,
         "data": {"recording": rec.to_str().unwrap()},

@@ -50,14 +50,14 @@ pub fn markdown(d: &Diagnosis) -> String {
     s += "\n| quantity | phase | points | mean misfit (data − model) | z | timing shift (ms) | z | runs p |\n|---|---|---:|---:|---:|---:|---:|---:|\n";
     for p in &d.baseline.structure {
         s += &format!(
-            "| {} | {} | {} | {:.4} | {:.1} | {:.1} | {:.1} | {} |\n",
+            "| {} | {} | {} | {:.4} | {:.1} | {} | {} | {} |\n",
             p.quantity,
             p.phase.name(),
             p.points,
             p.mean,
             p.mean_z,
-            p.shift_s * 1e3,
-            p.shift_z,
+            p.shift_s.map_or("–".into(), |d| format!("{:.1}", d * 1e3)),
+            p.shift_z.map_or("–".into(), |z| format!("{z:.1}")),
             p.runs.map_or("–".into(), |r| format!("{:.1e}", r.p_value))
         );
     }
@@ -104,7 +104,10 @@ pub fn markdown(d: &Diagnosis) -> String {
             );
         }
     }
-    s += &format!("\n{} simulations. Files: diagnosis.json, residuals.svg, fit-pressure.svg, fit-volume.svg, candidates.svg.\n", d.simulations);
+    s += &format!(
+        "\n{} simulations. Files: diagnosis.json, residuals.svg, fit-pressure.svg, fit-volume.svg, candidates.svg.\n",
+        d.simulations
+    );
     s
 }
 
@@ -125,7 +128,10 @@ pub fn plots(d: &Diagnosis, rec: &Recording) -> anyhow::Result<Vec<(String, Stri
         if let Some((cause, m)) = best {
             series.push(Series { label: cause, points: curve(&m[k0..k0 + n]) });
         }
-        files.push((format!("fit-{name}.svg"), lines(&format!("Recorded {name} and models"), "time (s)", unit, &series)?));
+        files.push((
+            format!("fit-{name}.svg"),
+            lines(&format!("Recorded {name} and models"), "time (s)", unit, &series)?,
+        ));
     }
     files.push(("residuals.svg".into(), residuals(d, rec)?));
     files.push(("candidates.svg".into(), candidates(d)?));
@@ -165,7 +171,8 @@ fn residuals(d: &Diagnosis, rec: &Recording) -> anyhow::Result<String> {
             while k < n {
                 let j = (k..n).find(|&j| phase[j] != phase[k]).unwrap_or(n);
                 let (a, b) = (rec.time_s[k], rec.time_s[(j).min(n - 1)]);
-                chart.draw_series(std::iter::once(Rectangle::new([(a, -ymax), (b, ymax)], shade(phase[k]).filled())))?;
+                chart
+                    .draw_series(std::iter::once(Rectangle::new([(a, -ymax), (b, ymax)], shade(phase[k]).filled())))?;
                 k = j;
             }
         }

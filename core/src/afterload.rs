@@ -29,10 +29,11 @@ impl Afterload {
         }
     }
 
-    /// The step relation for a step `h` (s) from the histories of V (mm³) and P_c (kPa).
-    pub fn step(&self, h: f64, volume: &History, capacitor: &History) -> StepRelation {
+    /// The step relation for a step `h` (s) from the histories of V (mm³), P_c (kPa) and the
+    /// outflow I (mm³/s).
+    pub fn step(&self, h: f64, volume: &History, capacitor: &History, flow: &History) -> StepRelation {
         match self {
-            Afterload::Windkessel(w) => w.step(h, volume, capacitor),
+            Afterload::Windkessel(w) => w.step(h, volume, capacitor, flow),
         }
     }
 

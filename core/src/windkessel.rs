@@ -1,5 +1,8 @@
 //! Three-element Windkessel afterload (3.35, 5.35–5.45; DESIGN §6):
-//! P_lv = P_c + R0 I, C dP_c/dt = I − P_c/R, with the aortic flow I = −dV/dt during ejection.
+//! P_lv = P_c + R0 I, C dP_c/dt = I − P_c/R, with the aortic flow I = −dV/dt during ejection;
+//! optionally four-element, with an inertance L in series with R0 (the "serial" topology of
+//! Stergiopulos et al. 1999: the blood mass in the proximal aorta), P_lv = P_c + R0 I + L dI/dt.
+//! L = 0, the default, is the three-element model exactly.
 //!
 //! Discretised implicitly with variable-step BDF2 (backward Euler on the first step of a
 //! phase): given the cavity volume at the end of a step, the flow, the capacitor pressure and
@@ -20,6 +23,13 @@ pub struct Windkessel {
     pub resistance_kpa_s_per_mm3: f64,
     /// Characteristic (aortic) resistance R0 (kPa·s/mm³); 6.43e-6.
     pub characteristic_resistance_kpa_s_per_mm3: f64,
+    /// Arterial inertance L in series with R0 (kPa·s²/mm³); 0 (three elements) by default.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub inertance_kpa_s2_per_mm3: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Windkessel {
@@ -28,6 +38,7 @@ impl Windkessel {
         compliance_mm3_per_kpa: 4476.2,
         resistance_kpa_s_per_mm3: 8.13e-5,
         characteristic_resistance_kpa_s_per_mm3: 6.43e-6,
+        inertance_kpa_s2_per_mm3: 0.0,
     };
 }
 
@@ -41,8 +52,12 @@ impl Default for Windkessel {
 }
 
 impl Parameters for Windkessel {
-    const NAMES: &'static [&'static str] =
-        &["compliance_mm3_per_kpa", "resistance_kpa_s_per_mm3", "characteristic_resistance_kpa_s_per_mm3"];
+    const NAMES: &'static [&'static str] = &[
+        "compliance_mm3_per_kpa",
+        "resistance_kpa_s_per_mm3",
+        "characteristic_resistance_kpa_s_per_mm3",
+        "inertance_kpa_s2_per_mm3",
+    ];
 
     fn value(&self, name: &str) -> Result<f64, ParameterError> {
         let mut copy = *self;
@@ -63,6 +78,7 @@ impl Windkessel {
             "compliance_mm3_per_kpa" => &mut self.compliance_mm3_per_kpa,
             "resistance_kpa_s_per_mm3" => &mut self.resistance_kpa_s_per_mm3,
             "characteristic_resistance_kpa_s_per_mm3" => &mut self.characteristic_resistance_kpa_s_per_mm3,
+            "inertance_kpa_s2_per_mm3" => &mut self.inertance_kpa_s2_per_mm3,
             _ => return Err(unknown::<Windkessel>(name)),
         })
     }
@@ -116,13 +132,19 @@ pub struct StepRelation {
     pub flow: (f64, f64),
     /// P_c = capacitor.0 + capacitor.1 V (kPa).
     pub capacitor: (f64, f64),
+    /// L dI/dt = inertial.0 + inertial.1 V (kPa); zero without an inertance.
+    pub inertial: (f64, f64),
 }
 
 impl StepRelation {
-    /// P_lv = P_c + R0 I as (intercept kPa, slope kPa/mm³).
+    /// P_lv = P_c + R0 I (+ L dI/dt) as (intercept kPa, slope kPa/mm³).
     pub fn pressure(&self, wk: &Windkessel) -> (f64, f64) {
         let r0 = wk.characteristic_resistance_kpa_s_per_mm3;
-        (self.capacitor.0 + r0 * self.flow.0, self.capacitor.1 + r0 * self.flow.1)
+        let (a, b) = (self.capacitor.0 + r0 * self.flow.0, self.capacitor.1 + r0 * self.flow.1);
+        if wk.inertance_kpa_s2_per_mm3 == 0.0 {
+            return (a, b);
+        }
+        (a + self.inertial.0, b + self.inertial.1)
     }
 }
 
@@ -136,20 +158,32 @@ impl Windkessel {
             self.characteristic_resistance_kpa_s_per_mm3,
             -f64::MIN_POSITIVE,
             f64::INFINITY,
-        )
+        )?;
+        ParamError::check("inertance_kpa_s2_per_mm3", self.inertance_kpa_s2_per_mm3, -f64::MIN_POSITIVE, f64::INFINITY)
     }
 
-    /// The step relation for a step `h` (s) from the histories of V (mm³) and P_c (kPa):
-    /// I = −V′ and C P_c′ = I − P_c/R with both derivatives by [`bdf_weights`].
-    pub fn step(&self, h: f64, volume: &History, capacitor: &History) -> StepRelation {
+    /// The step relation for a step `h` (s) from the histories of V (mm³), P_c (kPa) and I
+    /// (mm³/s): I = −V′, C P_c′ = I − P_c/R and L I′, every derivative by [`bdf_weights`].
+    pub fn step(&self, h: f64, volume: &History, capacitor: &History, flow: &History) -> StepRelation {
         let (cv, hv) = volume.derivative_terms(h);
         let (cp, hp) = capacitor.derivative_terms(h);
-        let flow = (-hv / h, -cv / h);
+        let i = (-hv / h, -cv / h);
         // C (cp P_c + hp)/h = I − P_c/R  ⇒  P_c = (I − C hp/h) / (C cp/h + 1/R).
         let c = self.compliance_mm3_per_kpa;
         let den = c * cp / h + 1.0 / self.resistance_kpa_s_per_mm3;
-        let capacitor = ((flow.0 - c * hp / h) / den, flow.1 / den);
-        StepRelation { flow, capacitor }
+        let capacitor = ((i.0 - c * hp / h) / den, i.1 / den);
+        // L (ci I + hi)/h with I affine in V.
+        let (ci, hi) = flow.derivative_terms(h);
+        let l = self.inertance_kpa_s2_per_mm3;
+        let inertial = (l * (ci * i.0 + hi) / h, l * ci * i.1 / h);
+        StepRelation { flow: i, capacitor, inertial }
+    }
+
+    /// L dI/dt at the end of a step `h` with the flow prescribed there (mm³/s): the same
+    /// discretisation as [`Self::step`], for testing it against closed forms.
+    pub fn inertial_for_flow(&self, h: f64, flow: f64, history: &History) -> f64 {
+        let (ci, hi) = history.derivative_terms(h);
+        self.inertance_kpa_s2_per_mm3 * (ci * flow + hi) / h
     }
 
     /// P_c after a step `h` with the flow prescribed at its end (mm³/s): the same discretisation
@@ -164,6 +198,36 @@ impl Windkessel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The inertial pressure of a flow I = a t + b t² is L (a + 2bt): backward Euler is exact
+    /// on the first step for the linear part, variable-step BDF2 exact on every later step for
+    /// the whole quadratic; and L = 0 gives the three-element relation bit for bit.
+    #[test]
+    fn the_inertance_differentiates_quadratic_flows_exactly() {
+        let wk = Windkessel { inertance_kpa_s2_per_mm3: 3e-6, ..Windkessel::default() };
+        let (a, b) = (4.0e5, -6.0e5);
+        let flow = |t: f64| a * t + b * t * t;
+        let times = [0.0, 0.002, 0.0045, 0.009, 0.016, 0.03];
+        let mut hist = History::start(0.0);
+        for k in 1..times.len() {
+            let h = times[k] - times[k - 1];
+            let got = wk.inertial_for_flow(h, flow(times[k]), &hist);
+            let exact = wk.inertance_kpa_s2_per_mm3 * (a + 2.0 * b * times[k]);
+            let tol = if k == 1 { (wk.inertance_kpa_s2_per_mm3 * b * h).abs() * 1.01 } else { 1e-12 * exact.abs() };
+            assert!((got - exact).abs() <= tol, "step {k}: {got} vs {exact}");
+            hist = hist.advance(flow(times[k]), h);
+        }
+        let three = Windkessel::default();
+        let v = History { now: 80_000.0, before: Some((80_500.0, 0.002)) };
+        let (pc, i) = (History::start(10.0), History { now: 2e5, before: Some((1e5, 0.002)) });
+        let r3 = three.step(0.002, &v, &pc, &i);
+        assert_eq!(r3.pressure(&three), {
+            let r0 = three.characteristic_resistance_kpa_s_per_mm3;
+            (r3.capacitor.0 + r0 * r3.flow.0, r3.capacitor.1 + r0 * r3.flow.1)
+        });
+        let r4 = wk.step(0.002, &v, &pc, &i);
+        assert!(r4.inertial.0 != 0.0 && r4.pressure(&wk).0 == r3.pressure(&three).0 + r4.inertial.0);
+    }
 
     /// For I(t) = I₀ sin(πt/T) from P_c(0) = P₀, C P_c′ = I − P_c/R has the closed form
     /// P_c = P₀ e^(−t/τ) + (I₀ R/(1 + (ωτ)²)) (sin ωt − ωτ cos ωt + ωτ e^(−t/τ)), τ = RC, ω = π/T.
@@ -208,7 +272,7 @@ mod tests {
         let (t0, t1, t2) = (0.0, 0.01, 0.025);
         let vol = History::start(v(t0)).advance(v(t1), t1 - t0);
         let cap = History::start(10.0).advance(10.5, t1 - t0);
-        let rel = wk.step(t2 - t1, &vol, &cap);
+        let rel = wk.step(t2 - t1, &vol, &cap, &History::start(0.0));
         let flow = rel.flow.0 + rel.flow.1 * v(t2);
         assert!((flow - -(-2e5 + 6e5 * t2)).abs() < 1e-6 * 2e5, "{flow}");
         let pc = rel.capacitor.0 + rel.capacitor.1 * v(t2);

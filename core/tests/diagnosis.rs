@@ -137,6 +137,7 @@ fn hidden(cause: &str, seed: u64) {
         "pressure_offset" => vec![("pressure_offset_kpa", rng.random_range(0.3..0.8))],
         "time_lag" => vec![("pressure_lag_s", rng.random_range(0.006..0.015))],
         "asynchronous_activation" => vec![("activation_longitudinal_s", rng.random_range(0.015..0.035))],
+        "arterial_inertance" => vec![("inertance_kpa_s2_per_mm3", rng.random_range(5e-8..1.5e-7))],
         "relaxation_timing" => vec![("t0_s", m.parameter("t0_s").unwrap() * rng.random_range(1.1..1.3))],
         "passive_stiffness" => vec![("a", m.parameter("a").unwrap() * rng.random_range(1.3..1.8))],
         _ => unreachable!("{cause}"),
@@ -171,6 +172,11 @@ fn a_hidden_time_lag_is_found_and_sized() {
 #[test]
 fn a_hidden_activation_delay_is_found_and_sized() {
     hidden("asynchronous_activation", 114);
+}
+
+#[test]
+fn a_hidden_arterial_inertance_is_found_and_sized() {
+    hidden("arterial_inertance", 107);
 }
 
 #[test]

@@ -61,7 +61,8 @@ pub struct DiagnoseJob {
 
 /// Parses a diagnose job's body (the `kind` removed).
 pub(super) fn parse(mut value: serde_json::Value, origin: &str, dir: &Path) -> Result<DiagnoseJob, JobError> {
-    let invalid = |field: &str, reason: String| JobError::Invalid { path: origin.to_string(), field: field.into(), reason };
+    let invalid =
+        |field: &str, reason: String| JobError::Invalid { path: origin.to_string(), field: field.into(), reason };
     let object = value.as_object_mut().expect("checked by the caller");
     let mut extras = serde_json::Map::new();
     for key in ["catalogue", "heldout", "significance", "fit_best"] {
@@ -106,11 +107,5 @@ pub(super) fn parse(mut value: serde_json::Value, origin: &str, dir: &Path) -> R
             }
         }
     }
-    Ok(DiagnoseJob {
-        calibrate,
-        causes,
-        heldout,
-        significance: extras.significance,
-        fit_best: extras.fit_best,
-    })
+    Ok(DiagnoseJob { calibrate, causes, heldout, significance: extras.significance, fit_best: extras.fit_best })
 }

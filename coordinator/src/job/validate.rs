@@ -98,9 +98,11 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
         Job::Simulate(s) => validate_simulate(s),
         Job::Diagnose(d) => {
             validate(&Job::Calibrate(d.calibrate.clone()))?;
-            let rec = d.calibrate.recording.as_ref().ok_or_else(|| {
-                ("data.recording".to_string(), "a diagnosis needs a recorded beat".to_string())
-            })?;
+            let rec = d
+                .calibrate
+                .recording
+                .as_ref()
+                .ok_or_else(|| ("data.recording".to_string(), "a diagnosis needs a recorded beat".to_string()))?;
             if rec.phase.is_none() {
                 return Err((
                     "data.recording".into(),

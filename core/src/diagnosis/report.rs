@@ -106,9 +106,11 @@ pub struct PhaseMisfit {
     /// Mean of data − model (kPa or mm³) and its z against the noise.
     pub mean: f64,
     pub mean_z: f64,
-    /// The shift δ (s) with data(t) ≈ model(t − δ), and its z.
-    pub shift_s: f64,
-    pub shift_z: f64,
+    /// The shift δ (s) with data(t) ≈ model(t − δ), and its z — where the model moves enough in
+    /// the phase (a range of 10 σ̂) for a shift to be measured, and δ is within a quarter of
+    /// the phase's duration (the linearisation's reach).
+    pub shift_s: Option<f64>,
+    pub shift_z: Option<f64>,
     pub runs: Option<Runs>,
 }
 
@@ -211,15 +213,19 @@ pub fn structure(q: &Quantity, times: &[f64], phase: &[Phase]) -> Vec<PhaseMisfi
         let m = idx.len() as f64;
         let mean = r.iter().sum::<f64>() / m;
         let s2: f64 = idx.iter().map(|&i| slope[i] * slope[i]).sum();
-        let shift_s = if s2 > 0.0 { -idx.iter().zip(&r).map(|(&i, r)| r * slope[i]).sum::<f64>() / s2 } else { 0.0 };
+        let (lo, hi) = idx.iter().fold((f64::MAX, f64::MIN), |(a, b), &i| (a.min(q.model[i]), b.max(q.model[i])));
+        let duration = times[idx[idx.len() - 1]] - times[idx[0]];
+        let shift = (s2 > 0.0 && hi - lo > 10.0 * q.sd)
+            .then(|| -idx.iter().zip(&r).map(|(&i, r)| r * slope[i]).sum::<f64>() / s2)
+            .filter(|d| d.abs() < 0.25 * duration);
         out.push(PhaseMisfit {
             quantity: q.name,
             phase: ph,
             points: idx.len(),
             mean,
             mean_z: mean / (q.sd / m.sqrt()),
-            shift_s,
-            shift_z: if s2 > 0.0 { shift_s * s2.sqrt() / q.sd } else { 0.0 },
+            shift_s: shift,
+            shift_z: shift.map(|d| d * s2.sqrt() / q.sd),
             runs: runs_test(&r),
         });
     }
@@ -246,17 +252,18 @@ pub fn in_words(structure: &[PhaseMisfit], q: [&Quantity; 2], times: &[f64], mos
                 ),
             ));
         }
-        if s.shift_z.abs() > 3.0 {
-            let when = if s.shift_s > 0.0 { "ahead of" } else { "behind" };
-            items.push((
-                s.shift_z.abs(),
-                format!(
-                    "model {} runs {:.1} ms {when} the recording in {phase} (z = {:.1})",
-                    s.quantity,
-                    (s.shift_s * 1e3).abs(),
-                    s.shift_z
-                ),
-            ));
+        if let (Some(d), Some(z)) = (s.shift_s, s.shift_z) {
+            if z.abs() > 3.0 {
+                let when = if d > 0.0 { "ahead of" } else { "behind" };
+                items.push((
+                    z.abs(),
+                    format!(
+                        "model {} runs {:.1} ms {when} the recording in {phase} (z = {z:.1})",
+                        s.quantity,
+                        (d * 1e3).abs()
+                    ),
+                ));
+            }
         }
     }
     items.sort_by(|a, b| b.0.total_cmp(&a.0));

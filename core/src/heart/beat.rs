@@ -37,9 +37,10 @@ pub struct Heart {
 /// What a step of a phase depends on besides the state.
 struct PhaseContext {
     phase: Phase,
-    /// Windkessel histories of V and P_c.
+    /// Windkessel histories of V, P_c and the outflow I.
     volume: History,
     capacitor: History,
+    flow: History,
     /// The volume held in IVC and IVR (mm³).
     fixed_volume: f64,
     /// Start and end of refilling (s).
@@ -194,6 +195,7 @@ impl Heart {
             phase,
             volume: History::start(start.v),
             capacitor: History::start(start.capacitor),
+            flow: History::start(start.flow),
             fixed_volume: start.v,
             refill: (start.t, start.t + c.refill_s.unwrap_or(0.0)),
         };
@@ -244,6 +246,7 @@ impl Heart {
             let hh = accepted.t - now.t;
             ctx.volume = ctx.volume.advance(accepted.v, hh);
             ctx.capacitor = ctx.capacitor.advance(accepted.capacitor, hh);
+            ctx.flow = ctx.flow.advance(accepted.flow, hh);
             beat.trace.push(sample(&accepted, phase));
             beat.stats.steps += 1;
             scales.flow = scales.flow.max(accepted.flow.abs());
@@ -320,7 +323,7 @@ impl Heart {
         }
         let mut p = states.iter().zip(&w).map(|(s, w)| w * s.p).sum();
         let afterload = self.lv.afterload;
-        let relation = afterload.step(h, &ctx.volume, &ctx.capacitor);
+        let relation = afterload.step(h, &ctx.volume, &ctx.capacitor, &ctx.flow);
         let side = match ctx.phase {
             Phase::Ivc | Phase::Ivr => SideCondition::volume(ctx.fixed_volume),
             Phase::Ejection => {

@@ -278,7 +278,7 @@ mod tests {
         assert_eq!(set.cycle, m.cycle);
         let e = m.with_parameters(&["stiffness".into()], &[1.0]).unwrap_err().to_string();
         assert!(e.contains("stiffness") && e.contains("t_max_kpa") && e.contains("a_comp"), "{e}");
-        assert_eq!(HeartModel::parameter_names().len(), 21);
+        assert_eq!(HeartModel::parameter_names().len(), 22);
     }
 
     #[test]

@@ -4,6 +4,7 @@
 //! extended model gives back the baseline exactly, and the range a fit may move ψ in. Adding a
 //! cause is adding a file and a line in [`all`].
 
+mod arterial_inertance;
 mod asynchronous_activation;
 mod passive_stiffness;
 mod pressure_offset;
@@ -91,6 +92,7 @@ impl Extension {
 pub fn all() -> Vec<Cause> {
     vec![
         asynchronous_activation::cause(),
+        arterial_inertance::cause(),
         relaxation_timing::cause(),
         passive_stiffness::cause(),
         volume_offset::cause(),
