@@ -61,14 +61,19 @@ fn run(dir: &Path, name: &str, job: &Value, dispatch: &lvcal_coordinator::Dispat
     read_json(&out.join("diagnosis.json"))
 }
 
-/// A hidden volume offset is named, sized and gains on the held-out beat; the same diagnosis
-/// on two local workers is bit-identical.
+/// A volume offset hidden at a size drawn from a seeded generator (in [1.5, 4] ml) is named,
+/// sized within two standard errors and gains on the held-out beat; the same diagnosis on two
+/// local workers is bit-identical.
 #[test]
 fn a_hidden_offset_is_named_the_same_in_process_and_on_two_workers() {
     let dir = scratch("diagnose-job");
     model(&dir);
-    let rec = synthesize(&dir, "beat", json!({"volume_offset_mm3": 3000.0}), 1.0, 7);
-    let heldout = synthesize(&dir, "heldout", json!({"volume_offset_mm3": 3000.0}), 0.8, 8);
+    let size = 1500.0
+        + 2500.0
+            * ((2026u64.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407) >> 11) as f64
+                / (1u64 << 53) as f64);
+    let rec = synthesize(&dir, "beat", json!({"volume_offset_mm3": size}), 1.0, 7);
+    let heldout = synthesize(&dir, "heldout", json!({"volume_offset_mm3": size}), 0.8, 8);
     let job = diagnose_job(&rec, &heldout);
     let d = run(&dir, "in-process", &job, &Default::default());
     assert_eq!(d["verdict"], "explained", "{d:#}");
@@ -76,7 +81,8 @@ fn a_hidden_offset_is_named_the_same_in_process_and_on_two_workers() {
     let best = &d["candidates"][0];
     let psi = &best["parameters"][0];
     let (v, se) = (psi["value"].as_f64().unwrap(), psi["std_error"].as_f64().unwrap());
-    assert!((v - 3000.0).abs() <= 2.0 * se, "{v} ± {se}");
+    eprintln!("SIZE volume_offset: truth {size:.1} fitted {v:.1} ± {se:.1}");
+    assert!((v - size).abs() <= 2.0 * se, "{v} ± {se} vs {size}");
     // Out of sample: the fitted offset predicts the other preload's volumes better.
     let before = d["baseline"]["heldout_rms"][0]["volume_mm3"].as_f64().unwrap();
     let after = best["heldout_rms"][0]["volume_mm3"].as_f64().unwrap();

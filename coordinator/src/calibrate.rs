@@ -215,7 +215,8 @@ fn fit_svg(fit: &[Value], unit: (&str, &str, &str)) -> anyhow::Result<String> {
     )
 }
 
-/// Cost (log10) and each parameter relative to its start, over the iterations.
+/// Cost (log10 of J/J₀) and each parameter divided by its value after the first iteration,
+/// over the iterations: one dimensionless axis for parameters of every scale.
 fn history_svg(problem: &Problem, report: &Report) -> anyhow::Result<String> {
     use crate::plot::{lines, Series};
     let mut series = vec![Series {
@@ -229,5 +230,10 @@ fn history_svg(problem: &Problem, report: &Report) -> anyhow::Result<String> {
             points: report.history.iter().map(|h| (h.k as f64, h.theta[i] / start(i))).collect(),
         });
     }
-    lines("Iterations", "iteration", "value", &series)
+    lines(
+        "Iterations",
+        "iteration",
+        "log10(cost / initial cost); parameter / its first-iteration value (both dimensionless)",
+        &series,
+    )
 }

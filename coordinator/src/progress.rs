@@ -1,4 +1,5 @@
-//! The calibration's progress bar (indicatif, on stderr; hidden when stderr is not a terminal).
+//! The calibration's progress: a bar on a terminal (indicatif, on stderr), plain lines — one
+//! per iteration — when stderr is a log file, so a long job under Slurm is never silent.
 
 use indicatif::{ProgressBar, ProgressStyle};
 use lvcal_core::optim::Iteration;
@@ -7,6 +8,8 @@ use lvcal_core::optim::Iteration;
 #[derive(Clone)]
 pub struct Progress {
     bar: ProgressBar,
+    /// stderr is not a terminal: print lines instead of drawing the bar.
+    lines: bool,
 }
 
 impl Progress {
@@ -17,13 +20,23 @@ impl Progress {
             ProgressStyle::with_template("{elapsed_precise} iteration {pos}/{len} {msg}")
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
-        Self { bar }
+        use std::io::IsTerminal;
+        Self { bar, lines: !std::io::stderr().is_terminal() }
     }
 
     /// Shows an accepted iteration.
     pub fn iteration(&self, it: &Iteration) {
         self.bar.set_position(it.k as u64);
         self.bar.set_message(format!("cost {:.6e}, {} evaluations", it.cost, it.evaluations));
+        if self.lines {
+            eprintln!(
+                "lvcal: iteration {} [{:.0} s]: cost {:.6e}, {} evaluations",
+                it.k,
+                self.bar.elapsed().as_secs_f64(),
+                it.cost,
+                it.evaluations
+            );
+        }
     }
 
     /// Shows the jobs of the current batch and the workers alive.

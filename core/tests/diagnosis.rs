@@ -46,7 +46,10 @@ const NOISE: (f64, f64) = (0.05, 150.0);
 /// A recording of the model's beat with `effect` ({name: value}, heart or measurement
 /// parameters) switched on, sampled every 8 ms to the end of IVR, with Gaussian noise
 /// (seeded). The phases are the simulated beat's.
-fn recording(effect: &[(&str, f64)], outside: Option<&dyn Fn(f64, &mut f64)>, seed: u64) -> Recording {
+/// A disturbance of the recorded pressure at time t, outside the model.
+type Disturbance<'a> = &'a dyn Fn(f64, &mut f64);
+
+fn recording(effect: &[(&str, f64)], outside: Option<Disturbance>, seed: u64) -> Recording {
     let m = model();
     let names: Vec<String> = effect.iter().map(|(n, _)| n.to_string()).collect();
     let values: Vec<f64> = effect.iter().map(|(_, v)| *v).collect();
@@ -133,7 +136,6 @@ fn hidden(cause: &str, seed: u64) {
     let m = model();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let effect: Vec<(&str, f64)> = match cause {
-        "volume_offset" => vec![("volume_offset_mm3", rng.random_range(1500.0..4000.0))],
         "pressure_offset" => vec![("pressure_offset_kpa", rng.random_range(0.3..0.8))],
         "time_lag" => vec![("pressure_lag_s", rng.random_range(0.006..0.015))],
         "asynchronous_activation" => vec![("activation_longitudinal_s", rng.random_range(0.015..0.035))],
@@ -150,14 +152,16 @@ fn hidden(cause: &str, seed: u64) {
     for (name, truth) in &effect {
         let est = best.parameters.iter().find(|p| p.name == *name).unwrap();
         let se = est.std_error.unwrap();
+        eprintln!(
+            "SIZE {cause}: {name} truth {truth:.6e} fitted {:.6e} ± {se:.2e}, {} simulations",
+            est.value, d.simulations
+        );
         assert!((est.value - truth).abs() <= 2.0 * se, "{cause}: {name} {} ± {se} vs {truth}", est.value);
     }
 }
 
-#[test]
-fn a_hidden_volume_offset_is_found_and_sized() {
-    hidden("volume_offset", 101);
-}
+// The volume offset's hidden-cause test runs through the job files, with a held-out beat and
+// on two workers: `tests/diagnose.rs`.
 
 #[test]
 fn a_hidden_pressure_offset_is_found_and_sized() {

@@ -250,9 +250,11 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
             let rss1 = weighted_rss(&problem, &f.model);
             let dof1 = (n - p - kk).max(1) as f64;
             let fstat = ((rss0 - rss1) / kk as f64) / (rss1 / dof1);
-            let at_bound = f.report.active_bounds.iter().any(|(i, _)| *i >= p);
+            // ψ₀ on a bound (an inertance of zero): the null lies on the boundary of the
+            // range, and the statistic's law is the mixture ½χ²₀ + ½χ²₁.
+            let (lo, hi) = psi_bounds[psi_idx[0]];
             let mut p_lr = f_sf(fstat, kk as f64, dof1);
-            if at_bound && kk == 1 {
+            if kk == 1 && (neutral[0] == lo || neutral[0] == hi) {
                 p_lr *= 0.5;
             }
             let unc = f.report.uncertainty.as_ref();
