@@ -55,15 +55,9 @@ impl Afterload {
 impl Parameters for Afterload {
     const NAMES: &'static [&'static str] = Windkessel::NAMES;
 
-    fn value(&self, name: &str) -> Result<f64, ParameterError> {
+    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
         match self {
-            Afterload::Windkessel(w) => w.value(name),
-        }
-    }
-
-    fn set(&mut self, values: &[(&str, f64)]) -> Result<(), ParameterError> {
-        match self {
-            Afterload::Windkessel(w) => w.set(values),
+            Afterload::Windkessel(w) => w.slot(name),
         }
     }
 }

@@ -75,23 +75,15 @@ impl Parameters for Contraction {
     const NAMES: &'static [&'static str] =
         &["t_max_kpa", "ca0_um", "ca0_max_um", "b_per_um", "l0_um", "t0_s", "m_s_per_um", "b_s", DELAYS[0], DELAYS[1]];
 
-    fn value(&self, name: &str) -> Result<f64, ParameterError> {
-        let mut copy = *self;
-        Ok(*copy.slot(name)?)
-    }
-
-    fn set(&mut self, values: &[(&str, f64)]) -> Result<(), ParameterError> {
-        for &(name, v) in values {
-            *self.slot(name)? = v;
-        }
-        Ok(())
+    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+        self.field(name)
     }
 }
 
 impl Contraction {
     /// The field a parameter names; an activation delay turns a uniform activation into the
     /// linear one with the same start and zero delays (the same activation times exactly).
-    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+    fn field(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
         if DELAYS.contains(&name) {
             if let Activation::Uniform { time_s } = self.activation {
                 self.activation = Activation::Linear { time_s, per_transmural_s: 0.0, per_longitudinal_s: 0.0 };

@@ -32,13 +32,27 @@ pub trait Parameters {
     /// The names this part owns.
     const NAMES: &'static [&'static str];
 
+    /// The field that holds `name`, one of [`Self::NAMES`]; a part whose parameters are not
+    /// plain fields (a change of variables) overrides [`Self::value`] and [`Self::set`] instead.
+    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError>;
+
     /// The current value of `name`, one of [`Self::NAMES`].
-    fn value(&self, name: &str) -> Result<f64, ParameterError>;
+    fn value(&self, name: &str) -> Result<f64, ParameterError>
+    where
+        Self: Clone,
+    {
+        Ok(*self.clone().slot(name)?)
+    }
 
     /// Sets every `(name, value)` pair, all of [`Self::NAMES`], in one go (a part whose
     /// parameters are a change of variables, such as the Usyk invariant coefficients,
     /// converts once for the whole set).
-    fn set(&mut self, values: &[(&str, f64)]) -> Result<(), ParameterError>;
+    fn set(&mut self, values: &[(&str, f64)]) -> Result<(), ParameterError> {
+        for &(name, v) in values {
+            *self.slot(name)? = v;
+        }
+        Ok(())
+    }
 
     /// True when this part owns `name`.
     fn owns(name: &str) -> bool {

@@ -81,21 +81,13 @@ impl Measurement {
 impl Parameters for Measurement {
     const NAMES: &'static [&'static str] = &["pressure_offset_kpa", "volume_offset_mm3", "pressure_lag_s"];
 
-    fn value(&self, name: &str) -> Result<f64, ParameterError> {
-        let mut copy = *self;
-        Ok(*copy.slot(name)?)
-    }
-
-    fn set(&mut self, values: &[(&str, f64)]) -> Result<(), ParameterError> {
-        for &(name, v) in values {
-            *self.slot(name)? = v;
-        }
-        Ok(())
+    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+        self.field(name)
     }
 }
 
 impl Measurement {
-    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+    fn field(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
         Ok(match name {
             "pressure_offset_kpa" => &mut self.pressure_offset_kpa,
             "volume_offset_mm3" => &mut self.volume_offset_mm3,

@@ -207,6 +207,17 @@ impl Parameters for PassiveVentricle {
     /// A, A_comp and the invariant coefficients a1…a6 of the Usyk law (3.7).
     const NAMES: &'static [&'static str] = &["a", "a_comp", "a1", "a2", "a3", "a4", "a5", "a6"];
 
+    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+        match name {
+            "a" => Ok(&mut self.material.a),
+            "a_comp" => Ok(&mut self.material.a_comp),
+            _ => Err(ParameterError::Inapplicable {
+                name: name.into(),
+                why: "an invariant coefficient is set through the Usyk b's (`set`)".into(),
+            }),
+        }
+    }
+
     fn value(&self, name: &str) -> Result<f64, ParameterError> {
         match name {
             "a" => Ok(self.material.a),

@@ -59,21 +59,13 @@ impl Parameters for Windkessel {
         "inertance_kpa_s2_per_mm3",
     ];
 
-    fn value(&self, name: &str) -> Result<f64, ParameterError> {
-        let mut copy = *self;
-        Ok(*copy.slot(name)?)
-    }
-
-    fn set(&mut self, values: &[(&str, f64)]) -> Result<(), ParameterError> {
-        for &(name, v) in values {
-            *self.slot(name)? = v;
-        }
-        Ok(())
+    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+        self.field(name)
     }
 }
 
 impl Windkessel {
-    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+    fn field(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
         Ok(match name {
             "compliance_mm3_per_kpa" => &mut self.compliance_mm3_per_kpa,
             "resistance_kpa_s_per_mm3" => &mut self.resistance_kpa_s_per_mm3,
