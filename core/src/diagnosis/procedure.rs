@@ -52,9 +52,8 @@ pub struct Setup {
     pub fit_best: usize,
 }
 
-/// The baseline fitted, and what every later step reads from it.
+/// A fit's report and its outputs at the fitted θ (`report.theta`).
 struct Fitted {
-    theta: Vec<f64>,
     report: Report,
     model: Vec<f64>,
 }
@@ -109,9 +108,10 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     }
     progress(&format!("score tests: {} sensitivity columns in one batch", p + psi_names.len()));
     let all_names: Vec<String> = setup.names.iter().cloned().chain(psi_names.iter().cloned()).collect();
-    let centre: Vec<f64> = base.theta.iter().chain(&psi0).copied().collect();
+    let centre: Vec<f64> = base.report.theta.iter().chain(&psi0).copied().collect();
     let upper: Vec<f64> = setup.upper.iter().copied().chain(psi_bounds.iter().map(|b| b.1)).collect();
-    let scale: Vec<f64> = (0..p).map(|i| base.theta[i].abs().max(1e-300)).chain(psi_scale.iter().copied()).collect();
+    let scale: Vec<f64> =
+        (0..p).map(|i| base.report.theta[i].abs().max(1e-300)).chain(psi_scale.iter().copied()).collect();
     let (jac, centre_model) = {
         let full = objective(&all_names, &setup.model, &outputs);
         let mut e = ev.evaluator(&full)?;
@@ -237,7 +237,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
             ));
             let names: Vec<String> =
                 setup.names.iter().cloned().chain(c.parameters.iter().map(|x| x.name.to_string())).collect();
-            let start: Vec<f64> = base.theta.iter().copied().chain(neutral.iter().copied()).collect();
+            let start: Vec<f64> = base.report.theta.iter().copied().chain(neutral.iter().copied()).collect();
             let ext = Problem {
                 names: names.clone(),
                 lower: setup.lower.iter().copied().chain(psi_idx.iter().map(|&j| psi_bounds[j].0)).collect(),
@@ -259,7 +259,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
             }
             let unc = f.report.uncertainty.as_ref();
             for (j, est) in cand.parameters.iter_mut().enumerate() {
-                est.value = f.theta[p + j];
+                est.value = f.report.theta[p + j];
                 est.std_error = unc.map(|u| u.std_errors[p + j]).filter(|s| s.is_finite());
                 est.ci95 = unc.map(|u| [u.ci95[p + j].0, u.ci95[p + j].1]).filter(|c| c[0].is_finite());
             }
@@ -275,7 +275,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
                 .iter()
                 .enumerate()
                 .map(|(i, nm)| match names.iter().position(|x| x == nm) {
-                    Some(j) => f.theta[j],
+                    Some(j) => f.report.theta[j],
                     None => centre[i],
                 })
                 .collect();
@@ -313,15 +313,14 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
 /// The recorded pressure and volume beside a model's.
 fn quantities<'a>(rec: &'a Recording, model: &'a [f64], np: Noise, nv: Noise) -> [Quantity<'a>; 2] {
     let nt = rec.len();
-    let q = |name, unit, data: &'a [f64], model: &'a [f64], noise: Noise| Quantity {
+    let q = |name, data: &'a [f64], model: &'a [f64], noise: Noise| Quantity {
         name,
-        unit,
         data,
         model,
         sd: noise.sd,
         noise_dof: noise.dof,
     };
-    [q("pressure", "kPa", &rec.pressure_kpa, &model[..nt], np), q("volume", "mm³", &rec.volume_mm3, &model[nt..], nv)]
+    [q("pressure", &rec.pressure_kpa, &model[..nt], np), q("volume", &rec.volume_mm3, &model[nt..], nv)]
 }
 
 /// Weights 1/σ̂² of the pressure samples, then of the volume samples.
@@ -349,7 +348,7 @@ fn fit(
         return Err(format!("the fit of {:?} did not run: {}", problem.names, report.termination.brief()));
     }
     let model = e.evaluate(std::slice::from_ref(&report.theta)).pop().expect("one").map_err(|f| f.to_string())?;
-    Ok(Fitted { theta: report.theta.clone(), report, model })
+    Ok(Fitted { report, model })
 }
 
 /// Forward-difference columns of every parameter at `centre` in one batch (the step away from
@@ -399,7 +398,7 @@ fn estimates(names: &[String], f: &Fitted) -> Vec<Estimate> {
         .enumerate()
         .map(|(i, n)| Estimate {
             name: n.clone(),
-            value: f.theta[i],
+            value: f.report.theta[i],
             std_error: unc.map(|u| u.std_errors[i]).filter(|s| s.is_finite()),
             ci95: unc.map(|u| [u.ci95[i].0, u.ci95[i].1]).filter(|c| c[0].is_finite()),
             neutral: None,

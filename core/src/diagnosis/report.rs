@@ -154,10 +154,9 @@ pub struct Test {
     pub p_value: f64,
 }
 
-/// One recorded quantity: its name, unit, data, model and noise.
+/// One recorded quantity: its name, data, model and noise.
 pub struct Quantity<'a> {
     pub name: &'static str,
-    pub unit: &'static str,
     pub data: &'a [f64],
     pub model: &'a [f64],
     pub sd: f64,
