@@ -89,6 +89,27 @@ fn a_hidden_offset_is_named_the_same_in_process_and_on_two_workers() {
     assert!(after < 0.5 * before, "held-out volume RMS {before} → {after}");
     let workers = run(&dir, "two-workers", &job, &lvcal_coordinator::Dispatch { local: 2, ..Default::default() });
     assert_eq!(workers, d, "bit-identical on two workers");
+    resume_loses_nothing(&dir, &job, &d);
+}
+
+/// A diagnosis cut off (here: the longest evaluation log cut to half) and resumed gives the same
+/// diagnosis, redoing only the simulations the log lost.
+fn resume_loses_nothing(dir: &Path, job: &Value, d: &Value) {
+    let logs = dir.join("in-process").join("evaluations");
+    let lines = |p: &Path| std::fs::read_to_string(p).unwrap().lines().count();
+    let mut files: Vec<(usize, PathBuf)> =
+        std::fs::read_dir(&logs).unwrap().map(|e| e.unwrap().path()).map(|p| (lines(&p), p)).collect();
+    files.sort();
+    let (n, longest) = files.last().cloned().expect("logs written");
+    assert!(files.len() >= 2 && n > 10, "one log per objective: {files:?}");
+    let text = std::fs::read_to_string(&longest).unwrap();
+    let half: Vec<&str> = text.lines().take(n / 2).collect();
+    std::fs::write(&longest, half.join("\n") + "\n").unwrap();
+    let resumed = run(dir, "in-process", job, &lvcal_coordinator::Dispatch { resume: true, ..Default::default() });
+    assert_eq!(&resumed, d, "a resumed diagnosis is the uninterrupted one");
+    for (count, path) in &files {
+        assert_eq!(lines(path), *count, "{}: nothing done twice", path.display());
+    }
 }
 
 /// Bad input names the field: an unknown cause, a catalogue parameter the baseline fits, a

@@ -153,7 +153,7 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
     logged.progress = Some(progress.clone());
     let report = minimise(&problem, &start, &job.optimiser, &mut logged);
     let fitted = logged.evaluate(std::slice::from_ref(&report.theta)).pop().and_then(Result::ok);
-    let reused = logged.reused;
+    let reused = logged.reused();
     drop(logged);
     progress.finish();
     if let Some(why) = pool.as_ref().and_then(|p| p.fatal.clone()) {

@@ -26,26 +26,24 @@ struct Entry {
     failure: Option<String>,
 }
 
-/// An evaluator that logs to, and answers from, an evaluation log.
-pub struct Logged<'a> {
-    inner: &'a mut dyn Evaluator,
+/// An evaluation log: the results known (loaded or logged this run) and the file they go to.
+pub struct Log {
     known: HashMap<Vec<u64>, Result<Vec<f64>, EvalFailure>>,
-    log: std::fs::File,
-    checkpoint: PathBuf,
+    file: std::fs::File,
     /// Evaluations answered from the log.
     pub reused: usize,
-    /// Shows every iteration.
-    pub progress: Option<crate::progress::Progress>,
 }
 
-impl<'a> Logged<'a> {
-    /// Logs into `dir`; with `resume`, first loads the log already there.
-    pub fn new(inner: &'a mut dyn Evaluator, dir: &Path, resume: bool) -> anyhow::Result<Self> {
-        std::fs::create_dir_all(dir)?;
-        let path = dir.join("evaluations.jsonl");
+impl Log {
+    /// The log at `path`; with `resume`, its entries are loaded first and new ones appended,
+    /// else it starts empty.
+    pub fn open(path: &Path, resume: bool) -> anyhow::Result<Self> {
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir)?;
+        }
         let mut known = HashMap::new();
         if resume {
-            let text = std::fs::read_to_string(&path)
+            let text = std::fs::read_to_string(path)
                 .map_err(|e| anyhow::anyhow!("--resume: cannot read {}: {e}", path.display()))?;
             // A line cut by a kill is incomplete: ignore it (that evaluation is redone).
             for e in text.lines().filter_map(|l| serde_json::from_str::<Entry>(l).ok()) {
@@ -56,24 +54,19 @@ impl<'a> Logged<'a> {
                 known.insert(e.theta_bits, r);
             }
         }
-        let log = std::fs::OpenOptions::new().create(true).append(resume).write(true).truncate(!resume).open(&path)?;
-        Ok(Self { inner, known, log, checkpoint: dir.join("checkpoint.json"), reused: 0, progress: None })
+        let file = std::fs::OpenOptions::new().create(true).append(resume).write(true).truncate(!resume).open(path)?;
+        Ok(Self { known, file, reused: 0 })
     }
-}
 
-fn bits(theta: &[f64]) -> Vec<u64> {
-    theta.iter().map(|v| v.to_bits()).collect()
-}
-
-impl Evaluator for Logged<'_> {
-    fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
+    /// Answers `points` from the log, evaluating the missing ones on `inner` and logging them.
+    pub fn evaluate(&mut self, inner: &mut dyn Evaluator, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
         let missing: Vec<Vec<f64>> = points.iter().filter(|p| !self.known.contains_key(&bits(p))).cloned().collect();
         self.reused += points.len() - missing.len();
         // Unavailable evaluations are answered this once and never remembered or logged: a later
         // batch, or a resumed run, asks again.
         let mut unavailable = HashMap::new();
         if !missing.is_empty() {
-            for (p, r) in missing.iter().zip(self.inner.evaluate(&missing)) {
+            for (p, r) in missing.iter().zip(inner.evaluate(&missing)) {
                 let (values_bits, failure) = match &r {
                     Ok(v) => (Some(bits(v)), None),
                     Err(f) if f.is_model() => (None, Some(f.reason.clone())),
@@ -85,10 +78,10 @@ impl Evaluator for Logged<'_> {
                 let line =
                     serde_json::to_string(&Entry { theta_bits: bits(p), theta: p.clone(), values_bits, failure })
                         .expect("entries serialise");
-                let _ = writeln!(self.log, "{line}");
+                let _ = writeln!(self.file, "{line}");
                 self.known.insert(bits(p), r);
             }
-            let _ = self.log.flush();
+            let _ = self.file.flush();
         }
         points
             .iter()
@@ -97,6 +90,39 @@ impl Evaluator for Logged<'_> {
                 unavailable.get(&b).map_or_else(|| self.known[&b].clone(), |f| Err(f.clone()))
             })
             .collect()
+    }
+}
+
+fn bits(theta: &[f64]) -> Vec<u64> {
+    theta.iter().map(|v| v.to_bits()).collect()
+}
+
+/// An evaluator that logs to, and answers from, `evaluations.jsonl`, and rewrites
+/// `checkpoint.json` after every iteration.
+pub struct Logged<'a> {
+    inner: &'a mut dyn Evaluator,
+    log: Log,
+    checkpoint: PathBuf,
+    /// Shows every iteration.
+    pub progress: Option<crate::progress::Progress>,
+}
+
+impl<'a> Logged<'a> {
+    /// Logs into `dir`; with `resume`, first loads the log already there.
+    pub fn new(inner: &'a mut dyn Evaluator, dir: &Path, resume: bool) -> anyhow::Result<Self> {
+        let log = Log::open(&dir.join("evaluations.jsonl"), resume)?;
+        Ok(Self { inner, log, checkpoint: dir.join("checkpoint.json"), progress: None })
+    }
+
+    /// Evaluations answered from the log.
+    pub fn reused(&self) -> usize {
+        self.log.reused
+    }
+}
+
+impl Evaluator for Logged<'_> {
+    fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
+        self.log.evaluate(self.inner, points)
     }
 
     fn iteration_done(&mut self, it: &Iteration) {

@@ -1,37 +1,69 @@
 //! Runs a `diagnose` job ([`lvcal_core::diagnosis`]): every simulation on the job's evaluators
 //! — in-process, local workers spawned once for the whole diagnosis, or any workers the
 //! dispatch names — then `diagnosis.json`, `report.md`, the plots and `result.json`.
-//! Progress goes to stderr as plain lines, so a log file under Slurm shows each step.
+//! Progress goes to stderr as plain lines, so a log file under Slurm shows each step. Every
+//! simulation is logged per objective (`evaluations/`), so `--resume` redoes none.
 
 use crate::cantilever::parallelism;
+use crate::checkpoint::Log;
 use crate::job::diagnose::DiagnoseJob;
 use crate::job::CalibrationModel;
 use crate::{Dispatch, Outcome};
 use lvcal_core::diagnosis::report::{Diagnosis, Verdict};
 use lvcal_core::diagnosis::{diagnose, Evaluators, Setup};
 use lvcal_core::objective::Objective;
-use lvcal_core::optim::Evaluator;
+use lvcal_core::optim::{EvalFailure, Evaluator};
 use serde_json::json;
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
 
-/// Evaluators for every objective of a diagnosis.
+/// Evaluators for every objective of a diagnosis, each logging to
+/// `evaluations/<objective hash>.jsonl` under the output directory: the diagnosis is
+/// deterministic, so `--resume` runs it again answering every simulation already done from
+/// the logs, and a stopped diagnosis loses nothing.
 struct Dispatched {
     dispatch: Dispatch,
     threads: usize,
+    logs: PathBuf,
+    /// Objectives whose log this run has opened (a later evaluator of the same objective
+    /// appends to it).
+    opened: HashSet<String>,
 }
 
 impl Evaluators for Dispatched {
     fn evaluator(&mut self, objective: &Objective) -> Result<Box<dyn Evaluator + '_>, String> {
-        if self.dispatch.in_process() {
-            let e: Box<dyn Evaluator> = objective.evaluator(parallelism(self.threads))?;
-            return Ok(e);
-        }
-        let (pool, _) = self.dispatch.pool(objective, self.threads).map_err(|e| e.to_string())?;
-        Ok(Box::new(pool))
+        let hash = objective.hash();
+        let path = self.logs.join(format!("{hash}.jsonl"));
+        let resume = (self.dispatch.resume && path.exists()) || self.opened.contains(&hash);
+        let log = Log::open(&path, resume).map_err(|e| e.to_string())?;
+        self.opened.insert(hash);
+        let inner: Box<dyn Evaluator> = if self.dispatch.in_process() {
+            objective.evaluator(parallelism(self.threads))?
+        } else {
+            Box::new(self.dispatch.pool(objective, self.threads).map_err(|e| e.to_string())?.0)
+        };
+        Ok(Box::new(Recorded { inner, log }))
+    }
+}
+
+/// An evaluator answering from, and writing to, its objective's log.
+struct Recorded<'a> {
+    inner: Box<dyn Evaluator + 'a>,
+    log: Log,
+}
+
+impl Evaluator for Recorded<'_> {
+    fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
+        self.log.evaluate(self.inner.as_mut(), points)
+    }
+
+    fn iteration_done(&mut self, it: &lvcal_core::optim::Iteration) {
+        self.inner.iteration_done(it);
     }
 }
 
 /// Runs the diagnosis.
-pub fn run(job: &DiagnoseJob, threads: usize, dispatch: &Dispatch) -> anyhow::Result<Outcome> {
+pub fn run(job: &DiagnoseJob, out_dir: &Path, threads: usize, dispatch: &Dispatch) -> anyhow::Result<Outcome> {
     let c = &job.calibrate;
     let CalibrationModel::Ventricle(model) = &c.model else { anyhow::bail!("a diagnosis needs a ventricle") };
     let recording = c.recording.clone().expect("validated with the job");
@@ -59,7 +91,7 @@ pub fn run(job: &DiagnoseJob, threads: usize, dispatch: &Dispatch) -> anyhow::Re
         None
     };
     let start = std::time::Instant::now();
-    let mut evaluators = Dispatched { dispatch, threads };
+    let mut evaluators = Dispatched { dispatch, threads, logs: out_dir.join("evaluations"), opened: HashSet::new() };
     let d = diagnose(&setup, &mut evaluators, &mut |step| {
         eprintln!("lvcal: diagnose [{:>6.1} s] {step}", start.elapsed().as_secs_f64());
     })

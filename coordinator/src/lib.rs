@@ -95,7 +95,7 @@ pub fn run(job: &job::Job, out_dir: &Path, threads: usize, dispatch: &Dispatch) 
         job::Job::Simulate(s) => simulate::run(s, threads)?,
         job::Job::Land2015(l) => land2015::run(l, threads)?,
         job::Job::Synthesize(s) => synthesize::run(s, threads)?,
-        job::Job::Diagnose(d) => diagnose::run(d, threads, dispatch)?,
+        job::Job::Diagnose(d) => diagnose::run(d, out_dir, threads, dispatch)?,
     };
     std::fs::create_dir_all(out_dir)
         .map_err(|e| anyhow::anyhow!("cannot create output directory {}: {e}", out_dir.display()))?;

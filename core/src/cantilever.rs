@@ -78,6 +78,7 @@ impl Cantilever {
             material: Arc::new(self.material),
             constraints: vec![Constraint::fixed(clamp, [true; 3], self.penalty)],
             loads: vec![Load::Traction { face: tip, traction: [0.0, 0.0, -1.0] }],
+            springs: Vec::new(),
         })
     }
 

@@ -37,6 +37,7 @@ pub fn problem1(settings: Settings, bulk_kpa: f64, steps: usize, par: Par) -> Re
         material: Arc::new(laws(&disc, UsykParams::guccione(2.0, bulk_kpa, 8.0, 2.0, 4.0))),
         constraints: vec![Constraint::fixed(face("x0"), [true; 3], 1000.0)],
         loads: vec![Load::Pressure { face: face("z0"), pressure: 0.004 }],
+        springs: Vec::new(),
         disc: disc.clone(),
     };
     let u = solve(&problem, steps, par)?;
@@ -60,6 +61,7 @@ pub fn problem2(
         material: Arc::new(laws(&disc, UsykParams::guccione(10.0, bulk_kpa, 1.0, 1.0, 1.0))),
         constraints: vec![Constraint::fixed(face("base"), [true; 3], 1000.0)],
         loads: vec![Load::Pressure { face: face("endo"), pressure: 10.0 }],
+        springs: Vec::new(),
         disc: disc.clone(),
     };
     let u = solve(&problem, steps, par)?;
@@ -110,6 +112,7 @@ pub fn problem3(
         material: Arc::new(passive),
         constraints: vec![Constraint::fixed(face("base"), [true; 3], 1000.0)],
         loads: vec![Load::Pressure { face: face("endo"), pressure: 15.0 }],
+        springs: Vec::new(),
         disc: disc.clone(),
     };
     let sites = Arc::new(sites);

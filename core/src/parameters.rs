@@ -69,3 +69,23 @@ pub fn owned_by<'a, P: Parameters>(names: &'a [String], theta: &[f64]) -> Vec<(&
 pub fn unknown<P: Parameters>(name: &str) -> ParameterError {
     ParameterError::Unknown { name: name.to_string(), known: P::NAMES.to_vec() }
 }
+
+/// Serde helpers for a parameter whose neutral value leaves the model as it was: it is left
+/// out of the job file there, so files (and objective hashes) written before it existed stay
+/// the same.
+pub(crate) mod neutral {
+    /// The neutral value 0 (an effect absent).
+    pub fn is_zero(v: &f64) -> bool {
+        *v == 0.0
+    }
+
+    /// The neutral factor 1.
+    pub fn one() -> f64 {
+        1.0
+    }
+
+    /// Whether a factor is the neutral 1.
+    pub fn is_one(v: &f64) -> bool {
+        *v == 1.0
+    }
+}

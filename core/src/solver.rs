@@ -295,8 +295,25 @@ impl Solver {
     /// −R and for −∂R/∂λ; the exact bordered update follows (the thesis's two right-hand sides
     /// (5.25–5.31), made exact). With κ_V = 0 this is pressure control; with κ_λ = 0, volume
     /// control (IVC, IVR); with both, the Windkessel's P = a + bV during ejection.
-    /// Ok(iterations) on convergence; `u` and `lambda` then hold the solution.
+    /// Ok(iterations) on convergence; `u` and `lambda` then hold the solution. A failed solve
+    /// leaves no factorisation behind: the retry (a shorter step) starts from a fresh tangent,
+    /// not from one taken where Newton went astray.
     pub fn solve_bordered(
+        &mut self,
+        problem: &Problem,
+        u: &mut [f64],
+        lambda: &mut f64,
+        side: SideCondition,
+        volume: &VolumeFn,
+    ) -> Result<usize, SolveError> {
+        let out = self.newton_bordered(problem, u, lambda, side, volume);
+        if out.is_err() {
+            self.forget_factorisation();
+        }
+        out
+    }
+
+    fn newton_bordered(
         &mut self,
         problem: &Problem,
         u: &mut [f64],
@@ -352,8 +369,10 @@ impl Solver {
             }
             let merit = (rn / reference.max(f64::MIN_POSITIVE)).max(c.abs() / c_scale);
             // (With Krylov steps the direction is Newton's whatever the factorisation's age: a
-            // slow decrease is the problem's nonlinearity, which refactorising does not cure.)
-            if !fresh && !self.settings.krylov && merit > STALE_CONTRACTION * last_merit {
+            // slow decrease is the problem's nonlinearity, which refactorising does not cure —
+            // but an increase may be the inexact solve's, so it takes an exact step.)
+            let limit = if self.settings.krylov { 1.0 } else { STALE_CONTRACTION };
+            if !fresh && merit > limit * last_merit {
                 // The reused factorisation does not contract (enough): refactorise — at the
                 // previous iterate if its update made things worse.
                 if merit > last_merit {

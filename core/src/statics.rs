@@ -1,5 +1,6 @@
 //! The quasi-static total-Lagrangian boundary-value problem (5.11):
-//! ∫_Ω P : ∇δu dV − ∫_Γt t̄·δu dA + ∫_Γp p cof(F)N·δu dA + Nitsche terms on Γu = 0.
+//! ∫_Ω P : ∇δu dV − ∫_Γt t̄·δu dA + ∫_Γp p cof(F)N·δu dA + ∫_Γk k (u·N)(δu·N) dA
+//! + Nitsche terms on Γu = 0 (the Γk term: an elastic foundation, [`Spring`]).
 //!
 //! # Essential conditions: consistent collocation penalty
 //! MLS functions do not interpolate, so u = ḡ on Γu is imposed by
@@ -80,6 +81,18 @@ pub enum Load {
     Pressure { face: usize, pressure: f64 },
 }
 
+/// An elastic foundation on a boundary face: a traction −k (u·N) N per reference area along the
+/// reference outward normal N, k in kPa/mm (the pericardium's restraint of the epicardium, a
+/// linear spring normal to the wall). It is part of the body's response, not a load: the load
+/// factor does not scale it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Spring {
+    /// Face index in the discretisation.
+    pub face: usize,
+    /// k (kPa/mm).
+    pub stiffness: f64,
+}
+
 /// A boundary-value problem on one discretisation.
 #[derive(Clone, Debug)]
 pub struct Problem {
@@ -91,6 +104,8 @@ pub struct Problem {
     pub constraints: Vec<Constraint>,
     /// Loads.
     pub loads: Vec<Load>,
+    /// Elastic foundations.
+    pub springs: Vec<Spring>,
 }
 
 /// Displacement u(X) and deformation gradient F(X) at a point.
@@ -176,6 +191,21 @@ impl Problem {
                             let an: f64 = (0..3).map(|ia| a[((i * 3 + ia) * 3 + k) * 3 + b] * n[ia]).sum();
                             t[i * 12 + k * 4 + 1 + b] -= an * w;
                         }
+                    }
+                }
+            }
+        }
+        for spring in self.springs.iter().filter(|s| s.face == face) {
+            let kw = spring.stiffness * w;
+            let un: f64 = (0..3).map(|i| up[i] * n[i]).sum();
+            for i in 0..3 {
+                out.g[0][i] += kw * un * n[i];
+            }
+            if with_tangent {
+                let t = out.tangent_mut();
+                for i in 0..3 {
+                    for k in 0..3 {
+                        t[i * 12 + k * 4] += kw * n[i] * n[k];
                     }
                 }
             }

@@ -11,7 +11,7 @@ use crate::geometry::TruncatedEllipsoid;
 use crate::material::{PointMaterials, Usyk, UsykParams};
 use crate::parameters::{unknown, ParameterError, Parameters};
 use crate::solver::{NewtonSettings, SolveError, Solver};
-use crate::statics::{default_penalty, field_at, Constraint, Load, Problem};
+use crate::statics::{default_penalty, field_at, Constraint, Load, Problem, Spring};
 use faer::Par;
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
@@ -37,6 +37,14 @@ pub struct PassiveVentricle {
     /// Newton settings.
     #[serde(default)]
     pub newton: NewtonSettings,
+    /// Pericardial restraint k (kPa/mm): a linear spring normal to the epicardium, traction
+    /// −k (u·N) N ([`crate::statics::Spring`]); 0 (none, the thesis's model) by default.
+    #[serde(default, skip_serializing_if = "crate::parameters::neutral::is_zero")]
+    pub pericardial_stiffness_kpa_per_mm: f64,
+    /// Scale s (dimensionless) of the unloaded reference geometry: the wall the model is built
+    /// on is `geometry` with every length × s ([`TruncatedEllipsoid::scaled`]); 1 by default.
+    #[serde(default = "crate::parameters::neutral::one", skip_serializing_if = "crate::parameters::neutral::is_one")]
+    pub reference_scale: f64,
 }
 
 /// Failure to set up or solve the LV.
@@ -72,12 +80,29 @@ impl PassiveVentricle {
             fibres: FibreField::default(),
             penalty: default_penalty(),
             newton: NewtonSettings::default(),
+            pericardial_stiffness_kpa_per_mm: 0.0,
+            reference_scale: 1.0,
         }
+    }
+
+    /// The unloaded wall the model is built on: `geometry` scaled by `reference_scale`.
+    pub fn reference(&self) -> TruncatedEllipsoid {
+        self.geometry.scaled(self.reference_scale)
     }
 
     /// Checks the wall, naming the field.
     pub fn validate(&self) -> Result<(), VentricleError> {
         self.geometry.validate().map_err(VentricleError::Geometry)?;
+        let k = self.pericardial_stiffness_kpa_per_mm;
+        if !(k.is_finite() && k >= 0.0) {
+            return Err(VentricleError::Field(format!(
+                "pericardial_stiffness_kpa_per_mm = {k}: must be finite and ≥ 0 (kPa/mm)"
+            )));
+        }
+        let s = self.reference_scale;
+        if !(s.is_finite() && s > 0.0) {
+            return Err(VentricleError::Field(format!("reference_scale = {s}: must be finite and > 0")));
+        }
         self.material.validate()?;
         self.discretisation.validate()?;
         Ok(())
@@ -86,13 +111,14 @@ impl PassiveVentricle {
     /// Particles, shape functions and quadrature (reusable across solves).
     pub fn discretise(&self) -> Result<Arc<Discretisation>, VentricleError> {
         self.validate()?;
-        Ok(Arc::new(Discretisation::new(Arc::new(self.geometry), self.discretisation.clone())?))
+        Ok(Arc::new(Discretisation::new(Arc::new(self.reference()), self.discretisation.clone())?))
     }
 
     /// The Usyk law with the local fibre frame at every point; with a reduced bulk rule the
     /// volume points carry the fibrous part and the bulk points the volumetric part.
     pub fn materials(&self, disc: &Discretisation) -> PointMaterials<Usyk> {
         let split = disc.settings.bulk_order.is_some();
+        let wall = self.reference();
         PointMaterials::new(
             disc.points
                 .iter()
@@ -100,7 +126,7 @@ impl PassiveVentricle {
                     // The apex particle's own node has no circumferential direction; its frame
                     // is never used by a stress (nodes carry penalties only).
                     let xi = [p.xi[0], p.xi[1].max(1e-9), p.xi[2]];
-                    let frame = self.fibres.frame(&self.geometry, xi);
+                    let frame = self.fibres.frame(&wall, xi);
                     let frame = if frame.iter().all(|v| v.is_finite()) { frame } else { Matrix3::identity() };
                     Usyk { params: self.material.part(split, p.kind == PointKind::Bulk), frame }
                 })
@@ -111,13 +137,15 @@ impl PassiveVentricle {
     /// The boundary-value problem for an endocardial pressure of 1 kPa × load factor.
     pub fn problem(&self, disc: Arc<Discretisation>) -> Problem {
         let face = |n: &str| disc.face(n).expect("ellipsoid faces");
-        let (endo, base) = (face("endo"), face("base"));
+        let (endo, epi, base) = (face("endo"), face("epi"), face("base"));
+        let k = self.pericardial_stiffness_kpa_per_mm;
         let ring = Constraint { edge: Some((0, 0.0)), ..Constraint::fixed(base, [true; 3], self.penalty) };
         let plane = Constraint::fixed(base, [false, false, true], self.penalty);
         Problem {
             material: Arc::new(self.materials(&disc)),
             constraints: vec![ring, plane],
             loads: vec![Load::Pressure { face: endo, pressure: 1.0 }],
+            springs: if k > 0.0 { vec![Spring { face: epi, stiffness: k }] } else { Vec::new() },
             disc,
         }
     }
@@ -130,7 +158,7 @@ impl PassiveVentricle {
         let steps = solver.solve(&problem, pressures)?;
         let states: Vec<Vec<f64>> =
             std::iter::once(vec![0.0; disc.dofs()]).chain(steps.into_iter().map(|s| s.u)).collect();
-        let h = self.geometry.base_height_mm;
+        let h = self.reference().base_height_mm;
         let curve = std::iter::once(0.0)
             .chain(pressures.iter().copied())
             .zip(&states)
@@ -183,7 +211,7 @@ impl PassiveVentricle {
             .map(|&xi| {
                 let probe = disc.probe_xi(xi)?;
                 let (up, f) = field_at(&probe, u);
-                let frame = self.fibres.frame(&self.geometry, [xi[0], xi[1].max(1e-9), xi[2]]);
+                let frame = self.fibres.frame(&self.reference(), [xi[0], xi[1].max(1e-9), xi[2]]);
                 let ef = frame.column(0).into_owned();
                 let e = crate::kinematics::green_lagrange(&f);
                 let eff = ef.dot(&(e * ef));
@@ -204,13 +232,17 @@ impl PassiveVentricle {
 }
 
 impl Parameters for PassiveVentricle {
-    /// A, A_comp and the invariant coefficients a1…a6 of the Usyk law (3.7).
-    const NAMES: &'static [&'static str] = &["a", "a_comp", "a1", "a2", "a3", "a4", "a5", "a6"];
+    /// A, A_comp and the invariant coefficients a1…a6 of the Usyk law (3.7), the pericardial
+    /// stiffness and the reference geometry's scale.
+    const NAMES: &'static [&'static str] =
+        &["a", "a_comp", "a1", "a2", "a3", "a4", "a5", "a6", "pericardial_stiffness_kpa_per_mm", "reference_scale"];
 
     fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
         match name {
             "a" => Ok(&mut self.material.a),
             "a_comp" => Ok(&mut self.material.a_comp),
+            "pericardial_stiffness_kpa_per_mm" => Ok(&mut self.pericardial_stiffness_kpa_per_mm),
+            "reference_scale" => Ok(&mut self.reference_scale),
             _ => Err(ParameterError::Inapplicable {
                 name: name.into(),
                 why: "an invariant coefficient is set through the Usyk b's (`set`)".into(),
@@ -222,6 +254,8 @@ impl Parameters for PassiveVentricle {
         match name {
             "a" => Ok(self.material.a),
             "a_comp" => Ok(self.material.a_comp),
+            "pericardial_stiffness_kpa_per_mm" => Ok(self.pericardial_stiffness_kpa_per_mm),
+            "reference_scale" => Ok(self.reference_scale),
             _ => Ok(self.material.invariant()[invariant_index(name)?]),
         }
     }
@@ -234,6 +268,8 @@ impl Parameters for PassiveVentricle {
             match name {
                 "a" => self.material.a = v,
                 "a_comp" => self.material.a_comp = v,
+                "pericardial_stiffness_kpa_per_mm" => self.pericardial_stiffness_kpa_per_mm = v,
+                "reference_scale" => self.reference_scale = v,
                 _ => {
                     inv[invariant_index(name)?] = v;
                     invariants = true;
@@ -291,7 +327,7 @@ impl FillingModel {
         lv.validate()?;
         let problem = lv.problem(self.disc.clone());
         let steps = self.solver.solve(&problem, &self.pressures)?;
-        let h = lv.geometry.base_height_mm;
+        let h = lv.reference().base_height_mm;
         Ok(steps.iter().map(|s| cavity_volume(&self.disc, &s.u, h).0).collect())
     }
 }

@@ -24,12 +24,8 @@ pub struct Windkessel {
     /// Characteristic (aortic) resistance R0 (kPa·s/mm³); 6.43e-6.
     pub characteristic_resistance_kpa_s_per_mm3: f64,
     /// Arterial inertance L in series with R0 (kPa·s²/mm³); 0 (three elements) by default.
-    #[serde(skip_serializing_if = "is_zero")]
+    #[serde(skip_serializing_if = "crate::parameters::neutral::is_zero")]
     pub inertance_kpa_s2_per_mm3: f64,
-}
-
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
 }
 
 impl Windkessel {

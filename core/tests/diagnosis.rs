@@ -142,6 +142,8 @@ fn hidden(cause: &str, seed: u64) {
         "arterial_inertance" => vec![("inertance_kpa_s2_per_mm3", rng.random_range(5e-8..1.5e-7))],
         "relaxation_timing" => vec![("t0_s", m.parameter("t0_s").unwrap() * rng.random_range(1.1..1.3))],
         "passive_stiffness" => vec![("a", m.parameter("a").unwrap() * rng.random_range(1.3..1.8))],
+        "pericardial_restraint" => vec![("pericardial_stiffness_kpa_per_mm", rng.random_range(0.05..0.15))],
+        "reference_geometry" => vec![("reference_scale", rng.random_range(1.04..1.1))],
         _ => unreachable!("{cause}"),
     };
     let d = run(recording(&effect, None, seed));
@@ -191,6 +193,38 @@ fn a_hidden_relaxation_timing_is_found_and_sized() {
 #[test]
 fn a_hidden_passive_stiffness_is_found_and_sized() {
     hidden("passive_stiffness", 106);
+}
+
+#[test]
+fn a_hidden_pericardial_restraint_is_found_and_sized() {
+    hidden("pericardial_restraint", 108);
+}
+
+#[test]
+fn a_hidden_reference_geometry_is_found_and_sized() {
+    hidden("reference_geometry", 110);
+}
+
+/// Every cause is nested: its parameters at their neutral values give back the baseline's
+/// outputs bit for bit.
+#[test]
+fn every_cause_at_its_neutral_value_is_the_baseline() {
+    let m = model();
+    let times: Vec<f64> = (0..40).map(|k| k as f64 * 0.008).collect();
+    let outputs = BeatOutputs { times_s: times, comparison: Comparison::Series, measurement: Default::default() };
+    let theta: Vec<f64> = BASELINE.iter().map(|n| m.parameter(n).unwrap()).collect();
+    let names: Vec<String> = BASELINE.map(String::from).to_vec();
+    let base = BeatModel::new(m.clone(), names.clone(), outputs.clone(), Par::Seq).unwrap().outputs(&theta).unwrap();
+    for cause in catalogue::all() {
+        let mut n = names.clone();
+        let mut t = theta.clone();
+        for x in &cause.parameters {
+            n.push(x.name.to_string());
+            t.push(x.neutral_value(&m).unwrap());
+        }
+        let y = BeatModel::new(m.clone(), n, outputs.clone(), Par::Seq).unwrap().outputs(&t).unwrap();
+        assert!(y == base, "{}: the neutral extension differs from the baseline", cause.name);
+    }
 }
 
 /// No effect: over ten noise seeds the diagnosis says `no_misfit` in all but at most α of them

@@ -7,7 +7,7 @@ use lvcal_core::discretisation::{Discretisation, Settings};
 use lvcal_core::geometry::Block;
 use lvcal_core::material::StVenantKirchhoff;
 use lvcal_core::solver::{NewtonSettings, Solver};
-use lvcal_core::statics::{field_at, Affine, Constraint, Load, Problem};
+use lvcal_core::statics::{field_at, Affine, Constraint, Load, Problem, Spring};
 use std::sync::Arc;
 
 fn lcg(seed: &mut u64) -> f64 {
@@ -25,7 +25,8 @@ fn svk() -> Arc<StVenantKirchhoff> {
 }
 
 /// K v against central differences of R along v, at a random large deformation, for a problem
-/// with every term: volume stress, Nitsche clamp, dead traction and follower pressure.
+/// with every term: volume stress, Nitsche clamp, dead traction, follower pressure and an
+/// elastic foundation.
 #[test]
 fn tangent_matches_finite_differences_of_the_residual() {
     let disc = block([5, 4, 4], 2, true);
@@ -44,6 +45,7 @@ fn tangent_matches_finite_differences_of_the_residual() {
             Load::Pressure { face: disc.face("z1").unwrap(), pressure: 4.0 },
             Load::Pressure { face: disc.face("y0").unwrap(), pressure: -2.0 },
         ],
+        springs: vec![Spring { face: disc.face("y1").unwrap(), stiffness: 60.0 }],
     };
     let mut solver = Solver::new(&problem, NewtonSettings::default(), Par::Seq).unwrap();
     let mut seed = 7;
@@ -104,7 +106,7 @@ fn patch_test_reproduces_affine_field() {
         let constraints = (0..disc.faces.len())
             .map(|face| Constraint { face, components: [true; 3], displacement: g, penalty: 100.0, edge: None })
             .collect();
-        let problem = Problem { disc: disc.clone(), material: svk(), constraints, loads: vec![] };
+        let problem = Problem { disc: disc.clone(), material: svk(), constraints, loads: vec![], springs: vec![] };
         let mut solver = Solver::new(&problem, NewtonSettings { rtol: 1e-13, ..Default::default() }, Par::Seq).unwrap();
         let u = &solver.solve(&problem, &[1.0]).unwrap()[0].u;
         let mut worst: f64 = 0.0;

@@ -10,7 +10,8 @@
 //! 4. **Ranking** by the score test ([`score`]) of every candidate at the baseline fit, from
 //!    one batch of sensitivity columns (θ's and every ψ's), Holm-corrected for the number of
 //!    candidates.
-//! 5. **Extended fits** of the best candidates from the baseline's solution; the F form of the
+//! 5. **Extended fits** of the best candidates, each from the best of the baseline's solution
+//!    and its Gauss–Newton one-step points ([`start`]); the F form of the
 //!    likelihood-ratio test (the extended fit's residual variance, the χ² mixture at a bound),
 //!    ΔAIC and ΔBIC (n ln(RSS₁/RSS₀) + k·{2, ln n}), RMS before and after, here and on held-out
 //!    beats.
@@ -27,6 +28,7 @@ pub mod noise;
 mod procedure;
 pub mod report;
 pub mod score;
+mod start;
 pub mod statistics;
 
 pub use procedure::{diagnose, Evaluators, Heldout, Setup};

@@ -7,6 +7,7 @@ use super::report::{
     ScoreReport, Test, Verdict,
 };
 use super::score::{alignment, project_off, score};
+use super::start::one_step_points;
 use super::statistics::{f_sf, holm};
 use crate::cycle::CycleSettings;
 use crate::heart::HeartModel;
@@ -106,6 +107,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
             }
         }
     }
+    let psi_index = |name: &str| psi_names.iter().position(|n| n == name).expect("listed");
     progress(&format!("score tests: {} sensitivity columns in one batch", p + psi_names.len()));
     let all_names: Vec<String> = setup.names.iter().cloned().chain(psi_names.iter().cloned()).collect();
     let centre: Vec<f64> = base.report.theta.iter().chain(&psi0).copied().collect();
@@ -140,8 +142,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     let mut scores = Vec::new();
     let mut projected: Vec<DVector<f64>> = Vec::new();
     for c in &setup.causes {
-        let cols: Vec<usize> =
-            c.parameters.iter().map(|x| p + psi_names.iter().position(|n| n == x.name).expect("listed")).collect();
+        let cols: Vec<usize> = c.parameters.iter().map(|x| p + psi_index(x.name)).collect();
         let b = weighted(&cols);
         scores.push(score(&a, &b, &e, s0));
         let bt = project_off(&a, &b);
@@ -191,11 +192,35 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     let baseline_heldout = heldout_rms(ev, &centre)?;
     simulations += heldout_objectives.len();
 
-    // Extended fits.
+    // Extended fits, each from the best of the baseline and its one-step points (one batch).
+    let lower: Vec<f64> = setup.lower.iter().copied().chain(psi_bounds.iter().map(|b| b.0)).collect();
+    let every = weighted(&(0..all_names.len()).collect::<Vec<_>>());
+    let mut starts = std::collections::BTreeMap::new();
+    let mut tries = Vec::new();
+    for &k in &to_fit {
+        let cols: Vec<usize> = (0..p).chain(setup.causes[k].parameters.iter().map(|x| p + psi_index(x.name))).collect();
+        for point in one_step_points(&every, &cols, &e, &centre, &lower, &upper) {
+            tries.push((k, point));
+        }
+    }
+    if !tries.is_empty() {
+        progress(&format!("one-step starts: {} points in one batch", tries.len()));
+        let full = objective(&all_names, &setup.model, &outputs);
+        let points: Vec<Vec<f64>> = tries.iter().map(|t| t.1.clone()).collect();
+        let results = ev.evaluator(&full)?.evaluate(&points);
+        simulations += points.len();
+        for ((k, point), r) in tries.into_iter().zip(results) {
+            let Ok(y) = r else { continue };
+            let cost = weighted_rss(&problem, &y);
+            let best = starts.get(&k).map_or(rss0, |s: &(f64, Vec<f64>)| s.0);
+            if cost < best {
+                starts.insert(k, (cost, point));
+            }
+        }
+    }
     let mut candidates = Vec::new();
     for (k, c) in setup.causes.iter().enumerate() {
-        let psi_idx: Vec<usize> =
-            c.parameters.iter().map(|x| psi_names.iter().position(|n| n == x.name).expect("listed")).collect();
+        let psi_idx: Vec<usize> = c.parameters.iter().map(|x| psi_index(x.name)).collect();
         let neutral: Vec<f64> = psi_idx.iter().map(|&j| psi0[j]).collect();
         let mut cand = Candidate {
             cause: c.name.to_string(),
@@ -237,7 +262,8 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
             ));
             let names: Vec<String> =
                 setup.names.iter().cloned().chain(c.parameters.iter().map(|x| x.name.to_string())).collect();
-            let start: Vec<f64> = base.report.theta.iter().copied().chain(neutral.iter().copied()).collect();
+            let from = starts.get(&k).map_or(&centre, |s| &s.1);
+            let start: Vec<f64> = from[..p].iter().chain(psi_idx.iter().map(|&j| &from[p + j])).copied().collect();
             let ext = Problem {
                 names: names.clone(),
                 lower: setup.lower.iter().copied().chain(psi_idx.iter().map(|&j| psi_bounds[j].0)).collect(),

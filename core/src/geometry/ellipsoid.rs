@@ -41,6 +41,23 @@ impl TruncatedEllipsoid {
         Self { shape: Shape::Confocal { focal_length_mm: 43.0, eta_endo: 0.37, eta_epi: 0.68 }, base_height_mm: 24.8 }
     }
 
+    /// The same wall with every length multiplied by `s` (a similar ellipsoid: the cavity's
+    /// volume × s³, the wall's thickness × s, the shape unchanged).
+    pub fn scaled(&self, s: f64) -> Self {
+        let shape = match self.shape {
+            Shape::Confocal { focal_length_mm, eta_endo, eta_epi } => {
+                Shape::Confocal { focal_length_mm: s * focal_length_mm, eta_endo, eta_epi }
+            }
+            Shape::Radii { endo_short_mm, endo_long_mm, epi_short_mm, epi_long_mm } => Shape::Radii {
+                endo_short_mm: s * endo_short_mm,
+                endo_long_mm: s * endo_long_mm,
+                epi_short_mm: s * epi_short_mm,
+                epi_long_mm: s * epi_long_mm,
+            },
+        };
+        Self { shape, base_height_mm: s * self.base_height_mm }
+    }
+
     /// Radii (a, c) at transmural ξ₁ and their derivatives.
     pub fn radii(&self, t: f64) -> (f64, f64, f64, f64) {
         match self.shape {

@@ -30,6 +30,7 @@ pub struct Heart {
     passive: Problem,
     sites: Arc<Vec<Option<FibreSite>>>,
     solver: Solver,
+    par: Par,
     /// The last end-diastolic state, under the key of what it depends on.
     filled: Option<(FillingKey, Vec<PvPoint>, State)>,
 }
@@ -56,13 +57,19 @@ impl Heart {
         let mut solver = Solver::new(&passive, wall.newton.clone(), par)?;
         solver.settings.rtol = lv.cycle.newton_rtol;
         let sites = fibre_sites(&lv, &disc);
-        Ok(Self { lv, disc, passive, sites, solver, filled: None })
+        Ok(Self { lv, disc, passive, sites, solver, par, filled: None })
     }
 
-    /// The same heart with other model parameters (same geometry and discretisation): reuses
-    /// the discretisation, pattern and symbolic factorisation.
+    /// The same heart with other model parameters: reuses the discretisation, pattern and
+    /// symbolic factorisation while the reference wall and its discretisation stay the same,
+    /// and builds them anew when they do not (a fit of the reference geometry's scale).
     pub fn with_model(&mut self, lv: HeartModel) -> Result<(), VentricleError> {
         lv.validate()?;
+        let (old, new) = (&self.lv.ventricle, &lv.ventricle);
+        if (old.reference(), &old.discretisation) != (new.reference(), &new.discretisation) {
+            *self = Self::new(lv.clone(), lv.discretise()?, self.par)?;
+            return Ok(());
+        }
         self.passive = lv.ventricle.problem(self.disc.clone());
         self.solver.settings = NewtonSettings { rtol: lv.cycle.newton_rtol, ..lv.ventricle.newton.clone() };
         let (old, new) = (&self.lv, &lv);
@@ -98,7 +105,7 @@ impl Heart {
     }
 
     fn volume(&self, u: &[f64]) -> f64 {
-        cavity_volume(&self.disc, u, self.lv.ventricle.geometry.base_height_mm).0
+        cavity_volume(&self.disc, u, self.lv.ventricle.reference().base_height_mm).0
     }
 
     /// Simulates one beat; a beat that cannot complete carries its [`BeatFailure`].
@@ -163,7 +170,7 @@ impl Heart {
             p = (p + increment).min(edp);
             targets.push(p);
         }
-        let (disc, h) = (self.disc.clone(), self.lv.ventricle.geometry.base_height_mm);
+        let (disc, h) = (self.disc.clone(), self.lv.ventricle.reference().base_height_mm);
         let volume = |u: &[f64]| cavity_volume(&disc, u, h);
         let problem = self.problem_at(0.0);
         let stats = &mut beat.stats;
@@ -336,7 +343,7 @@ impl Heart {
             }
         };
         let problem = self.problem_at(t);
-        let (disc, height) = (self.disc.clone(), self.lv.ventricle.geometry.base_height_mm);
+        let (disc, height) = (self.disc.clone(), self.lv.ventricle.reference().base_height_mm);
         self.solver
             .solve_bordered(&problem, &mut u, &mut p, side, &|u| cavity_volume(&disc, u, height))
             .map_err(|_| ())?;
@@ -355,7 +362,7 @@ impl Heart {
 fn fibre_sites(lv: &HeartModel, disc: &Discretisation) -> Arc<Vec<Option<FibreSite>>> {
     let wall = &lv.ventricle;
     Arc::new(crate::active::sites(disc, |p| FibreSite {
-        fibre: wall.fibres.frame(&wall.geometry, [p.xi[0], p.xi[1].max(1e-9), p.xi[2]]).column(0).into_owned(),
+        fibre: wall.fibres.frame(&wall.reference(), [p.xi[0], p.xi[1].max(1e-9), p.xi[2]]).column(0).into_owned(),
         rest_length_um: lv.contraction.sarcomere_rest_length(p.xi[0]),
         activation_s: lv.contraction.activation.at(p.xi[0], p.xi[1]),
     }))

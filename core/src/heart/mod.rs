@@ -191,6 +191,12 @@ pub struct ModelFile {
     /// Newton settings.
     #[serde(default)]
     pub newton: NewtonSettings,
+    /// Pericardial restraint k (kPa/mm), a spring normal to the epicardium (0: none).
+    #[serde(default, skip_serializing_if = "crate::parameters::neutral::is_zero")]
+    pub pericardial_stiffness_kpa_per_mm: f64,
+    /// Scale of the unloaded reference geometry (dimensionless, 1 by default).
+    #[serde(default = "crate::parameters::neutral::one", skip_serializing_if = "crate::parameters::neutral::is_one")]
+    pub reference_scale: f64,
     /// Active law (Guccione: Table 7.11 with T_max = 90 kPa by default).
     #[serde(default)]
     pub active: ActiveLaw,
@@ -214,9 +220,28 @@ fn default_rest_sarcomere() -> [f64; 2] {
 
 impl From<ModelFile> for HeartModel {
     fn from(f: ModelFile) -> Self {
-        let ModelFile { geometry, discretisation, material, fibres, penalty, newton, .. } = f;
+        let ModelFile {
+            geometry,
+            discretisation,
+            material,
+            fibres,
+            penalty,
+            newton,
+            pericardial_stiffness_kpa_per_mm,
+            reference_scale,
+            ..
+        } = f;
         Self {
-            ventricle: PassiveVentricle { geometry, discretisation, material, fibres, penalty, newton },
+            ventricle: PassiveVentricle {
+                geometry,
+                discretisation,
+                material,
+                fibres,
+                penalty,
+                newton,
+                pericardial_stiffness_kpa_per_mm,
+                reference_scale,
+            },
             contraction: Contraction {
                 law: f.active,
                 activation: f.activation,
@@ -230,7 +255,16 @@ impl From<ModelFile> for HeartModel {
 
 impl From<HeartModel> for ModelFile {
     fn from(m: HeartModel) -> Self {
-        let PassiveVentricle { geometry, discretisation, material, fibres, penalty, newton } = m.ventricle;
+        let PassiveVentricle {
+            geometry,
+            discretisation,
+            material,
+            fibres,
+            penalty,
+            newton,
+            pericardial_stiffness_kpa_per_mm,
+            reference_scale,
+        } = m.ventricle;
         let Afterload::Windkessel(windkessel) = m.afterload;
         Self {
             geometry,
@@ -239,6 +273,8 @@ impl From<HeartModel> for ModelFile {
             fibres,
             penalty,
             newton,
+            pericardial_stiffness_kpa_per_mm,
+            reference_scale,
             active: m.contraction.law,
             activation: m.contraction.activation,
             rest_sarcomere_um: m.contraction.rest_sarcomere_um,
@@ -278,7 +314,7 @@ mod tests {
         assert_eq!(set.cycle, m.cycle);
         let e = m.with_parameters(&["stiffness".into()], &[1.0]).unwrap_err().to_string();
         assert!(e.contains("stiffness") && e.contains("t_max_kpa") && e.contains("a_comp"), "{e}");
-        assert_eq!(HeartModel::parameter_names().len(), 22);
+        assert_eq!(HeartModel::parameter_names().len(), 24);
     }
 
     #[test]

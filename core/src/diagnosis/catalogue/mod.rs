@@ -7,7 +7,9 @@
 mod arterial_inertance;
 mod asynchronous_activation;
 mod passive_stiffness;
+mod pericardial_restraint;
 mod pressure_offset;
+mod reference_geometry;
 mod relaxation_timing;
 mod time_lag;
 mod volume_offset;
@@ -95,6 +97,8 @@ pub fn all() -> Vec<Cause> {
         arterial_inertance::cause(),
         relaxation_timing::cause(),
         passive_stiffness::cause(),
+        pericardial_restraint::cause(),
+        reference_geometry::cause(),
         volume_offset::cause(),
         pressure_offset::cause(),
         time_lag::cause(),
