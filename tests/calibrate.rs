@@ -27,7 +27,9 @@ fn thesis_cantilever_data_are_fitted_and_reported() {
         assert!(text.starts_with(start), "{file}");
     }
     let log = std::fs::read_to_string(out.join("evaluations.jsonl")).unwrap();
-    let logged = log.lines().count() as u64;
+    // The first line names the objective; one line per distinct evaluation follows.
+    assert!(log.starts_with("{\"objective_hash\":"), "{log}");
+    let logged = log.lines().count() as u64 - 1;
     assert!(logged > 0 && logged <= r["evaluations"].as_u64().unwrap(), "each distinct evaluation is logged once");
     assert!(r["iterations"].as_u64().unwrap() > 0 && r["evaluations"].as_u64().unwrap() > 0);
     assert!(r["cost"].as_f64().unwrap() < 0.01 * r["initial_cost"].as_f64().unwrap());

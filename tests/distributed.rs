@@ -176,9 +176,34 @@ fn no_worker_at_all_is_a_clear_error_and_a_resume_redoes_what_was_unavailable() 
     assert!(err.to_string().contains("no worker answered"), "{err}");
     assert!(start.elapsed() < Duration::from_secs(60));
     let log = std::fs::read_to_string(out.join("evaluations.jsonl")).unwrap();
-    assert_eq!(log.lines().count(), 0, "unavailable evaluations were logged as results:\n{log}");
+    assert_eq!(log.lines().count(), 1, "unavailable evaluations were logged as results:\n{log}");
     let resumed = run(&job_file, &out, &Dispatch { local: 1, resume: true, ..Default::default() });
     assert_eq!(resumed, run(&job_file, &dir.join("fresh"), &Dispatch::default()));
+}
+
+/// A resume refuses the evaluation log of another objective (the model changed in between),
+/// naming both hashes, instead of answering from another model's results.
+#[test]
+fn a_resume_refuses_the_log_of_another_objective() {
+    let dir = scratch("distributed-other-log");
+    let job_file = beam_job(&dir);
+    let out = dir.join("out");
+    run(&job_file, &out, &Dispatch::default());
+    let mut changed = read(&job_file);
+    changed["beam"]["discretisation"]["particles"] = json!([11, 3, 4]);
+    let changed_file = dir.join("changed.json");
+    std::fs::write(&changed_file, changed.to_string()).unwrap();
+    let (old, new) = (job::load(&job_file).unwrap(), job::load(&changed_file).unwrap());
+    let hash = |j: &job::Job| match j {
+        job::Job::Calibrate(c) => {
+            let names: Vec<String> = c.parameters.iter().map(|p| p.name.clone()).collect();
+            lvcal_coordinator::calibrate::objective(c, &names).0.hash()
+        }
+        _ => unreachable!("a calibration"),
+    };
+    let err = lvcal_coordinator::run(&new, &out, 2, &Dispatch { resume: true, ..Default::default() }).unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains(&hash(&old)) && msg.contains(&hash(&new)) && msg.contains("evaluations.jsonl"), "{msg}");
 }
 
 /// Workers listed in a host file that joins later are used from the next batch on.

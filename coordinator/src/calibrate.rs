@@ -90,7 +90,7 @@ pub fn summary_lines(problem: &Problem, report: &Report) -> Vec<String> {
 }
 
 /// The job's objective, data and weights.
-fn objective(job: &CalibrateJob, names: &[String]) -> (Objective, Vec<f64>, Vec<f64>) {
+pub fn objective(job: &CalibrateJob, names: &[String]) -> (Objective, Vec<f64>, Vec<f64>) {
     let (objective, data) = match &job.model {
         CalibrationModel::Beam(spec) => (
             Objective::TipDeflection {
@@ -149,7 +149,7 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
         (None, Some(p)) => p,
         (None, None) => unreachable!("one evaluator is built"),
     };
-    let mut logged = Logged::new(inner, out_dir, dispatch.resume)?;
+    let mut logged = Logged::new(inner, out_dir, &objective.hash(), dispatch.resume)?;
     logged.progress = Some(progress.clone());
     let report = minimise(&problem, &start, &job.optimiser, &mut logged);
     let fitted = logged.evaluate(std::slice::from_ref(&report.theta)).pop().and_then(Result::ok);

@@ -4,6 +4,7 @@
 //! those parameters) — is appended to `evaluations.jsonl` (θ as exact bit patterns and its
 //! result) as it completes, and `checkpoint.json` is rewritten after every iteration. An
 //! evaluation that was unavailable (no worker, a deadline) has no result and is not logged.
+//! The log's first line holds the objective's hash, and a resume refuses another objective's.
 //! The optimiser is deterministic, so `--resume` simply runs it again with the log preloaded:
 //! the evaluations already done are answered from the log (none is redone) and the run
 //! continues to the same result as an uninterrupted one.
@@ -26,6 +27,13 @@ struct Entry {
     failure: Option<String>,
 }
 
+/// The first line of a log: whose evaluations it holds.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Header {
+    objective_hash: String,
+}
+
 /// An evaluation log: the results known (loaded or logged this run) and the file they go to.
 pub struct Log {
     known: HashMap<Vec<u64>, Result<Vec<f64>, EvalFailure>>,
@@ -35,16 +43,31 @@ pub struct Log {
 }
 
 impl Log {
-    /// The log at `path`; with `resume`, its entries are loaded first and new ones appended,
-    /// else it starts empty.
-    pub fn open(path: &Path, resume: bool) -> anyhow::Result<Self> {
+    /// The log of the objective `hash` at `path`; with `resume`, its entries are loaded first
+    /// and new ones appended, else it starts empty. Its first line names the objective, and a
+    /// resume refuses the log of another (naming both hashes): its answers would be another
+    /// model's.
+    pub fn open(path: &Path, hash: &str, resume: bool) -> anyhow::Result<Self> {
         if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir)?;
+            std::fs::create_dir_all(dir)
+                .map_err(|e| anyhow::anyhow!("cannot create the log's directory {}: {e}", dir.display()))?;
         }
         let mut known = HashMap::new();
         if resume {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| anyhow::anyhow!("--resume: cannot read {}: {e}", path.display()))?;
+            let header = text.lines().next().and_then(|l| serde_json::from_str::<Header>(l).ok());
+            match header {
+                Some(h) if h.objective_hash == hash => {}
+                Some(h) => anyhow::bail!(
+                    "--resume: {} is the log of objective {}, not of this job's objective {hash}; \
+                     resume into the output directory of the same job, or start afresh",
+                    path.display(),
+                    h.objective_hash
+                ),
+                None if text.trim().is_empty() => {}
+                None => anyhow::bail!("--resume: {} does not start with its objective's hash", path.display()),
+            }
             // A line cut by a kill is incomplete: ignore it (that evaluation is redone).
             for e in text.lines().filter_map(|l| serde_json::from_str::<Entry>(l).ok()) {
                 let r = match (e.values_bits, e.failure) {
@@ -54,7 +77,17 @@ impl Log {
                 known.insert(e.theta_bits, r);
             }
         }
-        let file = std::fs::OpenOptions::new().create(true).append(resume).write(true).truncate(!resume).open(path)?;
+        let mut file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(resume)
+            .write(true)
+            .truncate(!resume)
+            .open(path)
+            .map_err(|e| anyhow::anyhow!("cannot open the evaluation log {}: {e}", path.display()))?;
+        if file.metadata().map(|m| m.len() == 0).unwrap_or(true) {
+            let line = serde_json::to_string(&Header { objective_hash: hash.to_string() }).expect("serialises");
+            writeln!(file, "{line}").map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        }
         Ok(Self { known, file, reused: 0 })
     }
 
@@ -109,8 +142,8 @@ pub struct Logged<'a> {
 
 impl<'a> Logged<'a> {
     /// Logs into `dir`; with `resume`, first loads the log already there.
-    pub fn new(inner: &'a mut dyn Evaluator, dir: &Path, resume: bool) -> anyhow::Result<Self> {
-        let log = Log::open(&dir.join("evaluations.jsonl"), resume)?;
+    pub fn new(inner: &'a mut dyn Evaluator, dir: &Path, hash: &str, resume: bool) -> anyhow::Result<Self> {
+        let log = Log::open(&dir.join("evaluations.jsonl"), hash, resume)?;
         Ok(Self { inner, log, checkpoint: dir.join("checkpoint.json"), progress: None })
     }
 

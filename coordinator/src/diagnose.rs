@@ -35,7 +35,7 @@ impl Evaluators for Dispatched {
         let hash = objective.hash();
         let path = self.logs.join(format!("{hash}.jsonl"));
         let resume = (self.dispatch.resume && path.exists()) || self.opened.contains(&hash);
-        let log = Log::open(&path, resume).map_err(|e| e.to_string())?;
+        let log = Log::open(&path, &hash, resume).map_err(|e| e.to_string())?;
         self.opened.insert(hash);
         let inner: Box<dyn Evaluator> = if self.dispatch.in_process() {
             objective.evaluator(parallelism(self.threads))?
