@@ -43,3 +43,53 @@ fn thesis_cantilever_data_are_fitted_and_reported() {
     assert!(params[0]["value"].as_f64().unwrap() > 2100.0);
     assert!(params[1]["at_bound"].as_bool().unwrap());
 }
+
+/// A calibration that cannot run — data whose relative weights are infinite (a deflection of
+/// 1e-300 m) or all underflow to zero (volumes of 1e300 mm³) — writes its `result.json` with
+/// `failed` and is an error (the coordinator exits non-zero), not a converged fit of cost 0.
+#[test]
+fn a_calibration_that_cannot_run_is_an_error_with_its_result_written() {
+    let dir = scratch("calibrate-cannot-run");
+    let mut beam = lvcal::read_json(&root().join("examples/cantilever-calibrate.json"));
+    beam["data"]["tip_deflection_m"][0] = serde_json::json!(1e-300);
+    let mut passive = lvcal::read_json(&lvcal::passive_job(&dir));
+    for p in passive["data"]["filling"].as_array_mut().unwrap() {
+        p["volume_mm3"] = serde_json::json!(1e300);
+    }
+    for (name, mut j, why) in [("beam", beam, "weight 0 = inf"), ("passive", passive, "every weight is 0")] {
+        if name == "beam" {
+            j["beam"]["discretisation"]["particles"] = serde_json::json!([11, 3, 3]);
+        }
+        let path = dir.join(format!("{name}.json"));
+        std::fs::write(&path, j.to_string()).unwrap();
+        let out = dir.join(name);
+        let err = lvcal_coordinator::run(&job::load(&path).unwrap(), &out, 1, &Default::default()).unwrap_err();
+        assert!(err.to_string().contains("did not run") && err.to_string().contains(why), "{name}: {err}");
+        let r = lvcal::read_json(&out.join("result.json"));
+        assert!(r["failed"].as_str().unwrap().contains(why), "{r}");
+    }
+}
+
+/// `coordinator … | head`: a reader that has gone away when the summary is printed is not a
+/// failure (the results are written); the coordinator used to panic on the broken pipe.
+#[test]
+fn a_closed_stdout_after_the_results_are_written_is_not_a_failure() {
+    let dir = scratch("calibrate-closed-stdout");
+    let mut beam = lvcal::read_json(&root().join("examples/cantilever-calibrate.json"));
+    beam["beam"]["discretisation"]["particles"] = serde_json::json!([11, 3, 3]);
+    let job = dir.join("beam.json");
+    std::fs::write(&job, beam.to_string()).unwrap();
+    let coordinator = std::env::current_exe().unwrap().parent().unwrap().parent().unwrap().join("coordinator");
+    let out = dir.join("out");
+    let mut child = std::process::Command::new(coordinator)
+        .args(["--job", job.to_str().unwrap(), "--out", out.to_str().unwrap(), "--local", "0"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let done = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert!(done.status.success() && !stderr.contains("panicked"), "{:?}: {stderr}", done.status);
+    assert!(out.join("result.json").exists());
+}

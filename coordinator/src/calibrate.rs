@@ -8,7 +8,7 @@ use crate::checkpoint::Logged;
 use crate::job::{CalibrateJob, CalibrationModel};
 use crate::{Dispatch, Outcome};
 use lvcal_core::objective::Objective;
-use lvcal_core::optim::{minimise, Evaluator, Problem, Report};
+use lvcal_core::optim::{minimise, Evaluator, Problem, Report, Termination};
 use lvcal_core::systolic::Comparison;
 use serde_json::{json, Value};
 use std::path::Path;
@@ -159,12 +159,15 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
     if let Some(why) = pool.as_ref().and_then(|p| p.fatal.clone()) {
         anyhow::bail!("the calibration stopped: {why}; `--resume` continues from the evaluation log");
     }
-    if let lvcal_core::optim::Termination::Unavailable { reason } = &report.termination {
+    if let Termination::Unavailable { reason } = &report.termination {
         anyhow::bail!("the calibration stopped: {reason}; `--resume` continues from the evaluation log");
     }
     drop(local);
     let mut result = report_json(&problem, &report);
     result["kind"] = json!("calibrate");
+    if let Termination::DidNotRun { .. } | Termination::EvaluationFailed { .. } = report.termination {
+        result["failed"] = json!(format!("the calibration {}", report.termination.brief()));
+    }
     result["evaluations_from_log"] = json!(reused);
     if let Some(rec) = &job.recording {
         let compare = job.data.compare.unwrap_or(Comparison::Series);

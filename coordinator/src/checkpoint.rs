@@ -38,6 +38,7 @@ struct Header {
 pub struct Log {
     known: HashMap<Vec<u64>, Result<Vec<f64>, EvalFailure>>,
     file: std::fs::File,
+    path: PathBuf,
     /// Evaluations answered from the log.
     pub reused: usize,
 }
@@ -88,7 +89,7 @@ impl Log {
             let line = serde_json::to_string(&Header { objective_hash: hash.to_string() }).expect("serialises");
             writeln!(file, "{line}").map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         }
-        Ok(Self { known, file, reused: 0 })
+        Ok(Self { known, file, path: path.to_path_buf(), reused: 0 })
     }
 
     /// Answers `points` from the log, evaluating the missing ones on `inner` and logging them.
@@ -111,10 +112,15 @@ impl Log {
                 let line =
                     serde_json::to_string(&Entry { theta_bits: bits(p), theta: p.clone(), values_bits, failure })
                         .expect("entries serialise");
-                let _ = writeln!(self.file, "{line}");
+                // A result that cannot be logged would be lost to a resume: the run stops
+                // (unavailable), saying why, instead of going on without its log.
+                if let Err(e) = writeln!(self.file, "{line}").and_then(|_| self.file.flush()) {
+                    let why = format!("cannot write the evaluation log {}: {e}", self.path.display());
+                    unavailable.insert(bits(p), EvalFailure::unavailable(why));
+                    continue;
+                }
                 self.known.insert(bits(p), r);
             }
-            let _ = self.file.flush();
         }
         points
             .iter()
@@ -169,5 +175,28 @@ impl Evaluator for Logged<'_> {
             p.iteration(it);
         }
         self.inner.iteration_done(it);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A log that cannot be written (a full disk: /dev/full) is an error at once, naming it;
+    /// one that fails later makes its evaluations unavailable, so the run stops saying why.
+    #[test]
+    fn a_log_that_cannot_be_written_stops_the_run_naming_it() {
+        let full = Path::new("/dev/full");
+        if !full.exists() {
+            return;
+        }
+        let e = Log::open(full, "h", false).err().expect("refused").to_string();
+        assert!(e.contains("/dev/full"), "{e}");
+        let file = std::fs::OpenOptions::new().write(true).open(full).unwrap();
+        let mut log = Log { known: HashMap::new(), file, path: full.to_path_buf(), reused: 0 };
+        let mut model = |t: &[f64]| -> Result<Vec<f64>, EvalFailure> { Ok(vec![2.0 * t[0]]) };
+        let out = log.evaluate(&mut model, &[vec![1.0]]);
+        let f = out[0].as_ref().unwrap_err();
+        assert!(!f.is_model() && f.reason.contains("/dev/full"), "{f:?}");
     }
 }

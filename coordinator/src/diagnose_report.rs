@@ -63,7 +63,7 @@ pub fn markdown(d: &Diagnosis) -> String {
     }
     s += &format!(
         "\n## Candidate causes\n\nScore tests at the baseline fit (Holm-adjusted over {} candidates, family-wise α = {}); \
-         the best fitted in full from the baseline's solution.\n\n\
+         the best fitted in full, each from the best of the baseline's solution and its Gauss–Newton one-step points.\n\n\
          | cause | score p (adjusted) | fitted ψ ± se | LR p | ΔAIC | ΔBIC | RMS after (kPa, mm³) | lack of fit after |\n\
          |---|---:|---|---:|---:|---:|---|---:|\n",
         d.candidates.len(),
@@ -147,7 +147,7 @@ fn residuals(d: &Diagnosis, rec: &Recording) -> anyhow::Result<String> {
     };
     let p = z(0, d.noise.pressure_kpa, &rec.pressure_kpa);
     let v = z(n, d.noise.volume_mm3, &rec.volume_mm3);
-    let ymax = p.iter().chain(&v).fold(3.0f64, |m, (_, y)| m.max(y.abs())) * 1.05;
+    let ymax = crate::plot::span(p.iter().chain(&v).map(|(_, y)| y.abs()).chain([3.0])).end;
     let (t0, t1) = (rec.time_s[0], rec.time_s[n - 1]);
     let mut svg = String::new();
     {

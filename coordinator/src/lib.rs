@@ -87,8 +87,12 @@ pub struct Outcome {
     pub files: Vec<(String, String)>,
 }
 
-/// Runs a validated job and writes `out_dir/result.json`.
+/// Runs a validated job and writes `out_dir/result.json` (created first: an unwritable
+/// output is an error before any simulation runs). A job that ran but failed (a calibration
+/// that could not start, say; `failed` in `result.json`) writes its files, then is an error.
 pub fn run(job: &job::Job, out_dir: &Path, threads: usize, dispatch: &Dispatch) -> anyhow::Result<Outcome> {
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| anyhow::anyhow!("cannot create output directory {}: {e}", out_dir.display()))?;
     let outcome = match job {
         job::Job::Cantilever(c) => cantilever::run(c, threads)?,
         job::Job::Calibrate(c) => calibrate::run(c, out_dir, threads, dispatch)?,
@@ -97,8 +101,6 @@ pub fn run(job: &job::Job, out_dir: &Path, threads: usize, dispatch: &Dispatch) 
         job::Job::Synthesize(s) => synthesize::run(s, threads)?,
         job::Job::Diagnose(d) => diagnose::run(d, out_dir, threads, dispatch)?,
     };
-    std::fs::create_dir_all(out_dir)
-        .map_err(|e| anyhow::anyhow!("cannot create output directory {}: {e}", out_dir.display()))?;
     for (name, content) in &outcome.files {
         let path = out_dir.join(name);
         std::fs::write(&path, content).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
@@ -106,5 +108,8 @@ pub fn run(job: &job::Job, out_dir: &Path, threads: usize, dispatch: &Dispatch) 
     let path = out_dir.join("result.json");
     std::fs::write(&path, serde_json::to_string_pretty(&outcome.result)? + "\n")
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+    if let Some(why) = outcome.result.get("failed").and_then(|v| v.as_str()) {
+        anyhow::bail!("{why}; what it has is in {}", out_dir.display());
+    }
     Ok(outcome)
 }

@@ -160,10 +160,13 @@ fn main() -> ExitCode {
     }
     match outcome {
         Ok(outcome) => {
+            // The results are written; a reader that went away (`| head`) is not an error.
+            use std::io::Write;
+            let mut stdout = std::io::stdout().lock();
             for line in outcome.summary {
-                println!("{line}");
+                let _ = writeln!(stdout, "{line}");
             }
-            println!("wrote {}", out.join("result.json").display());
+            let _ = writeln!(stdout, "wrote {}", out.join("result.json").display());
             ExitCode::SUCCESS
         }
         Err(e) => {

@@ -300,6 +300,7 @@ pub enum JobError {
 }
 
 pub mod diagnose;
+mod strict;
 mod validate;
 
 /// Reads, parses and validates a job file.
@@ -319,7 +320,7 @@ pub fn parse(text: &str, origin: &str) -> Result<Job, JobError> {
 fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
     let schema =
         |field: &str, reason: String| JobError::Schema { path: origin.to_string(), field: field.to_string(), reason };
-    let mut value: serde_json::Value = serde_json::from_str(text).map_err(|e| schema("(top level)", e.to_string()))?;
+    let mut value = strict::parse(text).map_err(|e| schema("(top level)", e.to_string()))?;
     let object = value.as_object_mut().ok_or_else(|| schema("(top level)", "a job file is a JSON object".into()))?;
     let kind = match object.remove("kind") {
         Some(serde_json::Value::String(k)) => k,
@@ -403,7 +404,7 @@ fn ventricle(v: serde_json::Value, origin: &str, dir: &Path) -> Result<HeartMode
             let path = dir.join(&rel);
             let text = std::fs::read_to_string(&path)
                 .map_err(|source| JobError::Read { path: path.display().to_string(), source })?;
-            let value = serde_json::from_str(&text).map_err(|e| JobError::Schema {
+            let value = strict::parse(&text).map_err(|e| JobError::Schema {
                 path: path.display().to_string(),
                 field: "(top level)".into(),
                 reason: e.to_string(),

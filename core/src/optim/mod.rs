@@ -157,6 +157,11 @@ impl Problem {
         if let Some(j) = self.data.iter().position(|d| !d.is_finite()) {
             return Err(format!("datum {j} is not finite"));
         }
+        if !self.weights.is_empty() && self.weights.iter().all(|w| *w == 0.0) {
+            return Err("every weight is 0 (relative weights 1/d̂² of data beyond ≈ 1e154 underflow): \
+                        the cost would be 0 whatever the parameters"
+                .into());
+        }
         for i in 0..n {
             check_bounds(start[i], self.lower[i], self.upper[i], false)
                 .map_err(|(field, why)| format!("{}: {field} {why}", self.names[i]))?;
