@@ -206,6 +206,35 @@ fn a_resume_refuses_the_log_of_another_objective() {
     assert!(msg.contains(&hash(&old)) && msg.contains(&hash(&new)) && msg.contains("evaluations.jsonl"), "{msg}");
 }
 
+/// A worker that turns the coordinator away (no token, or the wrong one) says so at once,
+/// and when every worker does the calibration stops early with that reason instead of
+/// waiting for workers that will never take it.
+#[test]
+fn workers_that_refuse_the_coordinator_say_why_and_stop_it_early() {
+    use lvcal_core::optim::Evaluator;
+    let dir = scratch("distributed-refused");
+    let token = dir.join("token");
+    std::fs::write(&token, "s3cret\n").unwrap();
+    let workers = LocalWorkers::spawn(1, 1, Some(&token), &[]).unwrap();
+    let objective = lvcal_core::objective::Objective::TipDeflection {
+        beam: lvcal_core::cantilever::Cantilever::thesis(),
+        names: vec!["youngs_modulus_pa".into()],
+        tractions: vec![0.25],
+    };
+    for given in [None, Some("wrong")] {
+        let mut dispatch = remote(&workers.addresses);
+        dispatch.settings.wait_for_workers = Duration::from_secs(60);
+        dispatch.settings.token = given.map(String::from);
+        let start = std::time::Instant::now();
+        let mut pool = lvcal_coordinator::remote::Pool::new(&objective, dispatch.sources, dispatch.settings).unwrap();
+        let out = pool.evaluate(&[vec![2100.0]]);
+        assert!(out[0].as_ref().is_err_and(|f| !f.is_model()), "{given:?}: {out:?}");
+        let why = pool.fatal.clone().unwrap_or_default();
+        assert!(why.contains("Unauthenticated") && why.contains(&workers.addresses[0]), "{given:?}: {why}");
+        assert!(start.elapsed() < Duration::from_secs(20), "{given:?}: stopped after {:?}", start.elapsed());
+    }
+}
+
 /// Workers listed in a host file that joins later are used from the next batch on.
 #[test]
 fn a_worker_added_to_the_hostfile_joins_at_the_next_batch() {

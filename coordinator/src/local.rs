@@ -1,5 +1,6 @@
 //! Local workers: `--local N` spawns N `worker` processes on loopback (port 0, each printing
-//! the address it bound) and stops them when dropped.
+//! the address it bound) and stops them when dropped. Each holds the read end of a pipe from
+//! this process (`--exit-with-stdin`), so a coordinator killed outright leaves no orphans.
 
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
@@ -43,12 +44,12 @@ impl LocalWorkers {
         let mut out = Self { children: Vec::new(), addresses: Vec::new() };
         for _ in 0..n {
             let mut cmd = Command::new(&bin);
-            cmd.args(["--listen", "127.0.0.1:0", "--slots", "1", "--threads", &per.to_string()]);
+            cmd.args(["--listen", "127.0.0.1:0", "--slots", "1", "--threads", &per.to_string(), "--exit-with-stdin"]);
             if let Some(f) = token_file {
                 cmd.arg("--token-file").arg(f);
             }
             cmd.args(extra);
-            let mut child = cmd.stdout(Stdio::piped()).stderr(Stdio::inherit()).spawn()?;
+            let mut child = cmd.stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::inherit()).spawn()?;
             let stdout = child.stdout.take().expect("piped stdout");
             let mut line = String::new();
             BufReader::new(stdout).read_line(&mut line)?;

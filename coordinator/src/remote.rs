@@ -16,7 +16,7 @@ use lvcal_proto::v1::{failure, simulate_reply, InfoRequest, PutObjectiveRequest,
 use std::collections::VecDeque;
 use std::time::Duration;
 use tonic::transport::{Channel, Endpoint};
-use tonic::Request;
+use tonic::{Code, Request};
 
 /// How the pool treats its workers.
 #[derive(Clone, Debug)]
@@ -111,6 +111,9 @@ pub struct Pool {
     next_job: u64,
     /// Why the pool gave up, if it did.
     pub fatal: Option<String>,
+    /// Workers that refused this coordinator for a reason waiting cannot cure (a missing or
+    /// wrong token, another objective schema), with the reason; each said once on stderr.
+    refused: std::collections::BTreeMap<String, String>,
     /// Shows jobs done in the batch and workers alive.
     pub progress: Option<crate::progress::Progress>,
 }
@@ -133,6 +136,7 @@ impl Pool {
             settings,
             next_job: 0,
             fatal: None,
+            refused: Default::default(),
             progress: None,
         };
         pool.refresh();
@@ -153,11 +157,34 @@ impl Pool {
             futures::future::join_all(probes).await
         });
         for r in found {
-            match r {
-                Ok(w) => self.workers.push(w),
-                Err(e) => tracing::warn!("{e}"),
-            }
+            self.connected(r);
         }
+    }
+
+    /// Keeps a connected worker; says why one was not, once per worker and reason.
+    fn connected(&mut self, r: Result<Remote, Unreached>) {
+        match r {
+            Ok(w) => {
+                self.refused.remove(&w.addr);
+                self.workers.push(w);
+            }
+            Err(Unreached { addr, why, refused: true }) => {
+                if self.refused.get(&addr) != Some(&why) {
+                    eprintln!("lvcal: worker {addr} refused this coordinator: {why}");
+                }
+                self.refused.insert(addr, why);
+            }
+            Err(Unreached { addr, why, .. }) => tracing::warn!("worker {addr}: {why}"),
+        }
+    }
+
+    /// With no worker connected: every source refused for a reason waiting cannot cure.
+    fn all_refused(&self) -> Option<String> {
+        let all = self.sources.all();
+        (!all.is_empty() && all.iter().all(|a| self.refused.contains_key(a))).then(|| {
+            let why: Vec<String> = self.refused.iter().map(|(a, w)| format!("{a}: {w}")).collect();
+            format!("every worker refused this coordinator ({})", why.join("; "))
+        })
     }
 
     /// The sources' addresses not connected now.
@@ -210,6 +237,10 @@ impl Pool {
             }
             if running.is_empty() {
                 // Nothing runs and work remains: every worker is gone.
+                if let Some(why) = self.all_refused() {
+                    self.fatal = Some(why.clone());
+                    return jobs.finish(|| EvalFailure::unavailable(why.clone()));
+                }
                 let since = *waiting_since.get_or_insert_with(std::time::Instant::now);
                 if since.elapsed() > self.settings.wait_for_workers {
                     let why = format!("no worker answered for {:?}", self.settings.wait_for_workers);
@@ -258,9 +289,8 @@ impl Pool {
         self.workers.retain(|w| !dead.contains(&w.addr));
         dead.clear();
         for addr in self.unconnected() {
-            if let Ok(w) = connect(addr, &self.settings).await {
-                self.workers.push(w);
-            }
+            let r = connect(addr, &self.settings).await;
+            self.connected(r);
         }
     }
 }
@@ -374,29 +404,42 @@ fn authorised<T>(msg: T, token: &Option<String>) -> Request<T> {
     req
 }
 
+/// Why a source is not connected: unreachable (it may come up yet), or `refused` — it
+/// answered and turned this coordinator away (token, schema, TLS), which waiting cannot cure.
+struct Unreached {
+    addr: String,
+    why: String,
+    refused: bool,
+}
+
 /// Connects (over TLS when configured) and asks for the worker's slots; refuses a worker of
 /// another objective schema.
-async fn connect(addr: String, settings: &PoolSettings) -> anyhow::Result<Remote> {
+async fn connect(addr: String, settings: &PoolSettings) -> Result<Remote, Unreached> {
+    let fail = |why: String, refused: bool| Unreached { addr: addr.clone(), why, refused };
     let token = &settings.token;
     let scheme = if settings.tls_ca.is_some() { "https" } else { "http" };
-    let mut endpoint = Endpoint::from_shared(format!("{scheme}://{addr}"))?.connect_timeout(Duration::from_secs(5));
+    let endpoint = Endpoint::from_shared(format!("{scheme}://{addr}")).map_err(|e| fail(e.to_string(), true))?;
+    let mut endpoint = endpoint.connect_timeout(Duration::from_secs(5));
     if let Some(ca) = &settings.tls_ca {
         let host = addr.rsplit_once(':').map_or(addr.as_str(), |(h, _)| h);
         let domain = settings.tls_domain.clone().unwrap_or_else(|| host.trim_matches(['[', ']']).to_string());
         let tls = tonic::transport::ClientTlsConfig::new()
             .ca_certificate(tonic::transport::Certificate::from_pem(ca))
             .domain_name(domain);
-        endpoint = endpoint.tls_config(tls).map_err(|e| anyhow::anyhow!("worker {addr}: TLS: {e}"))?;
+        endpoint = endpoint.tls_config(tls).map_err(|e| fail(format!("TLS: {e}"), true))?;
     }
-    let channel = endpoint.connect().await.map_err(|e| anyhow::anyhow!("worker {addr}: {e}"))?;
+    let channel = endpoint.connect().await.map_err(|e| fail(e.to_string(), false))?;
     let mut client = WorkerClient::new(channel).max_decoding_message_size(64 << 20).max_encoding_message_size(64 << 20);
     let info = tokio::time::timeout(Duration::from_secs(10), client.info(authorised(InfoRequest {}, token)))
         .await
-        .map_err(|_| anyhow::anyhow!("worker {addr}: no answer to Info"))?
-        .map_err(|e| anyhow::anyhow!("worker {addr}: {}", e.message()))?
+        .map_err(|_| fail("no answer to Info".into(), false))?
+        .map_err(|e| {
+            let cure = !matches!(e.code(), Code::Unauthenticated | Code::PermissionDenied | Code::FailedPrecondition);
+            fail(format!("{:?}: {}", e.code(), e.message()), !cure)
+        })?
         .into_inner();
     if info.model_schema != SCHEMA {
-        anyhow::bail!("worker {addr}: objective schema {} (coordinator: {SCHEMA})", info.model_schema);
+        return Err(fail(format!("objective schema {} (coordinator: {SCHEMA})", info.model_schema), true));
     }
     Ok(Remote { addr, client, slots: info.slots.max(1) as usize })
 }

@@ -150,12 +150,52 @@ pub struct Discretisation {
     pub spacing: f64,
 }
 
+/// The most particles one discretisation may have (the 2884-particle preset is 0.15 % of it):
+/// beyond, shape functions and tangent outgrow any machine this runs on.
+pub const MAX_PARTICLES: usize = 2_000_000;
+
+/// The most quadrature points one discretisation may have.
+pub const MAX_POINTS: usize = 50_000_000;
+
 impl Settings {
+    /// Particles: the lattice's product, None where it overflows.
+    pub fn particle_count(&self) -> Option<usize> {
+        self.particles.iter().try_fold(1usize, |a, &n| a.checked_mul(n))
+    }
+
+    /// Quadrature points, an upper estimate from the cells (one per particle interval by
+    /// default) and the order: order³ per cell and order² per cell of each boundary face;
+    /// None where it overflows.
+    pub fn point_count(&self) -> Option<usize> {
+        let c = self.cells.unwrap_or(self.particles);
+        let o = self.order;
+        let volume = c.iter().try_fold(1usize, |a, &n| a.checked_mul(n))?.checked_mul(o.checked_pow(3)?)?;
+        let faces = [(0, 1), (1, 2), (0, 2)]
+            .iter()
+            .try_fold(0usize, |a, &(i, j)| a.checked_add(c[i].checked_mul(c[j])?.checked_mul(2 * o * o)?))?;
+        volume.checked_add(faces)
+    }
+
+    /// Bytes the shape functions (index, value and gradient of each neighbour at each point)
+    /// and the tangent (3 × 3 blocks of each particle pair that share a point) take, estimated
+    /// from the supports; None where it overflows.
+    pub fn memory_bytes(&self) -> Option<u64> {
+        let s = self.support.spacings();
+        let reach = |k: f64| s.iter().map(|h| (k * h).ceil() + 1.0).product::<f64>();
+        let shape = self.point_count()? as f64 * reach(2.0) * 36.0;
+        let tangent = self.particle_count()? as f64 * reach(4.0) * 9.0 * 8.0 * 2.0;
+        let bytes = shape + tangent;
+        (bytes < u64::MAX as f64).then_some(bytes as u64)
+    }
+
     /// Checks ranges, naming the bad field.
     pub fn validate(&self) -> Result<(), DiscretisationError> {
         let bad = |field, reason: String| Err(DiscretisationError::Invalid { field, reason });
         if self.particles.iter().any(|&n| n < 2) {
             return bad("particles", format!("{:?}: need at least 2 per direction", self.particles));
+        }
+        if self.particle_count().is_none_or(|n| n > MAX_PARTICLES) {
+            return bad("particles", format!("{:?}: more than {MAX_PARTICLES} particles", self.particles));
         }
         if !self.support.spacings().iter().all(|s| *s > 1.0 && *s < 10.0) {
             return bad("support", format!("{} spacings: each must lie in (1, 10)", self.support));
@@ -172,6 +212,17 @@ impl Settings {
             if !(1..=self.order).contains(&b) {
                 return bad("bulk_order", format!("{b}: must lie in 1..={}", self.order));
             }
+        }
+        if self.point_count().is_none_or(|n| n > MAX_POINTS) {
+            let field = if self.cells.is_some() { "cells" } else { "order" };
+            return bad(
+                field,
+                format!(
+                    "{:?} cells of order {}: more than {MAX_POINTS} quadrature points",
+                    self.cells.unwrap_or(self.particles),
+                    self.order
+                ),
+            );
         }
         Ok(())
     }

@@ -44,6 +44,21 @@ pub fn wall_directions(g: &TruncatedEllipsoid, xi: [f64; 3]) -> (Vector3<f64>, V
 }
 
 impl FibreField {
+    /// Checks the angles, naming the field: finite, and within one turn (|p| ≤ 2π rad,
+    /// |angle| ≤ 360°) — larger values are typing errors, not fibre architectures.
+    pub fn validate(&self) -> Result<(), String> {
+        let (fields, limit, unit) = match *self {
+            FibreField::Thesis { p1, p2, p3 } => (vec![("p1", p1), ("p2", p2), ("p3", p3)], 2.0 * PI, "rad"),
+            FibreField::LinearHelix { endo_deg, epi_deg } => {
+                (vec![("endo_deg", endo_deg), ("epi_deg", epi_deg)], 360.0, "°")
+            }
+        };
+        match fields.into_iter().find(|(_, v)| !(v.is_finite() && v.abs() <= limit)) {
+            Some((name, v)) => Err(format!("{name} = {v}: an angle of at most {limit:.4} {unit} in magnitude")),
+            None => Ok(()),
+        }
+    }
+
     /// (α_h, α_t) at a parameter point.
     pub fn angles(&self, g: &TruncatedEllipsoid, xi: [f64; 3]) -> (f64, f64) {
         let v = 2.0 * xi[0] - 1.0;

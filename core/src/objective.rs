@@ -78,7 +78,18 @@ impl Objective {
                 ventricle.ventricle.discretisation.particles
             }
         };
-        p.iter().product()
+        p.iter().try_fold(1usize, |a, &n| a.checked_mul(n)).unwrap_or(usize::MAX)
+    }
+
+    /// Memory one evaluation's discretisation takes (bytes, estimated; for workers' limits).
+    pub fn memory_bytes(&self) -> u64 {
+        let settings = match self {
+            Objective::TipDeflection { beam, .. } => &beam.discretisation,
+            Objective::Filling { ventricle, .. } | Objective::Beat { ventricle, .. } => {
+                &ventricle.ventricle.discretisation
+            }
+        };
+        settings.memory_bytes().unwrap_or(u64::MAX)
     }
 
     /// Load or pressure steps of one evaluation (for workers' work limits).

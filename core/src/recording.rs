@@ -100,10 +100,11 @@ impl Recording {
                     continue;
                 }
                 let v: f64 = cell.parse().map_err(|_| err(line, column, format!("`{cell}` is not a number")))?;
-                if !v.is_finite() {
-                    return Err(err(line, column, format!("`{cell}` is not finite")));
-                }
+                // Finite in the file's unit and in ours (1e306 ml is infinite in mm³).
                 let v = v * factor;
+                if !v.is_finite() {
+                    return Err(err(line, column, format!("`{cell}` is not finite (in lvcal's units)")));
+                }
                 match q {
                     Quantity::Time => {
                         if v < 0.0 {
@@ -232,6 +233,8 @@ mod tests {
         assert_eq!(r.time_s, [0.0, 0.01, 0.02]);
         assert_eq!(r.phase.as_ref().unwrap()[2], Phase::Ejection);
         assert_eq!(Recording::from_csv(&r.to_csv()).unwrap(), r);
+        let huge = Recording::from_csv("time_s,pressure_kPa,volume_ml\n0,1,1e306\n").unwrap_err().to_string();
+        assert!(huge.contains("volume_ml") && huge.contains("not finite"), "{huge}");
         let mmhg = Recording::from_csv("time_s,pressure_mmHg,volume_ml\n0,7.5,80\n0.1,75,60\n").unwrap();
         assert!((mmhg.pressure_kpa[1] - 9.999_179).abs() < 1e-5 && mmhg.volume_mm3[1] == 60_000.0);
         assert!(mmhg.phase.is_none());

@@ -40,6 +40,22 @@ impl Default for NewtonSettings {
     }
 }
 
+impl NewtonSettings {
+    /// Checks the tolerances and counts, naming the field (`rtol = -1: …`).
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.rtol.is_finite() && self.rtol > 0.0 && self.rtol < 1.0) {
+            return Err(format!("rtol = {}: a relative residual tolerance in (0, 1)", self.rtol));
+        }
+        if !(self.xtol.is_finite() && (0.0..1.0).contains(&self.xtol)) {
+            return Err(format!("xtol = {}: a relative step tolerance in [0, 1)", self.xtol));
+        }
+        if self.max_iterations == 0 {
+            return Err("max_iterations = 0: at least one iteration".into());
+        }
+        Ok(())
+    }
+}
+
 /// Why a solve stopped.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SolveError {

@@ -104,6 +104,8 @@ impl PassiveVentricle {
             return Err(VentricleError::Field(format!("reference_scale = {s}: must be finite and > 0")));
         }
         self.material.validate()?;
+        self.fibres.validate().map_err(|e| VentricleError::Field(format!("fibres.{e}")))?;
+        self.newton.validate().map_err(|e| VentricleError::Field(format!("newton.{e}")))?;
         self.discretisation.validate()?;
         Ok(())
     }

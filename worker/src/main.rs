@@ -31,6 +31,9 @@ struct Args {
     /// Largest model (particles) accepted.
     #[arg(long, default_value_t = 100_000)]
     max_particles: usize,
+    /// Most memory (GiB) one objective's discretisation may take, estimated before it is built.
+    #[arg(long, default_value_t = 8.0)]
+    max_memory_gib: f64,
     /// Most load or pressure steps per evaluation accepted.
     #[arg(long, default_value_t = 10_000)]
     max_steps: usize,
@@ -60,6 +63,10 @@ struct Args {
     /// Testing aid: answer every job after the first N with an error.
     #[arg(long, hide = true)]
     fault_fail_after: Option<usize>,
+    /// Exit when standard input closes: a parent that spawns this worker holds its stdin, so
+    /// the worker ends with the parent even when the parent is killed (`--local` workers).
+    #[arg(long)]
+    exit_with_stdin: bool,
     /// Testing aid: never answer jobs after the first N.
     #[arg(long, hide = true)]
     fault_hang_after: Option<usize>,
@@ -83,7 +90,18 @@ async fn main() -> anyhow::Result<()> {
         ),
         None => None,
     };
-    let limits = Limits { max_particles: args.max_particles, max_steps: args.max_steps, cached_objectives: args.cache };
+    let limits = Limits {
+        max_particles: args.max_particles,
+        max_memory_bytes: (args.max_memory_gib.max(0.0) * (1u64 << 30) as f64) as u64,
+        max_steps: args.max_steps,
+        cached_objectives: args.cache,
+    };
+    if args.exit_with_stdin {
+        std::thread::spawn(|| {
+            let _ = std::io::copy(&mut std::io::stdin().lock(), &mut std::io::sink());
+            std::process::exit(0);
+        });
+    }
     let faults = Faults { fail_after: args.fault_fail_after, hang_after: args.fault_hang_after };
     let service = Arc::new(Service::new(args.slots.max(1), threads, limits, faults)?);
     let check = move |req: Request<()>| -> Result<Request<()>, Status> {

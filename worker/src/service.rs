@@ -21,6 +21,9 @@ use tonic::{Request, Response, Status};
 pub struct Limits {
     /// Particles of the model's discretisation.
     pub max_particles: usize,
+    /// Memory of one objective's discretisation (bytes, estimated from its settings before
+    /// anything is allocated).
+    pub max_memory_bytes: u64,
     /// Load or pressure steps of one evaluation.
     pub max_steps: usize,
     /// Objectives kept in the cache.
@@ -35,6 +38,8 @@ pub struct Faults {
     /// Never answer jobs after the first `n`, holding their slot (a stuck simulation).
     pub hang_after: Option<usize>,
 }
+
+const GIB: f64 = (1u64 << 30) as f64;
 
 /// A prepared evaluator of one objective.
 type Prepared = Box<dyn Evaluator + Send>;
@@ -232,6 +237,13 @@ impl Worker for Handle {
                 "objective has {} particles; this worker takes at most {}",
                 objective.particles(),
                 self.limits.max_particles
+            )));
+        }
+        if objective.memory_bytes() > self.limits.max_memory_bytes {
+            return Err(Status::resource_exhausted(format!(
+                "objective needs ≈ {:.1} GiB for its discretisation; this worker takes at most {:.1} GiB",
+                objective.memory_bytes() as f64 / GIB,
+                self.limits.max_memory_bytes as f64 / GIB
             )));
         }
         if objective.steps() > self.limits.max_steps {

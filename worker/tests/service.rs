@@ -41,6 +41,31 @@ fn with_token<T>(msg: T, token: Option<&str>) -> Request<T> {
     r
 }
 
+/// With `--exit-with-stdin` a worker ends when its parent's end of the pipe closes — as it
+/// does when the parent (a coordinator with `--local` workers) is killed outright.
+#[test]
+fn a_worker_ends_with_the_parent_holding_its_stdin() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_worker"))
+        .args(["--listen", "127.0.0.1:0", "--exit-with-stdin"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    assert!(line.starts_with("listening on"), "{line}");
+    drop(child.stdin.take());
+    for _ in 0..200 {
+        if let Some(status) = child.try_wait().unwrap() {
+            assert!(status.success(), "{status:?}");
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(25));
+    }
+    let _ = child.kill();
+    panic!("the worker outlived its parent's pipe");
+}
+
 fn beam() -> Objective {
     Objective::TipDeflection {
         beam: lvcal_core::cantilever::Cantilever {
@@ -117,6 +142,33 @@ async fn bad_requests_get_clear_statuses_and_the_worker_keeps_serving() {
         matches!(&reply.outcome, Some(simulate_reply::Outcome::Failure(f)) if f.kind() == failure::Kind::Model),
         "{reply:?}"
     );
+}
+
+/// Work is bounded by what it costs, with checked arithmetic, before anything is allocated: a
+/// lattice whose particle product overflows and a background grid of 10⁹ cells are invalid;
+/// a model over the worker's memory limit is refused as exhausting it — and the worker serves on.
+#[tokio::test]
+async fn requests_beyond_any_machine_or_this_worker_are_refused_before_allocating() {
+    let w = start(&["--max-memory-gib", "0.001"]);
+    let mut c = WorkerClient::connect(format!("http://{}", w.addr)).await.unwrap();
+    let Objective::TipDeflection { beam, names, tractions } = beam() else { unreachable!() };
+    let with = |edit: &dyn Fn(&mut lvcal_core::discretisation::Settings)| {
+        let mut b = beam.clone();
+        edit(&mut b.discretisation);
+        Objective::TipDeflection { beam: b, names: names.clone(), tractions: tractions.clone() }
+    };
+    for (what, o) in [
+        ("particles", with(&|d| d.particles = [2, 1 << 63, 2])),
+        ("cells", with(&|d| d.cells = Some([100_000, 100, 100]))),
+    ] {
+        let s = c.put_objective(put(&o)).await.unwrap_err();
+        assert_eq!(s.code(), Code::InvalidArgument, "{what}: {}", s.message());
+        assert!(s.message().contains(what), "{what}: {}", s.message());
+    }
+    let s = c.put_objective(put(&with(&|_| {}))).await.unwrap_err();
+    assert_eq!(s.code(), Code::ResourceExhausted, "{}", s.message());
+    assert!(s.message().contains("GiB"), "{}", s.message());
+    assert!(c.info(InfoRequest {}).await.is_ok(), "still serving");
 }
 
 /// A streamed job reports `started` only once it holds a slot: with the only slot taken by a

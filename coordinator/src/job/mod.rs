@@ -288,9 +288,9 @@ fn default_beam_discretisation() -> Settings {
 /// A job file that cannot be run, with the field and the reason.
 #[derive(Debug, thiserror::Error)]
 pub enum JobError {
-    /// The file could not be read.
-    #[error("cannot read job file {path}: {source}")]
-    Read { path: String, source: std::io::Error },
+    /// A file could not be read (`what`: the job file, a model file, a recording).
+    #[error("cannot read {what} {path}: {source}")]
+    Read { what: &'static str, path: String, source: std::io::Error },
     /// The JSON does not match the schema.
     #[error("{path}: field `{field}`: {reason}")]
     Schema { path: String, field: String, reason: String },
@@ -305,8 +305,11 @@ mod validate;
 
 /// Reads, parses and validates a job file.
 pub fn load(path: &Path) -> Result<Job, JobError> {
-    let text =
-        std::fs::read_to_string(path).map_err(|source| JobError::Read { path: path.display().to_string(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| JobError::Read {
+        what: "job file",
+        path: path.display().to_string(),
+        source,
+    })?;
     parse_in(&text, &path.display().to_string(), path.parent().unwrap_or(Path::new(".")))
 }
 
@@ -388,8 +391,11 @@ fn calibrate_job(value: serde_json::Value, origin: &str, dir: &Path) -> Result<C
 
 /// Reads and validates a recorded beat, naming the job field, the file, line and column.
 pub fn recording(path: &Path, field: &str, origin: &str) -> Result<Recording, JobError> {
-    let text =
-        std::fs::read_to_string(path).map_err(|source| JobError::Read { path: path.display().to_string(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| JobError::Read {
+        what: "recording",
+        path: path.display().to_string(),
+        source,
+    })?;
     Recording::from_csv(&text).map_err(|e| JobError::Invalid {
         path: origin.to_string(),
         field: field.to_string(),
@@ -402,8 +408,11 @@ fn ventricle(v: serde_json::Value, origin: &str, dir: &Path) -> Result<HeartMode
     match v {
         serde_json::Value::String(rel) => {
             let path = dir.join(&rel);
-            let text = std::fs::read_to_string(&path)
-                .map_err(|source| JobError::Read { path: path.display().to_string(), source })?;
+            let text = std::fs::read_to_string(&path).map_err(|source| JobError::Read {
+                what: "model file",
+                path: path.display().to_string(),
+                source,
+            })?;
             let value = strict::parse(&text).map_err(|e| JobError::Schema {
                 path: path.display().to_string(),
                 field: "(top level)".into(),
@@ -493,6 +502,38 @@ mod tests {
         assert!(e.to_string().contains("data"), "{e}");
         let e = parse_in(&text.replace("lv-coarse.json", "missing.json"), "p.json", &root).unwrap_err();
         assert!(e.to_string().contains("missing.json"), "{e}");
+    }
+
+    /// Inputs a hostile or careless user gave (issue 18): a key given twice, a negative Newton
+    /// tolerance, a fibre angle of 1e300°, descending bulk moduli — each an error naming it.
+    #[test]
+    fn duplicate_keys_and_out_of_range_settings_are_named() {
+        let e = err(&GOOD.replace("\"poisson_ratio\": 0.3", "\"poisson_ratio\": 0.3, \"poisson_ratio\": 0.2"));
+        assert!(e.contains("poisson_ratio") && e.contains("twice"), "{e}");
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples");
+        let model: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(root.join("lv-coarse.json")).unwrap()).unwrap();
+        let simulate = |edit: &dyn Fn(&mut serde_json::Value)| {
+            let mut m = model.clone();
+            edit(&mut m);
+            let job =
+                serde_json::json!({"kind": "simulate", "model": m, "filling": {"end_diastolic_pressure_kpa": 1.0}});
+            err(&job.to_string())
+        };
+        let e = simulate(&|m| m["newton"] = serde_json::json!({"rtol": -1.0}));
+        assert!(e.contains("newton.rtol") && e.contains("-1"), "{e}");
+        let e =
+            simulate(&|m| m["fibres"] = serde_json::json!({"kind": "linear_helix", "endo_deg": 1e300, "epi_deg": -60}));
+        assert!(e.contains("fibres.endo_deg"), "{e}");
+        let e = err(&GOOD.replace("]}}", r#"], "discretisation": {"particles": [1000, 1000, 1000]}}}"#));
+        assert!(e.contains("discretisation") && e.contains("particles") && e.contains("more than"), "{e}");
+        let synth = serde_json::json!({"kind": "synthesize", "model": model, "truth": {"t_max_kpa": 100.0},
+            "interval_s": 1e-300, "noise": {"pressure_kPa": 0.1, "volume_mm3": 100.0, "seed": 1}});
+        let e = err(&synth.to_string());
+        assert!(e.contains("interval_s") && e.contains("samples"), "{e}");
+        let land = r#"{"kind": "land2015", "problem": 1, "discretisation": {"particles": [5, 3, 3]}, "bulk_kpa": [1000, 100]}"#;
+        let e = err(land);
+        assert!(e.contains("bulk_kpa") && e.contains("increase"), "{e}");
     }
 
     #[test]

@@ -3,6 +3,9 @@
 
 use super::*;
 
+/// The most samples a synthesised recording may have.
+const MAX_SAMPLES: f64 = 1e6;
+
 pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
     match job {
         Job::Cantilever(c) => {
@@ -131,6 +134,14 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
             if let Some(d) = s.duration_s.filter(|d| !(d.is_finite() && *d > 0.0)) {
                 return Err(("duration_s".into(), format!("{d}: must be positive")));
             }
+            // Samples are bounded before any is made (10⁶ is hours of a 1 kHz recording).
+            let span = s.duration_s.unwrap_or(s.model.cycle.max_time_s);
+            if span / s.interval_s > MAX_SAMPLES {
+                return Err((
+                    "interval_s".into(),
+                    format!("{} s over {span} s: more than {MAX_SAMPLES} samples", s.interval_s),
+                ));
+            }
             for (field, sd) in [("noise.pressure_kPa", s.noise.pressure_kpa), ("noise.volume_mm3", s.noise.volume_mm3)]
             {
                 if !(sd.is_finite() && sd >= 0.0) {
@@ -149,6 +160,9 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
             l.discretisation.validate().map_err(|e| ("discretisation".into(), e.to_string()))?;
             if l.bulk_kpa.is_empty() || l.bulk_kpa.iter().any(|k| !(k.is_finite() && *k > 0.0)) {
                 return Err(("bulk_kpa".into(), "needs positive values".into()));
+            }
+            if l.bulk_kpa.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(("bulk_kpa".into(), format!("{:?}: the bulk moduli must increase", l.bulk_kpa)));
             }
             if l.load_steps == 0 {
                 return Err(("load_steps".into(), "at least one step".into()));
