@@ -90,8 +90,9 @@ pub enum DiscretisationError {
     /// A setting is out of range; names the field.
     #[error("discretisation.{field}: {reason}")]
     Invalid { field: &'static str, reason: String },
-    /// Shape functions could not be formed at a quadrature point.
-    #[error(transparent)]
+    /// Shape functions could not be formed at a quadrature point (the particles and supports
+    /// the settings give do not span a linear basis there).
+    #[error("discretisation.support / discretisation.particles: {0}")]
     Mls(#[from] MlsError),
     /// A probe point lies outside the domain.
     #[error("point {point:?} lies outside the domain")]
@@ -529,5 +530,17 @@ mod tests {
         let bad = Settings { support: Support::PerDirection([2.0, 0.9, 2.0]), ..Settings::default() };
         let e = bad.validate().unwrap_err().to_string();
         assert!(e.contains("support") && e.contains("0.9"), "{e}");
+    }
+
+    /// Shape functions that cannot be formed name the settings that set them: supports and
+    /// particle counts.
+    #[test]
+    fn an_ill_conditioned_moment_matrix_names_the_fields() {
+        let e =
+            DiscretisationError::from(MlsError::IllConditioned { point: [1.0, 2.0, 3.0], rcond: 1e-14 }).to_string();
+        assert!(
+            e.contains("discretisation.support") && e.contains("discretisation.particles") && e.contains("rcond"),
+            "{e}"
+        );
     }
 }

@@ -21,10 +21,12 @@ pub const MIN_RCOND: f64 = 1e-9;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MlsError {
     /// Fewer than four particles cover the point.
-    #[error("point {point:?} is covered by {count} particles; a linear basis needs 4 non-coplanar ones (enlarge the support)")]
+    #[error(
+        "point {point:?} is covered by {count} particles; a linear basis needs 4 non-coplanar ones (enlarge `support`)"
+    )]
     TooFewNeighbours { point: [f64; 3], count: usize },
     /// The moment matrix is near-singular (particles nearly coplanar in the support).
-    #[error("moment matrix at point {point:?} is ill-conditioned (rcond {rcond:.2e} < {MIN_RCOND:.0e}); enlarge the support")]
+    #[error("moment matrix at point {point:?} is ill-conditioned (rcond {rcond:.2e} < {MIN_RCOND:.0e}); enlarge `support`, or give more `particles` in the direction where they are few")]
     IllConditioned { point: [f64; 3], rcond: f64 },
 }
 
