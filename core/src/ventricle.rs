@@ -207,13 +207,14 @@ impl PassiveVentricle {
         rest_length: impl Fn(f64) -> f64,
     ) -> Result<Vec<ParticleField>, VentricleError> {
         use crate::material::Material;
+        let wall = self.reference();
         disc.particles
             .xi
             .iter()
             .map(|&xi| {
                 let probe = disc.probe_xi(xi)?;
                 let (up, f) = field_at(&probe, u);
-                let frame = self.fibres.frame(&self.reference(), [xi[0], xi[1].max(1e-9), xi[2]]);
+                let frame = self.fibres.frame(&wall, [xi[0], xi[1].max(1e-9), xi[2]]);
                 let ef = frame.column(0).into_owned();
                 let e = crate::kinematics::green_lagrange(&f);
                 let eff = ef.dot(&(e * ef));
@@ -245,20 +246,19 @@ impl Parameters for PassiveVentricle {
             "a_comp" => Ok(&mut self.material.a_comp),
             "pericardial_stiffness_kpa_per_mm" => Ok(&mut self.pericardial_stiffness_kpa_per_mm),
             "reference_scale" => Ok(&mut self.reference_scale),
-            _ => Err(ParameterError::Inapplicable {
+            _ if invariant_index(name).is_some() => Err(ParameterError::Inapplicable {
                 name: name.into(),
                 why: "an invariant coefficient is set through the Usyk b's (`set`)".into(),
             }),
+            _ => Err(unknown::<PassiveVentricle>(name)),
         }
     }
 
+    /// The invariant coefficients through the law's b's; every other parameter is its field.
     fn value(&self, name: &str) -> Result<f64, ParameterError> {
-        match name {
-            "a" => Ok(self.material.a),
-            "a_comp" => Ok(self.material.a_comp),
-            "pericardial_stiffness_kpa_per_mm" => Ok(self.pericardial_stiffness_kpa_per_mm),
-            "reference_scale" => Ok(self.reference_scale),
-            _ => Ok(self.material.invariant()[invariant_index(name)?]),
+        match invariant_index(name) {
+            Some(k) => Ok(self.material.invariant()[k]),
+            None => Ok(*self.clone().slot(name)?),
         }
     }
 
@@ -267,15 +267,12 @@ impl Parameters for PassiveVentricle {
         let mut inv = self.material.invariant();
         let mut invariants = false;
         for &(name, v) in values {
-            match name {
-                "a" => self.material.a = v,
-                "a_comp" => self.material.a_comp = v,
-                "pericardial_stiffness_kpa_per_mm" => self.pericardial_stiffness_kpa_per_mm = v,
-                "reference_scale" => self.reference_scale = v,
-                _ => {
-                    inv[invariant_index(name)?] = v;
+            match invariant_index(name) {
+                Some(k) => {
+                    inv[k] = v;
                     invariants = true;
                 }
+                None => *self.slot(name)? = v,
             }
         }
         if invariants {
@@ -286,10 +283,10 @@ impl Parameters for PassiveVentricle {
 }
 
 /// 0…5 for `a1`…`a6`.
-fn invariant_index(name: &str) -> Result<usize, ParameterError> {
+fn invariant_index(name: &str) -> Option<usize> {
     match name.strip_prefix('a').and_then(|k| k.parse::<usize>().ok()) {
-        Some(k @ 1..=6) => Ok(k - 1),
-        _ => Err(unknown::<PassiveVentricle>(name)),
+        Some(k @ 1..=6) => Some(k - 1),
+        _ => None,
     }
 }
 

@@ -67,7 +67,8 @@ impl Heart {
         lv.validate()?;
         let (old, new) = (&self.lv.ventricle, &lv.ventricle);
         if (old.reference(), &old.discretisation) != (new.reference(), &new.discretisation) {
-            *self = Self::new(lv.clone(), lv.discretise()?, self.par)?;
+            let disc = lv.discretise()?;
+            *self = Self::new(lv, disc, self.par)?;
             return Ok(());
         }
         self.passive = lv.ventricle.problem(self.disc.clone());
@@ -360,9 +361,9 @@ impl Heart {
 /// The fibre, sarcomere rest length and activation time at every point that carries active
 /// stress.
 fn fibre_sites(lv: &HeartModel, disc: &Discretisation) -> Arc<Vec<Option<FibreSite>>> {
-    let wall = &lv.ventricle;
+    let (fibres, wall) = (&lv.ventricle.fibres, lv.ventricle.reference());
     Arc::new(crate::active::sites(disc, |p| FibreSite {
-        fibre: wall.fibres.frame(&wall.reference(), [p.xi[0], p.xi[1].max(1e-9), p.xi[2]]).column(0).into_owned(),
+        fibre: fibres.frame(&wall, [p.xi[0], p.xi[1].max(1e-9), p.xi[2]]).column(0).into_owned(),
         rest_length_um: lv.contraction.sarcomere_rest_length(p.xi[0]),
         activation_s: lv.contraction.activation.at(p.xi[0], p.xi[1]),
     }))
