@@ -41,3 +41,25 @@ fn shipped_cantilever_job_matches_the_thesis_and_converges() {
     assert!(coarse[3] < 4.0 * coarse[0]);
     assert!(steps[3]["tip_displacement_m"][0].as_f64().unwrap() < -0.1);
 }
+
+/// Loads far below the model's rounding of 1 still converge, to the linear answer: the strain is
+/// formed from the displacement gradient, not from F = I + H (where 1e-12 strains are lost and
+/// Newton used to report "did not converge").
+#[test]
+fn tiny_loads_converge_to_the_linear_answer() {
+    let Job::Cantilever(mut c) = job::load(&root().join("examples/cantilever.json")).unwrap() else {
+        panic!("a cantilever job")
+    };
+    c.refinements.clear();
+    c.reference_tip_deflection_m.clear();
+    let mut compliance = |traction: f64| {
+        c.beam.tractions_pa = vec![traction];
+        let out = scratch(&format!("cantilever-tiny-{traction:e}"));
+        lvcal_coordinator::run(&Job::Cantilever(c.clone()), &out, 1, &Default::default()).unwrap();
+        let result: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+        -result["steps"][0]["tip_displacement_m"][2].as_f64().unwrap() / traction
+    };
+    let (tiny, small) = (compliance(1e-12), compliance(1e-6));
+    assert!(tiny > 0.0 && ((tiny - small) / small).abs() < 1e-5, "{tiny} vs {small} m/Pa");
+}

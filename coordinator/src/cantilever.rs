@@ -64,7 +64,7 @@ pub fn run(job: &CantileverJob, threads: usize) -> anyhow::Result<Outcome> {
         let disc = b.discretise()?;
         let steps = b.solve(disc.clone(), &spec.tractions_pa, par)?;
         let elapsed = start.elapsed().as_secs_f64();
-        let deflections: Vec<String> = steps.iter().map(|s| format!("{:.4}", -s.tip_displacement[2])).collect();
+        let deflections: Vec<String> = steps.iter().map(|s| metres(-s.tip_displacement[2])).collect();
         summary.push(format!(
             "{} {:>4} particles ({}×{}×{}): tip deflection [m] {} ({elapsed:.2} s)",
             if k == 0 { "cantilever" } else { "  refined " },
@@ -83,7 +83,7 @@ pub fn run(job: &CantileverJob, threads: usize) -> anyhow::Result<Outcome> {
         }));
     }
     if !job.reference_tip_deflection_m.is_empty() {
-        let r: Vec<String> = job.reference_tip_deflection_m.iter().map(|v| format!("{v:.4}")).collect();
+        let r: Vec<String> = job.reference_tip_deflection_m.iter().map(|&v| metres(v)).collect();
         summary.push(format!("reference (thesis)        : tip deflection [m] {}", r.join(", ")));
     }
     let first = runs.remove(0);
@@ -98,4 +98,14 @@ pub fn run(job: &CantileverJob, threads: usize) -> anyhow::Result<Outcome> {
         "timoshenko_small_load_compliance_m_per_pa": beam(spec, spec.discretisation.particles).timoshenko_deflection(1.0),
     });
     Ok(Outcome { result, summary, files: Vec::new() })
+}
+
+/// A deflection in metres to four places, or four significant digits when it is below a millimetre
+/// (a tiny load's answer is tiny, not zero).
+fn metres(v: f64) -> String {
+    if v == 0.0 || v.abs() >= 1e-3 {
+        format!("{v:.4}")
+    } else {
+        format!("{v:.3e}")
+    }
 }

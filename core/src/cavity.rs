@@ -3,7 +3,7 @@
 //! A leaf every part of the beat can use without reaching into the model.
 
 use crate::discretisation::{Discretisation, Point, PointKind};
-use crate::kinematics::{cofactor, cofactor_derivative_dot};
+use crate::kinematics::{cofactor, cofactor_derivative_dot, deformation_gradient};
 use crate::statics::field_at;
 use serde::{Deserialize, Serialize};
 
@@ -30,7 +30,8 @@ pub fn cavity_volume(disc: &Discretisation, u: &[f64], base_height: f64) -> (f64
 }
 
 fn volume_point(p: &Point, u: &[f64], h: f64, v: &mut f64, grad: &mut [f64]) {
-    let (up, f) = field_at(p, u);
+    let (up, grad_u) = field_at(p, u);
+    let f = deformation_gradient(&grad_u);
     let n = nalgebra::Vector3::from(p.normal);
     let area_z = (cofactor(&f) * n)[2];
     let height = p.x[2] + up[2] - h;

@@ -24,9 +24,16 @@ pub const fn voigt_index(i: usize, j: usize) -> usize {
     }
 }
 
-/// Green–Lagrange strain E = ½(FᵀF − I) (2.30).
-pub fn green_lagrange(f: &Tensor2) -> Tensor2 {
-    0.5 * (f.transpose() * f - Tensor2::identity())
+/// Green–Lagrange strain E = ½(FᵀF − I) (2.11) of F = I + H, formed from the displacement
+/// gradient H as ½(H + Hᵀ + HᵀH): the same tensor, but strains far below the rounding of 1 keep
+/// their digits (from F they are lost, and Newton cannot converge on loads of 1e-12).
+pub fn green_lagrange(h: &Tensor2) -> Tensor2 {
+    0.5 * (h + h.transpose() + h.transpose() * h)
+}
+
+/// Deformation gradient F = Grad φ = I + H of the displacement gradient H (2.1)–(2.2).
+pub fn deformation_gradient(h: &Tensor2) -> Tensor2 {
+    Tensor2::identity() + h
 }
 
 /// Symmetric tensor → Voigt vector with tensor components (stress-like).

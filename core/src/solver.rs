@@ -61,7 +61,7 @@ impl NewtonSettings {
 pub enum SolveError {
     /// Newton did not converge even with the smallest allowed increment (`iterations`: all of
     /// the solve).
-    #[error("Newton did not converge at load factor {load_factor:.6} (last converged {last_converged:.6}, residual {residual:.3e} after {iterations} iterations)")]
+    #[error("Newton did not converge at load factor {load_factor:.6e} (last converged {last_converged:.6e}, residual {residual:.3e} after {iterations} iterations)")]
     NotConverged { load_factor: f64, last_converged: f64, residual: f64, iterations: usize },
     /// The linear solver failed.
     #[error(transparent)]

@@ -17,7 +17,9 @@
 
 use crate::assembly::{PointTerms, TestRows};
 use crate::discretisation::{Discretisation, Point, PointKind};
-use crate::kinematics::{cofactor, cofactor_derivative_dot, first_elasticity, green_lagrange, Tensor2};
+use crate::kinematics::{
+    cofactor, cofactor_derivative_dot, deformation_gradient, first_elasticity, green_lagrange, Tensor2,
+};
 use crate::material::MaterialField;
 use nalgebra::Vector3;
 use std::sync::Arc;
@@ -108,21 +110,21 @@ pub struct Problem {
     pub springs: Vec<Spring>,
 }
 
-/// Displacement u(X) and deformation gradient F(X) at a point.
+/// Displacement u(X) and its gradient H(X) = ∇u at a point (F = I + H).
 pub fn field_at(p: &Point, u: &[f64]) -> ([f64; 3], Tensor2) {
     let mut up = [0.0; 3];
-    let mut f = Tensor2::identity();
+    let mut h = Tensor2::zeros();
     for (m, &i) in p.shape.index.iter().enumerate() {
         let ui = &u[3 * i as usize..3 * i as usize + 3];
         let g = p.shape.grad[m];
         for r in 0..3 {
             up[r] += p.shape.phi[m] * ui[r];
             for c in 0..3 {
-                f[(r, c)] += ui[r] * g[c];
+                h[(r, c)] += ui[r] * g[c];
             }
         }
     }
-    (up, f)
+    (up, h)
 }
 
 impl Problem {
@@ -156,11 +158,11 @@ impl Problem {
     fn terms_at(&self, q: usize, p: &Point, u: &[f64], lambda: f64, with_tangent: bool) -> PointTerms {
         let interior = matches!(p.kind, PointKind::Volume | PointKind::Bulk);
         let mut out = PointTerms::zero(if interior { TestRows::Gradient } else { TestRows::Value });
-        let (up, f) = field_at(p, u);
+        let (up, h) = field_at(p, u);
         let w = p.weight;
         let face = match p.kind {
             PointKind::Volume | PointKind::Bulk => {
-                self.volume_terms(q, &mut out, &f, w, with_tangent);
+                self.volume_terms(q, &mut out, &h, w, with_tangent);
                 return out;
             }
             PointKind::Node(face) => {
@@ -179,8 +181,9 @@ impl Problem {
             PointKind::Surface(face) => face,
         };
         let n = Vector3::from(p.normal);
+        let f = deformation_gradient(&h);
         for c in self.constraints.iter().filter(|c| c.face == face && c.edge.is_none()) {
-            let (pk1, a) = self.stress(q, &f, with_tangent);
+            let (pk1, a) = self.stress(q, &h, with_tangent);
             let traction = pk1 * n;
             for i in (0..3).filter(|&i| c.components[i]) {
                 out.g[0][i] -= traction[i] * w;
@@ -242,8 +245,8 @@ impl Problem {
     }
 
     /// ∫ P : ∇̃δu dV at a volume point: G = Pᵀ w, T = 𝔸 w.
-    fn volume_terms(&self, q: usize, out: &mut PointTerms, f: &Tensor2, w: f64, with_tangent: bool) {
-        let (pk1, a) = self.stress(q, f, with_tangent);
+    fn volume_terms(&self, q: usize, out: &mut PointTerms, h: &Tensor2, w: f64, with_tangent: bool) {
+        let (pk1, a) = self.stress(q, h, with_tangent);
         for ia in 0..3 {
             for i in 0..3 {
                 out.g[1 + ia][i] = pk1[(i, ia)] * w;
@@ -263,10 +266,12 @@ impl Problem {
         }
     }
 
-    /// First Piola–Kirchhoff stress P = F S and, if asked, 𝔸 = ∂P/∂F.
-    fn stress(&self, q: usize, f: &Tensor2, with_tangent: bool) -> (Tensor2, Option<[f64; 81]>) {
-        let st = self.material.stress_tangent_at(q, &green_lagrange(f));
-        let a = with_tangent.then(|| first_elasticity(f, &st.stress, &st.tangent));
+    /// First Piola–Kirchhoff stress P = F S (2.18) and, if asked, 𝔸 = ∂P/∂F, at displacement
+    /// gradient H.
+    fn stress(&self, q: usize, h: &Tensor2, with_tangent: bool) -> (Tensor2, Option<[f64; 81]>) {
+        let f = deformation_gradient(h);
+        let st = self.material.stress_tangent_at(q, &green_lagrange(h));
+        let a = with_tangent.then(|| first_elasticity(&f, &st.stress, &st.tangent));
         (f * st.stress, a)
     }
 }

@@ -213,10 +213,11 @@ impl PassiveVentricle {
             .iter()
             .map(|&xi| {
                 let probe = disc.probe_xi(xi)?;
-                let (up, f) = field_at(&probe, u);
+                let (up, h) = field_at(&probe, u);
+                let f = crate::kinematics::deformation_gradient(&h);
                 let frame = self.fibres.frame(&wall, [xi[0], xi[1].max(1e-9), xi[2]]);
                 let ef = frame.column(0).into_owned();
-                let e = crate::kinematics::green_lagrange(&f);
+                let e = crate::kinematics::green_lagrange(&h);
                 let eff = ef.dot(&(e * ef));
                 let s = Usyk { params: self.material, frame }.stress_tangent(&e).stress;
                 let sigma = f * s * f.transpose() / f.determinant();

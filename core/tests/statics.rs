@@ -111,13 +111,12 @@ fn patch_test_reproduces_affine_field() {
         let u = &solver.solve(&problem, &[1.0]).unwrap()[0].u;
         let mut worst: f64 = 0.0;
         for x in [[0.3, 0.2, 0.7], [1.0, 0.5, 0.5], [1.77, 0.91, 0.13], [0.5, 0.5, 0.05]] {
-            let (uh, f) = field_at(&disc.probe(x).unwrap(), u);
+            let (uh, h) = field_at(&disc.probe(x).unwrap(), u);
             let ue = g.at(&x);
             for i in 0..3 {
                 worst = worst.max((uh[i] - ue[i]).abs() / 0.05);
                 for j in 0..3 {
-                    let want = g.gradient[i][j] + if i == j { 1.0 } else { 0.0 };
-                    worst = worst.max((f[(i, j)] - want).abs() / 0.05);
+                    worst = worst.max((h[(i, j)] - g.gradient[i][j]).abs() / 0.05);
                 }
             }
         }

@@ -234,7 +234,7 @@ mod tests {
         let f = Tensor2::new(1.1, 0.1, 0.0, -0.05, 0.95, 0.1, 0.02, 0.0, 1.05);
         let q = Rotation3::from_euler_angles(1.0, 0.2, -0.6).into_inner();
         let cauchy = |f: &Tensor2| {
-            let s = m.stress_tangent(&crate::kinematics::green_lagrange(f)).stress;
+            let s = m.stress_tangent(&crate::kinematics::green_lagrange(&(f - Tensor2::identity()))).stress;
             f * s * f.transpose() / f.determinant()
         };
         let (s1, s2) = (cauchy(&f), cauchy(&(q * f)));
