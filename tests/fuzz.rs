@@ -151,6 +151,25 @@ fn mutate(mut doc: Value, edits: &[Edit]) -> String {
     text
 }
 
+/// The same garbled text as measured traces (the volume column doubling as the ECG): read and
+/// imported, with the shift given and estimated, or refused — never a panic.
+fn traces_import_or_refuse(text: &str) {
+    use lvcal_core::measured::{import, Alignment, PressureColumns, Traces, VolumeColumns};
+    let pc = PressureColumns {
+        time: "time_s".into(),
+        lv_pressure: "pressure_kPa".into(),
+        aortic_pressure: None,
+        ecg: Some("volume_mm3".into()),
+    };
+    let vc = VolumeColumns { time: "time_s".into(), lv_volume: "volume_mm3".into(), epicardial_volume: None };
+    if let Ok(traces) = Traces::from_csv(text, &pc, text, &vc) {
+        for alignment in [Alignment::Given(0.0), Alignment::Estimate(0.05)] {
+            let _ = import(traces.clone(), alignment);
+            let _ = import(Traces { ecg: None, ..traces.clone() }, alignment);
+        }
+    }
+}
+
 fn objective_seeds() -> Vec<Value> {
     let lv: Value =
         serde_json::from_str(&std::fs::read_to_string(root().join("examples/lv-coarse.json")).unwrap()).unwrap();
@@ -172,7 +191,8 @@ proptest! {
         let _ = job::parse(&text, "fuzz.json");
     }
 
-    /// A garbled recording is read or refused with the line and column.
+    /// A garbled recording is read or refused with the line and column; as traces, imported or
+    /// refused.
     #[test]
     fn recordings_never_panic(
         seed in any::<prop::sample::Index>(),
@@ -193,6 +213,7 @@ proptest! {
         }
         let text: String = lines.iter().map(|l| l.join(",") + "\n").collect();
         let _ = lvcal_core::recording::Recording::from_csv(&text);
+        traces_import_or_refuse(&text);
     }
 
     /// What a worker does with a `PutObjective` body: parse, validate, hash, size.

@@ -9,6 +9,7 @@ pub mod checkpoint;
 pub mod cluster;
 pub mod diagnose;
 pub mod diagnose_report;
+pub mod import;
 pub mod job;
 pub mod land2015;
 pub mod local;
@@ -100,6 +101,7 @@ pub fn run(job: &job::Job, out_dir: &Path, threads: usize, dispatch: &Dispatch) 
         job::Job::Land2015(l) => land2015::run(l, threads)?,
         job::Job::Synthesize(s) => synthesize::run(s, threads)?,
         job::Job::Diagnose(d) => diagnose::run(d, out_dir, threads, dispatch)?,
+        job::Job::Import(i) => import::run(i)?,
     };
     for (name, content) in &outcome.files {
         let path = out_dir.join(name);

@@ -32,6 +32,7 @@ pub mod krylov;
 pub mod land2015;
 pub mod linear;
 pub mod material;
+pub mod measured;
 pub mod mls;
 pub mod objective;
 pub mod optim;

@@ -27,10 +27,13 @@ pub enum Job {
     /// `"kind": "diagnose"` — what the calibrated model gets wrong on a recorded beat, the
     /// cause, and the gain of fitting it ([`diagnose::DiagnoseJob`]).
     Diagnose(diagnose::DiagnoseJob),
+    /// `"kind": "import"` — measured traces to beats: the beat table, one recording per beat,
+    /// the loops ([`import::ImportJob`]).
+    Import(import::ImportJob),
 }
 
 /// The `kind` values a job file may have.
-pub const KINDS: [&str; 6] = ["cantilever", "calibrate", "simulate", "land2015", "synthesize", "diagnose"];
+pub const KINDS: [&str; 7] = ["cantilever", "calibrate", "simulate", "land2015", "synthesize", "diagnose", "import"];
 
 /// The job-file form of a `synthesize` job.
 #[derive(Debug, Clone, Deserialize)]
@@ -300,6 +303,7 @@ pub enum JobError {
 }
 
 pub mod diagnose;
+pub mod import;
 mod strict;
 mod validate;
 
@@ -334,6 +338,7 @@ fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
         "cantilever" => Job::Cantilever(typed(value, origin)?),
         "calibrate" => Job::Calibrate(calibrate_job(value, origin, dir)?),
         "diagnose" => Job::Diagnose(diagnose::parse(value, origin, dir)?),
+        "import" => Job::Import(import::parse(value, origin, dir)?),
         "land2015" => Job::Land2015(typed(value, origin)?),
         "synthesize" => {
             let f: SynthesizeFile = typed(value, origin)?;

@@ -99,6 +99,8 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
             c.optimiser.validate().map_err(|e| ("optimiser".into(), e))
         }
         Job::Simulate(s) => validate_simulate(s),
+        // Its traces are read and checked as the job is parsed.
+        Job::Import(_) => Ok(()),
         Job::Diagnose(d) => {
             validate(&Job::Calibrate(d.calibrate.clone()))?;
             let rec = d

@@ -1,0 +1,106 @@
+//! Runs an `import` job: the measured traces to beats ([`lvcal_core::measured::import`]).
+//! Writes `beats.csv` (the beat table, one row per beat), `beat-<k>.csv` (each beat's
+//! recording in the calibration's format: the volume frames, the pressure at them, phases),
+//! `pv-loops.svg` (every beat's loop, the volume interpolated between frames for the drawing
+//! only) and `result.json` (the alignment, the wall volume, the table as JSON).
+
+use crate::job::import::ImportJob;
+use crate::plot::{lines, Series};
+use crate::Outcome;
+use lvcal_core::measured::beats::BeatSummary;
+use lvcal_core::measured::signal::{interpolate, median};
+use lvcal_core::measured::{import, Traces};
+use serde_json::json;
+
+/// Imports the recording.
+pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
+    let start = std::time::Instant::now();
+    let imported = import(job.traces.clone(), job.alignment)?;
+    let mut table = BeatSummary::COLUMNS.join(",") + "\n";
+    let mut files = Vec::new();
+    for b in &imported.beats {
+        table.push_str(&(b.summary.row() + "\n"));
+        files.push((format!("beat-{}.csv", b.summary.beat), b.recording.to_csv()));
+    }
+    files.push(("beats.csv".to_string(), table));
+    files.push(("pv-loops.svg".to_string(), loops(&job.traces, imported.shift_s, &imported.beats)?));
+    let wall = wall_volume(&job.traces);
+    let flagged: Vec<String> = imported
+        .beats
+        .iter()
+        .filter(|b| !b.summary.flags.is_empty())
+        .map(|b| format!("{} ({})", b.summary.beat, serde_json::to_string(&b.summary.flags).unwrap_or_default()))
+        .collect();
+    let beats: Vec<&BeatSummary> = imported.beats.iter().map(|b| &b.summary).collect();
+    let result = json!({
+        "kind": "import",
+        "files": job.files,
+        "shift_s": imported.shift_s,
+        "shift_estimated": imported.shift_estimated,
+        "end_diastole_from": imported.end_diastole_from,
+        "wall_volume_mm3": wall,
+        "beats": beats,
+    });
+    let (first, last) = (&imported.beats[0].summary, &imported.beats[imported.beats.len() - 1].summary);
+    let mut summary = vec![
+        format!(
+            "import: {} beats (end-diastole from {}), volume shifted by {:+.4} s ({}), {:.2} s",
+            beats.len(),
+            imported.end_diastole_from,
+            imported.shift_s,
+            if imported.shift_estimated { "estimated" } else { "given" },
+            start.elapsed().as_secs_f64()
+        ),
+        format!(
+            "  EDV {:.1} → {:.1} ml, EDP {:.3} → {:.3} kPa, heart rate {:.1} bpm",
+            first.edv_mm3 / 1e3,
+            last.edv_mm3 / 1e3,
+            first.edp_kpa,
+            last.edp_kpa,
+            first.hr_bpm
+        ),
+    ];
+    if let Some(w) = wall {
+        summary.push(format!("  wall volume {:.1} ml (median of the frames' epicardial − cavity volume)", w / 1e3));
+    }
+    if !flagged.is_empty() {
+        summary.push(format!("  flagged: {}", flagged.join(", ")));
+    }
+    summary.push("  wrote beats.csv, beat-<k>.csv, pv-loops.svg".into());
+    Ok(Outcome { result, summary, files })
+}
+
+/// The wall's volume (mm³): the median over frames of epicardial − cavity volume (the wall is
+/// nearly incompressible, so any frame measures it; the median resists segmentation misses).
+fn wall_volume(traces: &Traces) -> Option<f64> {
+    let epi = traces.epicardial_volume_mm3.as_ref()?;
+    Some(median(&epi.iter().zip(&traces.volume_mm3).map(|(e, v)| e - v).collect::<Vec<_>>()))
+}
+
+/// Every beat's PV loop: the pressure every 4 ms or more, the volume interpolated between frames.
+fn loops(traces: &Traces, shift_s: f64, beats: &[lvcal_core::measured::beats::MeasuredBeat]) -> anyhow::Result<String> {
+    let frames: Vec<f64> = traces.frame_time_s.iter().map(|t| t + shift_s).collect();
+    let labels: Vec<String> = beats.iter().map(|b| format!("beat {}", b.summary.beat)).collect();
+    let series: Vec<Series> = beats
+        .iter()
+        .zip(&labels)
+        .map(|(b, label)| {
+            let (a, z) = (b.summary.t_ed_s, b.summary.t_next_ed_s);
+            let mut last = f64::NEG_INFINITY;
+            let points = traces
+                .time_s
+                .iter()
+                .zip(&traces.lv_pressure_kpa)
+                .filter(|(&t, _)| {
+                    (a..z).contains(&t) && t >= last + 4e-3 && {
+                        last = t;
+                        true
+                    }
+                })
+                .map(|(&t, &p)| (interpolate(&frames, &traces.volume_mm3, t) / 1e3, p))
+                .collect();
+            Series { label, points }
+        })
+        .collect();
+    lines("Measured PV loops", "volume (ml)", "pressure (kPa)", &series)
+}

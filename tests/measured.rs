@@ -1,0 +1,85 @@
+//! The `import` job on the measured swine recording (`examples/measured-import.json`, reading
+//! `../shared/data/pv-measured/…`; skipped, saying so, where that folder is absent): the files a
+//! user gets, each beat's recording readable by a calibration, and bad traces named.
+
+use lvcal::{read_json, root, scratch};
+use lvcal_coordinator::job::{self, Job};
+use lvcal_core::cycle::Phase;
+use lvcal_core::recording::Recording;
+use serde_json::json;
+
+fn example() -> Option<serde_json::Value> {
+    let job = read_json(&root().join("examples/measured-import.json"));
+    let data = root().join("examples").join(job["pressure"]["file"].as_str().unwrap());
+    if data.is_file() {
+        Some(job)
+    } else {
+        eprintln!("SKIPPED: the measured swine data are absent ({})", data.display());
+        None
+    }
+}
+
+/// The job file, its paths made absolute, written to `dir`.
+fn write(dir: &std::path::Path, mut job: serde_json::Value) -> std::path::PathBuf {
+    for trace in ["pressure", "volume"] {
+        let rel = job[trace]["file"].as_str().unwrap().to_string();
+        job[trace]["file"] = json!(root().join("examples").join(rel).display().to_string());
+    }
+    let path = dir.join("import.json");
+    std::fs::write(&path, job.to_string()).unwrap();
+    path
+}
+
+#[test]
+fn the_shipped_import_writes_the_table_the_beats_and_the_loops() {
+    let Some(example) = example() else { return };
+    let out = scratch("measured-import");
+    let job = job::load(&write(&out, example)).unwrap();
+    lvcal_coordinator::run(&job, &out, 1, &Default::default()).unwrap();
+    let table = std::fs::read_to_string(out.join("beats.csv")).unwrap();
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    for column in ["beat", "t_ed_s", "edv_mm3", "esv_mm3", "edp_kPa", "p_max_kPa", "tau_s", "hr_bpm", "flags"] {
+        assert!(header.contains(&column), "{column} missing from {header:?}");
+    }
+    assert_eq!(lines.count(), 20);
+    for k in 1..=20 {
+        let rec = Recording::from_csv(&std::fs::read_to_string(out.join(format!("beat-{k}.csv"))).unwrap()).unwrap();
+        // The frames of one beat (≈ 15 at 13 frames/s and 52 beats/min), ejection to filling
+        // named (the 70 ms of isovolumic contraction may fall between two frames).
+        assert!((13..=17).contains(&rec.len()), "beat {k}: {} frames", rec.len());
+        let phases = rec.phase.as_ref().unwrap();
+        for p in [Phase::Ejection, Phase::Ivr, Phase::Refilling] {
+            assert!(phases.contains(&p), "beat {k}: no {p:?} frame");
+        }
+    }
+    let result = read_json(&out.join("result.json"));
+    assert_eq!(result["shift_estimated"], json!(true));
+    // The repository's alignment is −44 ms; the median over beats agrees to a few ms.
+    let shift = result["shift_s"].as_f64().unwrap();
+    assert!((shift + 0.044).abs() < 0.01, "{shift}");
+    // Epicardial − cavity volume: a pig's LV wall, ≈ 90 ml.
+    let wall = result["wall_volume_mm3"].as_f64().unwrap();
+    assert!((60e3..120e3).contains(&wall), "{wall}");
+    assert!(std::fs::read_to_string(out.join("pv-loops.svg")).unwrap().starts_with("<svg"));
+}
+
+#[test]
+fn bad_traces_are_named() {
+    let Some(example) = example() else { return };
+    let dir = scratch("measured-import-bad");
+    let mut job = example.clone();
+    job["pressure"]["columns"]["lv_pressure"] = json!("in_scan_window");
+    let e = job::load(&write(&dir, job)).unwrap_err().to_string();
+    assert!(e.contains("pressure.file") && e.contains("in_scan_window") && e.contains("no unit"), "{e}");
+    let mut job = example.clone();
+    job["volume"]["columns"]["lv_volume"] = json!("lv_volume_ml_typo");
+    let e = job::load(&write(&dir, job)).unwrap_err().to_string();
+    assert!(e.contains("volume.file") && e.contains("not in the header"), "{e}");
+    let mut job = example;
+    job["shift_s"] = json!(60.0);
+    let job = job::load(&write(&dir, job)).unwrap();
+    assert!(matches!(job, Job::Import(_)));
+    let e = lvcal_coordinator::run(&job, &dir, 1, &Default::default()).unwrap_err().to_string();
+    assert!(e.contains("cover no complete beat"), "{e}");
+}
