@@ -72,7 +72,7 @@ pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
 
 /// The wall's volume (mm³): the median over frames of epicardial − cavity volume (the wall is
 /// nearly incompressible, so any frame measures it; the median resists segmentation misses).
-fn wall_volume(traces: &Traces) -> Option<f64> {
+pub fn wall_volume(traces: &Traces) -> Option<f64> {
     let epi = traces.epicardial_volume_mm3.as_ref()?;
     Some(median(&epi.iter().zip(&traces.volume_mm3).map(|(e, v)| e - v).collect::<Vec<_>>()))
 }

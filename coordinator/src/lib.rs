@@ -18,6 +18,7 @@ pub mod progress;
 pub mod recorded;
 pub mod remote;
 pub mod simulate;
+pub mod subject;
 pub mod synthesize;
 pub mod vtu;
 
@@ -102,6 +103,7 @@ pub fn run(job: &job::Job, out_dir: &Path, threads: usize, dispatch: &Dispatch) 
         job::Job::Synthesize(s) => synthesize::run(s, threads)?,
         job::Job::Diagnose(d) => diagnose::run(d, out_dir, threads, dispatch)?,
         job::Job::Import(i) => import::run(i)?,
+        job::Job::Subject(s) => subject::run(s, out_dir, threads, dispatch)?,
     };
     for (name, content) in &outcome.files {
         let path = out_dir.join(name);

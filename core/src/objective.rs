@@ -28,7 +28,8 @@ pub enum Objective {
     /// parameters `names` (of [`BEAM_PARAMETERS`]), the others keep the beam's values.
     TipDeflection { beam: Cantilever, names: Vec<String>, tractions: Vec<f64> },
     /// Cavity volumes (mm³) of the LV at `pressures_kpa`; θ sets `names` (of the passive
-    /// ventricle's parameters). The model's other parts play no part in a filling.
+    /// ventricle's parameters, and the recorded pressure's offset
+    /// [`crate::ventricle::FILLING_OFFSET`]). The model's other parts play no part in a filling.
     Filling { ventricle: Box<HeartModel>, names: Vec<String>, pressures_kpa: Vec<f64> },
     /// A whole beat of the LV compared with a recording ([`BeatOutputs`]); θ sets `names` (of
     /// [`crate::systolic::beat_parameter_names`]).
@@ -39,6 +40,7 @@ impl Objective {
     /// Checks the model and the parameter names, naming the bad field.
     pub fn validate(&self) -> Result<(), String> {
         let beat = crate::systolic::beat_parameter_names();
+        let filling = [PassiveVentricle::NAMES, &[crate::ventricle::FILLING_OFFSET]].concat();
         let (names, allowed): (&[String], &[&str]) = match self {
             Objective::TipDeflection { beam, names, .. } => {
                 beam.material.validate().map_err(|e| format!("beam.material.{e}"))?;
@@ -47,7 +49,7 @@ impl Objective {
             }
             Objective::Filling { ventricle, names, .. } => {
                 ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;
-                (names, PassiveVentricle::NAMES)
+                (names, &filling)
             }
             Objective::Beat { ventricle, names, outputs } => {
                 ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;

@@ -1,29 +1,62 @@
 //! The `diagnose` job: everything a beat `calibrate` job takes, plus the catalogue of causes to
 //! try, held-out beats and the family-wise significance.
 
-use super::{calibrate_job, recording, typed, CalibrateJob, CalibrationModel, JobError};
+use super::{calibrate_job, recording, typed, CalibrateJob, CalibrationModel, JobError, ParameterSpec};
 use lvcal_core::cycle::CycleSettings;
 use lvcal_core::diagnosis::catalogue::{self, Cause};
 use lvcal_core::diagnosis::Heldout;
 use serde::Deserialize;
 use std::path::Path;
 
-/// The fields a diagnosis adds to a calibration's.
+/// The fields a diagnosis adds to a calibration's (its keys are taken out of the job by name,
+/// so no other field reaches it).
 #[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
 struct Extras {
-    /// Cause names to try (default: the whole catalogue).
-    #[serde(default)]
-    catalogue: Option<Vec<String>>,
     /// Beats predicted, never fitted.
     #[serde(default)]
     heldout: Vec<HeldoutFile>,
+    #[serde(flatten)]
+    options: DiagnosisOptions,
+}
+
+/// How a diagnosis searches: the causes, its significance and how many it fits in full.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiagnosisOptions {
+    /// Cause names to try (default: the whole catalogue).
+    #[serde(default)]
+    pub catalogue: Option<Vec<String>>,
     /// Family-wise α (default 0.01).
     #[serde(default = "default_significance")]
-    significance: f64,
+    pub significance: f64,
     /// How many of the best candidates get a full extended fit (default 3).
     #[serde(default = "default_fit_best")]
-    fit_best: usize,
+    pub fit_best: usize,
+}
+
+impl DiagnosisOptions {
+    /// The causes to try, checked against the baseline's parameters: Err((field, reason)).
+    pub fn causes(&self, baseline: &[ParameterSpec]) -> Result<Vec<Cause>, (String, String)> {
+        let causes = match &self.catalogue {
+            Some(names) => catalogue::named(names).map_err(|e| ("catalogue".to_string(), e))?,
+            None => catalogue::all(),
+        };
+        if !(self.significance > 0.0 && self.significance < 0.5) {
+            return Err(("significance".into(), format!("{}: a family-wise α in (0, 0.5)", self.significance)));
+        }
+        if self.fit_best == 0 {
+            return Err(("fit_best".into(), "at least one candidate is fitted".into()));
+        }
+        for c in &causes {
+            if let Some(x) = c.parameters.iter().find(|x| baseline.iter().any(|p| p.name == x.name)) {
+                return Err((
+                    "catalogue".into(),
+                    format!("cause `{}` adds `{}`, which the baseline already fits (parameters)", c.name, x.name),
+                ));
+            }
+        }
+        Ok(causes)
+    }
 }
 
 /// A held-out beat: its recording (path relative to the job file) and the cycle fields that
@@ -72,10 +105,7 @@ pub(super) fn parse(mut value: serde_json::Value, origin: &str, dir: &Path) -> R
     }
     let extras: Extras = typed(serde_json::Value::Object(extras), origin)?;
     let calibrate = calibrate_job(value, origin, dir)?;
-    let causes = match &extras.catalogue {
-        Some(names) => catalogue::named(names).map_err(|e| invalid("catalogue", e))?,
-        None => catalogue::all(),
-    };
+    let causes = extras.options.causes(&calibrate.parameters).map_err(|(f, why)| invalid(&f, why))?;
     let CalibrationModel::Ventricle(model) = &calibrate.model else {
         return Err(invalid("ventricle", "a diagnosis needs a ventricle and a recorded beat".into()));
     };
@@ -91,21 +121,11 @@ pub(super) fn parse(mut value: serde_json::Value, origin: &str, dir: &Path) -> R
         cycle.validate().map_err(|e| invalid(&format!("{field}.cycle"), e))?;
         heldout.push(Heldout { recording, cycle });
     }
-    if !(extras.significance > 0.0 && extras.significance < 0.5) {
-        return Err(invalid("significance", format!("{}: a family-wise α in (0, 0.5)", extras.significance)));
-    }
-    if extras.fit_best == 0 {
-        return Err(invalid("fit_best", "at least one candidate is fitted".into()));
-    }
-    for c in &causes {
-        for x in &c.parameters {
-            if calibrate.parameters.iter().any(|p| p.name == x.name) {
-                return Err(invalid(
-                    "catalogue",
-                    format!("cause `{}` adds `{}`, which the baseline already fits (parameters)", c.name, x.name),
-                ));
-            }
-        }
-    }
-    Ok(DiagnoseJob { calibrate, causes, heldout, significance: extras.significance, fit_best: extras.fit_best })
+    Ok(DiagnoseJob {
+        calibrate,
+        causes,
+        heldout,
+        significance: extras.options.significance,
+        fit_best: extras.options.fit_best,
+    })
 }

@@ -30,10 +30,14 @@ pub enum Job {
     /// `"kind": "import"` — measured traces to beats: the beat table, one recording per beat,
     /// the loops ([`import::ImportJob`]).
     Import(import::ImportJob),
+    /// `"kind": "subject"` — a measured recording to a fitted heart and its diagnosis
+    /// ([`subject::SubjectJob`]).
+    Subject(Box<subject::SubjectJob>),
 }
 
 /// The `kind` values a job file may have.
-pub const KINDS: [&str; 7] = ["cantilever", "calibrate", "simulate", "land2015", "synthesize", "diagnose", "import"];
+pub const KINDS: [&str; 8] =
+    ["cantilever", "calibrate", "simulate", "land2015", "synthesize", "diagnose", "import", "subject"];
 
 /// The job-file form of a `synthesize` job.
 #[derive(Debug, Clone, Deserialize)]
@@ -305,6 +309,7 @@ pub enum JobError {
 pub mod diagnose;
 pub mod import;
 mod strict;
+pub mod subject;
 mod validate;
 
 /// Reads, parses and validates a job file.
@@ -339,6 +344,7 @@ fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
         "calibrate" => Job::Calibrate(calibrate_job(value, origin, dir)?),
         "diagnose" => Job::Diagnose(diagnose::parse(value, origin, dir)?),
         "import" => Job::Import(import::parse(value, origin, dir)?),
+        "subject" => Job::Subject(Box::new(subject::parse(value, origin, dir)?)),
         "land2015" => Job::Land2015(typed(value, origin)?),
         "synthesize" => {
             let f: SynthesizeFile = typed(value, origin)?;

@@ -2,6 +2,7 @@
 //! may fit; every error is (field, reason).
 
 use super::*;
+use lvcal_core::ventricle::FILLING_OFFSET;
 
 /// The most samples a synthesised recording may have.
 const MAX_SAMPLES: f64 = 1e6;
@@ -27,6 +28,11 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
         }
         Job::Calibrate(c) => {
             let beat_parameters = lvcal_core::systolic::beat_parameter_names();
+            let filling_parameters = [
+                <lvcal_core::ventricle::PassiveVentricle as lvcal_core::parameters::Parameters>::NAMES,
+                &[FILLING_OFFSET],
+            ]
+            .concat();
             let allowed: &[&str] = match (&c.model, &c.data) {
                 (
                     CalibrationModel::Beam(b),
@@ -53,17 +59,19 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
                 ) => {
                     lv.validate().map_err(|e| ("ventricle".to_string(), e.to_string()))?;
                     if f.is_empty()
-                        || f.iter().any(|p| !(p.pressure_kpa > 0.0 && p.volume_mm3 > 0.0 && p.volume_mm3.is_finite()))
+                        || f.iter()
+                            .any(|p| !(p.pressure_kpa.is_finite() && p.volume_mm3 > 0.0 && p.volume_mm3.is_finite()))
                     {
                         return Err((
                             "data.filling".into(),
-                            "needs points with positive pressure_kPa and volume_mm3".into(),
+                            "needs points with finite pressure_kPa and positive, finite volume_mm3".into(),
                         ));
                     }
                     if f.windows(2).any(|w| w[1].pressure_kpa <= w[0].pressure_kpa) {
                         return Err(("data.filling".into(), "pressures must be strictly ascending".into()));
                     }
-                    <lvcal_core::ventricle::PassiveVentricle as lvcal_core::parameters::Parameters>::NAMES
+                    validate_filling_offset(c, f[0].pressure_kpa)?;
+                    &filling_parameters
                 }
                 (
                     CalibrationModel::Ventricle(lv),
@@ -99,8 +107,8 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
             c.optimiser.validate().map_err(|e| ("optimiser".into(), e))
         }
         Job::Simulate(s) => validate_simulate(s),
-        // Its traces are read and checked as the job is parsed.
-        Job::Import(_) => Ok(()),
+        // Read and checked (traces, and each stage) as the job is parsed.
+        Job::Import(_) | Job::Subject(_) => Ok(()),
         Job::Diagnose(d) => {
             validate(&Job::Calibrate(d.calibrate.clone()))?;
             let rec = d
@@ -233,4 +241,23 @@ fn validate_beam(b: &BeamSpec, at: &str) -> Result<(), (String, String)> {
         return Err((field("penalty"), format!("{}: must be positive", b.penalty)));
     }
     Ok(())
+}
+
+/// The filling is simulated from 0 kPa up: a recorded pressure p is filled to p − δ, so every
+/// p − δ must be positive — the lowest pressure needs an offset bounded below it.
+fn validate_filling_offset(c: &CalibrateJob, lowest_kpa: f64) -> Result<(), (String, String)> {
+    match c.parameters.iter().position(|p| p.name == FILLING_OFFSET) {
+        Some(k) if c.parameters[k].upper >= lowest_kpa => Err((
+            format!("parameters[{k}].upper"),
+            format!(
+                "{} kPa: the offset must stay below the lowest filling pressure, {lowest_kpa} kPa (the model is filled to p − offset > 0)",
+                c.parameters[k].upper
+            ),
+        )),
+        None if lowest_kpa <= 0.0 => Err((
+            "data.filling".into(),
+            format!("a pressure of {lowest_kpa} kPa needs the `{FILLING_OFFSET}` parameter (the model fills from 0 kPa up)"),
+        )),
+        _ => Ok(()),
+    }
 }

@@ -72,8 +72,14 @@ pub struct BeatSummary {
     pub tau_s: Option<f64>,
     /// Ejection starts (s since end-diastole): LV pressure reaches the aortic, or dP/dt max.
     pub ejection_start_s: f64,
+    /// LV pressure as ejection starts (kPa): the aortic valve's opening pressure.
+    #[serde(rename = "p_ejection_start_kPa")]
+    pub p_ejection_start_kpa: f64,
     /// Relaxation ends (s since end-diastole): the pressure falls to the next end-diastolic.
     pub filling_start_s: f64,
+    /// LV pressure as filling starts (kPa): the mitral valve's opening pressure.
+    #[serde(rename = "p_filling_start_kPa")]
+    pub p_filling_start_kpa: f64,
     /// Volume frames in the beat.
     pub frames: usize,
     /// What the import cannot trust.
@@ -82,7 +88,7 @@ pub struct BeatSummary {
 
 impl BeatSummary {
     /// The columns of the beat table, in order.
-    pub const COLUMNS: [&'static str; 21] = [
+    pub const COLUMNS: [&'static str; 23] = [
         "beat",
         "t_ed_s",
         "t_next_ed_s",
@@ -101,7 +107,9 @@ impl BeatSummary {
         "dpdt_min_kPa_s",
         "tau_s",
         "ejection_start_s",
+        "p_ejection_start_kPa",
         "filling_start_s",
+        "p_filling_start_kPa",
         "frames",
         "flags",
     ];
@@ -111,7 +119,7 @@ impl BeatSummary {
         let flags: Vec<String> =
             self.flags.iter().map(|f| serde_json::to_value(f).expect("a name").as_str().unwrap_or("").into()).collect();
         format!(
-            "{},{:.4},{:.4},{:.4},{:.2},{:.0},{:.0},{:.0},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{:.2},{},{:.4},{:.4},{},{}",
+            "{},{:.4},{:.4},{:.4},{:.2},{:.0},{:.0},{:.0},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{:.2},{},{:.4},{:.4},{:.4},{:.4},{},{}",
             self.beat,
             self.t_ed_s,
             self.t_next_ed_s,
@@ -130,7 +138,9 @@ impl BeatSummary {
             self.dpdt_min_kpa_s,
             self.tau_s.map_or(String::new(), |t| format!("{t:.4}")),
             self.ejection_start_s,
+            self.p_ejection_start_kpa,
             self.filling_start_s,
+            self.p_filling_start_kpa,
             self.frames,
             flags.join(";")
         )
@@ -231,7 +241,9 @@ pub fn analyse(traces: &Traces, dpdt: &[f64], number: usize, ed: f64, next: f64)
         dpdt_min_kpa_s: dpdt[k_dpmin],
         tau_s: tau,
         ejection_start_s: ejection_start - ed,
+        p_ejection_start_kpa: interpolate(t, p, ejection_start),
         filling_start_s: t[k_mvo] - ed,
+        p_filling_start_kpa: p[k_mvo],
         frames: fb - fa,
         flags,
     };

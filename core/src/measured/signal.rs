@@ -167,9 +167,12 @@ mod tests {
         let t = grid(200, 1e-3);
         let line: Vec<f64> = t.iter().map(|t| 3.0 - 2.0 * t).collect();
         assert!(derivative(&t, &line, 3e-3).iter().all(|d| (d + 2.0).abs() < 1e-9));
+        // A line fitted to sin(ωt) at k dt, |k| ≤ 3, has slope ω cos(ωt) (1 − ω² dt² Σk⁴/(6 Σk²) + …),
+        // Σk⁴/Σk² = 7: a relative bias of 1.17e-4 at ω = 10, dt = 1 ms.
         let sine: Vec<f64> = t.iter().map(|t| (10.0 * t).sin()).collect();
         let d = derivative(&t, &sine, 3e-3);
-        assert!((50..150).all(|k| (d[k] - 10.0 * (10.0 * t[k]).cos()).abs() < 1e-3));
+        let worst = (50..150).map(|k| (d[k] - 10.0 * (10.0 * t[k]).cos()).abs()).fold(0.0, f64::max);
+        assert!(worst < 10.0 * (10.0 * 1e-3f64).powi(2) * 7.0 / 6.0 * 1.05, "{worst}");
     }
 
     /// A train of narrow Gaussian R-waves, inverted and with an artefact spike: the peaks come

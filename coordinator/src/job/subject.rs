@@ -1,0 +1,265 @@
+//! The `subject` job: a measured recording to a fitted heart and its diagnosis, in one run —
+//! the import, the reference wall sized to the subject, the passive law fitted to the
+//! end-diastolic pressure–volume pairs of all trusted beats (with the catheter's pressure
+//! offset), then the active and afterload parameters fitted to one beat with that beat's own
+//! preload, valve pressures and timing, and, if asked, the diagnosis of that beat with other
+//! beats held out. Everything the later stages need from the data is derived here, so a bad
+//! beat number or parameter is a job error before any simulation.
+
+use super::diagnose::DiagnosisOptions;
+use super::import::{self, ImportJob};
+use super::{typed, ventricle, CalibrateJob, CalibrationModel, DataSpec, JobError, ParameterSpec};
+use lvcal_core::cavity::PvPoint;
+use lvcal_core::cycle::CycleSettings;
+use lvcal_core::heart::HeartModel;
+use lvcal_core::measured::beats::MeasuredBeat;
+use lvcal_core::measured::{self, Imported};
+use lvcal_core::optim::Options;
+use lvcal_core::recording::Recording;
+use lvcal_core::systolic::Comparison;
+use serde::Deserialize;
+use std::path::Path;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SubjectFile {
+    import: String,
+    ventricle: serde_json::Value,
+    #[serde(default)]
+    cycle: Option<CycleSettings>,
+    #[serde(default = "yes")]
+    size_to_wall: bool,
+    passive: PassiveSpec,
+    beat: usize,
+    parameters: Vec<ParameterSpec>,
+    #[serde(default)]
+    heldout: Vec<usize>,
+    #[serde(default)]
+    diagnose: Option<DiagnosisOptions>,
+    #[serde(default)]
+    optimiser: Options,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// The passive stage: what is fitted to the end-diastolic pairs, and of which beats.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PassiveSpec {
+    /// Passive parameters (`a`, `a1`…`a6`, `reference_scale`, …) and `pressure_offset_kpa`;
+    /// a `reference_scale` starts at the wall-sized scale where the wall was sized.
+    pub parameters: Vec<ParameterSpec>,
+    /// Beats whose (EDP, EDV) are fitted (default: the occlusion's unflagged beats,
+    /// [`SubjectJob::passive_beats`]).
+    #[serde(default)]
+    pub beats: Option<Vec<usize>>,
+    /// Optimiser settings of this stage (default: the job's).
+    #[serde(default)]
+    pub optimiser: Option<Options>,
+}
+
+/// A subject job, its recording imported.
+#[derive(Debug, Clone)]
+pub struct SubjectJob {
+    /// The import (its traces read).
+    pub import: ImportJob,
+    /// The imported beats.
+    pub imported: Imported,
+    /// The model, its reference wall sized to the subject when `size_to_wall` (the default)
+    /// and the import measured the wall.
+    pub model: HeartModel,
+    /// The reference scale the sizing chose (`None`: not sized).
+    pub sized_scale: Option<f64>,
+    /// The passive stage.
+    pub passive: PassiveSpec,
+    /// The fitted beat (1-based, as in `beats.csv`).
+    pub beat: usize,
+    /// The fitted beat's parameters.
+    pub parameters: Vec<ParameterSpec>,
+    /// Beats predicted, never fitted.
+    pub heldout: Vec<usize>,
+    /// The diagnosis, if asked.
+    pub diagnose: Option<DiagnosisOptions>,
+    /// Optimiser settings.
+    pub optimiser: Options,
+}
+
+impl SubjectJob {
+    /// The imported beat numbered `k`.
+    pub fn beat(&self, k: usize) -> &MeasuredBeat {
+        self.imported.beats.iter().find(|b| b.summary.beat == k).expect("checked with the job")
+    }
+}
+
+/// Parses a `subject` job, importing its recording.
+pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<SubjectJob, JobError> {
+    let f: SubjectFile = typed(value, origin)?;
+    let invalid =
+        |field: &str, reason: String| JobError::Invalid { path: origin.to_string(), field: field.into(), reason };
+    let import_path = dir.join(&f.import);
+    let import_text = std::fs::read_to_string(&import_path).map_err(|source| JobError::Read {
+        what: "import job",
+        path: import_path.display().to_string(),
+        source,
+    })?;
+    let mut import_value = super::strict::parse(&import_text).map_err(|e| invalid("import", e.to_string()))?;
+    if let Some(o) = import_value.as_object_mut() {
+        if o.remove("kind").is_some_and(|k| k != "import") {
+            return Err(invalid("import", format!("{}: not an `import` job", f.import)));
+        }
+    }
+    let import_origin = import_path.display().to_string();
+    let import = import::parse(import_value, &import_origin, import_path.parent().unwrap_or(Path::new(".")))?;
+    let imported = measured::import(import.traces.clone(), import.alignment)
+        .map_err(|e| invalid("import", format!("{}: {e}", f.import)))?;
+    let mut model = ventricle(f.ventricle, origin, dir)?;
+    model.cycle = f.cycle.unwrap_or(model.cycle);
+    let sized_scale = match (f.size_to_wall, crate::import::wall_volume(&import.traces)) {
+        (true, Some(w)) => {
+            let s = model.ventricle.reference_scale * (w / model.ventricle.reference().wall_volume()).cbrt();
+            model.ventricle.reference_scale = s;
+            Some(s)
+        }
+        _ => None,
+    };
+    let mut passive = f.passive;
+    if let (Some(s), Some(p)) = (sized_scale, passive.parameters.iter_mut().find(|p| p.name == "reference_scale")) {
+        p.start = s.max(p.lower).min(p.upper);
+    }
+    let known: Vec<usize> = imported.beats.iter().map(|b| b.summary.beat).collect();
+    let check = |field: &str, k: usize| {
+        if known.contains(&k) {
+            Ok(())
+        } else {
+            Err(invalid(field, format!("beat {k} is not among the imported beats {known:?}")))
+        }
+    };
+    check("beat", f.beat)?;
+    for (i, &k) in f.heldout.iter().enumerate() {
+        check(&format!("heldout[{i}]"), k)?;
+        if k == f.beat {
+            return Err(invalid(&format!("heldout[{i}]"), format!("beat {k} is the fitted beat")));
+        }
+    }
+    for (i, &k) in passive.beats.iter().flatten().enumerate() {
+        check(&format!("passive.beats[{i}]"), k)?;
+    }
+    let job = SubjectJob {
+        import,
+        imported,
+        model,
+        sized_scale,
+        passive,
+        beat: f.beat,
+        parameters: f.parameters,
+        heldout: f.heldout,
+        diagnose: f.diagnose,
+        optimiser: f.optimiser,
+    };
+    let stage = |prefix: &str, calibration: CalibrateJob| {
+        super::validate::validate(&super::Job::Calibrate(calibration))
+            .map_err(|(field, reason)| invalid(&format!("{prefix}{field}"), reason))
+    };
+    stage("passive.", job.passive_job())?;
+    // The beat's names and bounds (its cycle comes from the passive fit's offset, at run time).
+    let mut beat = job.beat_job(&job.model, 0.0);
+    if let CalibrationModel::Ventricle(m) = &mut beat.model {
+        m.cycle = job.model.cycle.clone();
+    }
+    stage("", beat)?;
+    if let Some(d) = &job.diagnose {
+        d.causes(&job.parameters).map_err(|(field, reason)| invalid(&format!("diagnose.{field}"), reason))?;
+    }
+    Ok(job)
+}
+
+impl SubjectJob {
+    /// The beats whose end-diastolic pairs the passive stage fits: those named, or the
+    /// occlusion's — every beat up to the one with the smallest end-diastolic volume that the
+    /// import did not flag. The beats after it are the release, where the pressure recovers
+    /// before the volume does: not points of the wall's filling curve.
+    pub fn passive_beats(&self) -> Vec<usize> {
+        if let Some(b) = &self.passive.beats {
+            return b.clone();
+        }
+        let beats = &self.imported.beats;
+        let smallest =
+            beats.iter().min_by(|a, b| a.summary.edv_mm3.total_cmp(&b.summary.edv_mm3)).map_or(0, |b| b.summary.beat);
+        beats
+            .iter()
+            .filter(|b| b.summary.beat <= smallest && b.summary.flags.is_empty())
+            .map(|b| b.summary.beat)
+            .collect()
+    }
+
+    /// The passive stage as a calibration: the wall's filling curve against the (EDP, EDV) of
+    /// [`Self::passive_beats`], ascending in pressure (of beats with the same EDP to the
+    /// printed digit, the first).
+    pub fn passive_job(&self) -> CalibrateJob {
+        let mut points: Vec<PvPoint> = self
+            .passive_beats()
+            .iter()
+            .map(|&k| {
+                let s = &self.beat(k).summary;
+                PvPoint { pressure_kpa: s.edp_kpa, volume_mm3: s.edv_mm3 }
+            })
+            .collect();
+        points.sort_by(|a, b| a.pressure_kpa.total_cmp(&b.pressure_kpa));
+        points.dedup_by(|b, a| b.pressure_kpa <= a.pressure_kpa);
+        CalibrateJob {
+            model: CalibrationModel::Ventricle(Box::new(self.model.clone())),
+            parameters: self.passive.parameters.clone(),
+            data: DataSpec {
+                recording: None,
+                compare: None,
+                weights: Default::default(),
+                tip_deflection_m: None,
+                filling: Some(points),
+            },
+            recording: None,
+            optimiser: self.passive.optimiser.clone().unwrap_or_else(|| self.optimiser.clone()),
+        }
+    }
+
+    /// Beat `k` on the true pressure scale (recorded − `offset_kpa`): its recording, and the
+    /// cycle of `model` with the beat's preload, valve pressures and refill time (to its next
+    /// end-diastole).
+    pub fn beat_data(&self, k: usize, model: &HeartModel, offset_kpa: f64) -> (Recording, CycleSettings) {
+        let b = self.beat(k);
+        let s = &b.summary;
+        let mut recording = b.recording.clone();
+        recording.pressure_kpa.iter_mut().for_each(|p| *p -= offset_kpa);
+        let cycle = CycleSettings {
+            end_diastolic_pressure_kpa: s.edp_kpa - offset_kpa,
+            aortic_opening_kpa: s.p_ejection_start_kpa - offset_kpa,
+            mitral_opening_kpa: s.p_filling_start_kpa - offset_kpa,
+            refill_s: Some(s.rr_s - s.filling_start_s),
+            max_time_s: model.cycle.max_time_s.max(s.rr_s + 0.5),
+            ..model.cycle.clone()
+        };
+        (recording, cycle)
+    }
+
+    /// The fitted beat as a calibration of `model` (its passive part fitted) on the true
+    /// pressure scale.
+    pub fn beat_job(&self, model: &HeartModel, offset_kpa: f64) -> CalibrateJob {
+        let (recording, cycle) = self.beat_data(self.beat, model, offset_kpa);
+        let mut model = model.clone();
+        model.cycle = cycle;
+        CalibrateJob {
+            model: CalibrationModel::Ventricle(Box::new(model)),
+            parameters: self.parameters.clone(),
+            data: DataSpec {
+                recording: Some(format!("beat-{}.csv", self.beat)),
+                compare: Some(Comparison::Series),
+                weights: Default::default(),
+                tip_deflection_m: None,
+                filling: None,
+            },
+            recording: Some(recording),
+            optimiser: self.optimiser.clone(),
+        }
+    }
+}

@@ -1,0 +1,94 @@
+//! The `subject` job on the measured swine recording (skipped, saying so, where
+//! `../shared/data/pv-measured/` is absent): the wall sized to the subject, the passive law and
+//! the catheter's pressure offset fitted to the occlusion's end-diastolic pairs, and beat 1's
+//! fit with its own preload, valve pressures and refill — on a coarse 2 × (6 × 4 + 1) wall with
+//! a two-iteration budget, so the stages' plumbing and the passive fit are what is tested.
+
+use lvcal::{read_json, root, scratch};
+use lvcal_coordinator::job;
+use serde_json::json;
+
+/// The shipped subject job on a coarse wall, written into `dir` (paths made absolute), or
+/// `None` (saying why) without the data.
+fn coarse_job(dir: &std::path::Path) -> Option<std::path::PathBuf> {
+    let import = read_json(&root().join("examples/measured-import.json"));
+    let data = root().join("examples").join(import["pressure"]["file"].as_str().unwrap());
+    if !data.is_file() {
+        eprintln!("SKIPPED: the measured swine data are absent ({})", data.display());
+        return None;
+    }
+    let mut import = import;
+    for trace in ["pressure", "volume"] {
+        let rel = import[trace]["file"].as_str().unwrap().to_string();
+        import[trace]["file"] = json!(root().join("examples").join(rel).display().to_string());
+    }
+    std::fs::write(dir.join("import.json"), import.to_string()).unwrap();
+    let mut lv = read_json(&root().join("examples/lv-coarse.json"));
+    lv["discretisation"]["particles"] = json!([2, 6, 4]);
+    let mut job = read_json(&root().join("examples/measured-diagnose.json"));
+    job["import"] = json!("import.json");
+    job["ventricle"] = lv;
+    job.as_object_mut().unwrap().remove("diagnose");
+    job["optimiser"]["max_iterations"] = json!(2);
+    let path = dir.join("subject.json");
+    std::fs::write(&path, job.to_string()).unwrap();
+    Some(path)
+}
+
+#[test]
+fn a_subject_is_sized_its_passive_law_fitted_and_its_beat_fitted() {
+    let out = scratch("subject");
+    let Some(path) = coarse_job(&out) else { return };
+    let job = job::load(&path).unwrap();
+    lvcal_coordinator::run(&job, &out, 2, &Default::default()).unwrap();
+    let r = read_json(&out.join("result.json"));
+    // Sized so the reference wall's volume is the measured one (87.8 ml): s³ V_wall = V_measured.
+    let s = r["sized_reference_scale"].as_f64().unwrap();
+    let model = lvcal_coordinator::job::load(&root().join("examples/lv-beat.json")).unwrap();
+    let lvcal_coordinator::job::Job::Simulate(sim) = model else { panic!("a simulate job") };
+    let v_model = sim.model.ventricle.geometry.wall_volume();
+    let v_measured = r["wall_volume_mm3"].as_f64().unwrap();
+    assert!((s.powi(3) * v_model / v_measured - 1.0).abs() < 1e-12, "s = {s}");
+    // The end-diastolic pairs of the occlusion's 15 unflagged beats, fitted to within 2 ml RMS
+    // with the offset below every recorded EDP (so every filling pressure is positive).
+    let passive = read_json(&out.join("passive/result.json"));
+    let points = passive["fit"].as_array().unwrap();
+    let fitted = (points
+        .iter()
+        .map(|p| (p["model_mm3"].as_f64().unwrap() - p["data_mm3"].as_f64().unwrap()).powi(2))
+        .sum::<f64>()
+        / points.len() as f64)
+        .sqrt();
+    assert_eq!(r["passive_beats"], json!((1..=15).collect::<Vec<_>>()));
+    assert!(fitted < 2000.0, "passive RMS {fitted} mm³");
+    let offset = r["pressure_offset_kpa"].as_f64().unwrap();
+    assert!(offset < -0.45, "{offset}");
+    // Beat 1 on the true pressure scale: its preload and valve pressures shifted by −offset.
+    let cycle = &r["cycle"];
+    assert!((cycle["end_diastolic_pressure_kpa"].as_f64().unwrap() - (0.3528 - offset)).abs() < 1e-3, "{cycle}");
+    assert!(cycle["refill_s"].as_f64().unwrap() > 0.5);
+    let beat = read_json(&out.join("beat-1/result.json"));
+    assert!(beat["parameters"].as_array().unwrap().len() == 6, "{beat}");
+    assert!(out.join("beat-1/fit-pv.svg").is_file() && out.join("import/beats.csv").is_file());
+}
+
+#[test]
+fn a_subject_job_names_its_bad_fields() {
+    let out = scratch("subject-bad");
+    let Some(path) = coarse_job(&out) else { return };
+    let base = read_json(&path);
+    let cases = [
+        ("/beat", json!(40), "beat"),
+        ("/heldout", json!([1]), "heldout[0]"),
+        ("/passive/parameters/2/upper", json!(0.5), "passive.parameters[2].upper"),
+        ("/passive/parameters/1/upper", json!(0.5), "passive.parameters[1].lower"),
+        ("/parameters/0/name", json!("t_max"), "parameters[0].name"),
+    ];
+    for (pointer, value, field) in cases {
+        let mut j = base.clone();
+        *j.pointer_mut(pointer).unwrap() = value;
+        std::fs::write(&path, j.to_string()).unwrap();
+        let e = job::load(&path).unwrap_err().to_string();
+        assert!(e.contains(&format!("field `{field}`")), "{pointer}: {e}");
+    }
+}
