@@ -78,7 +78,8 @@ fn a_subject_job_names_its_bad_fields() {
     let Some(path) = coarse_job(&out) else { return };
     let base = read_json(&path);
     let cases = [
-        ("/beat", json!(40), "beat"),
+        ("/beats/0", json!(40), "beats[0]"),
+        ("/beats", json!([1, 1]), "beats[1]"),
         ("/heldout", json!([1]), "heldout[0]"),
         ("/passive/parameters/2/upper", json!(0.5), "passive.parameters[2].upper"),
         ("/passive/parameters/1/upper", json!(0.5), "passive.parameters[1].lower"),
@@ -91,4 +92,37 @@ fn a_subject_job_names_its_bad_fields() {
         let e = job::load(&path).unwrap_err().to_string();
         assert!(e.contains(&format!("field `{field}`")), "{pointer}: {e}");
     }
+    let mut j = base;
+    j["beats"] = json!([1, 3]);
+    j["diagnose"] = json!({});
+    std::fs::write(&path, j.to_string()).unwrap();
+    let e = job::load(&path).unwrap_err().to_string();
+    assert!(e.contains("field `beats`") && e.contains("one beat"), "{e}");
+}
+
+/// Beats 1 and 5 fitted at once (θ shared, each at its own preload): one calibration whose
+/// fit and plots are per beat, and whose two beats differ as their preloads do.
+#[test]
+fn an_occlusion_family_is_fitted_at_once() {
+    let out = scratch("subject-family");
+    let Some(path) = coarse_job(&out) else { return };
+    let mut j = read_json(&path);
+    j["beats"] = json!([1, 5]);
+    j["heldout"] = json!([]);
+    j["optimiser"]["max_iterations"] = json!(1);
+    std::fs::write(&path, j.to_string()).unwrap();
+    lvcal_coordinator::run(&job::load(&path).unwrap(), &out, 2, &Default::default()).unwrap();
+    let fit = read_json(&out.join("beats-1-5/result.json"));
+    assert_eq!(fit["model"], json!("beats"));
+    let fits = fit["fit"].as_array().unwrap();
+    assert_eq!(fits.len(), 2);
+    for i in [1, 2] {
+        assert!(out.join(format!("beats-1-5/beat{i}-fit-pv.svg")).is_file());
+    }
+    let edv = |i: usize| {
+        let csv = std::fs::read_to_string(out.join(format!("beats-1-5/beat{i}-fit.csv"))).unwrap();
+        csv.lines().nth(1).unwrap().split(',').nth(4).unwrap().parse::<f64>().unwrap()
+    };
+    // Beat 5 is filled to a lower pressure than beat 1: its model volume is smaller.
+    assert!(edv(2) < edv(1) - 1000.0, "{} vs {}", edv(2), edv(1));
 }

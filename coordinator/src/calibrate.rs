@@ -100,6 +100,10 @@ pub fn objective(job: &CalibrateJob, names: &[String]) -> (Objective, Vec<f64>, 
             },
             job.data.tip_deflection_m.clone().unwrap_or_default(),
         ),
+        CalibrationModel::Ventricle(lv) if job.recording.is_some() && !job.family.is_empty() => {
+            let rec = job.recording.as_ref().expect("checked by the guard");
+            return crate::recorded::family_objective(lv, names, rec, &job.family, job.data.weights);
+        }
         CalibrationModel::Ventricle(lv) if job.recording.is_some() => {
             let rec = job.recording.as_ref().expect("checked by the guard");
             let compare = job.data.compare.unwrap_or(Comparison::Series);
@@ -171,8 +175,12 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
     result["evaluations_from_log"] = json!(reused);
     if let Some(rec) = &job.recording {
         let compare = job.data.compare.unwrap_or(Comparison::Series);
-        let (fit, mut files) = crate::recorded::fit_files(rec, compare, fitted.as_deref())?;
-        result["model"] = json!("beat");
+        let (fit, mut files) = if job.family.is_empty() {
+            crate::recorded::fit_files(rec, compare, fitted.as_deref())?
+        } else {
+            family_fit_files(rec, &job.family, fitted.as_deref())?
+        };
+        result["model"] = json!(if job.family.is_empty() { "beat" } else { "beats" });
         result["fit"] = fit;
         files.push(("history.svg".into(), history_svg(&problem, &report)?));
         return Ok(Outcome { result, summary: summary_lines(&problem, &report), files });
@@ -184,7 +192,7 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
         Objective::Filling { pressures_kpa, .. } => {
             (pressures_kpa.clone(), ("pressure_kPa", "data_mm3", "model_mm3"), "ventricle")
         }
-        Objective::Beat { .. } => unreachable!("a beat calibration has a recording"),
+        Objective::Beat { .. } | Objective::Beats { .. } => unreachable!("a beat calibration has a recording"),
     };
     let fit: Vec<Value> = inputs
         .iter()
@@ -204,6 +212,25 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
         ("history.svg".into(), history_svg(&problem, &report)?),
     ];
     Ok(Outcome { result, summary: summary_lines(&problem, &report), files })
+}
+
+/// Each beat's fit of a family (`fit` a list, one per beat in order; files `beat<i>-fit.csv`,
+/// `beat<i>-fit-pv.svg`, … with i from 1).
+fn family_fit_files(
+    first: &lvcal_core::recording::Recording,
+    family: &[(lvcal_core::recording::Recording, lvcal_core::cycle::CycleSettings)],
+    fitted: Option<&[f64]>,
+) -> anyhow::Result<(Value, Vec<(String, String)>)> {
+    let (mut fits, mut files, mut offset) = (Vec::new(), Vec::new(), 0);
+    for (i, rec) in std::iter::once(first).chain(family.iter().map(|(r, _)| r)).enumerate() {
+        let n = 2 * rec.len();
+        let own = fitted.map(|f| &f[offset..offset + n]);
+        let (fit, beat_files) = crate::recorded::fit_files(rec, Comparison::Series, own)?;
+        fits.push(fit);
+        files.extend(beat_files.into_iter().map(|(name, text)| (format!("beat{}-{name}", i + 1), text)));
+        offset += n;
+    }
+    Ok((json!(fits), files))
 }
 
 /// Data and fitted model against the fixed inputs.

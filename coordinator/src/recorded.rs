@@ -1,10 +1,11 @@
 //! A calibration against a recorded beat: the objective (its data and weights come from
 //! [`lvcal_core::systolic::BeatData`]), and the fit's tables and plots.
 
+use lvcal_core::cycle::CycleSettings;
 use lvcal_core::heart::HeartModel;
 use lvcal_core::objective::Objective;
 use lvcal_core::recording::Recording;
-use lvcal_core::systolic::{BeatData, BeatWeights, Comparison};
+use lvcal_core::systolic::{BeatCase, BeatData, BeatWeights, Comparison};
 use serde_json::{json, Value};
 
 /// The beat objective, the data vector and the weights.
@@ -17,6 +18,27 @@ pub fn objective(
 ) -> (Objective, Vec<f64>, Vec<f64>) {
     let BeatData { outputs, data, weights } = BeatData::new(rec, compare, w).expect("checked with the job");
     let objective = Objective::Beat { ventricle: Box::new(lv.clone()), names: names.to_vec(), outputs };
+    (objective, data, weights)
+}
+
+/// A family's objective: `lv`'s beat at its own cycle against `rec`, then each of `family`
+/// at its cycle — the series compared, each beat weighted as a single-beat fit weighs it, so
+/// every beat counts alike.
+pub fn family_objective(
+    lv: &HeartModel,
+    names: &[String],
+    rec: &Recording,
+    family: &[(Recording, CycleSettings)],
+    w: BeatWeights,
+) -> (Objective, Vec<f64>, Vec<f64>) {
+    let (mut cases, mut data, mut weights) = (Vec::new(), Vec::new(), Vec::new());
+    for (rec, cycle) in std::iter::once((rec, &lv.cycle)).chain(family.iter().map(|(r, c)| (r, c))) {
+        let d = BeatData::new(rec, Comparison::Series, w).expect("checked with the job");
+        cases.push(BeatCase { cycle: cycle.clone(), outputs: d.outputs });
+        data.extend(d.data);
+        weights.extend(d.weights);
+    }
+    let objective = Objective::Beats { ventricle: Box::new(lv.clone()), names: names.to_vec(), beats: cases };
     (objective, data, weights)
 }
 

@@ -1,6 +1,7 @@
 //! Runs a `subject` job ([`crate::job::subject`]): each stage is a job of its own kind run into
 //! its own folder — `import/`, `passive/` (the end-diastolic fit), then `beat-<k>/` (the
-//! beat's fit) or `diagnosis/` (its diagnosis, the baseline fit included) — so each writes the
+//! beat's fit), `beats-<k1>-<k2>…/` (several beats fitted at once) or `diagnosis/` (one beat's
+//! diagnosis, the baseline fit included) — so each writes the
 //! files, plots and evaluation log it writes alone, and `--resume` resumes each. The top
 //! `result.json` gathers what the stages found.
 
@@ -53,14 +54,14 @@ pub fn run(job: &SubjectJob, out_dir: &Path, threads: usize, dispatch: &Dispatch
             ("diagnosis".to_string(), stage("diagnosis", Job::Diagnose(diagnose))?)
         }
         None => {
-            let folder = format!("beat-{}", job.beat);
+            let folder = job.beats_folder();
             let result = stage(&folder, Job::Calibrate(calibrate))?;
             (folder, result)
         }
     };
     let mut result = json!({
         "kind": "subject",
-        "beat": job.beat,
+        "beats": job.beats,
         "heldout": job.heldout,
         "shift_s": job.imported.shift_s,
         "wall_volume_mm3": crate::import::wall_volume(&job.import.traces),
@@ -76,7 +77,7 @@ pub fn run(job: &SubjectJob, out_dir: &Path, threads: usize, dispatch: &Dispatch
     Ok(Outcome { result, summary, files: Vec::new() })
 }
 
-/// The fitted beat's cycle settings, as the beat's stage used them.
+/// The (first) fitted beat's cycle settings, as the beats' stage used them.
 fn model_cycle(job: &SubjectJob, model: &lvcal_core::heart::HeartModel, offset: f64) -> Value {
-    serde_json::to_value(job.beat_data(job.beat, model, offset).1).unwrap_or(Value::Null)
+    serde_json::to_value(job.beat_data(job.beats[0], model, offset).1).unwrap_or(Value::Null)
 }

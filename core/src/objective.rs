@@ -9,7 +9,7 @@ use crate::cantilever::{Cantilever, TipDeflectionModel};
 use crate::heart::HeartModel;
 use crate::optim::{EvalFailure, Evaluator};
 use crate::parameters::Parameters;
-use crate::systolic::{BeatModel, BeatOutputs};
+use crate::systolic::{BeatCase, BeatFamily, BeatModel, BeatOutputs};
 use crate::ventricle::{FillingModel, PassiveVentricle};
 use faer::Par;
 use serde::{Deserialize, Serialize};
@@ -34,6 +34,9 @@ pub enum Objective {
     /// A whole beat of the LV compared with a recording ([`BeatOutputs`]); θ sets `names` (of
     /// [`crate::systolic::beat_parameter_names`]).
     Beat { ventricle: Box<HeartModel>, names: Vec<String>, outputs: BeatOutputs },
+    /// Several beats of the LV, each at its own cycle (an occlusion's preloads), θ shared:
+    /// their outputs in order ([`BeatFamily`]).
+    Beats { ventricle: Box<HeartModel>, names: Vec<String>, beats: Vec<BeatCase> },
 }
 
 impl Objective {
@@ -56,6 +59,17 @@ impl Objective {
                 outputs.validate().map_err(|e| format!("outputs.{e}"))?;
                 (names, &beat)
             }
+            Objective::Beats { ventricle, names, beats: cases } => {
+                ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;
+                if cases.is_empty() {
+                    return Err("beats: at least one beat".into());
+                }
+                for (k, c) in cases.iter().enumerate() {
+                    c.cycle.validate().map_err(|e| format!("beats[{k}].{e}"))?;
+                    c.outputs.validate().map_err(|e| format!("beats[{k}].outputs.{e}"))?;
+                }
+                (names, &beat)
+            }
         };
         match names.iter().find(|n| !allowed.contains(&n.as_str())) {
             Some(bad) => Err(format!("names: unknown parameter `{bad}`; one of {allowed:?}")),
@@ -68,7 +82,8 @@ impl Objective {
         match self {
             Objective::TipDeflection { names, .. }
             | Objective::Filling { names, .. }
-            | Objective::Beat { names, .. } => names,
+            | Objective::Beat { names, .. }
+            | Objective::Beats { names, .. } => names,
         }
     }
 
@@ -76,9 +91,9 @@ impl Objective {
     pub fn particles(&self) -> usize {
         let p = match self {
             Objective::TipDeflection { beam, .. } => beam.discretisation.particles,
-            Objective::Filling { ventricle, .. } | Objective::Beat { ventricle, .. } => {
-                ventricle.ventricle.discretisation.particles
-            }
+            Objective::Filling { ventricle, .. }
+            | Objective::Beat { ventricle, .. }
+            | Objective::Beats { ventricle, .. } => ventricle.ventricle.discretisation.particles,
         };
         p.iter().try_fold(1usize, |a, &n| a.checked_mul(n)).unwrap_or(usize::MAX)
     }
@@ -87,11 +102,13 @@ impl Objective {
     pub fn memory_bytes(&self) -> u64 {
         let settings = match self {
             Objective::TipDeflection { beam, .. } => &beam.discretisation,
-            Objective::Filling { ventricle, .. } | Objective::Beat { ventricle, .. } => {
-                &ventricle.ventricle.discretisation
-            }
+            Objective::Filling { ventricle, .. }
+            | Objective::Beat { ventricle, .. }
+            | Objective::Beats { ventricle, .. } => &ventricle.ventricle.discretisation,
         };
-        settings.memory_bytes().unwrap_or(u64::MAX)
+        // A family holds one prepared heart per beat.
+        let copies = if let Objective::Beats { beats, .. } = self { beats.len() as u64 } else { 1 };
+        settings.memory_bytes().and_then(|b| b.checked_mul(copies)).unwrap_or(u64::MAX)
     }
 
     /// Load or pressure steps of one evaluation (for workers' work limits).
@@ -100,10 +117,8 @@ impl Objective {
             Objective::TipDeflection { tractions, .. } => tractions.len(),
             Objective::Filling { pressures_kpa, .. } => pressures_kpa.len(),
             // The fewest steps a beat lasting max_time_s can take.
-            Objective::Beat { ventricle, .. } => {
-                let c = &ventricle.cycle;
-                c.filling_steps + (c.max_time_s / c.max_step_s).ceil() as usize
-            }
+            Objective::Beat { ventricle, .. } => beat_steps(&ventricle.cycle),
+            Objective::Beats { beats, .. } => beats.iter().map(|b| beat_steps(&b.cycle)).sum(),
         }
     }
 
@@ -132,8 +147,16 @@ impl Objective {
                 BeatModel::new((**ventricle).clone(), names.clone(), outputs.clone(), par)
                     .map_err(|e| e.to_string())?,
             ),
+            Objective::Beats { ventricle, names, beats } => {
+                Box::new(BeatFamily::new(ventricle, names, beats, par).map_err(|e| e.to_string())?)
+            }
         })
     }
+}
+
+/// The fewest steps a beat lasting `max_time_s` can take.
+fn beat_steps(c: &crate::cycle::CycleSettings) -> usize {
+    c.filling_steps + (c.max_time_s / c.max_step_s).ceil() as usize
 }
 
 /// The cantilever with θ mapped onto (E, ν).

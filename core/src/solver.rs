@@ -193,6 +193,13 @@ const KRYLOV_STEPS: usize = 12;
 /// iteration: one assembly and LU cost about as much as this many steps at LV sizes.
 const KRYLOV_REFRESH: usize = 5;
 
+/// Halvings of an exact Newton update that left the admissible set (a non-finite residual) or
+/// overshot, before the step is given up to the caller's shorter step.
+const MAX_HALVINGS: i32 = 8;
+
+/// An exact Newton update overshot when the residual grew by more than this factor.
+const OVERSHOOT: f64 = 1e8;
+
 /// V(u) and dV/du, for the side condition of [`Solver::solve_bordered`].
 pub type VolumeFn<'a> = dyn Fn(&[f64]) -> (f64, Vec<f64>) + 'a;
 
@@ -351,6 +358,9 @@ impl Solver {
         let mut last_merit = f64::INFINITY;
         // The iterate before the last update, if that update used a reused factorisation.
         let mut saved: Option<(Vec<f64>, f64)> = None;
+        // The iterate before the last update, that update and the residual it started from, if
+        // it used a fresh factorisation, with the halvings taken of it.
+        let mut damped: Option<(Vec<f64>, f64, Vec<f64>, f64, f64, i32)> = None;
         for it in 0..=self.settings.max_iterations {
             let start = clock();
             let terms = problem.point_terms(u, *lambda, fresh || self.settings.krylov);
@@ -363,19 +373,37 @@ impl Solver {
             let c_scale =
                 ((side.volume * v).abs() + (side.lambda * *lambda).abs() + side.value.abs()).max(f64::MIN_POSITIVE);
             let rn = norm(&r);
-            reference = reference.max(rn).max(lambda.abs() * norm(&rate));
-            if !rn.is_finite() || !c.is_finite() {
-                match saved.take() {
+            let inadmissible = !rn.is_finite() || !c.is_finite();
+            if inadmissible {
+                if let Some((u0, l0)) = saved.take() {
                     // A reused factorisation threw the iterate out of the admissible set.
-                    Some((u0, l0)) => {
-                        u.copy_from_slice(&u0);
-                        *lambda = l0;
-                        fresh = true;
-                        continue;
-                    }
-                    None => return Err(fail(it, rn, *lambda)),
+                    u.copy_from_slice(&u0);
+                    *lambda = l0;
+                    fresh = true;
+                    continue;
                 }
             }
+            // An exact Newton step that overshot so far that the residual grew by orders of
+            // magnitude (a soft wall's tangent at rest is nearly singular against its
+            // exponential stiffening): take half of it, and half again. (One that left the
+            // admissible set is the caller's to shorten.)
+            if let Some((u0, l0, du, dl, r0, halvings)) = damped.as_mut() {
+                if !inadmissible && rn > OVERSHOOT * *r0 {
+                    if *halvings == MAX_HALVINGS {
+                        return Err(fail(it, rn, *lambda));
+                    }
+                    *halvings += 1;
+                    let f = 0.5f64.powi(*halvings);
+                    u.iter_mut().zip(u0.iter().zip(du.iter())).for_each(|(ui, (a, d))| *ui = a + f * d);
+                    *lambda = *l0 + f * *dl;
+                    fresh = true;
+                    continue;
+                }
+            }
+            if inadmissible {
+                return Err(fail(it, rn, *lambda));
+            }
+            reference = reference.max(rn).max(lambda.abs() * norm(&rate));
             let side_met = c.abs() <= self.settings.rtol * c_scale;
             if (rn <= self.settings.rtol * reference || rn == 0.0) && side_met {
                 return Ok(it);
@@ -431,6 +459,7 @@ impl Solver {
             }
             let Some((du, dl)) = update else { return Err(fail(it, rn, *lambda)) };
             saved = (!fresh).then(|| (u.to_vec(), *lambda));
+            damped = fresh.then(|| (u.to_vec(), *lambda, du.clone(), dl, rn, 0));
             u.iter_mut().zip(&du).for_each(|(ui, d)| *ui += d);
             *lambda += dl;
             let step = norm(&du);

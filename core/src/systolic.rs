@@ -288,3 +288,50 @@ impl Evaluator for BeatModel {
         points.iter().map(|theta| self.outputs(theta)).collect()
     }
 }
+
+/// One beat of a family: the cycle it is simulated with (its preload, valve pressures, refill)
+/// and what of it is compared.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeatCase {
+    /// The beat's cycle settings (replacing the model's).
+    pub cycle: crate::cycle::CycleSettings,
+    /// Its outputs.
+    pub outputs: BeatOutputs,
+}
+
+/// Several beats of one heart with θ shared — an occlusion family, each beat at its own
+/// preload: the outputs of each beat, in order. One prepared [`BeatModel`] per beat, so each
+/// keeps its own end-diastolic state while θ leaves the passive problem alone.
+pub struct BeatFamily {
+    beats: Vec<BeatModel>,
+}
+
+impl BeatFamily {
+    /// Prepares every beat of `cases` on `lv` (its cycle replaced by each case's).
+    pub fn new(lv: &HeartModel, names: &[String], cases: &[BeatCase], par: Par) -> Result<Self, VentricleError> {
+        let beats = cases
+            .iter()
+            .map(|c| {
+                let lv = HeartModel { cycle: c.cycle.clone(), ..lv.clone() };
+                BeatModel::new(lv, names.to_vec(), c.outputs.clone(), par)
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Self { beats })
+    }
+}
+
+impl Evaluator for BeatFamily {
+    fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
+        points
+            .iter()
+            .map(|theta| {
+                let mut out = Vec::new();
+                for b in &mut self.beats {
+                    out.extend(b.outputs(theta)?);
+                }
+                Ok(out)
+            })
+            .collect()
+    }
+}

@@ -217,3 +217,22 @@ fn full_modified_and_krylov_newton_solve_the_same_bordered_step() {
         assert!(refactorised < full, "{variant:?} reused the factorisation: {refactorised} vs {full}");
     }
 }
+
+/// A soft wall (A = 0.041 kPa, the swine fit's) filled to 0.91 kPa: the exact Newton step from
+/// rest overshoots by dozens of orders of magnitude (the tangent at rest does not see the
+/// exponential stiffening) and is halved until it does not; before, every step cut failed.
+#[test]
+fn a_soft_wall_fills_at_prescribed_pressure() {
+    // The 363-particle wall, at the swine fit's scale: the coarser walls happen not to overshoot.
+    let mut lv = HeartModel::thesis([3, 15, 8]);
+    lv.ventricle.material.a = 0.041;
+    lv.ventricle.reference_scale = 0.924;
+    lv.cycle.end_diastolic_pressure_kpa = 0.91;
+    // The filling is what is tested: the beat after it is cut short.
+    lv.cycle.max_time_s = 2e-3;
+    let b = beat(lv);
+    assert!(!matches!(b.failure, Some(BeatFailure::Filling { .. })), "{:?}", b.failure);
+    let ed = b.filling.last().unwrap();
+    assert_eq!(ed.pressure_kpa, 0.91);
+    assert!(ed.volume_mm3 > 2.2 * b.filling[0].volume_mm3, "{:?}", b.filling);
+}

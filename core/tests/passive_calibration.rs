@@ -69,3 +69,31 @@ fn freeing_a1_to_a6_ends_cleanly_and_names_what_the_filling_curve_cannot_identif
     assert!(!flagged.is_empty(), "five volumes cannot determine eight parameters");
     assert!(r.cost.is_finite() && r.cost <= r.initial_cost);
 }
+
+/// A recorded pressure's offset δ fills the model to p − δ: the volumes at (p, δ) are those at
+/// (p − δ, 0) bit for bit, and an offset that leaves a pressure ≤ 0 is a typed error.
+#[test]
+fn the_pressure_offset_shifts_the_filling_pressures() {
+    let names = vec!["a".to_string(), "pressure_offset_kpa".to_string()];
+    let recorded = [-0.3, 0.0, 0.3];
+    let mut offset = FillingModel::new(coarse(), names, recorded.to_vec(), Par::Seq).unwrap();
+    let shifted: Vec<f64> = recorded.iter().map(|p| p + 0.5).collect();
+    let mut plain = FillingModel::new(coarse(), vec!["a".into()], shifted, Par::Seq).unwrap();
+    assert_eq!(offset.volumes(&[0.301, -0.5]).unwrap(), plain.volumes(&[0.301]).unwrap());
+    let e = offset.volumes(&[0.301, -0.2]).unwrap_err().to_string();
+    assert!(e.contains("pressure_offset_kpa") && e.contains("> 0"), "{e}");
+}
+
+/// θ with `reference_scale` rescales the wall the filling is solved on: the volumes equal those
+/// of a model built at that scale (the discretisation was once built only for the start's).
+#[test]
+fn a_reference_scale_in_theta_rebuilds_the_wall() {
+    let mut fitted = FillingModel::new(coarse(), vec!["reference_scale".into()], PRESSURES.to_vec(), Par::Seq).unwrap();
+    let at_one = fitted.volumes(&[1.0]).unwrap();
+    let scaled = PassiveVentricle { reference_scale: 0.9, ..coarse() };
+    let mut direct = FillingModel::new(scaled, vec![], PRESSURES.to_vec(), Par::Seq).unwrap();
+    let want = direct.volumes(&[]).unwrap();
+    assert_eq!(fitted.volumes(&[0.9]).unwrap(), want);
+    // Volumes scale roughly with s³ (the pressure–strain law is scale-free): a real change.
+    assert!((want[0] / at_one[0] - 0.729).abs() < 0.02, "{} vs {}", want[0], at_one[0]);
+}

@@ -107,3 +107,29 @@ fn a_recording_of_a_beat_is_that_beats_outputs_in_the_same_order() {
     let bare = Recording { phase: None, ..rec };
     assert!(BeatData::new(&bare, Comparison::Landmarks, BeatWeights::default()).unwrap_err().contains("phase"));
 }
+
+/// A family of beats at their own preloads gives each beat's outputs, in order, bit for bit
+/// as the beats alone do — and the preloads matter (the beats differ).
+#[test]
+fn a_family_is_its_beats_in_order() {
+    use lvcal_core::systolic::{BeatCase, BeatFamily};
+    let names = vec!["t_max_kpa".to_string()];
+    let series = BeatOutputs { comparison: Comparison::Series, ..outputs() };
+    let cycles: Vec<_> = [1.0, 0.6]
+        .iter()
+        .map(|&edp| lvcal_core::cycle::CycleSettings { end_diastolic_pressure_kpa: edp, ..model().cycle })
+        .collect();
+    let cases: Vec<BeatCase> = cycles.iter().map(|c| BeatCase { cycle: c.clone(), outputs: series.clone() }).collect();
+    let mut family = BeatFamily::new(&model(), &names, &cases, Par::Seq).unwrap();
+    let together = family.evaluate(&[vec![120.0]]).pop().unwrap().unwrap();
+    let alone: Vec<Vec<f64>> = cycles
+        .iter()
+        .map(|c| {
+            let lv = HeartModel { cycle: c.clone(), ..model() };
+            let mut m = BeatModel::new(lv, names.clone(), series.clone(), Par::Seq).unwrap();
+            m.evaluate(&[vec![120.0]]).pop().unwrap().unwrap()
+        })
+        .collect();
+    assert_eq!(together, alone.concat());
+    assert!(alone[0][201] > alone[1][201] + 1000.0, "EDV {} vs {}", alone[0][201], alone[1][201]);
+}

@@ -284,6 +284,9 @@ pub struct CalibrateJob {
     pub data: DataSpec,
     /// The recorded beat `data.recording` names, read.
     pub recording: Option<Recording>,
+    /// Further recorded beats fitted at once with the first, each with its own cycle (a
+    /// multi-beat fit of an occlusion family; built by `subject` jobs). Empty: one beat.
+    pub family: Vec<(Recording, CycleSettings)>,
     /// Optimiser settings (defaults: the thesis's, DESIGN §7).
     pub optimiser: Options,
 }
@@ -397,7 +400,14 @@ fn calibrate_job(value: serde_json::Value, origin: &str, dir: &Path) -> Result<C
         Some(rel) => Some(recording(&dir.join(rel), "data.recording", origin)?),
         None => None,
     };
-    Ok(CalibrateJob { model, parameters: f.parameters, data: f.data, recording, optimiser: f.optimiser })
+    Ok(CalibrateJob {
+        model,
+        parameters: f.parameters,
+        data: f.data,
+        recording,
+        family: Vec::new(),
+        optimiser: f.optimiser,
+    })
 }
 
 /// Reads and validates a recorded beat, naming the job field, the file, line and column.

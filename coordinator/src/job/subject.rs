@@ -1,9 +1,9 @@
 //! The `subject` job: a measured recording to a fitted heart and its diagnosis, in one run —
 //! the import, the reference wall sized to the subject, the passive law fitted to the
 //! end-diastolic pressure–volume pairs of all trusted beats (with the catheter's pressure
-//! offset), then the active and afterload parameters fitted to one beat with that beat's own
-//! preload, valve pressures and timing, and, if asked, the diagnosis of that beat with other
-//! beats held out. Everything the later stages need from the data is derived here, so a bad
+//! offset), then the active and afterload parameters fitted to one beat — or to several at
+//! once, an occlusion family — each with its own preload, valve pressures and timing, and, if
+//! asked, the diagnosis of the one beat with other beats held out. Everything the later stages need from the data is derived here, so a bad
 //! beat number or parameter is a job error before any simulation.
 
 use super::diagnose::DiagnosisOptions;
@@ -30,7 +30,7 @@ struct SubjectFile {
     #[serde(default = "yes")]
     size_to_wall: bool,
     passive: PassiveSpec,
-    beat: usize,
+    beats: Vec<usize>,
     parameters: Vec<ParameterSpec>,
     #[serde(default)]
     heldout: Vec<usize>,
@@ -74,9 +74,9 @@ pub struct SubjectJob {
     pub sized_scale: Option<f64>,
     /// The passive stage.
     pub passive: PassiveSpec,
-    /// The fitted beat (1-based, as in `beats.csv`).
-    pub beat: usize,
-    /// The fitted beat's parameters.
+    /// The fitted beats (1-based, as in `beats.csv`): one, or several fitted at once.
+    pub beats: Vec<usize>,
+    /// The fitted beats' parameters.
     pub parameters: Vec<ParameterSpec>,
     /// Beats predicted, never fitted.
     pub heldout: Vec<usize>,
@@ -136,11 +136,22 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
             Err(invalid(field, format!("beat {k} is not among the imported beats {known:?}")))
         }
     };
-    check("beat", f.beat)?;
+    if f.beats.is_empty() {
+        return Err(invalid("beats", "at least one beat is fitted".into()));
+    }
+    for (i, &k) in f.beats.iter().enumerate() {
+        check(&format!("beats[{i}]"), k)?;
+        if f.beats[..i].contains(&k) {
+            return Err(invalid(&format!("beats[{i}]"), format!("beat {k} is listed twice")));
+        }
+    }
+    if f.diagnose.is_some() && f.beats.len() > 1 {
+        return Err(invalid("beats", format!("{:?}: a diagnosis fits one beat", f.beats)));
+    }
     for (i, &k) in f.heldout.iter().enumerate() {
         check(&format!("heldout[{i}]"), k)?;
-        if k == f.beat {
-            return Err(invalid(&format!("heldout[{i}]"), format!("beat {k} is the fitted beat")));
+        if f.beats.contains(&k) {
+            return Err(invalid(&format!("heldout[{i}]"), format!("beat {k} is a fitted beat")));
         }
     }
     for (i, &k) in passive.beats.iter().flatten().enumerate() {
@@ -152,7 +163,7 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
         model,
         sized_scale,
         passive,
-        beat: f.beat,
+        beats: f.beats,
         parameters: f.parameters,
         heldout: f.heldout,
         diagnose: f.diagnose,
@@ -163,8 +174,10 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
             .map_err(|(field, reason)| invalid(&format!("{prefix}{field}"), reason))
     };
     stage("passive.", job.passive_job())?;
-    // The beat's names and bounds (its cycle comes from the passive fit's offset, at run time).
+    // The beats' names and bounds (their cycles come from the passive fit's offset, at run
+    // time).
     let mut beat = job.beat_job(&job.model, 0.0);
+    beat.family.clear();
     if let CalibrationModel::Ventricle(m) = &mut beat.model {
         m.cycle = job.model.cycle.clone();
     }
@@ -219,6 +232,7 @@ impl SubjectJob {
                 filling: Some(points),
             },
             recording: None,
+            family: Vec::new(),
             optimiser: self.passive.optimiser.clone().unwrap_or_else(|| self.optimiser.clone()),
         }
     }
@@ -242,24 +256,32 @@ impl SubjectJob {
         (recording, cycle)
     }
 
-    /// The fitted beat as a calibration of `model` (its passive part fitted) on the true
-    /// pressure scale.
+    /// The fitted beats as one calibration of `model` (its passive part fitted) on the true
+    /// pressure scale: the first beat's recording and cycle, the others as its family.
     pub fn beat_job(&self, model: &HeartModel, offset_kpa: f64) -> CalibrateJob {
-        let (recording, cycle) = self.beat_data(self.beat, model, offset_kpa);
+        let (recording, cycle) = self.beat_data(self.beats[0], model, offset_kpa);
+        let family = self.beats[1..].iter().map(|&k| self.beat_data(k, model, offset_kpa)).collect();
         let mut model = model.clone();
         model.cycle = cycle;
         CalibrateJob {
             model: CalibrationModel::Ventricle(Box::new(model)),
             parameters: self.parameters.clone(),
             data: DataSpec {
-                recording: Some(format!("beat-{}.csv", self.beat)),
+                recording: Some(format!("beat-{}.csv", self.beats[0])),
                 compare: Some(Comparison::Series),
                 weights: Default::default(),
                 tip_deflection_m: None,
                 filling: None,
             },
             recording: Some(recording),
+            family,
             optimiser: self.optimiser.clone(),
         }
+    }
+
+    /// The folder of the beats' stage: `beat-<k>`, or `beats-<k1>-<k2>…` for a family.
+    pub fn beats_folder(&self) -> String {
+        let names: Vec<String> = self.beats.iter().map(|k| k.to_string()).collect();
+        format!("beat{}-{}", if self.beats.len() > 1 { "s" } else { "" }, names.join("-"))
     }
 }

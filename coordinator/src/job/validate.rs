@@ -192,6 +192,13 @@ fn validate_beat_data(c: &CalibrateJob) -> Result<(), (String, String)> {
     if let CalibrationModel::Ventricle(lv) = &c.model {
         lv.cycle.calibration_ready().map_err(|e| ("cycle.step_control".to_string(), e))?;
     }
+    if !c.family.is_empty() && compare != Comparison::Series {
+        return Err(("data.compare".into(), "a multi-beat fit compares the series".into()));
+    }
+    for (k, (_, cycle)) in c.family.iter().enumerate() {
+        cycle.validate().map_err(|e| (format!("family[{k}].{e}"), "invalid".into()))?;
+        cycle.calibration_ready().map_err(|e| (format!("family[{k}].cycle.step_control"), e))?;
+    }
     Ok(())
 }
 
