@@ -36,6 +36,8 @@ pub(super) struct State {
     pub theta: Vec<f64>,
     pub model: Vec<f64>,
     pub cost: f64,
+    /// Why the model could not be evaluated here (the cost is then infinite).
+    pub failure: Option<String>,
 }
 
 /// The damping of the LM step: Moré's running maximum of diag(H) as D_k (6.38), and the
@@ -128,9 +130,15 @@ impl Run<'_> {
             .map(|(theta, r)| match r {
                 Ok(model) if model.len() == self.p.data.len() => {
                     let cost = self.cost_of(&model);
-                    State { theta, model, cost }
+                    State { theta, model, cost, failure: None }
                 }
-                _ => State { theta, model: Vec::new(), cost: f64::INFINITY },
+                Ok(model) => State {
+                    theta,
+                    model: Vec::new(),
+                    cost: f64::INFINITY,
+                    failure: Some(format!("{} outputs for {} data", model.len(), self.p.data.len())),
+                },
+                Err(e) => State { theta, model: Vec::new(), cost: f64::INFINITY, failure: Some(e.reason) },
             })
             .collect()
     }
@@ -157,8 +165,9 @@ impl Run<'_> {
         let scale: Vec<f64> = (0..n).map(|i| parameter_scale(start[i], self.p.lower[i], self.p.upper[i])).collect();
         let mut cur = self.states(vec![start.to_vec()]).pop().expect("one state");
         if !cur.cost.is_finite() {
+            let why = cur.failure.take().map_or(String::new(), |w| format!(": {w}"));
             let termination = self.unavailable().unwrap_or(Termination::EvaluationFailed {
-                reason: "the model could not be evaluated at the start point".to_string(),
+                reason: format!("the model could not be evaluated at the start point{why}"),
             });
             return self.report(start.to_vec(), f64::NAN, f64::NAN, f64::NAN, termination, 0, None);
         }
