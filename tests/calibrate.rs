@@ -45,8 +45,9 @@ fn thesis_cantilever_data_are_fitted_and_reported() {
 }
 
 /// A calibration that cannot run — data whose relative weights are infinite (a deflection of
-/// 1e-300 m) or all underflow to zero (volumes of 1e300 mm³) — writes its `result.json` with
-/// `failed` and is an error (the coordinator exits non-zero), not a converged fit of cost 0.
+/// 1e-300 m) or all underflow to zero (volumes of 1e300 mm³), or a model that fails at the
+/// start — writes its `result.json` with `failed` (and why) and is an error (the coordinator
+/// exits non-zero), not a converged fit of cost 0.
 #[test]
 fn a_calibration_that_cannot_run_is_an_error_with_its_result_written() {
     let dir = scratch("calibrate-cannot-run");
@@ -56,7 +57,15 @@ fn a_calibration_that_cannot_run_is_an_error_with_its_result_written() {
     for p in passive["data"]["filling"].as_array_mut().unwrap() {
         p["volume_mm3"] = serde_json::json!(1e300);
     }
-    for (name, mut j, why) in [("beam", beam, "weight 0 = inf"), ("passive", passive, "every weight is 0")] {
+    // A model that fails at the start says why (here: Newton allowed one iteration).
+    let mut newton = lvcal::read_json(&lvcal::passive_job(&dir));
+    newton["ventricle"]["newton"] = serde_json::json!({"max_iterations": 1});
+    let cases = [
+        ("beam", beam, "weight 0 = inf"),
+        ("passive", passive, "every weight is 0"),
+        ("newton", newton, "start point: Newton did not converge"),
+    ];
+    for (name, mut j, why) in cases {
         if name == "beam" {
             j["beam"]["discretisation"]["particles"] = serde_json::json!([11, 3, 3]);
         }
@@ -64,7 +73,8 @@ fn a_calibration_that_cannot_run_is_an_error_with_its_result_written() {
         std::fs::write(&path, j.to_string()).unwrap();
         let out = dir.join(name);
         let err = lvcal_coordinator::run(&job::load(&path).unwrap(), &out, 1, &Default::default()).unwrap_err();
-        assert!(err.to_string().contains("did not run") && err.to_string().contains(why), "{name}: {err}");
+        let ran = if name == "newton" { "evaluation failed" } else { "did not run" };
+        assert!(err.to_string().contains(ran) && err.to_string().contains(why), "{name}: {err}");
         let r = lvcal::read_json(&out.join("result.json"));
         assert!(r["failed"].as_str().unwrap().contains(why), "{r}");
     }
