@@ -2,29 +2,14 @@
 //! `../shared/data/pv-measured/…`; skipped, saying so, where that folder is absent): the files a
 //! user gets, each beat's recording readable by a calibration, and bad traces named.
 
-use lvcal::{read_json, root, scratch};
+use lvcal::{measured_import, read_json, scratch};
 use lvcal_coordinator::job::{self, Job};
 use lvcal_core::cycle::Phase;
 use lvcal_core::recording::Recording;
 use serde_json::json;
 
-fn example() -> Option<serde_json::Value> {
-    let job = read_json(&root().join("examples/measured-import.json"));
-    let data = root().join("examples").join(job["pressure"]["file"].as_str().unwrap());
-    if data.is_file() {
-        Some(job)
-    } else {
-        eprintln!("SKIPPED: the measured swine data are absent ({})", data.display());
-        None
-    }
-}
-
-/// The job file, its paths made absolute, written to `dir`.
-fn write(dir: &std::path::Path, mut job: serde_json::Value) -> std::path::PathBuf {
-    for trace in ["pressure", "volume"] {
-        let rel = job[trace]["file"].as_str().unwrap().to_string();
-        job[trace]["file"] = json!(root().join("examples").join(rel).display().to_string());
-    }
+/// `job` written to `dir`.
+fn write(dir: &std::path::Path, job: serde_json::Value) -> std::path::PathBuf {
     let path = dir.join("import.json");
     std::fs::write(&path, job.to_string()).unwrap();
     path
@@ -32,7 +17,7 @@ fn write(dir: &std::path::Path, mut job: serde_json::Value) -> std::path::PathBu
 
 #[test]
 fn the_shipped_import_writes_the_table_the_beats_and_the_loops() {
-    let Some(example) = example() else { return };
+    let Some(example) = measured_import() else { return };
     let out = scratch("measured-import");
     let job = job::load(&write(&out, example)).unwrap();
     lvcal_coordinator::run(&job, &out, 1, &Default::default()).unwrap();
@@ -66,7 +51,7 @@ fn the_shipped_import_writes_the_table_the_beats_and_the_loops() {
 
 #[test]
 fn bad_traces_are_named() {
-    let Some(example) = example() else { return };
+    let Some(example) = measured_import() else { return };
     let dir = scratch("measured-import-bad");
     let mut job = example.clone();
     job["pressure"]["columns"]["lv_pressure"] = json!("in_scan_window");

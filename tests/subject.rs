@@ -4,24 +4,14 @@
 //! fit with its own preload, valve pressures and refill — on a coarse 2 × (6 × 4 + 1) wall with
 //! a two-iteration budget, so the stages' plumbing and the passive fit are what is tested.
 
-use lvcal::{read_json, root, scratch};
+use lvcal::{measured_import, read_json, root, scratch};
 use lvcal_coordinator::job;
 use serde_json::json;
 
 /// The shipped subject job on a coarse wall, written into `dir` (paths made absolute), or
 /// `None` (saying why) without the data.
 fn coarse_job(dir: &std::path::Path) -> Option<std::path::PathBuf> {
-    let import = read_json(&root().join("examples/measured-import.json"));
-    let data = root().join("examples").join(import["pressure"]["file"].as_str().unwrap());
-    if !data.is_file() {
-        eprintln!("SKIPPED: the measured swine data are absent ({})", data.display());
-        return None;
-    }
-    let mut import = import;
-    for trace in ["pressure", "volume"] {
-        let rel = import[trace]["file"].as_str().unwrap().to_string();
-        import[trace]["file"] = json!(root().join("examples").join(rel).display().to_string());
-    }
+    let import = measured_import()?;
     std::fs::write(dir.join("import.json"), import.to_string()).unwrap();
     let mut lv = read_json(&root().join("examples/lv-coarse.json"));
     lv["discretisation"]["particles"] = json!([2, 6, 4]);

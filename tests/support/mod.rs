@@ -42,3 +42,18 @@ pub fn parameters(out: &Path) -> Vec<u64> {
 }
 
 pub mod nist;
+
+/// The shipped `examples/measured-import.json` with its trace paths made absolute, or `None`
+/// — saying SKIPPED — where the measured swine data in `../shared` are absent.
+pub fn measured_import() -> Option<serde_json::Value> {
+    let mut job = read_json(&root().join("examples/measured-import.json"));
+    for trace in ["pressure", "volume"] {
+        let path = root().join("examples").join(job[trace]["file"].as_str().expect("a trace file"));
+        if !path.is_file() {
+            eprintln!("SKIPPED: the measured swine data are absent ({})", path.display());
+            return None;
+        }
+        job[trace]["file"] = serde_json::json!(path.display().to_string());
+    }
+    Some(job)
+}
