@@ -46,7 +46,11 @@ fn diagnose_job(rec: &Path, heldout: &Path) -> Value {
         "kind": "diagnose", "ventricle": "lv.json", "cycle": cycle(), "parameters": parameters,
         "data": {"recording": rec.to_str().unwrap()},
         "optimiser": {"evaluation_precision": 1e-8, "eps_reduction": 1e-6, "trial_batch": 2},
-        "heldout": [{"recording": heldout.to_str().unwrap(), "cycle": {"end_diastolic_pressure_kpa": 0.8}}],
+        "heldout": [
+            {"recording": heldout.to_str().unwrap(), "cycle": {"end_diastolic_pressure_kpa": 0.8}},
+            // A held-out beat whose valve never opens: a failed prediction, not a failed diagnosis.
+            {"recording": heldout.to_str().unwrap(), "cycle": {"aortic_opening_kpa": 500.0}},
+        ],
     })
 }
 
@@ -87,6 +91,8 @@ fn a_hidden_offset_is_named_the_same_in_process_and_on_two_workers() {
     let before = d["baseline"]["heldout_rms"][0]["volume_mm3"].as_f64().unwrap();
     let after = best["heldout_rms"][0]["volume_mm3"].as_f64().unwrap();
     assert!(after < 0.5 * before, "held-out volume RMS {before} → {after}");
+    let failed = d["baseline"]["heldout_rms"][1]["failed"].as_str().unwrap_or_default();
+    assert!(failed.contains("valve") || failed.contains("open"), "{:#}", d["baseline"]["heldout_rms"]);
     let workers = run(&dir, "two-workers", &job, &lvcal_coordinator::Dispatch { local: 2, ..Default::default() });
     assert_eq!(workers, d, "bit-identical on two workers");
     resume_loses_nothing(&dir, &job, &d);

@@ -3,7 +3,7 @@
 
 use crate::plot::{lines, Series};
 use lvcal_core::cycle::Phase;
-use lvcal_core::diagnosis::report::{Diagnosis, Verdict};
+use lvcal_core::diagnosis::report::{Diagnosis, Prediction, Verdict};
 use lvcal_core::recording::Recording;
 use plotters::prelude::*;
 
@@ -94,14 +94,13 @@ pub fn markdown(d: &Diagnosis) -> String {
     }
     if !d.baseline.heldout_rms.is_empty() {
         s += "\n## Held-out beats (predicted, never fitted)\n\n| beat | baseline RMS (kPa, mm³) | with the cause |\n|---:|---|---|\n";
+        let cell = |p: &Prediction| match p {
+            Prediction::Rms(r) => format!("{:.3}, {:.0}", r.pressure_kpa, r.volume_mm3),
+            Prediction::Failed { failed } => format!("failed: {failed}"),
+        };
         for (k, b) in d.baseline.heldout_rms.iter().enumerate() {
             let after = d.candidates.first().and_then(|c| c.heldout_rms.get(k));
-            s += &format!(
-                "| {k} | {:.3}, {:.0} | {} |\n",
-                b.pressure_kpa,
-                b.volume_mm3,
-                after.map_or("–".into(), |a| format!("{:.3}, {:.0}", a.pressure_kpa, a.volume_mm3))
-            );
+            s += &format!("| {k} | {} | {} |\n", cell(b), after.map_or("–".into(), cell));
         }
     }
     s += &format!(

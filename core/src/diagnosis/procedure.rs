@@ -3,7 +3,7 @@
 use super::catalogue::Cause;
 use super::noise::{self, Noise};
 use super::report::{
-    in_words, lack_of_fit, structure, Baseline, Candidate, Diagnosis, Estimate, NoiseLevels, Quantity, Rms,
+    in_words, lack_of_fit, structure, Baseline, Candidate, Diagnosis, Estimate, NoiseLevels, Prediction, Quantity, Rms,
     ScoreReport, Test, Verdict,
 };
 use super::score::{alignment, project_off, score};
@@ -176,16 +176,19 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
             (objective(&all_names, &m, &out), d)
         })
         .collect();
-    let heldout_rms = |ev: &mut dyn Evaluators, point: &[f64]| -> Result<Vec<Rms>, String> {
+    let heldout_rms = |ev: &mut dyn Evaluators, point: &[f64]| -> Result<Vec<Prediction>, String> {
         heldout_objectives
             .iter()
             .map(|(o, d)| {
-                let y = ev.evaluator(o)?.evaluate(&[point.to_vec()]).pop().expect("one").map_err(|f| f.to_string())?;
+                let y = match ev.evaluator(o)?.evaluate(&[point.to_vec()]).pop().expect("one") {
+                    Ok(y) => y,
+                    Err(f) => return Ok(Prediction::Failed { failed: f.to_string() }),
+                };
                 let half = d.len() / 2;
                 let rmsq = |r: std::ops::Range<usize>| {
                     (r.clone().map(|i| (d[i] - y[i]).powi(2)).sum::<f64>() / r.len().max(1) as f64).sqrt()
                 };
-                Ok(Rms { pressure_kpa: rmsq(0..half), volume_mm3: rmsq(half..d.len()) })
+                Ok(Prediction::Rms(Rms { pressure_kpa: rmsq(0..half), volume_mm3: rmsq(half..d.len()) }))
             })
             .collect()
     };

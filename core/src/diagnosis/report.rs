@@ -66,6 +66,17 @@ pub struct Rms {
     pub volume_mm3: f64,
 }
 
+/// A held-out beat predicted: its RMS misfit, or why it could not be simulated (a beat that
+/// fails at some parameters is a result, not the end of the diagnosis).
+#[derive(Clone, Debug, Serialize)]
+#[serde(untagged)]
+pub enum Prediction {
+    /// The beat ran: its misfit.
+    Rms(Rms),
+    /// The beat failed: why.
+    Failed { failed: String },
+}
+
 /// A lack-of-fit test against the data's noise.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct LackOfFit {
@@ -91,7 +102,7 @@ pub struct Baseline {
     /// The optimiser's stop.
     pub stop_reason: String,
     /// RMS on each held-out beat.
-    pub heldout_rms: Vec<Rms>,
+    pub heldout_rms: Vec<Prediction>,
     /// The fitted outputs (pressures, then volumes, at the recording's times), for plots.
     #[serde(skip)]
     pub model: Vec<f64>,
@@ -129,7 +140,7 @@ pub struct Candidate {
     pub rms: Option<Rms>,
     pub lack_of_fit: Option<LackOfFit>,
     /// Per held-out beat.
-    pub heldout_rms: Vec<Rms>,
+    pub heldout_rms: Vec<Prediction>,
     /// The fitted outputs, for plots.
     #[serde(skip)]
     pub model: Option<Vec<f64>>,
