@@ -200,6 +200,17 @@ const MAX_HALVINGS: i32 = 8;
 /// An exact Newton update overshot when the residual grew by more than this factor.
 const OVERSHOOT: f64 = 1e8;
 
+/// An exact (fresh-factorisation) Newton update of [`Solver::solve_bordered`], kept so that
+/// an overshoot can be halved: the iterate it started from, the update, the residual there.
+struct Damped {
+    u: Vec<f64>,
+    lambda: f64,
+    du: Vec<f64>,
+    dl: f64,
+    residual: f64,
+    halvings: i32,
+}
+
 /// V(u) and dV/du, for the side condition of [`Solver::solve_bordered`].
 pub type VolumeFn<'a> = dyn Fn(&[f64]) -> (f64, Vec<f64>) + 'a;
 
@@ -358,9 +369,8 @@ impl Solver {
         let mut last_merit = f64::INFINITY;
         // The iterate before the last update, if that update used a reused factorisation.
         let mut saved: Option<(Vec<f64>, f64)> = None;
-        // The iterate before the last update, that update and the residual it started from, if
-        // it used a fresh factorisation, with the halvings taken of it.
-        let mut damped: Option<(Vec<f64>, f64, Vec<f64>, f64, f64, i32)> = None;
+        // The last update, if it used a fresh factorisation, with the halvings taken of it.
+        let mut damped: Option<Damped> = None;
         for it in 0..=self.settings.max_iterations {
             let start = clock();
             let terms = problem.point_terms(u, *lambda, fresh || self.settings.krylov);
@@ -387,15 +397,15 @@ impl Solver {
             // magnitude (a soft wall's tangent at rest is nearly singular against its
             // exponential stiffening): take half of it, and half again. (One that left the
             // admissible set is the caller's to shorten.)
-            if let Some((u0, l0, du, dl, r0, halvings)) = damped.as_mut() {
-                if !inadmissible && rn > OVERSHOOT * *r0 {
-                    if *halvings == MAX_HALVINGS {
+            if let Some(d) = damped.as_mut() {
+                if !inadmissible && rn > OVERSHOOT * d.residual {
+                    if d.halvings == MAX_HALVINGS {
                         return Err(fail(it, rn, *lambda));
                     }
-                    *halvings += 1;
-                    let f = 0.5f64.powi(*halvings);
-                    u.iter_mut().zip(u0.iter().zip(du.iter())).for_each(|(ui, (a, d))| *ui = a + f * d);
-                    *lambda = *l0 + f * *dl;
+                    d.halvings += 1;
+                    let f = 0.5f64.powi(d.halvings);
+                    u.iter_mut().zip(d.u.iter().zip(&d.du)).for_each(|(ui, (a, du))| *ui = a + f * du);
+                    *lambda = d.lambda + f * d.dl;
                     fresh = true;
                     continue;
                 }
@@ -459,7 +469,8 @@ impl Solver {
             }
             let Some((du, dl)) = update else { return Err(fail(it, rn, *lambda)) };
             saved = (!fresh).then(|| (u.to_vec(), *lambda));
-            damped = fresh.then(|| (u.to_vec(), *lambda, du.clone(), dl, rn, 0));
+            damped =
+                fresh.then(|| Damped { u: u.to_vec(), lambda: *lambda, du: du.clone(), dl, residual: rn, halvings: 0 });
             u.iter_mut().zip(&du).for_each(|(ui, d)| *ui += d);
             *lambda += dl;
             let step = norm(&du);
