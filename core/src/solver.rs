@@ -468,14 +468,21 @@ impl Solver {
                 fresh = true;
             }
             let Some((du, dl)) = update else { return Err(fail(it, rn, *lambda)) };
-            saved = (!fresh).then(|| (u.to_vec(), *lambda));
-            damped =
-                fresh.then(|| Damped { u: u.to_vec(), lambda: *lambda, du: du.clone(), dl, residual: rn, halvings: 0 });
+            // The iterate before the update, kept to undo a reused factorisation's update or to
+            // halve a fresh one's.
+            let before = u.to_vec();
+            let l_before = *lambda;
             u.iter_mut().zip(&du).for_each(|(ui, d)| *ui += d);
             *lambda += dl;
             let step = norm(&du);
             if fresh && side_met && step <= self.settings.xtol * norm(u) {
                 return Ok(it + 1);
+            }
+            if fresh {
+                (saved, damped) =
+                    (None, Some(Damped { u: before, lambda: l_before, du, dl, residual: rn, halvings: 0 }));
+            } else {
+                (saved, damped) = (Some((before, l_before)), None);
             }
             // A factorisation that needs many Krylov steps costs more than a new one.
             fresh = !self.settings.reuse_factorisation || self.krylov_last > KRYLOV_REFRESH;

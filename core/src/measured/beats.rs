@@ -1,7 +1,7 @@
 //! One measured beat, from one end-diastole to the next: its phases (from the pressures),
 //! its indices (the beat table) and its samples as a [`Recording`] at the volume frames.
 
-use super::signal::{derivative, interpolate, median};
+use super::signal::{derivative, interpolate, median, slope};
 use super::Traces;
 use crate::cycle::Phase;
 use crate::recording::Recording;
@@ -253,17 +253,10 @@ pub fn analyse(traces: &Traces, dpdt: &[f64], number: usize, ed: f64, next: f64)
 /// τ of dP/dt = −(P − P∞)/τ: minus the reciprocal of the least-squares slope of dP/dt on P
 /// (Raff & Glantz 1981); `None` with under 4 samples or a slope that is not negative.
 fn relaxation_time(p: &[f64], dpdt: &[f64]) -> Option<f64> {
-    let n = p.len() as f64;
     if p.len() < 4 {
         return None;
     }
-    let (pm, dm) = (p.iter().sum::<f64>() / n, dpdt.iter().sum::<f64>() / n);
-    let (mut spd, mut spp) = (0.0, 0.0);
-    for (x, y) in p.iter().zip(dpdt) {
-        spd += (x - pm) * (y - dm);
-        spp += (x - pm) * (x - pm);
-    }
-    let slope = spd / spp;
+    let slope = slope(p, dpdt);
     (slope < 0.0).then(|| -1.0 / slope)
 }
 

@@ -14,7 +14,19 @@ pub fn interpolate(t: &[f64], y: &[f64], at: f64) -> f64 {
     y[k - 1] + w * (y[k] - y[k - 1])
 }
 
-/// dy/dt at every sample: the slope of the least-squares line through the samples within
+/// The slope of the least-squares line of y on x.
+pub fn slope(x: &[f64], y: &[f64]) -> f64 {
+    let m = x.len() as f64;
+    let (xm, ym) = (x.iter().sum::<f64>() / m, y.iter().sum::<f64>() / m);
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (a, b) in x.iter().zip(y) {
+        sxy += (a - xm) * (b - ym);
+        sxx += (a - xm) * (a - xm);
+    }
+    sxy / sxx
+}
+
+/// dy/dt at every sample: the [`slope`] of the least-squares line through the samples within
 /// ±`half_width_s` (at least one on each side), which differentiates without amplifying the
 /// sample-to-sample noise a central difference would.
 pub fn derivative(t: &[f64], y: &[f64], half_width_s: f64) -> Vec<f64> {
@@ -24,14 +36,7 @@ pub fn derivative(t: &[f64], y: &[f64], half_width_s: f64) -> Vec<f64> {
     (0..n)
         .map(|k| {
             let (a, b) = (k.saturating_sub(h), (k + h).min(n - 1));
-            let m = (b - a + 1) as f64;
-            let (tm, ym) = (t[a..=b].iter().sum::<f64>() / m, y[a..=b].iter().sum::<f64>() / m);
-            let (mut sty, mut stt) = (0.0, 0.0);
-            for j in a..=b {
-                sty += (t[j] - tm) * (y[j] - ym);
-                stt += (t[j] - tm) * (t[j] - tm);
-            }
-            sty / stt
+            slope(&t[a..=b], &y[a..=b])
         })
         .collect()
 }
@@ -51,10 +56,9 @@ pub fn median(values: &[f64]) -> f64 {
     0.5 * (v[(n - 1) / 2] + v[n / 2])
 }
 
-/// The times of the maxima of the runs where `y` exceeds `threshold`, runs closer than
-/// `min_separation_s` merged (their larger maximum kept), refined by a parabola through the
-/// maximum and its neighbours.
-fn peaks_above(t: &[f64], y: &[f64], threshold: f64, min_separation_s: f64) -> Vec<f64> {
+/// The samples of the maxima of the runs where `y` exceeds `threshold`, runs closer than
+/// `min_separation_s` merged (their larger maximum kept).
+fn peaks_above(t: &[f64], y: &[f64], threshold: f64, min_separation_s: f64) -> Vec<usize> {
     let mut peaks: Vec<usize> = Vec::new();
     let mut k = 0;
     while k < y.len() {
@@ -77,17 +81,22 @@ fn peaks_above(t: &[f64], y: &[f64], threshold: f64, min_separation_s: f64) -> V
         }
     }
     peaks
-        .into_iter()
-        .map(|k| {
-            if k == 0 || k + 1 == y.len() {
-                return t[k];
-            }
-            let (a, b, c) = (y[k - 1], y[k], y[k + 1]);
-            let curvature = a - 2.0 * b + c;
-            let offset = if curvature < 0.0 { (0.5 * (a - c) / curvature).clamp(-0.5, 0.5) } else { 0.0 };
-            t[k] + offset * (t[k + 1] - t[k - 1]) / 2.0
-        })
-        .collect()
+}
+
+/// The time of the vertex of the parabola through samples k − 1, k, k + 1 of a maximum at k
+/// (sub-sample); t[k] at an end or where y is not concave there.
+fn vertex(t: &[f64], y: &[f64], k: usize) -> f64 {
+    if k == 0 || k + 1 == t.len() {
+        return t[k];
+    }
+    let (d1, d2) = (t[k] - t[k - 1], t[k + 1] - t[k]);
+    let (s1, s2) = ((y[k] - y[k - 1]) / d1, (y[k + 1] - y[k]) / d2);
+    let curvature = (s2 - s1) / (0.5 * (d1 + d2));
+    if curvature >= 0.0 {
+        return t[k];
+    }
+    let slope_at_k = (s1 * d2 + s2 * d1) / (d1 + d2);
+    t[k] - (slope_at_k / curvature).clamp(-d1, d2)
 }
 
 /// R-peaks of an ECG: the signal about its median, turned so that its larger tail (the
@@ -100,6 +109,9 @@ pub fn r_peaks(t: &[f64], ecg: &[f64], min_separation_s: f64) -> Vec<f64> {
     let sign = if low > high { -1.0 } else { 1.0 };
     let centred: Vec<f64> = ecg.iter().map(|v| sign * (v - median)).collect();
     peaks_above(t, &centred, 0.5 * low.max(high), min_separation_s)
+        .into_iter()
+        .map(|k| vertex(t, &centred, k))
+        .collect()
 }
 
 /// End-diastole from the pressure alone: for each upstroke (dP/dt above half its 99.5 %
@@ -109,11 +121,7 @@ pub fn upstrokes(t: &[f64], dpdt: &[f64], min_separation_s: f64) -> Vec<f64> {
     let level = quantile(dpdt, 0.995);
     peaks_above(t, dpdt, 0.5 * level, min_separation_s)
         .into_iter()
-        .map(|peak| {
-            let k = t.partition_point(|&s| s < peak).min(t.len() - 1);
-            let onset = (0..=k).rev().find(|&j| dpdt[j] < 0.1 * dpdt[k]).unwrap_or(0);
-            t[onset]
-        })
+        .map(|k| t[(0..=k).rev().find(|&j| dpdt[j] < 0.1 * dpdt[k]).unwrap_or(0)])
         .collect()
 }
 
@@ -121,19 +129,7 @@ pub fn upstrokes(t: &[f64], dpdt: &[f64], min_separation_s: f64) -> Vec<f64> {
 /// through it and its neighbours (sub-sample; the sample's own time at an end).
 pub fn refined_maximum(t: &[f64], y: &[f64], from: f64, to: f64) -> Option<f64> {
     let (a, b) = (t.partition_point(|&s| s < from), t.partition_point(|&s| s <= to));
-    let k = (a..b).max_by(|&i, &j| y[i].total_cmp(&y[j]))?;
-    if k == 0 || k + 1 == t.len() {
-        return Some(t[k]);
-    }
-    // Vertex of the parabola through (t[k-1], y[k-1]), (t[k], y[k]), (t[k+1], y[k+1]).
-    let (d1, d2) = (t[k] - t[k - 1], t[k + 1] - t[k]);
-    let (s1, s2) = ((y[k] - y[k - 1]) / d1, (y[k + 1] - y[k]) / d2);
-    let curvature = (s2 - s1) / (0.5 * (d1 + d2));
-    if curvature >= 0.0 {
-        return Some(t[k]);
-    }
-    let slope_at_k = (s1 * d2 + s2 * d1) / (d1 + d2);
-    Some(t[k] - (slope_at_k / curvature).clamp(-d1, d2))
+    (a..b).max_by(|&i, &j| y[i].total_cmp(&y[j])).map(|k| vertex(t, y, k))
 }
 
 /// The shift s (s) to add to the volume's frame times so that the volume is largest at
