@@ -159,6 +159,9 @@ pub struct SolverStats {
     pub solves_s: f64,
     /// Krylov steps (matrix-free products) taken on reused factorisations.
     pub krylov_steps: usize,
+    /// The most Newton iterations one converged bordered solve took (the hardest step).
+    #[serde(default)]
+    pub hardest_solve: usize,
 }
 
 /// Reusable solver state for one discretisation.
@@ -341,8 +344,9 @@ impl Solver {
         volume: &VolumeFn,
     ) -> Result<usize, SolveError> {
         let out = self.newton_bordered(problem, u, lambda, side, volume);
-        if out.is_err() {
-            self.forget_factorisation();
+        match out {
+            Ok(iterations) => self.stats.hardest_solve = self.stats.hardest_solve.max(iterations),
+            Err(_) => self.forget_factorisation(),
         }
         out
     }

@@ -236,3 +236,59 @@ fn a_soft_wall_fills_at_prescribed_pressure() {
     assert_eq!(ed.pressure_kpa, 0.91);
     assert!(ed.volume_mm3 > 2.2 * b.filling[0].volume_mm3, "{:?}", b.filling);
 }
+
+/// Why early-IVC steps took ~20 Newton iterations: not the inexact-Newton forcing term and not
+/// a nearly singular bordered system, but the exponential passive law (W = A/2 (e^Q − 1)). From
+/// a guess that overshoots the strain (twice the converged displacement at 1 kPa), *exact*
+/// Newton — direct solves on a fresh tangent every iteration, no Krylov — retreats by about one
+/// unit of Q per iteration: the residual falls by ≈ 1/e each time, linearly, until it is near
+/// the solution (a nearly singular system would not give a steady rate, and no forcing term is
+/// involved). The residual after k iterations is read from the typed failure of a solve allowed
+/// k iterations. The cure is not to overshoot: the beat's predictor falls back to a
+/// lower-order extrapolation when the quadratic one's residual is out of scale.
+#[test]
+fn exact_newton_retreats_from_an_overshoot_at_the_rate_one_over_e() {
+    use lvcal_core::cavity::cavity_volume;
+    use lvcal_core::solver::{NewtonSettings, SideCondition, SolveError, Solver};
+    let lv = coarse();
+    let disc = lv.discretise().unwrap();
+    let problem = lv.ventricle.problem(disc.clone());
+    let h = lv.ventricle.geometry.base_height_mm;
+    let volume = |u: &[f64]| cavity_volume(&disc, u, h);
+    let exact = NewtonSettings { reuse_factorisation: false, krylov: false, ..lv.ventricle.newton.clone() };
+    let solve = |u0: &[f64], max_iterations: usize| {
+        let settings = NewtonSettings { max_iterations, ..exact.clone() };
+        let mut solver = Solver::new(&problem, settings, faer::Par::Seq).unwrap();
+        let (mut u, mut p) = (u0.to_vec(), 1.0);
+        match solver.solve_bordered(&problem, &mut u, &mut p, SideCondition::load(1.0), &volume) {
+            Ok(iterations) => Err(iterations),
+            Err(SolveError::NotConverged { residual, .. }) => Ok(residual),
+            Err(e) => panic!("{e}"),
+        }
+    };
+    let mut filled = vec![0.0; disc.dofs()];
+    let mut solver = Solver::new(&problem, exact.clone(), faer::Par::Seq).unwrap();
+    solver.solve_bordered(&problem, &mut filled, &mut 1.0, SideCondition::load(1.0), &volume).unwrap();
+    let scaled = |s: f64| filled.iter().map(|x| s * x).collect::<Vec<f64>>();
+    let over: Vec<f64> = (1..=8).map(|k| solve(&scaled(2.0), k).expect("still far after k iterations")).collect();
+    let ratios: Vec<f64> = over.windows(2).map(|w| w[1] / w[0]).collect();
+    eprintln!("overshoot: residuals {over:?}, ratios {ratios:.3?}");
+    // After the first updates (which halve an overshooting step), four iterations in a row
+    // contract by 1/e within 20 %.
+    let e = std::f64::consts::E.recip();
+    assert!(ratios[2..6].iter().all(|r| (0.8 * e..1.2 * e).contains(r)), "ratios {ratios:?} against 1/e");
+}
+
+/// The 363-particle beat with supports of two spacings: there the quadratic predictor
+/// overshot the strain in early IVC, and one step took 24 Newton iterations retreating at 1/e
+/// (above). The predictor now falls back to a lower order when its residual is out of scale:
+/// no step takes more than 16 (14 here; the filling's first step from rest is the hardest).
+#[test]
+fn no_step_of_the_beat_retreats_from_an_overshooting_predictor() {
+    let mut lv = HeartModel::thesis([3, 15, 8]);
+    lv.ventricle.discretisation.support = lvcal_core::discretisation::Support::Uniform(2.0);
+    let b = beat(lv);
+    assert!(b.failure.is_none(), "{:?}", b.failure);
+    let hardest = b.stats.solver.hardest_solve;
+    assert!((1..=16).contains(&hardest), "the hardest step took {hardest} Newton iterations");
+}

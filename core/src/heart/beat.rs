@@ -316,20 +316,52 @@ impl Heart {
         Ok(best)
     }
 
+    /// The predictor of a step to `t`: the polynomial extrapolation through the last states
+    /// (quadratic once two are past) — unless its residual exceeds the force of the opening
+    /// pressure, P_open ‖∂R/∂λ‖; then the lower-order extrapolation with the smallest residual.
+    /// The passive law stiffens exponentially (W = A/2 (e^Q − 1), (3.20)): an extrapolation that
+    /// overshoots the strain by ΔQ somewhere multiplies the residual by ≈ e^ΔQ, and Newton walks
+    /// back about one unit of Q per iteration — the residual falls by 1/e per exact iteration —
+    /// which cost ~20 iterations per step in early IVC, where the trace bends.
+    fn predict(&self, problem: &Problem, now: &State, past: &[State], t: f64) -> (Vec<f64>, f64) {
+        let extrapolate = |past: &[State]| {
+            let w = extrapolation_weights(past, now, t);
+            let mut u = vec![0.0; now.u.len()];
+            for (s, w) in past.iter().chain([now]).zip(&w) {
+                u.iter_mut().zip(&s.u).for_each(|(a, b)| *a += w * b);
+            }
+            let p: f64 = past.iter().chain([now]).zip(&w).map(|(s, w)| w * s.p).sum();
+            (u, p)
+        };
+        let norm = |v: Vec<f64>| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let misfit = |(u, p): &(Vec<f64>, f64)| norm(self.solver.residual(problem, u, *p));
+        let first = extrapolate(past);
+        if past.is_empty() {
+            return first;
+        }
+        let pattern = self.solver.pattern();
+        let force = self.lv.cycle.aortic_opening_kpa.abs().max(1.0)
+            * norm(pattern.residual_of(&problem.disc, &problem.load_rate_terms(&first.0)));
+        let mut best = (misfit(&first), first);
+        if best.0 <= force {
+            return best.1;
+        }
+        for k in 1..=past.len() {
+            let lower = extrapolate(&past[k..]);
+            let m = misfit(&lower);
+            if m < best.0 {
+                best = (m, lower);
+            }
+        }
+        best.1
+    }
+
     /// One step of length `h` from `now`; Err(()) when Newton fails.
     fn step(&mut self, ctx: &PhaseContext, now: &State, past: &[State], h: f64) -> Result<State, ()> {
         let t = now.t + h;
         let c = &self.lv.cycle;
-        // Predictor: extrapolation through the last states.
-        let w = extrapolation_weights(past, now, t);
-        let states: Vec<&State> = past.iter().chain([now]).collect();
-        let mut u = vec![0.0; now.u.len()];
-        for (s, w) in states.iter().zip(&w) {
-            for (a, b) in u.iter_mut().zip(&s.u) {
-                *a += w * b;
-            }
-        }
-        let mut p = states.iter().zip(&w).map(|(s, w)| w * s.p).sum();
+        let problem = self.problem_at(t);
+        let (mut u, mut p) = self.predict(&problem, now, past, t);
         let afterload = self.lv.afterload;
         let relation = afterload.step(h, &ctx.volume, &ctx.capacitor, &ctx.flow);
         let side = match ctx.phase {
@@ -343,7 +375,6 @@ impl Heart {
                 SideCondition::load(p0 + (p1 - p0) * ((t - t0) / (t1 - t0)).min(1.0))
             }
         };
-        let problem = self.problem_at(t);
         let (disc, height) = (self.disc.clone(), self.lv.ventricle.reference().base_height_mm);
         self.solver
             .solve_bordered(&problem, &mut u, &mut p, side, &|u| cavity_volume(&disc, u, height))
