@@ -18,8 +18,11 @@ fn shipped_filling_job_writes_curve_csv_and_vtu() {
     assert!(volumes.windows(2).all(|w| w[1] > w[0]), "volume grows with pressure: {volumes:?}");
     // Unloaded: the closed-form cavity (Table 4.1) to 0.5 %.
     assert!((volumes[0] / 44_144.14 - 1.0).abs() < 0.005);
-    // The thesis reports ≈ 81 ml at 1 kPa for its 363-particle model; ours is within 10 %.
-    assert!((volumes[10] / 81_000.0 - 1.0).abs() < 0.1, "EDV {} ml", volumes[10] / 1e3);
+    // The thesis reports ≈ 81 ml at 1 kPa for its 363-particle model and ≈ 92 ml for its
+    // 2884-particle one: ours (supports of 1.5 spacings) is less stiff than its 363 model and
+    // within 5 % of its refined one.
+    let edv = volumes[10];
+    assert!(edv > 81_000.0 && (edv / 92_000.0 - 1.0).abs() < 0.05, "EDV {} ml", edv / 1e3);
     let csv = std::fs::read_to_string(out.join("filling.csv")).unwrap();
     assert_eq!(csv.lines().count(), 12);
     let vtu = std::fs::read_to_string(out.join("filling_step10.vtu")).unwrap();

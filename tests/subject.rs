@@ -2,7 +2,8 @@
 //! `../shared/data/pv-measured/` is absent): the wall sized to the subject, the passive law and
 //! the catheter's pressure offset fitted to the occlusion's end-diastolic pairs, and beat 1's
 //! fit with its own preload, valve pressures and refill — on a coarse 2 × (6 × 4 + 1) wall with
-//! a two-iteration budget, so the stages' plumbing and the passive fit are what is tested.
+//! budgets of six passive and two beat iterations, so the stages' plumbing and the passive fit
+//! are what is tested.
 
 use lvcal::{measured_import, read_json, root, scratch};
 use lvcal_coordinator::job;
@@ -15,11 +16,15 @@ fn coarse_job(dir: &std::path::Path) -> Option<std::path::PathBuf> {
     std::fs::write(dir.join("import.json"), import.to_string()).unwrap();
     let mut lv = read_json(&root().join("examples/lv-coarse.json"));
     lv["discretisation"]["particles"] = json!([2, 6, 4]);
+    // Four particles around: supports of 1.5 spacings along the wall leave this coarse wall
+    // unable to follow the occlusion's EDPVR (4.0 ml RMS); with 2 it fits within the 2 ml below.
+    lv["discretisation"]["support"] = json!(2.0);
     let mut job = read_json(&root().join("examples/measured-diagnose.json"));
     job["import"] = json!("import.json");
     job["ventricle"] = lv;
     job.as_object_mut().unwrap().remove("diagnose");
     job["optimiser"]["max_iterations"] = json!(2);
+    job["passive"]["optimiser"] = json!({"max_iterations": 6});
     let path = dir.join("subject.json");
     std::fs::write(&path, job.to_string()).unwrap();
     Some(path)

@@ -1,9 +1,10 @@
 //! The discretisation by accuracy per cost: one default beat on lattices from 363 particles up,
-//! with supports of 2 and 1.5 lattice spacings, against the finest lattice in the list — EDV
+//! with supports of 2 and 1.5 lattice spacings and of 2 across the wall, 1.5 along it (the
+//! default), against the finest lattice in the list — EDV
 //! at the end-diastolic pressure, the peak pressure and the end-ejection point, with the time
 //! each beat takes on one thread (`docs/performance.md`, "Choosing the discretisation").
 //! Run: `cargo bench -p lvcal-core --bench convergence` (`-- --fine` adds the finest lattice,
-//! ≈ 10 min).
+//! ≈ 30 min).
 
 use lvcal_core::cycle::Landmark;
 use lvcal_core::discretisation::Support;
@@ -18,7 +19,7 @@ fn main() {
     if std::env::args().any(|a| a == "--fine") {
         lattices.push([5, 40, 32]);
     }
-    let supports = [Support::Uniform(2.0), Support::Uniform(1.5)];
+    let supports = [Support::Uniform(2.0), Support::Uniform(1.5), Support::PerDirection([2.0, 1.5, 1.5])];
     println!("| particles | support | particles per point | beat (s) | steps | Newton its | factorisations | EDV (ml) | peak (kPa at ml) | end-ejection (kPa at ml) | end |");
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|");
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a thread pool");

@@ -17,7 +17,11 @@ pub struct CycleSettings {
     pub filling_steps: usize,
     /// Aortic valve opening pressure P_open (kPa); Table 7.2: 10.
     pub aortic_opening_kpa: f64,
-    /// Pressure P_end at which IVR ends (mitral opening, kPa); Table 7.2: 0.
+    /// Pressure P_end at which IVR ends (kPa): the mitral valve opens when the ventricle falls
+    /// to the atrial pressure, by default 1 kPa — the default end-diastolic pressure, where atrium
+    /// and ventricle are equal. Table 7.2's 0 kPa ends IVR only on a wall whose relaxed pressure
+    /// at its end-systolic volume is ≤ 0; the finer lattices' (964, 2884) is positive, and their
+    /// beats never ended (`docs/verification.md`, "The beat").
     pub mitral_opening_kpa: f64,
     /// Refill after IVR: the pressure rises linearly from P_end back to the end-diastolic
     /// pressure over this time (s), with the active law still running. `None`: stop at end-IVR.
@@ -65,7 +69,7 @@ impl Default for CycleSettings {
             end_diastolic_pressure_kpa: 1.0,
             filling_steps: 5,
             aortic_opening_kpa: 10.0,
-            mitral_opening_kpa: 0.0,
+            mitral_opening_kpa: 1.0,
             refill_s: None,
             tolerance: 1e-3,
             initial_step_s: 2e-3,

@@ -5,7 +5,7 @@
 //! P–V curve. The beat's other parts compose with it in [`crate::heart::HeartModel`].
 
 use crate::cavity::{cavity_volume, PvPoint};
-use crate::discretisation::{Discretisation, DiscretisationError, PointKind, Settings};
+use crate::discretisation::{Discretisation, DiscretisationError, PointKind, Settings, Support};
 use crate::fibres::FibreField;
 use crate::geometry::TruncatedEllipsoid;
 use crate::material::{PointMaterials, Usyk, UsykParams};
@@ -70,12 +70,19 @@ pub enum VentricleError {
     Parameter(#[from] ParameterError),
 }
 
+/// The LV's supports, in lattice spacings [transmural, longitudinal, circumferential]: 2 across
+/// the wall (few layers), 1.5 along it — chosen by accuracy per cost (`cargo bench -p
+/// lvcal-core --bench convergence`, `docs/performance.md`): against the finest lattice run
+/// (6405 particles), the 363 model's EDV is 5.5 % low (13.7 % with supports of 2 everywhere) and
+/// its beat 3× cheaper; the 2884 model's 0.9 % low at a third of the cost.
+pub const LV_SUPPORT: Support = Support::PerDirection([2.0, 1.5, 1.5]);
+
 impl PassiveVentricle {
     /// The thesis's wall (Tables 4.1, 4.3, 7.4) on `particles` = [transmural, rings, around].
     pub fn thesis(particles: [usize; 3]) -> Self {
         Self {
             geometry: TruncatedEllipsoid::table_4_1(),
-            discretisation: Settings { particles, ..Settings::default() },
+            discretisation: Settings { particles, support: LV_SUPPORT, ..Settings::default() },
             material: UsykParams::default(),
             fibres: FibreField::default(),
             penalty: default_penalty(),

@@ -25,7 +25,7 @@ fn phases_hold_volume_and_windkessel_at_every_step() {
     let (ed, ivc, ej) = (l.end_diastole.unwrap(), l.end_ivc.unwrap(), l.end_ejection.unwrap());
     assert!((ivc.pressure_kpa - 10.0).abs() < 1e-5, "valve opens at P_open: {ivc:?}");
     let ivr = l.end_ivr.unwrap();
-    assert!(ivr.pressure_kpa.abs() < 1e-5, "IVR ends at P_end = 0: {ivr:?}");
+    assert!((ivr.pressure_kpa - 1.0).abs() < 1e-5, "IVR ends at the mitral opening, 1 kPa: {ivr:?}");
     for s in &b.trace {
         let held = match s.phase {
             Phase::Ivc => ed.volume_mm3,
@@ -127,19 +127,39 @@ fn refilling_closes_the_loop() {
 }
 
 /// The default model closes its loop without refilling (thesis 7.3.4.5): on the 363 preset
-/// the ejection ends at a physiological pressure just below the unloaded volume, so the end of
-/// IVR (0 kPa) is back near the start of filling. (The one test on the 363 preset: ≈ 8 s.)
+/// the ejection ends at a physiological pressure just below the unloaded volume, and IVR ends
+/// at the mitral opening (the atrial pressure, 1 kPa) near the start of filling.
 #[test]
 fn the_default_363_beat_ends_near_the_start_of_filling() {
-    let b = beat(HeartModel::preset_363());
+    let lv = HeartModel::preset_363();
+    let mitral = lv.cycle.mitral_opening_kpa;
+    let b = beat(lv);
     let unloaded = b.filling[0].volume_mm3;
     assert!(b.failure.is_none(), "{:?}", b.failure);
     let (es, end) = (b.landmarks.end_ejection.unwrap(), b.landmarks.end_ivr.unwrap());
-    assert!(end.pressure_kpa.abs() < 1e-6, "{end:?}");
+    assert!((end.pressure_kpa - mitral).abs() < 1e-6, "{end:?}");
     let gap = (unloaded - end.volume_mm3) / unloaded;
     assert!((0.0..0.05).contains(&gap), "end-IVR {end:?}, unloaded {unloaded} mm³");
     // End-systolic pressure 80–120 mmHg.
     assert!((10.7..16.0).contains(&es.pressure_kpa), "{es:?}");
+}
+
+/// A wall that ejects less than down to its unloaded volume holds a positive pressure once
+/// relaxed: with Table 7.2's P_end = 0 kPa its IVR never ends (the 2884 preset's `no_end`); the
+/// default mitral opening at the atrial pressure (1 kPa) ends it, once the tension has relaxed
+/// enough, at the end-systolic volume.
+#[test]
+fn ivr_ends_at_the_atrial_pressure_where_the_relaxed_wall_holds_a_positive_one() {
+    let mut weak = coarse();
+    weak.contraction.law = ActiveLaw::Guccione(lvcal_core::active::Guccione { t_max_kpa: 45.0, ..Default::default() });
+    let b = beat(weak.clone());
+    assert!(b.failure.is_none(), "{:?}", b.failure);
+    let (es, end) = (b.landmarks.end_ejection.unwrap(), b.landmarks.end_ivr.unwrap());
+    assert!(es.volume_mm3 > b.filling[0].volume_mm3, "ejected below the unloaded volume: {es:?}");
+    assert!((end.volume_mm3 - es.volume_mm3).abs() < 1e-6 * es.volume_mm3, "{end:?} vs {es:?}");
+    assert!((end.pressure_kpa - 1.0).abs() < 1e-6, "{end:?}");
+    weak.cycle.mitral_opening_kpa = 0.0;
+    assert!(matches!(beat(weak).failure, Some(BeatFailure::NoEnd { phase: Phase::Ivr, .. })));
 }
 
 #[test]
@@ -198,8 +218,13 @@ fn full_modified_and_krylov_newton_solve_the_same_bordered_step() {
             let settings =
                 NewtonSettings { reuse_factorisation: reuse, krylov, rtol: 1e-10, ..lv.ventricle.newton.clone() };
             let mut solver = Solver::new(&problem, settings, faer::Par::Seq).unwrap();
-            let (mut u, mut p) = (vec![0.0; disc.dofs()], 0.5);
-            solver.solve_bordered(&problem, &mut u, &mut p, SideCondition::load(0.5), &volume).unwrap();
+            // To 0.5 kPa in two pressure steps, as the filling steps (one exact step from rest
+            // overshoots into the exponential law).
+            let (mut u, mut p) = (vec![0.0; disc.dofs()], 0.25);
+            for target in [0.25, 0.5] {
+                p = target;
+                solver.solve_bordered(&problem, &mut u, &mut p, SideCondition::load(target), &volume).unwrap();
+            }
             let target = volume(&u).0 + 1000.0;
             let factorisations = solver.stats.factorisations;
             solver.solve_bordered(&problem, &mut u, &mut p, SideCondition::volume(target), &volume).unwrap();
@@ -250,7 +275,9 @@ fn a_soft_wall_fills_at_prescribed_pressure() {
 fn exact_newton_retreats_from_an_overshoot_at_the_rate_one_over_e() {
     use lvcal_core::cavity::cavity_volume;
     use lvcal_core::solver::{NewtonSettings, SideCondition, SolveError, Solver};
-    let lv = coarse();
+    // Supports of two spacings, where the slow steps were seen.
+    let mut lv = coarse();
+    lv.ventricle.discretisation.support = lvcal_core::discretisation::Support::Uniform(2.0);
     let disc = lv.discretise().unwrap();
     let problem = lv.ventricle.problem(disc.clone());
     let h = lv.ventricle.geometry.base_height_mm;

@@ -25,10 +25,18 @@ impl Evaluators for InProcess {
     }
 }
 
-/// The coarse LV with the thesis's active and Windkessel values (Tables 7.11–7.12): with them
-/// its beat ends (the defaults are chosen for the 363-particle wall).
+/// The coarse LV with the thesis's active, Windkessel and valve values (Tables 7.11–7.12, and
+/// 7.2's P_end = 0 kPa, which this wall reaches: with those values it ejects far below its
+/// unloaded volume): with them its beat ends (the defaults are chosen for the 363-particle
+/// wall). With four particles
+/// around, it keeps supports of two spacings along the wall: the default 1.5 leaves this wall
+/// too coarse for the hidden effects to be told apart (the inertance came out 4.7 standard
+/// errors off). With the default mitral opening (1 kPa) its IVR ends earlier and the ringing
+/// below falls short of significance (p = 0.012).
 fn model() -> HeartModel {
     let mut lv = HeartModel::thesis([2, 6, 4]);
+    lv.ventricle.discretisation.support = lvcal_core::discretisation::Support::Uniform(2.0);
+    lv.cycle.mitral_opening_kpa = 0.0;
     lv.contraction.law = lvcal_core::active::ActiveLaw::Guccione(lvcal_core::active::Guccione::TABLE_7_11);
     lv.afterload = lvcal_core::afterload::Afterload::Windkessel(lvcal_core::windkessel::Windkessel::TABLE_7_12);
     lv.cycle.step_control = StepControl::Geometric { growth: 1.25 };
