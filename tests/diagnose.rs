@@ -93,6 +93,10 @@ fn a_hidden_offset_is_named_the_same_in_process_and_on_two_workers() {
     assert!(after < 0.5 * before, "held-out volume RMS {before} → {after}");
     let failed = d["baseline"]["heldout_rms"][1]["failed"].as_str().unwrap_or_default();
     assert!(failed.contains("valve") || failed.contains("open"), "{:#}", d["baseline"]["heldout_rms"]);
+    // The report names each held-out beat by its recording.
+    let report = std::fs::read_to_string(dir.join("in-process/report.md")).unwrap();
+    let label = format!("| {} | failed: ", heldout.display());
+    assert!(report.contains(&label), "{report}");
     let workers = run(&dir, "two-workers", &job, &lvcal_coordinator::Dispatch { local: 2, ..Default::default() });
     assert_eq!(workers, d, "bit-identical on two workers");
     resume_loses_nothing(&dir, &job, &d);

@@ -109,7 +109,7 @@ pub fn run(job: &DiagnoseJob, out_dir: &Path, threads: usize, dispatch: &Dispatc
     result["baseline_rms"] = json!(d.baseline.rms);
     let mut files = vec![
         ("diagnosis.json".to_string(), serde_json::to_string_pretty(&d)? + "\n"),
-        ("report.md".to_string(), crate::diagnose_report::markdown(&d)),
+        ("report.md".to_string(), crate::diagnose_report::markdown(&d, &setup.heldout)),
     ];
     files.extend(crate::diagnose_report::plots(&d, &setup.recording)?);
     Ok(Outcome { result, summary: summary(&d), files })

@@ -4,11 +4,12 @@
 use crate::plot::{lines, Series};
 use lvcal_core::cycle::Phase;
 use lvcal_core::diagnosis::report::{Diagnosis, Prediction, Verdict};
+use lvcal_core::diagnosis::Heldout;
 use lvcal_core::recording::Recording;
 use plotters::prelude::*;
 
-/// `report.md`: what is wrong, the cause, the gain.
-pub fn markdown(d: &Diagnosis) -> String {
+/// `report.md`: what is wrong, the cause, the gain (on the `heldout` beats, by their labels).
+pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
     let mut s = String::from("# Diagnosis of a recorded beat\n\n");
     s += &match d.verdict {
         Verdict::Explained => format!(
@@ -73,8 +74,9 @@ pub fn markdown(d: &Diagnosis) -> String {
         let psi: Vec<String> = c
             .parameters
             .iter()
-            .map(|p| match p.std_error {
-                Some(se) if c.fitted => format!("{} = {:.4e} ± {:.1e}", p.name, p.value, se),
+            .map(|p| match (p.std_error, &c.untestable) {
+                (_, Some(why)) => format!("{}: untestable, {why}", p.name),
+                (Some(se), _) if c.fitted => format!("{} = {:.4e} ± {:.1e}", p.name, p.value, se),
                 _ => p.name.clone(),
             })
             .collect();
@@ -98,9 +100,9 @@ pub fn markdown(d: &Diagnosis) -> String {
             Prediction::Rms(r) => format!("{:.3}, {:.0}", r.pressure_kpa, r.volume_mm3),
             Prediction::Failed { failed } => format!("failed: {failed}"),
         };
-        for (k, b) in d.baseline.heldout_rms.iter().enumerate() {
+        for (k, (b, h)) in d.baseline.heldout_rms.iter().zip(heldout).enumerate() {
             let after = d.candidates.first().and_then(|c| c.heldout_rms.get(k));
-            s += &format!("| {k} | {} | {} |\n", cell(b), after.map_or("–".into(), cell));
+            s += &format!("| {} | {} | {} |\n", h.label, cell(b), after.map_or("–".into(), cell));
         }
     }
     s += &format!(

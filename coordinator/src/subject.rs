@@ -41,7 +41,7 @@ pub fn run(job: &SubjectJob, out_dir: &Path, threads: usize, dispatch: &Dispatch
                 .iter()
                 .map(|&k| {
                     let (recording, cycle) = job.beat_data(k, &model, offset);
-                    Heldout { recording, cycle }
+                    Heldout { label: format!("beat {k}"), recording, cycle }
                 })
                 .collect();
             let diagnose = DiagnoseJob {

@@ -119,7 +119,7 @@ pub(super) fn parse(mut value: serde_json::Value, origin: &str, dir: &Path) -> R
         }
         let cycle: CycleSettings = typed(cycle, &format!("{origin}: {field}.cycle"))?;
         cycle.validate().map_err(|e| invalid(&format!("{field}.cycle"), e))?;
-        heldout.push(Heldout { recording, cycle });
+        heldout.push(Heldout { label: h.recording.clone(), recording, cycle });
     }
     Ok(DiagnoseJob {
         calibrate,

@@ -28,6 +28,7 @@ pub mod noise;
 mod procedure;
 pub mod report;
 pub mod score;
+mod sensitivity;
 mod start;
 pub mod statistics;
 

@@ -6,7 +6,8 @@ use super::report::{
     in_words, lack_of_fit, structure, Baseline, Candidate, Diagnosis, Estimate, NoiseLevels, Prediction, Quantity, Rms,
     ScoreReport, Test, Verdict,
 };
-use super::score::{alignment, project_off, score};
+use super::score::{alignment, project_off, score, Score};
+use super::sensitivity::columns;
 use super::start::one_step_points;
 use super::statistics::{f_sf, holm};
 use crate::cycle::CycleSettings;
@@ -27,6 +28,8 @@ pub trait Evaluators {
 /// preload, say).
 #[derive(Clone, Debug)]
 pub struct Heldout {
+    /// What the report calls it: the recording's file, or the beat's number in a subject.
+    pub label: String,
     pub recording: Recording,
     pub cycle: CycleSettings,
 }
@@ -114,11 +117,28 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     let upper: Vec<f64> = setup.upper.iter().copied().chain(psi_bounds.iter().map(|b| b.1)).collect();
     let scale: Vec<f64> =
         (0..p).map(|i| base.report.theta[i].abs().max(1e-300)).chain(psi_scale.iter().copied()).collect();
-    let (jac, centre_model) = {
+    let sensitivity = {
         let full = objective(&all_names, &setup.model, &outputs);
         let mut e = ev.evaluator(&full)?;
         columns(e.as_mut(), &centre, &upper, &scale, setup.optimiser.evaluation_precision)?
     };
+    if let Some((name, why)) =
+        all_names.iter().zip(&sensitivity.failed).take(p).find_map(|(n, f)| Some((n, f.as_ref()?)))
+    {
+        return Err(format!("sensitivity column `{name}`: {why}"));
+    }
+    let (jac, centre_model) = (sensitivity.jac, sensitivity.centre);
+    // A candidate whose sensitivity could not be formed is untestable (and not fitted).
+    let untestable: Vec<Option<String>> = setup
+        .causes
+        .iter()
+        .map(|c| {
+            c.parameters.iter().find_map(|x| {
+                let why = sensitivity.failed[p + psi_index(x.name)].as_ref()?;
+                Some(format!("`{}`'s sensitivity: {why}", x.name))
+            })
+        })
+        .collect();
     simulations += all_names.len() + 1;
     let sw: Vec<f64> = problem.weights.iter().map(|w| w.sqrt()).collect();
     let resid: Vec<f64> = problem.data.iter().zip(&centre_model).map(|(d, m)| d - m).collect();
@@ -141,10 +161,13 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     // Score tests of every candidate.
     let mut scores = Vec::new();
     let mut projected: Vec<DVector<f64>> = Vec::new();
-    for c in &setup.causes {
+    for (c, untestable) in setup.causes.iter().zip(&untestable) {
         let cols: Vec<usize> = c.parameters.iter().map(|x| p + psi_index(x.name)).collect();
         let b = weighted(&cols);
-        scores.push(score(&a, &b, &e, s0));
+        scores.push(match untestable {
+            Some(_) => Score { statistic: 0.0, dof: 0, p_value: 1.0 },
+            None => score(&a, &b, &e, s0),
+        });
         let bt = project_off(&a, &b);
         projected.push(bt.column_sum());
     }
@@ -155,7 +178,12 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     let misfit = baseline_lof.p_value <= alpha;
     let any_significant = adjusted.iter().any(|q| *q <= alpha);
     let to_fit: Vec<usize> = if misfit || any_significant {
-        order.iter().copied().filter(|&k| misfit || adjusted[k] <= alpha).take(setup.fit_best).collect()
+        order
+            .iter()
+            .copied()
+            .filter(|&k| untestable[k].is_none() && (misfit || adjusted[k] <= alpha))
+            .take(setup.fit_best)
+            .collect()
     } else {
         Vec::new()
     };
@@ -255,6 +283,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
             heldout_rms: Vec::new(),
             model: None,
             confounded_with: most_aligned(k, &projected, &setup.causes),
+            untestable: untestable[k].clone(),
         };
         if to_fit.contains(&k) {
             progress(&format!(
@@ -378,45 +407,6 @@ fn fit(
     }
     let model = e.evaluate(std::slice::from_ref(&report.theta)).pop().expect("one").map_err(|f| f.to_string())?;
     Ok(Fitted { report, model })
-}
-
-/// Forward-difference columns of every parameter at `centre` in one batch (the step away from
-/// a bound it would cross), and the outputs at `centre`.
-fn columns(
-    e: &mut dyn Evaluator,
-    centre: &[f64],
-    upper: &[f64],
-    scale: &[f64],
-    precision: f64,
-) -> Result<(DMatrix<f64>, Vec<f64>), String> {
-    let k = centre.len();
-    let steps: Vec<f64> = (0..k)
-        .map(|i| {
-            let h = precision.sqrt() * scale[i];
-            if centre[i] + h > upper[i] {
-                -h
-            } else {
-                h
-            }
-        })
-        .collect();
-    let mut points = vec![centre.to_vec()];
-    for i in 0..k {
-        let mut t = centre.to_vec();
-        t[i] += steps[i];
-        points.push(t);
-    }
-    let results = e.evaluate(&points);
-    let mut results = results.into_iter();
-    let base = results.next().expect("the centre").map_err(|f| format!("at the baseline fit: {f}"))?;
-    let mut jac = DMatrix::zeros(base.len(), k);
-    for (i, r) in results.enumerate() {
-        let y = r.map_err(|f| format!("sensitivity column {i}: {f}"))?;
-        for (row, (a, b)) in y.iter().zip(&base).enumerate() {
-            jac[(row, i)] = (a - b) / steps[i];
-        }
-    }
-    Ok((jac, base))
 }
 
 /// The baseline's parameters with their uncertainty.

@@ -147,6 +147,9 @@ pub struct Candidate {
     /// The most aligned other candidate's projected column (|cos| ≥ 0.95: not separable).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub confounded_with: Option<(String, f64)>,
+    /// Why the candidate could not be tested (its sensitivity column failed both ways).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub untestable: Option<String>,
 }
 
 /// The score test of a candidate, with its Holm-adjusted p-value.

@@ -1,0 +1,113 @@
+//! The sensitivity columns of the score tests (DESIGN §9): forward differences of every
+//! parameter, baseline θ and candidate ψ, at the baseline fit, in one batch.
+//!
+//! A beat near the edge of what it can do (an ejection that barely ends, a valve that barely
+//! opens) can fail a step away for one parameter. Such a column is retried with the opposite
+//! step, in a second batch; one that fails both ways is reported with its reasons, for the
+//! diagnosis to decide — without the baseline's columns there is no test, a candidate's makes
+//! that candidate untestable, not the diagnosis impossible.
+
+use crate::optim::Evaluator;
+use nalgebra::DMatrix;
+
+/// Columns at a centre and the outputs there.
+pub(super) struct Columns {
+    /// ∂outputs/∂parameter, one column per parameter (zero where it failed).
+    pub jac: DMatrix<f64>,
+    /// The outputs at the centre.
+    pub centre: Vec<f64>,
+    /// Why a column could not be formed (both steps failed); `None` where it was.
+    pub failed: Vec<Option<String>>,
+}
+
+/// The columns at `centre`, stepping √precision × `scale` away (towards the inside of `upper`
+/// and then, for a failed step, the other way).
+pub(super) fn columns(
+    e: &mut dyn Evaluator,
+    centre: &[f64],
+    upper: &[f64],
+    scale: &[f64],
+    precision: f64,
+) -> Result<Columns, String> {
+    let k = centre.len();
+    let mut steps: Vec<f64> = (0..k)
+        .map(|i| {
+            let h = precision.sqrt() * scale[i];
+            if centre[i] + h > upper[i] {
+                -h
+            } else {
+                h
+            }
+        })
+        .collect();
+    let stepped = |i: usize, h: f64| {
+        let mut t = centre.to_vec();
+        t[i] += h;
+        t
+    };
+    let mut points = vec![centre.to_vec()];
+    points.extend((0..k).map(|i| stepped(i, steps[i])));
+    let mut results = e.evaluate(&points).into_iter();
+    let base = results.next().expect("the centre").map_err(|f| format!("at the baseline fit: {f}"))?;
+    let mut outputs: Vec<Result<Vec<f64>, String>> = results.map(|r| r.map_err(|f| f.to_string())).collect();
+    let retry: Vec<usize> = (0..k).filter(|&i| outputs[i].is_err()).collect();
+    if !retry.is_empty() {
+        let again = e.evaluate(&retry.iter().map(|&i| stepped(i, -steps[i])).collect::<Vec<_>>());
+        for (&i, r) in retry.iter().zip(again) {
+            steps[i] = -steps[i];
+            outputs[i] = match (r, &outputs[i]) {
+                (Ok(y), _) => Ok(y),
+                (Err(second), Err(first)) => Err(format!("{first}; stepping the other way: {second}")),
+                (Err(second), Ok(_)) => Err(second.to_string()),
+            };
+        }
+    }
+    let mut jac = DMatrix::zeros(base.len(), k);
+    let mut failed = vec![None; k];
+    for (i, y) in outputs.into_iter().enumerate() {
+        match y {
+            Ok(y) => y.iter().zip(&base).enumerate().for_each(|(row, (a, b))| jac[(row, i)] = (a - b) / steps[i]),
+            Err(why) => failed[i] = Some(why),
+        }
+    }
+    Ok(Columns { jac, centre: base, failed })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optim::EvalFailure;
+
+    /// y = (x₀², x₀ x₁) on x₁ ≤ 1.0000005 (a beat that fails beyond), and nowhere for x₀ ≠ 1
+    /// beyond 1e-3 from it.
+    fn model(x: &[f64]) -> Result<Vec<f64>, EvalFailure> {
+        let fail = |why: &str| Err(EvalFailure { kind: Default::default(), reason: why.into() });
+        if x[1] > 1.000_000_5 {
+            return fail("ejection had not ended");
+        }
+        if (x[0] - 1.0).abs() > 1e-3 {
+            return fail("valve never opens");
+        }
+        Ok(vec![x[0] * x[0], x[0] * x[1]])
+    }
+
+    #[test]
+    fn a_failed_step_is_retried_the_other_way() {
+        let mut e = model;
+        let c = columns(&mut e, &[1.0, 1.0], &[10.0, 10.0], &[1.0, 1.0], 1e-12).unwrap();
+        assert!(c.failed.iter().all(Option::is_none), "{:?}", c.failed);
+        // Backward difference of x₀ x₁ in x₁: x₀ = 1, to the step's order.
+        assert!((c.jac[(1, 1)] - 1.0).abs() < 1e-6 && (c.jac[(0, 0)] - 2.0).abs() < 1e-5, "{}", c.jac);
+    }
+
+    #[test]
+    fn a_column_failing_both_ways_is_reported_not_fatal() {
+        let mut e = model;
+        // A step of 1e-2 leaves x₀'s admissible band on either side.
+        let c = columns(&mut e, &[1.0, 1.0], &[10.0, 10.0], &[1e4, 1.0], 1e-12).unwrap();
+        let why = c.failed[0].as_deref().unwrap();
+        assert!(why.contains("valve never opens") && why.contains("the other way"), "{why}");
+        assert!(c.failed[1].is_none() && c.jac.column(0).iter().all(|&v| v == 0.0));
+        assert_eq!(c.centre, vec![1.0, 1.0]);
+    }
+}
