@@ -243,7 +243,7 @@ fn full_modified_and_krylov_newton_solve_the_same_bordered_step() {
     }
 }
 
-/// A soft wall (A = 0.041 kPa, the swine fit's) filled to 0.91 kPa: the exact Newton step from
+/// A soft wall (A = 0.041 kPa, the last release's swine fit) filled to 0.91 kPa: the exact Newton step from
 /// rest overshoots by dozens of orders of magnitude (the tangent at rest does not see the
 /// exponential stiffening) and is halved until it does not; before, every step cut failed.
 #[test]
