@@ -28,6 +28,10 @@ fn the_shipped_import_writes_the_table_the_beats_and_the_loops() {
         assert!(header.contains(&column), "{column} missing from {header:?}");
     }
     assert_eq!(lines.count(), 20);
+    // The same table to read: a header, a rule, one row per beat; beat 17's artefact flagged.
+    let md = std::fs::read_to_string(out.join("beats.md")).unwrap();
+    assert_eq!(md.lines().count(), 22);
+    assert!(md.lines().any(|l| l.starts_with("| 17 |") && l.contains("pressure_artefact")), "{md}");
     for k in 1..=20 {
         let rec = Recording::from_csv(&std::fs::read_to_string(out.join(format!("beat-{k}.csv"))).unwrap()).unwrap();
         // The frames of one beat (≈ 15 at 13 frames/s and 52 beats/min), ejection to filling

@@ -1,5 +1,6 @@
 //! Runs an `import` job: the measured traces to beats ([`lvcal_core::measured::import`]).
-//! Writes `beats.csv` (the beat table, one row per beat), `beat-<k>.csv` (each beat's
+//! Writes `beats.csv` (the beat table, one row per beat; `beats.md`, the same for reading),
+//! `beat-<k>.csv` (each beat's
 //! recording in the calibration's format: the volume frames, the pressure at them, phases),
 //! `pv-loops.svg` (every beat's loop, the volume interpolated between frames for the drawing
 //! only) and `result.json` (the alignment, the wall volume, the table as JSON).
@@ -12,6 +13,35 @@ use lvcal_core::measured::signal::{interpolate, median};
 use lvcal_core::measured::{import, Traces};
 use serde_json::json;
 
+/// The beat table as Markdown, in the units a reader of PV loops expects (ml, kPa, ms).
+fn markdown(beats: &[&BeatSummary]) -> String {
+    let mut s = String::from(
+        "| beat | HR (bpm) | EDV (ml) | ESV (ml) | SV (ml) | EF (%) | EDP (kPa) | ESP (kPa) | P max (kPa) | dP/dt max, min (kPa/s) | τ (ms) | flags |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
+    );
+    for b in beats {
+        let flags: Vec<String> =
+            b.flags.iter().map(|f| serde_json::to_string(f).unwrap_or_default().replace('"', "")).collect();
+        s += &format!(
+            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.2} | {:.2} | {:.0}, {:.0} | {} | {} |\n",
+            b.beat,
+            b.hr_bpm,
+            b.edv_mm3 / 1e3,
+            b.esv_mm3 / 1e3,
+            b.sv_mm3 / 1e3,
+            100.0 * b.ef,
+            b.edp_kpa,
+            b.esp_kpa,
+            b.p_max_kpa,
+            b.dpdt_max_kpa_s,
+            b.dpdt_min_kpa_s,
+            b.tau_s.map_or("–".into(), |t| format!("{:.0}", t * 1e3)),
+            flags.join(", ")
+        );
+    }
+    s
+}
+
 /// Imports the recording.
 pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
     let start = std::time::Instant::now();
@@ -23,6 +53,8 @@ pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
         files.push((format!("beat-{}.csv", b.summary.beat), b.recording.to_csv()));
     }
     files.push(("beats.csv".to_string(), table));
+    let beats: Vec<&BeatSummary> = imported.beats.iter().map(|b| &b.summary).collect();
+    files.push(("beats.md".to_string(), markdown(&beats)));
     files.push(("pv-loops.svg".to_string(), loops(&job.traces, imported.shift_s, &imported.beats)?));
     let wall = wall_volume(&job.traces);
     let flagged: Vec<String> = imported
@@ -31,7 +63,6 @@ pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
         .filter(|b| !b.summary.flags.is_empty())
         .map(|b| format!("{} ({})", b.summary.beat, serde_json::to_string(&b.summary.flags).unwrap_or_default()))
         .collect();
-    let beats: Vec<&BeatSummary> = imported.beats.iter().map(|b| &b.summary).collect();
     let result = json!({
         "kind": "import",
         "files": job.files,
@@ -66,7 +97,7 @@ pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
     if !flagged.is_empty() {
         summary.push(format!("  flagged: {}", flagged.join(", ")));
     }
-    summary.push("  wrote beats.csv, beat-<k>.csv, pv-loops.svg".into());
+    summary.push("  wrote beats.csv, beats.md, beat-<k>.csv, pv-loops.svg".into());
     Ok(Outcome { result, summary, files })
 }
 
