@@ -19,7 +19,7 @@ fn shipped_filling_job_writes_curve_csv_and_vtu() {
     // Unloaded: the closed-form cavity (Table 4.1) to 0.5 %.
     assert!((volumes[0] / 44_144.14 - 1.0).abs() < 0.005);
     // The thesis reports ≈ 81 ml at 1 kPa for its 363-particle model and ≈ 92 ml for its
-    // 2884-particle one: ours (supports of 1.5 spacings) is less stiff than its 363 model and
+    // 2884-particle one: ours (supports of 1.5 spacings along the wall) is less stiff than its 363 model and
     // within 5 % of its refined one.
     let edv = volumes[10];
     assert!(edv > 81_000.0 && (edv / 92_000.0 - 1.0).abs() < 0.05, "EDV {} ml", edv / 1e3);

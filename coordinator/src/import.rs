@@ -8,7 +8,7 @@
 use crate::job::import::ImportJob;
 use crate::plot::{lines, Series};
 use crate::Outcome;
-use lvcal_core::measured::beats::BeatSummary;
+use lvcal_core::measured::beats::{BeatSummary, Flag};
 use lvcal_core::measured::signal::{interpolate, median};
 use lvcal_core::measured::{import, Traces};
 use serde_json::json;
@@ -20,8 +20,7 @@ fn markdown(beats: &[&BeatSummary]) -> String {
          |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
     );
     for b in beats {
-        let flags: Vec<String> =
-            b.flags.iter().map(|f| serde_json::to_string(f).unwrap_or_default().replace('"', "")).collect();
+        let flags: Vec<String> = b.flags.iter().map(Flag::name).collect();
         s += &format!(
             "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.2} | {:.2} | {:.0}, {:.0} | {} | {} |\n",
             b.beat,

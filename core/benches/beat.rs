@@ -1,5 +1,5 @@
-//! One full beat (filling, IVC, ejection, IVR) with the default model (supports of 1.5
-//! lattice spacings): steps, Newton iterations, factorisations and the time split, for 1 and 2
+//! One full beat (filling, IVC, ejection, IVR) with the default model (supports of 2 lattice
+//! spacings across the wall, 1.5 along it): steps, Newton iterations, factorisations and the time split, for 1 and 2
 //! threads; also with the previous default's supports of 2 spacings (`docs/performance.md`).
 //! Run: `cargo bench -p lvcal-core --bench beat` (363 particles; `-- --fine` adds 2884).
 

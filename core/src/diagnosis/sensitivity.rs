@@ -55,11 +55,8 @@ pub(super) fn columns(
         let again = e.evaluate(&retry.iter().map(|&i| stepped(i, -steps[i])).collect::<Vec<_>>());
         for (&i, r) in retry.iter().zip(again) {
             steps[i] = -steps[i];
-            outputs[i] = match (r, &outputs[i]) {
-                (Ok(y), _) => Ok(y),
-                (Err(second), Err(first)) => Err(format!("{first}; stepping the other way: {second}")),
-                (Err(second), Ok(_)) => Err(second.to_string()),
-            };
+            let first = std::mem::replace(&mut outputs[i], Ok(Vec::new())).err().unwrap_or_default();
+            outputs[i] = r.map_err(|second| format!("{first}; stepping the other way: {second}"));
         }
     }
     let mut jac = DMatrix::zeros(base.len(), k);

@@ -14,7 +14,7 @@ use crate::active::{Contracting, FibreSite};
 use crate::cavity::{cavity_volume, PvPoint};
 use crate::cycle::{peak, Beat, BeatFailure, Landmark, Phase, Sample};
 use crate::discretisation::Discretisation;
-use crate::solver::{load_steps, NewtonSettings, SideCondition, Solver};
+use crate::solver::{load_steps, norm, NewtonSettings, SideCondition, Solver};
 use crate::statics::Problem;
 use crate::ventricle::VentricleError;
 use crate::windkessel::History;
@@ -333,15 +333,14 @@ impl Heart {
             let p: f64 = past.iter().chain([now]).zip(&w).map(|(s, w)| w * s.p).sum();
             (u, p)
         };
-        let norm = |v: Vec<f64>| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let misfit = |(u, p): &(Vec<f64>, f64)| norm(self.solver.residual(problem, u, *p));
+        let misfit = |(u, p): &(Vec<f64>, f64)| norm(&self.solver.residual(problem, u, *p));
         let first = extrapolate(past);
         if past.is_empty() {
             return first;
         }
         let pattern = self.solver.pattern();
         let force = self.lv.cycle.aortic_opening_kpa.abs().max(1.0)
-            * norm(pattern.residual_of(&problem.disc, &problem.load_rate_terms(&first.0)));
+            * norm(&pattern.residual_of(&problem.disc, &problem.load_rate_terms(&first.0)));
         let mut best = (misfit(&first), first);
         if best.0 <= force {
             return best.1;

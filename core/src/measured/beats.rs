@@ -26,6 +26,13 @@ pub enum Flag {
     FewFrames,
 }
 
+impl Flag {
+    /// The flag's name as the tables write it (`pressure_artefact`, …).
+    pub fn name(&self) -> String {
+        serde_json::to_value(self).expect("a name").as_str().unwrap_or_default().to_string()
+    }
+}
+
 /// A beat's times (s, on the traces' clock) and indices, in lvcal's units.
 #[derive(Clone, Debug, Serialize)]
 pub struct BeatSummary {
@@ -116,8 +123,7 @@ impl BeatSummary {
 
     /// One row of the beat table (CSV cells in [`BeatSummary::COLUMNS`] order).
     pub fn row(&self) -> String {
-        let flags: Vec<String> =
-            self.flags.iter().map(|f| serde_json::to_value(f).expect("a name").as_str().unwrap_or("").into()).collect();
+        let flags: Vec<String> = self.flags.iter().map(Flag::name).collect();
         format!(
             "{},{:.4},{:.4},{:.4},{:.2},{:.0},{:.0},{:.0},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{:.2},{},{:.4},{:.4},{:.4},{:.4},{},{}",
             self.beat,
