@@ -9,11 +9,23 @@
 use crate::discretisation::{Discretisation, DiscretisationError, PointKind, Settings};
 use crate::geometry::{Block, Shape, TruncatedEllipsoid};
 use crate::material::{PointMaterials, Usyk, UsykParams};
-use crate::solver::{NewtonSettings, SolveError, Solver};
+use crate::solver::{NewtonSettings, SolveError, Solver, SolverStats};
 use crate::statics::{field_at, Constraint, Load, Problem};
 use faer::Par;
 use nalgebra::Matrix3;
 use std::sync::Arc;
+
+/// A benchmark's reported points (mm) and the solver's work for them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Answer<P> {
+    /// The points the problem reports.
+    pub points: P,
+    /// Newton iterations, factorisations and the time split of the solve.
+    pub stats: SolverStats,
+}
+
+/// The endocardial and epicardial apex (mm).
+pub type Apices = ([f64; 3], [f64; 3]);
 
 /// Failure of a benchmark run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -29,7 +41,7 @@ pub enum BenchmarkError {
 /// Problem 1: the beam [0, 10] × [0, 1] × [0, 1] mm clamped at x = 0, Guccione law with
 /// C = 2 kPa, b_f = 8, b_t = 2, b_fs = 4 and fibres along x, pressure 0.004 kPa on the face
 /// z = 0 applied in `steps` equal steps. Returns the deformed position of (10, 0.5, 1) (mm).
-pub fn problem1(settings: Settings, bulk_kpa: f64, steps: usize, par: Par) -> Result<[f64; 3], BenchmarkError> {
+pub fn problem1(settings: Settings, bulk_kpa: f64, steps: usize, par: Par) -> Result<Answer<[f64; 3]>, BenchmarkError> {
     let domain = Arc::new(Block { origin: [0.0; 3], size: [10.0, 1.0, 1.0] });
     let disc = Arc::new(Discretisation::new(domain, settings)?);
     let face = |n: &str| disc.face(n).expect("block faces");
@@ -40,20 +52,15 @@ pub fn problem1(settings: Settings, bulk_kpa: f64, steps: usize, par: Par) -> Re
         springs: Vec::new(),
         disc: disc.clone(),
     };
-    let u = solve(&problem, steps, par)?;
-    Ok(deformed(&disc.probe([10.0, 0.5, 1.0])?, &u))
+    let (u, stats) = solve(&problem, steps, par)?;
+    Ok(Answer { points: deformed(&disc.probe([10.0, 0.5, 1.0])?, &u), stats })
 }
 
 /// Problem 2: the ellipsoid with endocardial radii 7 and 17 mm, epicardial 10 and 20 mm, cut
 /// at z = 5 mm, its base fixed in all directions, isotropic Guccione law C = 10 kPa,
 /// b_f = b_t = b_fs = 1, inflated to 10 kPa in `steps` steps; `particles` as for the LV.
 /// Returns the deformed endocardial and epicardial apex (mm).
-pub fn problem2(
-    settings: Settings,
-    bulk_kpa: f64,
-    steps: usize,
-    par: Par,
-) -> Result<([f64; 3], [f64; 3]), BenchmarkError> {
+pub fn problem2(settings: Settings, bulk_kpa: f64, steps: usize, par: Par) -> Result<Answer<Apices>, BenchmarkError> {
     let geometry = land_ellipsoid();
     let disc = Arc::new(Discretisation::new(Arc::new(geometry), settings)?);
     let face = |n: &str| disc.face(n).expect("ellipsoid faces");
@@ -64,9 +71,9 @@ pub fn problem2(
         springs: Vec::new(),
         disc: disc.clone(),
     };
-    let u = solve(&problem, steps, par)?;
+    let (u, stats) = solve(&problem, steps, par)?;
     let apex = |t: f64| disc.probe_xi([t, 0.0, 0.0]).map(|p| deformed(&p, &u));
-    Ok((apex(0.0)?, apex(1.0)?))
+    Ok(Answer { points: (apex(0.0)?, apex(1.0)?), stats })
 }
 
 /// Problem 3: the ellipsoid of Problem 2 with the Guccione law of Problem 1 (C = 2 kPa,
@@ -74,12 +81,7 @@ pub fn problem2(
 /// endocardium to −90° at the epicardium, base fixed in all directions, inflated to 15 kPa
 /// while the active tension T_a (S_a = T_a f₀⊗f₀) rises to 60 kPa, both in `steps` equal steps.
 /// Returns the deformed endocardial and epicardial apex (mm).
-pub fn problem3(
-    settings: Settings,
-    bulk_kpa: f64,
-    steps: usize,
-    par: Par,
-) -> Result<([f64; 3], [f64; 3]), BenchmarkError> {
+pub fn problem3(settings: Settings, bulk_kpa: f64, steps: usize, par: Par) -> Result<Answer<Apices>, BenchmarkError> {
     use crate::active::{ActiveLaw, Contracting, FibreSite};
     use crate::fibres::FibreField;
     use crate::solver::SideCondition;
@@ -134,7 +136,7 @@ pub fn problem3(
         }
     }
     let apex = |t: f64| disc.probe_xi([t, 0.0, 0.0]).map(|p| deformed(&p, &u));
-    Ok((apex(0.0)?, apex(1.0)?))
+    Ok(Answer { points: (apex(0.0)?, apex(1.0)?), stats: solver.stats })
 }
 
 /// The ellipsoid of Problems 2 and 3.
@@ -157,10 +159,11 @@ fn laws(disc: &Discretisation, law: UsykParams) -> PointMaterials<Usyk> {
     )
 }
 
-fn solve(problem: &Problem, steps: usize, par: Par) -> Result<Vec<f64>, BenchmarkError> {
+fn solve(problem: &Problem, steps: usize, par: Par) -> Result<(Vec<f64>, SolverStats), BenchmarkError> {
     let mut solver = Solver::new(problem, NewtonSettings::default(), par)?;
     let loads: Vec<f64> = (1..=steps).map(|k| k as f64 / steps as f64).collect();
-    Ok(solver.solve(problem, &loads)?.pop().expect("one step").u)
+    let u = solver.solve(problem, &loads)?.pop().expect("one step").u;
+    Ok((u, solver.stats))
 }
 
 fn deformed(p: &crate::discretisation::Point, u: &[f64]) -> [f64; 3] {

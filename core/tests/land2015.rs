@@ -7,7 +7,7 @@ use lvcal_core::land2015::problem1;
 
 fn tip_z(bulk_order: Option<usize>, bulk_kpa: f64) -> f64 {
     let settings = Settings { particles: [31, 5, 5], bulk_order, ..Settings::default() };
-    problem1(settings, bulk_kpa, 5, Par::rayon(0)).unwrap()[2]
+    problem1(settings, bulk_kpa, 5, Par::rayon(0)).unwrap().points[2]
 }
 
 #[test]
@@ -27,7 +27,7 @@ fn problem2_apex_converges_in_the_bulk_penalty() {
     use lvcal_core::land2015::problem2;
     let apex = |k: f64| {
         let s = Settings { particles: [3, 12, 12], bulk_order: Some(1), ..Settings::default() };
-        problem2(s, k, 10, Par::rayon(0)).unwrap()
+        problem2(s, k, 10, Par::rayon(0)).unwrap().points
     };
     let ((endo_a, epi_a), (endo_b, epi_b)) = (apex(500.0), apex(5000.0));
     eprintln!("endo apex {endo_a:?} → {endo_b:?}, epi apex {epi_a:?} → {epi_b:?}");
@@ -46,7 +46,27 @@ fn problem2_apex_converges_in_the_bulk_penalty() {
 fn problem3_loads_through_on_the_finer_lattice() {
     use lvcal_core::land2015::problem3;
     let s = Settings { particles: [4, 16, 16], bulk_order: Some(1), ..Settings::default() };
-    let (endo, epi) = problem3(s, 500.0, 10, Par::rayon(0)).unwrap();
+    let (endo, epi) = problem3(s, 500.0, 10, Par::rayon(0)).unwrap().points;
     eprintln!("endo apex {endo:?}, epi apex {epi:?}");
     assert!((endo[2] - -11.24).abs() < 0.75 && (epi[2] - -15.37).abs() < 0.75, "{endo:?} {epi:?}");
+}
+
+/// Problem 2 as the example job runs it (3 × (12 × 12 + 1) particles, supports of 2 spacings
+/// across the wall and 1.5 along it) against an independent code: fenicsx-pulse 0.12,
+/// Taylor–Hood P2/P1 tetrahedra with 66 322 degrees of freedom, incompressible, gives
+/// −26.588 / −28.256 mm for the endocardial / epicardial apex (`bench/land2015.sh 1.5`; its
+/// 15 558-DOF mesh gives −26.524 / −28.173). Within 0.1 mm of it on both.
+#[test]
+fn problem2_example_lattice_agrees_with_the_refined_fem_peer() {
+    use lvcal_core::discretisation::Support;
+    use lvcal_core::land2015::problem2;
+    let s = Settings {
+        particles: [3, 12, 12],
+        support: Support::PerDirection([2.0, 1.5, 1.5]),
+        bulk_order: Some(1),
+        ..Settings::default()
+    };
+    let (endo, epi) = problem2(s, 5000.0, 10, Par::rayon(0)).unwrap().points;
+    eprintln!("endo apex {endo:?}, epi apex {epi:?}");
+    assert!((endo[2] - -26.588).abs() < 0.1 && (epi[2] - -28.256).abs() < 0.1, "{endo:?} {epi:?}");
 }
