@@ -169,16 +169,14 @@ impl Pattern {
             .map(|(p, t)| {
                 let mut out = PointTerms::zero(t.rows);
                 let Some(tt) = &t.t else { return out };
-                let mut s = [[0.0; 3]; 4];
-                for (b, &ib) in p.shape.index.iter().enumerate() {
-                    let sb = trial_vector(p, b);
-                    for k in 0..3 {
-                        let vb = v[3 * ib as usize + k];
-                        for beta in 0..4 {
-                            s[beta][k] += sb[beta] * vb;
-                        }
-                    }
-                }
+                // s[β][k] = Σ_b s_b^β v_b^k: the field of v at the point and its gradient.
+                let (value, grad) = p.field(v);
+                let s = [
+                    value,
+                    [0, 1, 2].map(|k| grad[k][0]),
+                    [0, 1, 2].map(|k| grad[k][1]),
+                    [0, 1, 2].map(|k| grad[k][2]),
+                ];
                 for alpha in t.rows.range() {
                     for i in 0..3 {
                         let base = (alpha * 3 + i) * 12;

@@ -132,6 +132,25 @@ pub struct Point {
     pub test_grad: Vec<[f64; 3]>,
 }
 
+impl Point {
+    /// The field Σ_I φ_I u_I and its gradient Σ_I u_I ⊗ ∇φ_I (row r, column c: ∂u_r/∂X_c) at
+    /// the point, from the coefficients `u` (3 per particle) — the displacement and H (2.4),
+    /// or the trial combination a tangent is applied to.
+    pub fn field(&self, u: &[f64]) -> ([f64; 3], [[f64; 3]; 3]) {
+        let (mut up, mut h) = ([0.0; 3], [[0.0; 3]; 3]);
+        for ((&i, &phi), g) in self.shape.index.iter().zip(&self.shape.phi).zip(&self.shape.grad) {
+            let ui = &u[3 * i as usize..3 * i as usize + 3];
+            for r in 0..3 {
+                up[r] += phi * ui[r];
+                for c in 0..3 {
+                    h[r][c] += ui[r] * g[c];
+                }
+            }
+        }
+        (up, h)
+    }
+}
+
 /// Particles and quadrature points of one reference domain.
 #[derive(Debug)]
 pub struct Discretisation {

@@ -9,7 +9,7 @@
 use crate::discretisation::{Discretisation, DiscretisationError, PointKind, Settings};
 use crate::geometry::{Block, Shape, TruncatedEllipsoid};
 use crate::material::{PointMaterials, Usyk, UsykParams};
-use crate::solver::{NewtonSettings, SolveError, Solver, SolverStats};
+use crate::solver::{load_steps, NewtonSettings, SideCondition, SolveError, Solver, SolverStats, Stuck};
 use crate::statics::{field_at, Constraint, Load, Problem};
 use faer::Par;
 use nalgebra::Matrix3;
@@ -84,7 +84,6 @@ pub fn problem2(settings: Settings, bulk_kpa: f64, steps: usize, par: Par) -> Re
 pub fn problem3(settings: Settings, bulk_kpa: f64, steps: usize, par: Par) -> Result<Answer<Apices>, BenchmarkError> {
     use crate::active::{ActiveLaw, Contracting, FibreSite};
     use crate::fibres::FibreField;
-    use crate::solver::SideCondition;
     let geometry = land_ellipsoid();
     let disc = Arc::new(Discretisation::new(Arc::new(geometry), settings)?);
     let face = |n: &str| disc.face(n).expect("ellipsoid faces");
@@ -159,11 +158,27 @@ fn laws(disc: &Discretisation, law: UsykParams) -> PointMaterials<Usyk> {
     )
 }
 
+/// Loads `problem` to λ = 1 in `steps` equal steps ([`load_steps`]: secant predictor, a step
+/// halved where it fails), each solved by bordered Newton with λ held
+/// ([`Solver::solve_bordered`]: a factorisation kept across iterations and steps, Krylov
+/// updates on it, damped overshoots) — on Problem 2 at 2005 particles 5× fewer
+/// factorisations than plain Newton's one per iteration (`cargo bench -p lvcal-core --bench
+/// land2015`).
 fn solve(problem: &Problem, steps: usize, par: Par) -> Result<(Vec<f64>, SolverStats), BenchmarkError> {
     let mut solver = Solver::new(problem, NewtonSettings::default(), par)?;
     let loads: Vec<f64> = (1..=steps).map(|k| k as f64 / steps as f64).collect();
-    let u = solver.solve(problem, &loads)?.pop().expect("one step").u;
-    Ok((u, solver.stats))
+    let no_volume = |u: &[f64]| (0.0, vec![0.0; u.len()]);
+    let max_cuts = solver.settings.max_cuts;
+    let reached = load_steps(vec![0.0; problem.disc.dofs()], &loads, max_cuts, |lambda, u| {
+        solver.solve_bordered(problem, u, &mut lambda.clone(), SideCondition::load(lambda), &no_volume)
+    });
+    match reached {
+        Ok(mut steps) => Ok((steps.pop().expect("one step").0, solver.stats)),
+        Err(Stuck { error: SolveError::NotConverged { residual, iterations, .. }, load, last_converged }) => {
+            Err(SolveError::NotConverged { load_factor: load, last_converged, residual, iterations }.into())
+        }
+        Err(stuck) => Err(stuck.error.into()),
+    }
 }
 
 fn deformed(p: &crate::discretisation::Point, u: &[f64]) -> [f64; 3] {

@@ -112,19 +112,8 @@ pub struct Problem {
 
 /// Displacement u(X) and its gradient H(X) = ∇u at a point (F = I + H).
 pub fn field_at(p: &Point, u: &[f64]) -> ([f64; 3], Tensor2) {
-    let mut up = [0.0; 3];
-    let mut h = Tensor2::zeros();
-    for (m, &i) in p.shape.index.iter().enumerate() {
-        let ui = &u[3 * i as usize..3 * i as usize + 3];
-        let g = p.shape.grad[m];
-        for r in 0..3 {
-            up[r] += p.shape.phi[m] * ui[r];
-            for c in 0..3 {
-                h[(r, c)] += ui[r] * g[c];
-            }
-        }
-    }
-    (up, h)
+    let (up, h) = p.field(u);
+    (up, Tensor2::from_fn(|r, c| h[r][c]))
 }
 
 impl Problem {
