@@ -2,7 +2,7 @@
 # Land et al. (2015) Problem 2 side by side, one core each: lvcal's EFG at its lattices
 # (`cargo bench -p lvcal-core --bench land2015 -- 2`) and fenicsx-pulse 0.12 (Taylor–Hood P2/P1
 # tetrahedra on dolfinx 0.9) at its mesh sizes, so that cost is compared at matched accuracy
-# (README, "Land et al. 2015 at converged resolution").
+# (`docs/performance.md`, "Land et al. 2015 at converged resolution").
 #
 # dolfinx has no wheel on PyPI: on first use this builds a Debian trixie root under
 # target/bench-fenicsx (debootstrap from Debian's registry, about 2 GB; needs root for

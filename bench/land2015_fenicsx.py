@@ -72,10 +72,10 @@ def main():
     )
     problem.solve()  # the unloaded state: compiles the forms outside the timed loop
     start = time.perf_counter()
-    iterations = 0
+    converged = 0
     for k in range(1, args.steps + 1):
         pressure.value = 10.0 * k / args.steps
-        iterations += problem.solve()
+        converged += bool(problem.solve())  # pulse's solve says whether Newton converged
     seconds = time.perf_counter() - start
 
     def apex(x_mm):
@@ -93,7 +93,7 @@ def main():
                 "psize_mm": args.psize,
                 "cells": mesh.topology.index_map(3).size_global,
                 "dofs": dofs(problem.u.function_space) + dofs(problem.p.function_space),
-                "newton_iterations": iterations,
+                "converged_steps": converged,
                 "solve_s": round(seconds, 2),
                 "endo_apex_mm": apex(-17.0),
                 "epi_apex_mm": apex(-20.0),

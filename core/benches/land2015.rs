@@ -1,10 +1,12 @@
 //! The Land et al. (2015) benchmarks under refinement: each problem's reported points on a
-//! sequence of lattices, at A_comp = 5000 kPa, with supports of 2 lattice spacings and of 2 across the wall, 1.5
-//! along it (the LV's), the change from the previous lattice and the time each solve takes on
-//! one thread (README, "Land et al. 2015 at converged resolution"). An example job's lattice
-//! is converged when the next lattice moves its points by less than 0.1 mm.
+//! sequence of lattices at A_comp = 5000 kPa, with supports of 2 lattice spacings and of 2
+//! across the wall, 1.5 along it (the LV's), the change from the previous lattice, the time
+//! each solve takes on one thread and the solver's counts (`docs/performance.md`, "Land et al.
+//! 2015 at converged resolution"). An example job's lattice is converged when the next lattice
+//! moves its points by less than 0.1 mm.
 //! Run: `cargo bench -p lvcal-core --bench land2015 [-- 1|2|3 …] [--fine]` (problems 2 and 3 by
-//! default; `--fine` adds the finest lattice of each and the supports of 2 past 4 × (16 × 16 + 1)).
+//! default; `--fine` adds the finest lattice of each and the supports of 2 past
+//! 4 × (16 × 16 + 1)).
 
 use lvcal_core::discretisation::{Settings, Support};
 use lvcal_core::land2015::{problem1, problem2, problem3, Answer};
@@ -39,7 +41,7 @@ fn main() {
             let mut previous: Vec<Option<Vec<[f64; 3]>>> = vec![None; supports.len()];
             for &lattice in &lattices {
                 for (support, previous) in supports.iter().copied().zip(previous.iter_mut()) {
-                    // Supports of 2 cost ten minutes at 5 × (20 × 20 + 1) already: `--fine` only.
+                    // Supports of 2 past 4 × (16 × 16 + 1) are dear (625 s at 2005 particles with plain Newton): `--fine` only.
                     if support == Support::Uniform(2.0) && problem != 1 && lattice[0] > 4 && !fine {
                         continue;
                     }

@@ -170,7 +170,8 @@ fn solve(problem: &Problem, steps: usize, par: Par) -> Result<(Vec<f64>, SolverS
     let no_volume = |u: &[f64]| (0.0, vec![0.0; u.len()]);
     let max_cuts = solver.settings.max_cuts;
     let reached = load_steps(vec![0.0; problem.disc.dofs()], &loads, max_cuts, |lambda, u| {
-        solver.solve_bordered(problem, u, &mut lambda.clone(), SideCondition::load(lambda), &no_volume)
+        let mut held = lambda;
+        solver.solve_bordered(problem, u, &mut held, SideCondition::load(lambda), &no_volume)
     });
     match reached {
         Ok(mut steps) => Ok((steps.pop().expect("one step").0, solver.stats)),
