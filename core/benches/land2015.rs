@@ -46,9 +46,9 @@ fn main() {
                         continue;
                     }
                     let settings = Settings { particles: lattice, support, bulk_order: Some(1), ..Settings::default() };
-                    let particles = settings.particles.iter().product::<usize>();
+                    // The ellipsoid's lattice closes in one particle per layer at the apex.
                     let particles =
-                        if problem == 1 { particles } else { lattice[0] * (lattice[1] * lattice[2] + 1) };
+                        if problem == 1 { lattice.iter().product() } else { lattice[0] * (lattice[1] * lattice[2] + 1) };
                     let (answer, secs) = time(|| solve(problem, settings, bulk_kpa));
                     let (points, s) = match answer {
                         Ok(Answer { points, stats }) => (points, stats),

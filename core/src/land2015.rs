@@ -120,7 +120,6 @@ pub fn problem3(settings: Settings, bulk_kpa: f64, steps: usize, par: Par) -> Re
     let mut solver = Solver::new(&base, NewtonSettings::default(), par)?;
     let (mut u, mut lambda) = (vec![0.0; disc.dofs()], 0.0);
     let (mut increment, mut cuts) = (1.0 / steps as f64, 0);
-    let no_volume = |u: &[f64]| (0.0, vec![0.0; u.len()]);
     // Load and tension together in equal steps, halved where Newton fails.
     while lambda < 1.0 {
         let target = (lambda + increment).min(1.0);
@@ -167,7 +166,6 @@ fn laws(disc: &Discretisation, law: UsykParams) -> PointMaterials<Usyk> {
 fn solve(problem: &Problem, steps: usize, par: Par) -> Result<(Vec<f64>, SolverStats), BenchmarkError> {
     let mut solver = Solver::new(problem, NewtonSettings::default(), par)?;
     let loads: Vec<f64> = (1..=steps).map(|k| k as f64 / steps as f64).collect();
-    let no_volume = |u: &[f64]| (0.0, vec![0.0; u.len()]);
     let max_cuts = solver.settings.max_cuts;
     let reached = load_steps(vec![0.0; problem.disc.dofs()], &loads, max_cuts, |lambda, u| {
         let mut held = lambda;
@@ -180,6 +178,11 @@ fn solve(problem: &Problem, steps: usize, par: Par) -> Result<(Vec<f64>, SolverS
         }
         Err(stuck) => Err(stuck.error.into()),
     }
+}
+
+/// The side "volume" of a bordered solve that holds the load factor: none.
+fn no_volume(u: &[f64]) -> (f64, Vec<f64>) {
+    (0.0, vec![0.0; u.len()])
 }
 
 fn deformed(p: &crate::discretisation::Point, u: &[f64]) -> [f64; 3] {

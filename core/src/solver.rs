@@ -142,8 +142,7 @@ pub fn load_steps<T, E>(
     Ok(out)
 }
 
-/// Work done by [`Solver::solve`] and [`Solver::solve_bordered`] since the counters were last
-/// reset.
+/// Work done by [`Solver::solve_bordered`] since the counters were last reset.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SolverStats {
     /// Newton iterations (each a point pass and two triangular solves).
@@ -575,14 +574,10 @@ impl Solver {
     fn newton(&mut self, problem: &Problem, u: &mut [f64], lambda: f64) -> Result<(usize, f64), (usize, f64)> {
         let external = norm(&self.residual(problem, &vec![0.0; u.len()], lambda));
         let mut reference = external;
-        let clock = std::time::Instant::now;
         for it in 0..=self.settings.max_iterations {
             // One pass over the points gives both R and the per-point tangents.
-            let start = clock();
             let terms = problem.point_terms(u, lambda, true);
             let r = self.pattern.residual(&problem.disc, &terms);
-            self.stats.points_s += start.elapsed().as_secs_f64();
-            self.stats.newton_iterations += 1;
             let rn = norm(&r);
             if it == 0 {
                 reference = reference.max(rn);
@@ -596,18 +591,10 @@ impl Solver {
             if it == self.settings.max_iterations {
                 return Err((it, rn));
             }
-            let start = clock();
             self.pattern.tangent(&problem.disc, &terms, &mut self.values);
-            self.stats.assembly_s += start.elapsed().as_secs_f64();
             let mut du: Vec<f64> = r.iter().map(|x| -x).collect();
-            let start = clock();
             self.factored = self.lu.factor(&self.values).is_ok();
-            self.stats.factorisation_s += start.elapsed().as_secs_f64();
-            self.stats.factorisations += 1;
-            let start = clock();
-            let solved = self.factored && self.lu.solve(&mut du).is_ok();
-            self.stats.solves_s += start.elapsed().as_secs_f64();
-            if !solved {
+            if !self.factored || self.lu.solve(&mut du).is_err() {
                 return Err((it, rn));
             }
             for (ui, d) in u.iter_mut().zip(&du) {
