@@ -142,17 +142,16 @@ impl Pattern {
 
     /// Residual R (length 3N) from the points' G terms.
     pub fn residual(&self, disc: &Discretisation, terms: &[PointTerms]) -> Vec<f64> {
+        if serial() {
+            return scatter(disc, disc.points.iter().zip(terms).map(|(p, t)| (p, t.rows, t.g)));
+        }
         let mut r = vec![0.0; disc.dofs()];
         r.par_chunks_mut(3).enumerate().for_each(|(i, ri)| {
             let range = self.seen_ptr[i]..self.seen_ptr[i + 1];
             for (&(q, _), t) in self.seen[range.clone()].iter().zip(&self.seen_test[range]) {
                 let terms = &terms[q as usize];
-                let g = &terms.g;
                 for (c, rc) in ri.iter_mut().enumerate() {
-                    *rc += match terms.rows {
-                        TestRows::Value => t[0] * g[0][c],
-                        TestRows::Gradient => t[1] * g[1][c] + t[2] * g[2][c] + t[3] * g[3][c],
-                    };
+                    *rc += test_pairing(t, terms.rows, &terms.g, c);
                 }
             }
         });
@@ -161,30 +160,28 @@ impl Pattern {
 
     /// K v from the points' tangent terms without assembling K — the same sum as
     /// [`Self::tangent`]: (K v)_a^i = Σ_α t_a^α Σ_{k,β} T[(α,i),(k,β)] Σ_b s_b^β v_b^k.
+    ///
+    /// On one thread the product is gathered, applied and scattered point by point; on more,
+    /// per-point products are formed in parallel and gathered per particle. Each entry sums
+    /// the same terms in the same (ascending point) order either way: the same bits.
     pub fn apply(&self, disc: &Discretisation, terms: &[PointTerms], v: &[f64]) -> Vec<f64> {
+        if serial() {
+            return scatter(
+                disc,
+                disc.points
+                    .iter()
+                    .zip(terms)
+                    .filter_map(|(p, t)| t.t.as_ref().map(|tt| (p, t.rows, point_product(p, tt, t.rows, v)))),
+            );
+        }
         let products: Vec<PointTerms> = disc
             .points
             .par_iter()
             .zip(terms)
-            .map(|(p, t)| {
-                let mut out = PointTerms::zero(t.rows);
-                let Some(tt) = &t.t else { return out };
-                // s[β][k] = Σ_b s_b^β v_b^k: the field of v at the point and its gradient.
-                let (value, grad) = p.field(v);
-                let s = [
-                    value,
-                    [0, 1, 2].map(|k| grad[k][0]),
-                    [0, 1, 2].map(|k| grad[k][1]),
-                    [0, 1, 2].map(|k| grad[k][2]),
-                ];
-                for alpha in t.rows.range() {
-                    for i in 0..3 {
-                        let base = (alpha * 3 + i) * 12;
-                        out.g[alpha][i] =
-                            (0..3).map(|k| (0..4).map(|beta| tt[base + k * 4 + beta] * s[beta][k]).sum::<f64>()).sum();
-                    }
-                }
-                out
+            .map(|(p, t)| PointTerms {
+                g: t.t.as_ref().map_or([[0.0; 3]; 4], |tt| point_product(p, tt, t.rows, v)),
+                t: None,
+                rows: t.rows,
             })
             .collect();
         self.residual(disc, &products)
@@ -193,17 +190,7 @@ impl Pattern {
     /// Residual from the terms of a few points (`(point index, terms)`, ascending), the rest
     /// contributing nothing: a scatter in point order, deterministic.
     pub fn residual_of(&self, disc: &Discretisation, terms: &[(usize, PointTerms)]) -> Vec<f64> {
-        let mut r = vec![0.0; disc.dofs()];
-        for (q, terms) in terms {
-            let p = &disc.points[*q];
-            for (a, &i) in p.shape.index.iter().enumerate() {
-                let t = test_vector(p, a);
-                for c in 0..3 {
-                    r[3 * i as usize + c] += terms.rows.range().map(|al| t[al] * terms.g[al][c]).sum::<f64>();
-                }
-            }
-        }
-        r
+        scatter(disc, terms.iter().map(|(q, t)| (&disc.points[*q], t.rows, t.g)))
     }
 
     /// Tangent values on [`Self::csc`] from the points' T terms.
@@ -259,6 +246,54 @@ impl Pattern {
             },
         );
     }
+}
+
+/// Whether assembly runs on one thread, where a point-by-point scatter needs no per-particle
+/// gather (and gives the same sums).
+fn serial() -> bool {
+    rayon::current_num_threads() == 1
+}
+
+/// Σ_α t^α G[α][c] over a point's non-zero test rows: one test vector paired with G.
+fn test_pairing(t: &[f64; 4], rows: TestRows, g: &[[f64; 3]; 4], c: usize) -> f64 {
+    match rows {
+        TestRows::Value => t[0] * g[0][c],
+        TestRows::Gradient => t[1] * g[1][c] + t[2] * g[2][c] + t[3] * g[3][c],
+    }
+}
+
+/// The residual from per-point G terms, scattered point by point in ascending order: every
+/// entry sums its points' contributions in the order the per-particle gather does.
+fn scatter<'a>(
+    disc: &Discretisation,
+    points: impl Iterator<Item = (&'a crate::discretisation::Point, TestRows, [[f64; 3]; 4])>,
+) -> Vec<f64> {
+    let mut r = vec![0.0; disc.dofs()];
+    for (p, rows, g) in points {
+        for (a, &i) in p.shape.index.iter().enumerate() {
+            let t = test_vector(p, a);
+            let ri = &mut r[3 * i as usize..3 * i as usize + 3];
+            for (c, rc) in ri.iter_mut().enumerate() {
+                *rc += test_pairing(&t, rows, &g, c);
+            }
+        }
+    }
+    r
+}
+
+/// G[α][i] = Σ_{k,β} T[(α,i),(k,β)] s^β_k of one point's tangent applied to the trial
+/// combination of `v` there (s^0 = Σ_b φ_b v_b, s^β = Σ_b ∂_β φ_b v_b).
+fn point_product(p: &crate::discretisation::Point, tt: &[f64; 144], rows: TestRows, v: &[f64]) -> [[f64; 3]; 4] {
+    let (value, grad) = p.field(v);
+    let s = [value, [0, 1, 2].map(|k| grad[k][0]), [0, 1, 2].map(|k| grad[k][1]), [0, 1, 2].map(|k| grad[k][2])];
+    let mut g = [[0.0; 3]; 4];
+    for alpha in rows.range() {
+        for i in 0..3 {
+            let base = (alpha * 3 + i) * 12;
+            g[alpha][i] = (0..3).map(|k| (0..4).map(|beta| tt[base + k * 4 + beta] * s[beta][k]).sum::<f64>()).sum();
+        }
+    }
+    g
 }
 
 /// [φ_a, ∇̃φ_a] at a point.

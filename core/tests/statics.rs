@@ -168,6 +168,33 @@ fn small_load_cantilever_approaches_timoshenko() {
     assert!(errors[2] < 0.02, "{errors:?}");
 }
 
+/// The residual and the matrix-free product K v are scattered point by point on one thread and
+/// gathered per particle on more: the same sums in the same order, so the same bits — at a
+/// random large deformation of a problem with volume, surface and constrained points.
+#[test]
+fn residual_and_product_are_the_same_bits_on_one_and_two_threads() {
+    let beam = Cantilever::thesis();
+    let disc = beam.discretise().unwrap();
+    let problem = beam.problem(disc.clone()).unwrap();
+    let mut seed = 11;
+    let u: Vec<f64> = (0..disc.dofs()).map(|_| 0.2 * lcg(&mut seed)).collect();
+    let v: Vec<f64> = (0..disc.dofs()).map(|_| lcg(&mut seed)).collect();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let solver = Solver::new(&problem, NewtonSettings::default(), Par::rayon(threads)).unwrap();
+            let terms = problem.point_terms(&u, 1.0, true);
+            let pattern = solver.pattern();
+            (pattern.residual(&disc, &terms), pattern.apply(&disc, &terms, &v))
+        })
+    };
+    let ((r1, p1), (r2, p2)) = (run(1), run(2));
+    let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+    assert!(r1.iter().any(|&x| x != 0.0) && p1.iter().any(|&x| x != 0.0), "nothing to compare");
+    assert!(same(&r1, &r2), "residual: 1 vs 2 threads differ");
+    assert!(same(&p1, &p2), "K v: 1 vs 2 threads differ");
+}
+
 /// Bit-identical results for one and two threads, and run to run.
 #[test]
 fn solve_is_deterministic_across_thread_counts() {
