@@ -218,27 +218,31 @@ impl Pattern {
                     let p = &disc.points[q as usize];
                     let sb = trial_vector(p, b as usize);
                     let rows = terms[q as usize].rows;
-                    // H[α][i][k] = Σ_β T[(α,i),(k,β)] s_b^β for the point's non-zero rows α
-                    let mut h = [[[0.0; 3]; 3]; 4];
+                    // H[α][k·3 + i] = Σ_β T[(α,i),(k,β)] s_b^β for the point's non-zero rows α
+                    let mut h = [[0.0; 9]; 4];
                     for alpha in rows.range() {
-                        for (i, hi) in h[alpha].iter_mut().enumerate() {
-                            for (k, hk) in hi.iter_mut().enumerate() {
+                        for k in 0..3 {
+                            for i in 0..3 {
                                 let base = (alpha * 3 + i) * 12 + k * 4;
-                                *hk = t[base] * sb[0] + t[base + 1] * sb[1] + t[base + 2] * sb[2] + t[base + 3] * sb[3];
+                                h[alpha][k * 3 + i] =
+                                    t[base] * sb[0] + t[base + 1] * sb[1] + t[base + 2] * sb[2] + t[base + 3] * sb[3];
                             }
                         }
                     }
                     for (a, &ia) in p.shape.index.iter().enumerate() {
                         let ta = test_vector(p, a);
+                        // K_ab^ik for the nine (k, i), one expression over all nine lanes.
+                        let kab: [f64; 9] = match rows {
+                            TestRows::Value => h[0].map(|x| ta[0] * x),
+                            TestRows::Gradient => {
+                                std::array::from_fn(|m| ta[1] * h[1][m] + ta[2] * h[2][m] + ta[3] * h[3][m])
+                            }
+                        };
                         let off = 3 * slot[ia as usize] as usize;
                         for k in 0..3 {
                             let col = &mut vals[k * stride + off..k * stride + off + 3];
-                            for (i, v) in col.iter_mut().enumerate() {
-                                *v += if rows == TestRows::Value {
-                                    ta[0] * h[0][i][k]
-                                } else {
-                                    ta[1] * h[1][i][k] + ta[2] * h[2][i][k] + ta[3] * h[3][i][k]
-                                };
+                            for (v, x) in col.iter_mut().zip(&kab[3 * k..3 * k + 3]) {
+                                *v += x;
                             }
                         }
                     }

@@ -83,6 +83,15 @@ pub enum Load {
     Pressure { face: usize, pressure: f64 },
 }
 
+impl Load {
+    /// The face it acts on.
+    pub fn face(&self) -> usize {
+        match *self {
+            Load::Traction { face, .. } | Load::Pressure { face, .. } => face,
+        }
+    }
+}
+
 /// An elastic foundation on a boundary face: a traction −k (u·N) N per reference area along the
 /// reference outward normal N, k in kPa/mm (the pericardium's restraint of the epicardium, a
 /// linear spring normal to the wall). It is part of the body's response, not a load: the load
@@ -133,7 +142,7 @@ impl Problem {
             .points
             .par_iter()
             .enumerate()
-            .filter(|(_, p)| !matches!(p.kind, PointKind::Volume | PointKind::Bulk))
+            .filter(|(_, p)| self.scales_with_load(p))
             .map(|(q, p)| {
                 let (mut one, zero) = (self.terms_at(q, p, u, 1.0, false), self.terms_at(q, p, u, 0.0, false));
                 for (a, b) in one.g.iter_mut().flatten().zip(zero.g.iter().flatten()) {
@@ -144,9 +153,36 @@ impl Problem {
             .collect()
     }
 
+    /// Whether a boundary point carries any term (a constraint, spring or load on its face):
+    /// the free surface's points contribute nothing and need no field.
+    fn carries_terms(&self, p: &Point) -> bool {
+        match p.kind {
+            PointKind::Volume | PointKind::Bulk => true,
+            PointKind::Node(face) => self.constraints.iter().any(|c| c.holds_node(face, &p.xi)),
+            PointKind::Surface(face) => {
+                self.constraints.iter().any(|c| c.face == face && c.edge.is_none())
+                    || self.springs.iter().any(|s| s.face == face)
+                    || self.loads.iter().any(|l| l.face() == face)
+            }
+        }
+    }
+
+    /// Whether a point's terms depend on λ: constrained nodes (prescribed λ g) and loaded
+    /// surface points (λ t, λ p). Elsewhere R(u, 1) − R(u, 0) is exactly zero.
+    fn scales_with_load(&self, p: &Point) -> bool {
+        match p.kind {
+            PointKind::Volume | PointKind::Bulk => false,
+            PointKind::Node(face) => self.constraints.iter().any(|c| c.holds_node(face, &p.xi)),
+            PointKind::Surface(face) => self.loads.iter().any(|l| l.face() == face),
+        }
+    }
+
     fn terms_at(&self, q: usize, p: &Point, u: &[f64], lambda: f64, with_tangent: bool) -> PointTerms {
         let interior = matches!(p.kind, PointKind::Volume | PointKind::Bulk);
         let mut out = PointTerms::zero(if interior { TestRows::Gradient } else { TestRows::Value });
+        if !self.carries_terms(p) {
+            return out;
+        }
         let (up, h) = field_at(p, u);
         let w = p.weight;
         let face = match p.kind {
