@@ -273,7 +273,8 @@ fn scatter<'a>(
     points: impl Iterator<Item = (&'a crate::discretisation::Point, TestRows, [[f64; 3]; 4])>,
 ) -> Vec<f64> {
     let mut r = vec![0.0; disc.dofs()];
-    for (p, rows, g) in points {
+    // A point with G = 0 would add only zeros (x + 0 = x, and +0 + −0 = +0): skipped.
+    for (p, rows, g) in points.filter(|(_, _, g)| g.iter().flatten().any(|&x| x != 0.0)) {
         for (a, &i) in p.shape.index.iter().enumerate() {
             let t = test_vector(p, a);
             let ri = &mut r[3 * i as usize..3 * i as usize + 3];
