@@ -30,6 +30,8 @@ pub struct PointTerms {
     pub t: Option<Box<[f64; 144]>>,
     /// Which test rows α can be non-zero; skipping the others saves scatter work.
     pub rows: TestRows,
+    /// A tangent buffer from an earlier pass, kept for reuse (no allocation per point and pass).
+    spare: Option<Box<[f64; 144]>>,
 }
 
 /// The non-zero test rows of a point's terms.
@@ -53,12 +55,28 @@ impl TestRows {
 impl PointTerms {
     /// A point with no contribution, whose non-zero test rows will be `rows`.
     pub fn zero(rows: TestRows) -> Self {
-        Self { g: [[0.0; 3]; 4], t: None, rows }
+        Self { g: [[0.0; 3]; 4], t: None, rows, spare: None }
+    }
+
+    /// Back to [`Self::zero`], keeping any tangent buffer for reuse.
+    pub fn reset(&mut self, rows: TestRows) {
+        self.g = [[0.0; 3]; 4];
+        self.rows = rows;
+        if let Some(t) = self.t.take() {
+            self.spare = Some(t);
+        }
     }
 
     /// Mutable tangent, created zero on first use.
     pub fn tangent_mut(&mut self) -> &mut [f64; 144] {
-        self.t.get_or_insert_with(|| Box::new([0.0; 144]))
+        let spare = &mut self.spare;
+        self.t.get_or_insert_with(|| match spare.take() {
+            Some(mut t) => {
+                t.fill(0.0);
+                t
+            }
+            None => Box::new([0.0; 144]),
+        })
     }
 }
 
@@ -180,8 +198,7 @@ impl Pattern {
             .zip(terms)
             .map(|(p, t)| PointTerms {
                 g: t.t.as_ref().map_or([[0.0; 3]; 4], |tt| point_product(p, tt, t.rows, v)),
-                t: None,
-                rows: t.rows,
+                ..PointTerms::zero(t.rows)
             })
             .collect();
         self.residual(disc, &products)

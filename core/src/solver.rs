@@ -181,6 +181,8 @@ pub struct Solver {
     /// K⁻¹(−∂R/∂λ) from the last direct bordered solve, reused by the Krylov preconditioner
     /// (an approximate inverse either way) to save a triangular solve per iteration.
     rate_solve: Vec<f64>,
+    /// The point terms of the bordered Newton's passes, kept so their buffers are reused.
+    terms: Vec<crate::assembly::PointTerms>,
 }
 
 /// A reused factorisation is kept while each iteration reduces the residual at least this much.
@@ -268,6 +270,7 @@ impl Solver {
             factored: false,
             krylov_last: 0,
             rate_solve: Vec::new(),
+            terms: Vec::new(),
         })
     }
 
@@ -344,7 +347,9 @@ impl Solver {
         side: SideCondition,
         volume: &VolumeFn,
     ) -> Result<usize, SolveError> {
-        let out = self.newton_bordered(problem, u, lambda, side, volume);
+        let mut terms = std::mem::take(&mut self.terms);
+        let out = self.newton_bordered(problem, u, lambda, side, volume, &mut terms);
+        self.terms = terms;
         match out {
             Ok(iterations) => self.stats.hardest_solve = self.stats.hardest_solve.max(iterations),
             Err(_) => self.forget_factorisation(),
@@ -359,6 +364,7 @@ impl Solver {
         lambda: &mut f64,
         side: SideCondition,
         volume: &VolumeFn,
+        terms: &mut Vec<crate::assembly::PointTerms>,
     ) -> Result<usize, SolveError> {
         let fail = |it: usize, res: f64, lambda: f64| SolveError::NotConverged {
             load_factor: lambda,
@@ -378,8 +384,8 @@ impl Solver {
         let mut damped: Option<Damped> = None;
         for it in 0..=self.settings.max_iterations {
             let start = clock();
-            let terms = problem.point_terms(u, *lambda, fresh || self.settings.krylov);
-            let r = self.pattern.residual(&problem.disc, &terms);
+            problem.point_terms_into(u, *lambda, fresh || self.settings.krylov, terms);
+            let r = self.pattern.residual(&problem.disc, terms);
             let rate = self.pattern.residual_of(&problem.disc, &problem.load_rate_terms(u));
             let (v, dv) = volume(u);
             self.stats.points_s += start.elapsed().as_secs_f64();
@@ -452,7 +458,7 @@ impl Solver {
             for krylov in [!fresh && self.settings.krylov, false] {
                 if fresh {
                     let start = clock();
-                    self.pattern.tangent(&problem.disc, &terms, &mut self.values);
+                    self.pattern.tangent(&problem.disc, terms, &mut self.values);
                     self.stats.assembly_s += start.elapsed().as_secs_f64();
                     let start = clock();
                     self.factored = false;
@@ -464,7 +470,7 @@ impl Solver {
                     self.stats.factorisation_s += start.elapsed().as_secs_f64();
                 }
                 let rhs = (minus_r.as_slice(), -c);
-                update = self.bordered_update(problem, &terms, rhs, (&rate, &dv), side, krylov.then_some(forcing));
+                update = self.bordered_update(problem, terms, rhs, (&rate, &dv), side, krylov.then_some(forcing));
                 if update.is_some() || !krylov {
                     break;
                 }

@@ -128,8 +128,20 @@ pub fn field_at(p: &Point, u: &[f64]) -> ([f64; 3], Tensor2) {
 impl Problem {
     /// G and T of every point at displacement `u` and load factor `lambda`.
     pub fn point_terms(&self, u: &[f64], lambda: f64, with_tangent: bool) -> Vec<PointTerms> {
+        let mut terms = Vec::new();
+        self.point_terms_into(u, lambda, with_tangent, &mut terms);
+        terms
+    }
+
+    /// [`Self::point_terms`] into `terms`, reusing its tangent buffers (Newton's passes).
+    pub fn point_terms_into(&self, u: &[f64], lambda: f64, with_tangent: bool, terms: &mut Vec<PointTerms>) {
         use rayon::prelude::*;
-        self.disc.points.par_iter().enumerate().map(|(q, p)| self.terms_at(q, p, u, lambda, with_tangent)).collect()
+        terms.resize_with(self.disc.points.len(), || PointTerms::zero(TestRows::Value));
+        terms
+            .par_iter_mut()
+            .zip(&self.disc.points)
+            .enumerate()
+            .for_each(|(q, (out, p))| self.terms_at(q, p, u, lambda, with_tangent, out));
     }
 
     /// Point terms of ∂R/∂λ at `u`, for the boundary points (`(point index, terms)`). R is
@@ -144,7 +156,9 @@ impl Problem {
             .enumerate()
             .filter(|(_, p)| self.scales_with_load(p))
             .map(|(q, p)| {
-                let (mut one, zero) = (self.terms_at(q, p, u, 1.0, false), self.terms_at(q, p, u, 0.0, false));
+                let (mut one, mut zero) = (PointTerms::zero(TestRows::Value), PointTerms::zero(TestRows::Value));
+                self.terms_at(q, p, u, 1.0, false, &mut one);
+                self.terms_at(q, p, u, 0.0, false, &mut zero);
                 for (a, b) in one.g.iter_mut().flatten().zip(zero.g.iter().flatten()) {
                     *a -= b;
                 }
@@ -177,18 +191,19 @@ impl Problem {
         }
     }
 
-    fn terms_at(&self, q: usize, p: &Point, u: &[f64], lambda: f64, with_tangent: bool) -> PointTerms {
+    /// The terms of point `q` into `out` (reset first).
+    fn terms_at(&self, q: usize, p: &Point, u: &[f64], lambda: f64, with_tangent: bool, out: &mut PointTerms) {
         let interior = matches!(p.kind, PointKind::Volume | PointKind::Bulk);
-        let mut out = PointTerms::zero(if interior { TestRows::Gradient } else { TestRows::Value });
+        out.reset(if interior { TestRows::Gradient } else { TestRows::Value });
         if !self.carries_terms(p) {
-            return out;
+            return;
         }
         let (up, h) = field_at(p, u);
         let w = p.weight;
         let face = match p.kind {
             PointKind::Volume | PointKind::Bulk => {
-                self.volume_terms(q, &mut out, &h, w, with_tangent);
-                return out;
+                self.volume_terms(q, out, &h, w, with_tangent);
+                return;
             }
             PointKind::Node(face) => {
                 for c in self.constraints.iter().filter(|c| c.holds_node(face, &p.xi)) {
@@ -201,7 +216,7 @@ impl Problem {
                         }
                     }
                 }
-                return out;
+                return;
             }
             PointKind::Surface(face) => face,
         };
@@ -266,7 +281,6 @@ impl Problem {
                 _ => {}
             }
         }
-        out
     }
 
     /// ∫ P : ∇̃δu dV at a volume point: G = Pᵀ w, T = 𝔸 w.
