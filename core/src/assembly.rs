@@ -329,3 +329,22 @@ fn trial_vector(p: &crate::discretisation::Point, b: usize) -> [f64; 4] {
     let g = p.shape.grad[b];
     [p.shape.phi[b], g[0], g[1], g[2]]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A reset keeps the tangent buffer but not its values: the next tangent starts at zero,
+    /// and a pass without one leaves `t` empty.
+    #[test]
+    fn reset_terms_reuse_their_buffer_from_zero() {
+        let mut terms = PointTerms::zero(TestRows::Gradient);
+        terms.tangent_mut()[17] = 3.0;
+        terms.g[1][2] = 1.0;
+        let buffer = terms.t.as_deref().map(|t| t.as_ptr());
+        terms.reset(TestRows::Value);
+        assert!(terms.t.is_none() && terms.g == [[0.0; 3]; 4] && terms.rows == TestRows::Value);
+        assert!(terms.tangent_mut().iter().all(|&x| x == 0.0), "a reused tangent starts at zero");
+        assert_eq!(terms.t.as_deref().map(|t| t.as_ptr()), buffer, "the buffer is reused");
+    }
+}

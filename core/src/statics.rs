@@ -144,10 +144,10 @@ impl Problem {
             .for_each(|(q, (out, p))| self.terms_at(q, p, u, lambda, with_tangent, out));
     }
 
-    /// Point terms of ∂R/∂λ at `u`, for the boundary points (`(point index, terms)`). R is
+    /// Point terms of ∂R/∂λ at `u`, at the points λ enters (`(point index, terms)`). R is
     /// affine in λ (loads and prescribed displacements scale with it; the interior terms do not
-    /// depend on it), so this is R(u, 1) − R(u, 0) there — exact — and the volume points
-    /// contribute nothing.
+    /// depend on it), so this is R(u, 1) − R(u, 0) there — exact — and every other point
+    /// contributes nothing.
     pub fn load_rate_terms(&self, u: &[f64]) -> Vec<(usize, PointTerms)> {
         use rayon::prelude::*;
         self.disc
