@@ -167,16 +167,17 @@ impl Problem {
             .collect()
     }
 
-    /// Whether a boundary point carries any term (a constraint, spring or load on its face):
-    /// the free surface's points contribute nothing and need no field.
+    /// Whether a point carries any term: volume points always; boundary points where λ enters
+    /// (below) or a surface constraint or spring acts. The free surface's points contribute
+    /// nothing and need no field.
     fn carries_terms(&self, p: &Point) -> bool {
         match p.kind {
             PointKind::Volume | PointKind::Bulk => true,
-            PointKind::Node(face) => self.constraints.iter().any(|c| c.holds_node(face, &p.xi)),
+            PointKind::Node(_) => self.scales_with_load(p),
             PointKind::Surface(face) => {
-                self.constraints.iter().any(|c| c.face == face && c.edge.is_none())
+                self.scales_with_load(p)
+                    || self.constraints.iter().any(|c| c.face == face && c.edge.is_none())
                     || self.springs.iter().any(|s| s.face == face)
-                    || self.loads.iter().any(|l| l.face() == face)
             }
         }
     }
