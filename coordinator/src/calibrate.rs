@@ -136,6 +136,7 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
         upper: job.parameters.iter().map(|p| p.upper).collect(),
         weights,
         data,
+        effective_size: None,
     };
     let (mut in_process, mut pool, mut local) = (None, None, None);
     if dispatch.in_process() {

@@ -38,6 +38,7 @@ fn recovers_generated_truth_from_all_three_thesis_starts() {
         upper: vec![3000.0, 0.4],
         weights: Problem::relative_weights(&data),
         data,
+        effective_size: None,
     };
     let opts = Options { eps_cost: 1e-20, ..thesis_options() };
     for start in [[1850.0, 0.1], [3000.0, 0.4], [2000.0, 0.2]] {

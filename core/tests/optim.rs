@@ -11,7 +11,7 @@ fn names(n: usize) -> Vec<String> {
 
 /// A residual function as a model with zero data and unit weights: J = ½‖r‖².
 fn residual_problem(n: usize, m: usize, lower: Vec<f64>, upper: Vec<f64>) -> Problem {
-    Problem { names: names(n), lower, upper, data: vec![0.0; m], weights: vec![1.0; m] }
+    Problem { names: names(n), lower, upper, data: vec![0.0; m], weights: vec![1.0; m], effective_size: None }
 }
 
 fn rosenbrock(t: &[f64]) -> Result<Vec<f64>, EvalFailure> {
@@ -104,6 +104,7 @@ fn bounded_exponential_fit_with_lower_bound_active() {
         upper: vec![100.0, 5.0],
         data: data.clone(),
         weights: vec![1.0; 12],
+        effective_size: None,
     };
     let r = minimise(&p, &[20.0, 1.0], &tight(), &mut |b: &[f64]| Ok(model(b)));
     let b2 = golden(|b2| model(&[12.0, b2]).iter().zip(&data).map(|(a, d)| (a - d).powi(2)).sum(), 0.01, 5.0);
@@ -146,6 +147,7 @@ fn parameters_eight_orders_apart_are_recovered() {
         upper: vec![1e3, 1e-4],
         data: data.clone(),
         weights: Problem::relative_weights(&data),
+        effective_size: None,
     };
     for start in [[0.7 * truth[0], 1.3 * truth[1]], [1.3 * truth[0], 0.7 * truth[1]]] {
         let r = minimise(&p, &start, &tight(), &mut |t: &[f64]| Ok(model(t)));

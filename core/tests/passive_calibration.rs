@@ -28,6 +28,7 @@ fn recovers_a_and_a_comp_from_all_four_thesis_starts() {
         upper: vec![1.0, 300.0],
         weights: Problem::relative_weights(&data),
         data,
+        effective_size: None,
     };
     for start in [[0.1, 50.0], [1.0, 300.0], [0.5, 175.0], [0.1, 300.0]] {
         let r = minimise(&problem, &start, &options(), &mut model);
@@ -50,7 +51,8 @@ fn freeing_a1_to_a6_ends_cleanly_and_names_what_the_filling_curve_cannot_identif
     let data: Vec<f64> = model.volumes(&truth).unwrap().iter().zip(noise).map(|(v, e)| v * (1.0 + e)).collect();
     let lower = vec![0.1, 50.0, -20.0, -20.0, -20.0, 0.0, 0.0, -20.0];
     let upper = vec![1.0, 300.0, 20.0, 20.0, 20.0, 30.0, 30.0, 20.0];
-    let problem = Problem { names, lower, upper, weights: Problem::relative_weights(&data), data };
+    let problem =
+        Problem { names, lower, upper, weights: Problem::relative_weights(&data), data, effective_size: None };
     let start: Vec<f64> = truth.iter().map(|t| t * 1.1).collect();
     let r = minimise(&problem, &start, &Options { max_iterations: 4, ..options() }, &mut model);
     let u = r.uncertainty.as_ref().unwrap_or_else(|| panic!("no uncertainty report: {}", r.termination.brief()));

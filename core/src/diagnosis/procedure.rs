@@ -85,8 +85,14 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
         names: names.to_vec(),
         outputs: outputs.clone(),
     };
-    let problem =
-        Problem { names: setup.names.clone(), lower: setup.lower.clone(), upper: setup.upper.clone(), data, weights };
+    let problem = Problem {
+        names: setup.names.clone(),
+        lower: setup.lower.clone(),
+        upper: setup.upper.clone(),
+        data,
+        weights,
+        effective_size: None,
+    };
     let base = fit(ev, &objective(&setup.names, &setup.model, &outputs), &problem, &setup.start, &setup.optimiser)?;
     simulations += base.report.evaluations + 1;
     let (n, p) = (problem.data.len(), setup.names.len());

@@ -267,8 +267,10 @@ impl Run<'_> {
             Some((theta, j)) if theta == cur.theta => Some(j),
             last => self.weighted_jacobian(&cur, &scale).ok().or(last.map(|(_, j)| j)),
         };
-        let unc = final_jacobian
-            .and_then(|jr| uncertainty(&self.p.names, &cur.theta, &jr, cur.cost, 1e3 * self.opts.evaluation_precision));
+        let unc = final_jacobian.and_then(|jr| {
+            let rcond = 1e3 * self.opts.evaluation_precision;
+            uncertainty(&self.p.names, &cur.theta, &jr, cur.cost, self.p.effective_size, rcond)
+        });
         let theta = cur.theta.clone();
         self.report(theta, cur.cost, initial, pg, termination, k, unc)
     }

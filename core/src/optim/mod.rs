@@ -21,6 +21,7 @@
 //!     upper: vec![10.0, 0.0],
 //!     weights: Problem::relative_weights(&data),
 //!     data,
+//!     effective_size: None,
 //! };
 //! let mut model =
 //!     |t: &[f64]| -> Result<Vec<f64>, EvalFailure> { Ok(x.iter().map(|x| t[0] * (t[1] * x).exp()).collect()) };
@@ -121,6 +122,12 @@ pub struct Problem {
     pub data: Vec<f64>,
     /// Weights w_j ≥ 0 (default 1/d̂², (6.13)).
     pub weights: Vec<f64>,
+    /// The number of independent data the vector carries, where its samples are serially
+    /// correlated (an AR(1) noise of coefficient φ: n (1 − φ)/(1 + φ)); `None`: every datum is
+    /// independent. The uncertainty's residual degrees of freedom count these, not the samples,
+    /// so s² and the standard errors keep their size on correlated noise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effective_size: Option<f64>,
 }
 
 impl Problem {
@@ -128,7 +135,14 @@ impl Problem {
     pub fn unbounded(names: Vec<String>, data: Vec<f64>) -> Self {
         let n = names.len();
         let m = data.len();
-        Self { names, lower: vec![f64::NEG_INFINITY; n], upper: vec![f64::INFINITY; n], data, weights: vec![1.0; m] }
+        Self {
+            names,
+            lower: vec![f64::NEG_INFINITY; n],
+            upper: vec![f64::INFINITY; n],
+            data,
+            weights: vec![1.0; m],
+            effective_size: None,
+        }
     }
 
     /// Relative weights 1/d̂² (6.13); data equal to zero get weight 1.

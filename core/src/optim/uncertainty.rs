@@ -1,5 +1,6 @@
 //! Uncertainty at the solution from the weighted Jacobian J_r = √W ∂d/∂θ:
-//! covariance s²(J_rᵀJ_r)⁻¹ with s² = 2J/(m − n), standard errors, Student-t 95 % intervals,
+//! covariance s²(J_rᵀJ_r)⁻¹ with s² = 2J/(m − n) — m the data's effective number where their
+//! noise is serially correlated ([`super::Problem::effective_size`]) — standard errors, Student-t 95 % intervals,
 //! correlations, and the parameter combinations the data do not determine.
 //!
 //! Identifiability is judged on the correlation-scaled information matrix
@@ -49,16 +50,24 @@ pub struct Uncertainty {
     pub poorly_determined: Vec<Combination>,
 }
 
-/// Uncertainty at θ from the weighted Jacobian (m × n), cost J and the identifiability
-/// threshold `rcond`.
-pub fn uncertainty(names: &[String], theta: &[f64], jr: &DMatrix<f64>, cost: f64, rcond: f64) -> Option<Uncertainty> {
+/// Uncertainty at θ from the weighted Jacobian (m × n), cost J, the data's effective number
+/// (`None`: m) and the identifiability threshold `rcond`.
+pub fn uncertainty(
+    names: &[String],
+    theta: &[f64],
+    jr: &DMatrix<f64>,
+    cost: f64,
+    effective_size: Option<f64>,
+    rcond: f64,
+) -> Option<Uncertainty> {
     let (m, n) = jr.shape();
     if n == 0 || m == 0 {
         return None;
     }
     // With no more data than parameters the residual variance is undefined (NaN, so standard
     // errors are too), but which directions the data cannot resolve is still known.
-    let dof = m.saturating_sub(n);
+    let m_eff = effective_size.map_or(m, |e| e.clamp(0.0, m as f64).floor() as usize);
+    let dof = m_eff.saturating_sub(n);
     let s2 = if dof > 0 { 2.0 * cost / dof as f64 } else { f64::NAN };
     let h = jr.transpose() * jr;
     // A parameter the data do not see at all (a zero column) keeps scale 1, so its zero row and
@@ -135,7 +144,7 @@ mod tests {
         let r = [0.1, -0.1, 0.0, -0.1, 0.1];
         let jr = DMatrix::from_fn(5, 2, |i, j| if j == 0 { 1.0 } else { x[i] });
         let cost = 0.5 * r.iter().map(|v| v * v).sum::<f64>();
-        let u = uncertainty(&["a".into(), "b".into()], &[1.0, 2.0], &jr, cost, 1e-12).unwrap();
+        let u = uncertainty(&["a".into(), "b".into()], &[1.0, 2.0], &jr, cost, None, 1e-12).unwrap();
         let s2: f64 = 0.04 / 3.0;
         // (XᵀX)⁻¹ = [[30, −10], [−10, 5]] / 50
         assert!((u.std_errors[0] - (s2 * 30.0 / 50.0).sqrt()).abs() < 1e-14);
@@ -151,7 +160,7 @@ mod tests {
     fn a_weakly_informed_parameter_is_poorly_determined() {
         // d = a x + 1e-3 b x²: b barely influences the data; relative se of b ≫ 1.
         let jr = DMatrix::from_fn(6, 2, |i, j| if j == 0 { i as f64 } else { 1e-3 * (i * i) as f64 });
-        let u = uncertainty(&["a".into(), "b".into()], &[1.0, 1.0], &jr, 0.5, 1e-12).unwrap();
+        let u = uncertainty(&["a".into(), "b".into()], &[1.0, 1.0], &jr, 0.5, None, 1e-12).unwrap();
         assert!(u.unidentifiable.is_empty());
         assert_eq!(u.poorly_determined.len(), 1);
         assert!(u.poorly_determined[0].terms.iter().any(|(n, _)| n == "b"));
@@ -160,7 +169,7 @@ mod tests {
     #[test]
     fn more_parameters_than_data_still_reports_the_unresolved_directions() {
         let jr = DMatrix::from_row_slice(2, 3, &[1.0, 2.0, 0.5, -1.0, 1.0, 3.0]);
-        let u = uncertainty(&["a".into(), "b".into(), "c".into()], &[1.0; 3], &jr, 0.1, 1e-12).unwrap();
+        let u = uncertainty(&["a".into(), "b".into(), "c".into()], &[1.0; 3], &jr, 0.1, None, 1e-12).unwrap();
         assert_eq!(u.dof, 0);
         assert!(u.residual_variance.is_nan());
         assert_eq!(u.unidentifiable.len(), 1);
@@ -170,7 +179,7 @@ mod tests {
     #[test]
     fn a_parameter_the_data_do_not_see_is_unidentifiable() {
         let jr = DMatrix::from_fn(5, 2, |i, j| if j == 0 { i as f64 + 1.0 } else { 0.0 });
-        let u = uncertainty(&["a".into(), "b".into()], &[1.0, 1.0], &jr, 0.1, 1e-12).unwrap();
+        let u = uncertainty(&["a".into(), "b".into()], &[1.0, 1.0], &jr, 0.1, None, 1e-12).unwrap();
         assert_eq!(u.unidentifiable.len(), 1);
         let terms = &u.unidentifiable[0].terms;
         assert!(terms.len() == 1 && terms[0].0 == "b" && (terms[0].1.abs() - 1.0).abs() < 1e-12, "{terms:?}");
@@ -181,7 +190,7 @@ mod tests {
     fn a_sum_only_determined_pair_is_flagged_with_its_combination() {
         // d = (a + b) x: only a + b is determined; a − b is not.
         let jr = DMatrix::from_fn(4, 2, |i, _| (i + 1) as f64);
-        let u = uncertainty(&["a".into(), "b".into()], &[1.0, 1.0], &jr, 0.1, 1e-12).unwrap();
+        let u = uncertainty(&["a".into(), "b".into()], &[1.0, 1.0], &jr, 0.1, None, 1e-12).unwrap();
         assert_eq!(u.unidentifiable.len(), 1);
         let terms = &u.unidentifiable[0].terms;
         assert_eq!(terms.len(), 2);
