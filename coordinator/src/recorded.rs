@@ -16,7 +16,7 @@ pub fn objective(
     compare: Comparison,
     w: BeatWeights,
 ) -> (Objective, Vec<f64>, Vec<f64>) {
-    let BeatData { outputs, data, weights } = BeatData::new(rec, compare, w).expect("checked with the job");
+    let BeatData { outputs, data, weights, .. } = BeatData::new(rec, compare, w).expect("checked with the job");
     let objective = Objective::Beat { ventricle: Box::new(lv.clone()), names: names.to_vec(), outputs };
     (objective, data, weights)
 }

@@ -17,7 +17,7 @@ use serde_json::json;
 /// Simulates, samples and adds the noise.
 pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
     use lvcal_core::parameters::Parameters;
-    use lvcal_core::systolic::{BeatOutputs, Comparison, Measurement};
+    use lvcal_core::systolic::{BeatOutputs, Measurement};
     let heart = job.truth.iter().chain(job.effects.iter().filter(|(k, _)| !Measurement::owns(k)));
     let (names, values): (Vec<String>, Vec<f64>) = heart.map(|(k, v)| (k.clone(), *v)).unzip();
     let lv = job.model.with_parameters(&names, &values)?;
@@ -32,8 +32,8 @@ pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
     }
     let end = job.duration_s.unwrap_or_else(|| beat.trace.last().map_or(0.0, |s| s.time_s));
     let times: Vec<f64> = (0..).map(|k| k as f64 * job.interval_s).take_while(|t| *t <= end + 1e-12).collect();
-    let outputs = BeatOutputs { times_s: times.clone(), comparison: Comparison::Series, measurement };
-    let series = outputs.of(&beat).map_err(anyhow::Error::msg)?;
+    let outputs = BeatOutputs::series(times.clone(), measurement);
+    let series = outputs.of(&beat, &lv.afterload).map_err(anyhow::Error::msg)?;
     let (mut p, mut v) = (series[..times.len()].to_vec(), series[times.len()..].to_vec());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(job.noise.seed);
     let noise = |sd: f64| Normal::new(0.0, sd).map_err(|e| anyhow::anyhow!("noise: {e}"));
@@ -42,8 +42,13 @@ pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
         p[k] += np.sample(&mut rng);
         v[k] += nv.sample(&mut rng);
     }
-    let recording =
-        Recording { phase: Some(phases(&beat.trace, &times)), time_s: times, pressure_kpa: p, volume_mm3: v };
+    let recording = Recording {
+        phase: Some(phases(&beat.trace, &times)),
+        time_s: times,
+        pressure_kpa: p,
+        volume_mm3: v,
+        ..Recording::default()
+    };
     let l = &beat.landmarks;
     let result = json!({
         "kind": "synthesize",

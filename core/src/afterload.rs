@@ -44,6 +44,19 @@ impl Afterload {
         }
     }
 
+    /// The proximal pressure (kPa) `elapsed_s` after a valve event at which it was `at_event_kpa`,
+    /// the valve closed: no flow passes the characteristic resistance or the inertance, so the
+    /// compliance discharges through the peripheral resistance, P = P_event exp(−elapsed/RC)
+    /// (3.35 with I = 0). A negative `elapsed_s` runs it back in time (the diastole before an
+    /// opening).
+    pub fn closed_valve_pressure(&self, at_event_kpa: f64, elapsed_s: f64) -> f64 {
+        match self {
+            Afterload::Windkessel(w) => {
+                at_event_kpa * (-elapsed_s / (w.resistance_kpa_s_per_mm3 * w.compliance_mm3_per_kpa)).exp()
+            }
+        }
+    }
+
     /// The Windkessel, if that is the model.
     pub fn windkessel(&self) -> Option<&Windkessel> {
         match self {

@@ -4,8 +4,12 @@
 //! length with the phase durations, 7.3.2.2).
 //!
 //! CSV form: a header naming the columns with their units — `time_s`, `pressure_kPa` (or
-//! `pressure_mmHg`), `volume_mm3` (or `volume_ml`), optionally `phase` (ivc, ejection, ivr,
-//! refilling) — then one row per time point, times strictly increasing from t ≥ 0.
+//! `pressure_mmHg`), `volume_mm3` (or `volume_ml`), optionally `aortic_pressure_kPa` (or
+//! `aortic_pressure_mmHg`) and `phase` (ivc, ejection, ivr, refilling) — then one row per time
+//! point, times strictly increasing from t ≥ 0. Each signal keeps its own rate: a row may leave
+//! the pressure, aortic pressure or volume cell empty (a catheter's 1 kHz rows between imaging
+//! frames), and the rows with a volume are the frames. A recording whose every row holds both
+//! pressure and volume (and no aortic pressure) is the plain form, one time base for both.
 
 use crate::cycle::{Landmark, Phase, Sample};
 use serde::{Deserialize, Serialize};
@@ -17,14 +21,34 @@ pub const KPA_PER_MMHG: f64 = 0.133_322_387_415;
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Recording {
-    /// Time since end-diastole (s), strictly increasing, ≥ 0.
+    /// Time since end-diastole (s) of the volume frames, strictly increasing, ≥ 0.
     pub time_s: Vec<f64>,
-    /// Cavity pressure (kPa).
+    /// Cavity pressure at the frames (kPa): recorded there, or interpolated from the pressure's
+    /// own samples ([`Recording::lv_pressure`]).
     #[serde(rename = "pressure_kPa")]
     pub pressure_kpa: Vec<f64>,
     /// Cavity volume (mm³), positive.
     pub volume_mm3: Vec<f64>,
     /// The phase of each point, where the recording names it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phase: Option<Vec<Phase>>,
+    /// The LV pressure at its own times, where they are not the frames'.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lv_pressure: Option<Signal>,
+    /// The aortic pressure at its own times, where recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aortic_pressure: Option<Signal>,
+}
+
+/// One signal at its own times since end-diastole.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Signal {
+    /// Times (s), strictly increasing, ≥ 0.
+    pub time_s: Vec<f64>,
+    /// Values in lvcal's unit (kPa for pressures).
+    pub values: Vec<f64>,
+    /// The phase at each time, where the recording names it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phase: Option<Vec<Phase>>,
 }
@@ -40,10 +64,12 @@ pub struct RecordingError {
 }
 
 /// The columns a recording's header may name: (name, quantity, factor to the internal unit).
-const COLUMNS: [(&str, Quantity, f64); 6] = [
+const COLUMNS: [(&str, Quantity, f64); 8] = [
     ("time_s", Quantity::Time, 1.0),
     ("pressure_kPa", Quantity::Pressure, 1.0),
     ("pressure_mmHg", Quantity::Pressure, KPA_PER_MMHG),
+    ("aortic_pressure_kPa", Quantity::Aortic, 1.0),
+    ("aortic_pressure_mmHg", Quantity::Aortic, KPA_PER_MMHG),
     ("volume_mm3", Quantity::Volume, 1.0),
     ("volume_ml", Quantity::Volume, 1000.0),
     ("phase", Quantity::Phase, 1.0),
@@ -53,8 +79,19 @@ const COLUMNS: [(&str, Quantity, f64); 6] = [
 enum Quantity {
     Time,
     Pressure,
+    Aortic,
     Volume,
     Phase,
+}
+
+/// One row as read: its time and the cells present.
+#[derive(Default)]
+struct Row {
+    time: f64,
+    pressure: Option<f64>,
+    aortic: Option<f64>,
+    volume: Option<f64>,
+    phase: Option<Phase>,
 }
 
 impl Recording {
@@ -87,16 +124,21 @@ impl Recording {
             }
         }
         let has_phase = slots.iter().any(|s| s.1 == Quantity::Phase);
-        let mut rec = Recording { phase: has_phase.then(Vec::new), ..Default::default() };
+        let has_aortic = slots.iter().any(|s| s.1 == Quantity::Aortic);
+        let mut rows: Vec<Row> = Vec::new();
         for row in reader.records() {
             let row = row.map_err(|e| err(e.position().map_or(0, |p| p.line() as usize), None, e.to_string()))?;
             let line = row.position().map_or(0, |p| p.line() as usize);
+            let mut r = Row::default();
             for ((name, q, factor), cell) in slots.iter().zip(row.iter()) {
                 let column = Some(name.as_str());
                 if *q == Quantity::Phase {
                     let phase = serde_json::from_value(serde_json::Value::String(cell.to_ascii_lowercase()))
                         .map_err(|_| err(line, column, format!("`{cell}`: one of ivc, ejection, ivr, refilling")))?;
-                    rec.phase.as_mut().expect("a phase column").push(phase);
+                    r.phase = Some(phase);
+                    continue;
+                }
+                if cell.is_empty() && *q != Quantity::Time {
                     continue;
                 }
                 let v: f64 = cell.parse().map_err(|_| err(line, column, format!("`{cell}` is not a number")))?;
@@ -110,38 +152,136 @@ impl Recording {
                         if v < 0.0 {
                             return Err(err(line, column, format!("{v} s: t = 0 is end-diastole; times are ≥ 0")));
                         }
-                        if rec.time_s.last().is_some_and(|&t| v <= t) {
+                        if rows.last().is_some_and(|p| v <= p.time) {
                             return Err(err(line, column, format!("{v} s: times must increase strictly")));
                         }
-                        rec.time_s.push(v);
+                        r.time = v;
                     }
-                    Quantity::Pressure => rec.pressure_kpa.push(v),
+                    Quantity::Pressure => r.pressure = Some(v),
+                    Quantity::Aortic => r.aortic = Some(v),
                     Quantity::Volume => {
                         if v <= 0.0 {
                             return Err(err(line, column, format!("{v} mm³: volumes are positive")));
                         }
-                        rec.volume_mm3.push(v);
+                        r.volume = Some(v);
                     }
                     Quantity::Phase => unreachable!("handled above"),
                 }
             }
+            if r.pressure.is_none() && r.aortic.is_none() && r.volume.is_none() {
+                return Err(err(line, None, "the row holds no pressure, aortic pressure or volume".into()));
+            }
+            rows.push(r);
         }
-        if rec.time_s.len() < 2 {
-            return Err(err(1, None, format!("{} data rows; at least 2 are needed", rec.time_s.len())));
+        Self::from_rows(&rows, has_phase, has_aortic)
+    }
+
+    /// The recording of rows read: the frames are the rows with a volume; the pressure keeps its
+    /// own rows where they are not the frames'.
+    fn from_rows(rows: &[Row], has_phase: bool, has_aortic: bool) -> Result<Self, RecordingError> {
+        let whole = |line: usize, reason: String| RecordingError { line, column: None, reason };
+        let signal = |pick: fn(&Row) -> Option<f64>| {
+            let kept: Vec<&Row> = rows.iter().filter(|r| pick(r).is_some()).collect();
+            Signal {
+                time_s: kept.iter().map(|r| r.time).collect(),
+                values: kept.iter().filter_map(|r| pick(r)).collect(),
+                phase: has_phase.then(|| kept.iter().filter_map(|r| r.phase).collect()),
+            }
+        };
+        let frames: Vec<&Row> = rows.iter().filter(|r| r.volume.is_some()).collect();
+        if frames.len() < 2 {
+            return Err(whole(1, format!("{} rows with a volume; at least 2 are needed", frames.len())));
         }
-        Ok(rec)
+        let pressure = signal(|r| r.pressure);
+        if pressure.time_s.len() < 2 {
+            return Err(whole(1, format!("{} rows with a pressure; at least 2 are needed", pressure.time_s.len())));
+        }
+        let plain = rows.iter().all(|r| r.pressure.is_some() && r.volume.is_some());
+        let time_s: Vec<f64> = frames.iter().map(|r| r.time).collect();
+        let pressure_kpa = if plain {
+            frames.iter().filter_map(|r| r.pressure).collect()
+        } else {
+            time_s
+                .iter()
+                .map(|&t| crate::measured::signal::interpolate(&pressure.time_s, &pressure.values, t))
+                .collect()
+        };
+        let aortic = signal(|r| r.aortic);
+        if has_aortic && aortic.time_s.len() < 2 {
+            let n = aortic.time_s.len();
+            return Err(whole(1, format!("{n} rows with an aortic pressure; at least 2 are needed")));
+        }
+        Ok(Recording {
+            time_s,
+            pressure_kpa,
+            volume_mm3: frames.iter().filter_map(|r| r.volume).collect(),
+            phase: has_phase.then(|| frames.iter().filter_map(|r| r.phase).collect()),
+            lv_pressure: (!plain).then_some(pressure),
+            aortic_pressure: has_aortic.then_some(aortic),
+        })
+    }
+
+    /// True when the signals keep times of their own (the plain form has one time base).
+    pub fn is_multirate(&self) -> bool {
+        self.lv_pressure.is_some() || self.aortic_pressure.is_some()
+    }
+
+    /// The LV pressure as compared: its own samples, or the frames'.
+    pub fn pressure_signal(&self) -> Signal {
+        self.lv_pressure.clone().unwrap_or_else(|| Signal {
+            time_s: self.time_s.clone(),
+            values: self.pressure_kpa.clone(),
+            phase: self.phase.clone(),
+        })
+    }
+
+    /// The volume frames as a signal.
+    pub fn volume_signal(&self) -> Signal {
+        Signal { time_s: self.time_s.clone(), values: self.volume_mm3.clone(), phase: self.phase.clone() }
     }
 
     /// The CSV form (kPa, mm³), which [`Recording::from_csv`] reads back exactly.
     pub fn to_csv(&self) -> String {
-        let mut out = String::from("time_s,pressure_kPa,volume_mm3");
-        out.push_str(if self.phase.is_some() { ",phase\n" } else { "\n" });
-        for k in 0..self.time_s.len() {
-            out.push_str(&format!("{:?},{:?},{:?}", self.time_s[k], self.pressure_kpa[k], self.volume_mm3[k]));
-            match &self.phase {
-                Some(p) => out.push_str(&format!(",{}\n", p[k].name())),
-                None => out.push('\n'),
+        if !self.is_multirate() {
+            let mut out = String::from("time_s,pressure_kPa,volume_mm3");
+            out.push_str(if self.phase.is_some() { ",phase\n" } else { "\n" });
+            for k in 0..self.time_s.len() {
+                out.push_str(&format!("{:?},{:?},{:?}", self.time_s[k], self.pressure_kpa[k], self.volume_mm3[k]));
+                match &self.phase {
+                    Some(p) => out.push_str(&format!(",{}\n", p[k].name())),
+                    None => out.push('\n'),
+                }
             }
+            return out;
+        }
+        // Every time of every signal, each row with the cells it has.
+        let pressure = self.pressure_signal();
+        let volume = self.volume_signal();
+        let aortic = self.aortic_pressure.as_ref();
+        let mut times: Vec<f64> = pressure.time_s.iter().chain(&volume.time_s).copied().collect();
+        times.extend(aortic.iter().flat_map(|a| a.time_s.iter().copied()));
+        times.sort_by(f64::total_cmp);
+        times.dedup();
+        let find = |s: &Signal, t: f64| s.time_s.binary_search_by(|x| x.total_cmp(&t)).ok();
+        let cell = |s: &Signal, t: f64| find(s, t).map_or(String::new(), |k| format!("{:?}", s.values[k]));
+        let mut out = String::from("time_s,pressure_kPa");
+        out.push_str(if aortic.is_some() { ",aortic_pressure_kPa,volume_mm3" } else { ",volume_mm3" });
+        out.push_str(if self.phase.is_some() { ",phase\n" } else { "\n" });
+        for t in times {
+            out.push_str(&format!("{t:?},{}", cell(&pressure, t)));
+            if let Some(a) = aortic {
+                out.push_str(&format!(",{}", cell(a, t)));
+            }
+            out.push_str(&format!(",{}", cell(&volume, t)));
+            if self.phase.is_some() {
+                let phase = [&pressure, &volume]
+                    .into_iter()
+                    .chain(aortic)
+                    .find_map(|s| Some(s.phase.as_ref()?[find(s, t)?]))
+                    .map_or("", Phase::name);
+                out.push_str(&format!(",{phase}"));
+            }
+            out.push('\n');
         }
         out
     }

@@ -21,8 +21,10 @@
 //! is reused while θ leaves the passive problem alone (a systolic θ), and the beat restarts
 //! from a fresh factorisation either way, so an evaluation is a pure function of θ.
 
+use crate::afterload::Afterload;
 use crate::cycle::{Beat, Landmark};
 use crate::heart::{Heart, HeartModel};
+use crate::measured::instrument::{aortic_pressure, filtered_pressure, volume_means, Stamp};
 use crate::optim::{EvalFailure, Evaluator};
 use crate::parameters::{owned_by, unknown, ParameterError, Parameters};
 use crate::recording::Recording;
@@ -34,7 +36,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Comparison {
-    /// P(t_i) for every time, then V(t_i) (kPa, mm³).
+    /// P(t_i) for every time, then V(t_i) (kPa, mm³) — or, where the outputs give the signals
+    /// times of their own, the LV pressure at its times, the volume at the frames', then the
+    /// aortic pressure at its times.
     Series,
     /// (7.18–7.19): P at end-IVC, peak pressure, end-ejection, then V at the same three.
     Landmarks,
@@ -53,13 +57,23 @@ pub struct BeatOutputs {
     /// How the recording measured the beat (neutral by default: the beat itself).
     #[serde(default, skip_serializing_if = "Measurement::is_neutral")]
     pub measurement: Measurement,
+    /// The LV pressure's own times (s) — a catheter's rate — where they differ from the volume
+    /// frames' `times_s`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pressure_times_s: Option<Vec<f64>>,
+    /// The aortic pressure's times (s), where it is compared.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aortic_times_s: Option<Vec<f64>>,
 }
 
 /// How a recording relates to the simulated beat: additive offsets of the recorded signals
-/// (a pressure transducer's zero, a volume calibration's intercept) and a delay of the
-/// recorded pressure behind the volume (sensor or filter lag). All zero: the recording is the
-/// beat plus noise. These are parameters of the objective, not of the heart: the diagnosis's
-/// measurement causes fit them.
+/// (a pressure transducer's zero, a volume calibration's intercept), a delay of the
+/// recorded pressures behind the volume (sensor or filter lag), and the instruments' own
+/// operators ([`crate::measured::instrument`]): each volume frame the mean over its acquisition
+/// window, the catheter pressures low-passed. All zero: the recording is the beat plus noise.
+/// These are parameters of the objective, not of the heart: the diagnosis's measurement causes
+/// fit them. The LV and aortic catheters share the offset and the lag (one pressure system,
+/// zeroed together: at the aortic valve's opening the two read alike).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Measurement {
@@ -69,6 +83,22 @@ pub struct Measurement {
     pub volume_offset_mm3: f64,
     /// The recorded pressure at t is the beat's at t − lag (s); the volume is not delayed.
     pub pressure_lag_s: f64,
+    /// Each volume frame's acquisition window W (s): the frame is the mean volume over it. 0:
+    /// a point sample.
+    #[serde(skip_serializing_if = "crate::parameters::neutral::is_zero")]
+    pub volume_window_s: f64,
+    /// Where a frame's stamp lies in its window (default: the centre).
+    #[serde(skip_serializing_if = "is_centre")]
+    pub volume_stamp: Stamp,
+    /// The catheter pressures' low-pass: the standard deviation (s) of the Gaussian the data
+    /// were filtered with ([`crate::measured::instrument::filter_sigma_s`]); the model's
+    /// pressures pass through the same filter. 0: unfiltered.
+    #[serde(skip_serializing_if = "crate::parameters::neutral::is_zero")]
+    pub pressure_filter_s: f64,
+}
+
+fn is_centre(s: &Stamp) -> bool {
+    *s == Stamp::Centre
 }
 
 impl Measurement {
@@ -79,7 +109,8 @@ impl Measurement {
 }
 
 impl Parameters for Measurement {
-    const NAMES: &'static [&'static str] = &["pressure_offset_kpa", "volume_offset_mm3", "pressure_lag_s"];
+    const NAMES: &'static [&'static str] =
+        &["pressure_offset_kpa", "volume_offset_mm3", "pressure_lag_s", "volume_window_s"];
 
     fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
         self.field(name)
@@ -92,6 +123,7 @@ impl Measurement {
             "pressure_offset_kpa" => &mut self.pressure_offset_kpa,
             "volume_offset_mm3" => &mut self.volume_offset_mm3,
             "pressure_lag_s" => &mut self.pressure_lag_s,
+            "volume_window_s" => &mut self.volume_window_s,
             _ => return Err(unknown::<Measurement>(name)),
         })
     }
@@ -100,7 +132,8 @@ impl Measurement {
 impl BeatOutputs {
     /// Length of the output vector.
     pub fn len(&self) -> usize {
-        let series = 2 * self.times_s.len();
+        let series =
+            self.pressure_times().len() + self.times_s.len() + self.aortic_times_s.as_ref().map_or(0, Vec::len);
         match self.comparison {
             Comparison::Series => series,
             Comparison::Landmarks => 6,
@@ -113,22 +146,46 @@ impl BeatOutputs {
         self.len() == 0
     }
 
-    /// The outputs of a simulated beat; a beat that failed, or lacks a compared landmark, is an
+    /// P and V at `times_s` (one time base), measured by `measurement`.
+    pub fn series(times_s: Vec<f64>, measurement: Measurement) -> Self {
+        Self { times_s, comparison: Comparison::Series, measurement, pressure_times_s: None, aortic_times_s: None }
+    }
+
+    /// The LV pressure's times: its own, or the frames'.
+    pub fn pressure_times(&self) -> &[f64] {
+        self.pressure_times_s.as_deref().unwrap_or(&self.times_s)
+    }
+
+    /// The outputs of a simulated beat ejecting into `afterload` (which gives the aortic
+    /// pressure with the valve closed); a beat that failed, or lacks a compared landmark, is an
     /// error naming why.
-    pub fn of(&self, beat: &Beat) -> Result<Vec<f64>, String> {
+    pub fn of(&self, beat: &Beat, afterload: &Afterload) -> Result<Vec<f64>, String> {
         if let Some(f) = &beat.failure {
             return Err(f.to_string());
         }
         let m = &self.measurement;
         let mut out = Vec::with_capacity(self.len());
         if self.comparison != Comparison::Landmarks {
-            let (mut p, v) = crate::recording::sample(&beat.trace, &self.times_s);
-            if m.pressure_lag_s != 0.0 {
-                let delayed: Vec<f64> = self.times_s.iter().map(|t| t - m.pressure_lag_s).collect();
-                p = crate::recording::sample(&beat.trace, &delayed).0;
-            }
+            let trace = &beat.trace;
+            // The catheters' reading at t is the beat's at t − lag, through their low-pass.
+            let catheter = |times: &[f64]| {
+                let delayed: Vec<f64> = times.iter().map(|t| t - m.pressure_lag_s).collect();
+                let at = if m.pressure_lag_s != 0.0 { &delayed } else { times };
+                (filtered_pressure(trace, at, m.pressure_filter_s), delayed)
+            };
+            let p = catheter(self.pressure_times()).0;
+            let v = if m.volume_window_s > 0.0 {
+                volume_means(trace, &self.times_s, m.volume_window_s, m.volume_stamp)
+            } else {
+                crate::recording::sample(trace, &self.times_s).1
+            };
             out.extend(p.iter().map(|p| p + m.pressure_offset_kpa));
             out.extend(v.iter().map(|v| v + m.volume_offset_mm3));
+            if let Some(times) = &self.aortic_times_s {
+                let (lv, delayed) = catheter(times);
+                let ao = aortic_pressure(beat, afterload, &delayed, &lv)?;
+                out.extend(ao.iter().map(|p| p + m.pressure_offset_kpa));
+            }
         }
         if self.comparison != Comparison::Series {
             let l = &beat.landmarks;
@@ -143,13 +200,26 @@ impl BeatOutputs {
         Ok(out)
     }
 
-    /// Checks the times, naming the field.
+    /// Checks the times and the instruments, naming the field.
     pub fn validate(&self) -> Result<(), String> {
         if self.times_s.is_empty() && self.comparison != Comparison::Landmarks {
             return Err("times_s: the series needs at least one time".into());
         }
-        if self.times_s.iter().any(|t| !(t.is_finite() && *t >= 0.0)) || self.times_s.windows(2).any(|w| w[1] <= w[0]) {
-            return Err("times_s: must be finite, ≥ 0 and strictly increasing".into());
+        let times = [
+            ("times_s", Some(&self.times_s)),
+            ("pressure_times_s", self.pressure_times_s.as_ref()),
+            ("aortic_times_s", self.aortic_times_s.as_ref()),
+        ];
+        for (field, t) in times.iter().filter_map(|(f, t)| Some((f, (*t)?))) {
+            if t.iter().any(|t| !(t.is_finite() && *t >= 0.0)) || t.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(format!("{field}: must be finite, ≥ 0 and strictly increasing"));
+            }
+        }
+        let m = &self.measurement;
+        for (field, v) in [("volume_window_s", m.volume_window_s), ("pressure_filter_s", m.pressure_filter_s)] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(format!("measurement.{field}: {v} s must lie in [0, 1]"));
+            }
         }
         Ok(())
     }
@@ -200,18 +270,64 @@ pub struct BeatData {
     pub data: Vec<f64>,
     /// One weight per datum.
     pub weights: Vec<f64>,
+    /// The number of independent data, where the weights come from serially correlated noise
+    /// ([`crate::optim::Problem::effective_size`]).
+    pub effective_size: Option<f64>,
+}
+
+/// One signal's noise as the weights see it: σ (the signal's unit) and the long-run variance
+/// factor κ of its serial correlation (1: white; (1 + φ)/(1 − φ) for AR(1)).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SignalNoise {
+    /// σ̂ of one sample (kPa or mm³).
+    pub sd: f64,
+    /// κ ≥ 1 (dimensionless).
+    pub kappa: f64,
+}
+
+/// The noise of each signal of a recording.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordingNoise {
+    /// The LV pressure (kPa).
+    pub pressure: SignalNoise,
+    /// The volume frames (mm³).
+    pub volume: SignalNoise,
+    /// The aortic pressure (kPa), where recorded.
+    #[serde(default)]
+    pub aortic: Option<SignalNoise>,
 }
 
 impl BeatData {
+    /// The outputs of `rec` — each signal at its own times — measured by `measurement`.
+    fn outputs(rec: &Recording, comparison: Comparison, measurement: Measurement) -> BeatOutputs {
+        BeatOutputs {
+            times_s: rec.time_s.clone(),
+            comparison,
+            measurement,
+            pressure_times_s: rec.lv_pressure.as_ref().map(|s| s.time_s.clone()),
+            aortic_times_s: rec.aortic_pressure.as_ref().map(|s| s.time_s.clone()),
+        }
+    }
+
+    /// The signals in the outputs' order, with the weight ω of each (BeatWeights' pressure
+    /// weighs both catheters).
+    fn series(rec: &Recording) -> Vec<Vec<f64>> {
+        let mut series = vec![rec.pressure_signal().values, rec.volume_mm3.clone()];
+        series.extend(rec.aortic_pressure.as_ref().map(|a| a.values.clone()));
+        series
+    }
+
     /// The data vector and weights of `rec` for the comparison `compare`; an error when the
     /// landmarks are compared and the recording has no phases to find them by.
     pub fn new(rec: &Recording, compare: Comparison, w: BeatWeights) -> Result<Self, String> {
-        let outputs =
-            BeatOutputs { times_s: rec.time_s.clone(), comparison: compare, measurement: Measurement::default() };
+        let outputs = Self::outputs(rec, compare, Measurement::default());
         let (mut data, mut weights) = (Vec::with_capacity(outputs.len()), Vec::with_capacity(outputs.len()));
         if compare != Comparison::Landmarks {
-            let n = rec.len() as f64;
-            for (values, omega) in [(&rec.pressure_kpa, w.pressure), (&rec.volume_mm3, w.volume)] {
+            let omegas = [w.pressure, w.volume, w.pressure];
+            for (values, omega) in Self::series(rec).iter().zip(omegas) {
+                let n = values.len() as f64;
                 let scale = values.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
                 data.extend(values.iter());
                 weights.extend(values.iter().map(|_| omega / (n * scale * scale)));
@@ -226,7 +342,29 @@ impl BeatData {
                 data.extend(values);
             }
         }
-        Ok(Self { outputs, data, weights })
+        Ok(Self { outputs, data, weights, effective_size: None })
+    }
+
+    /// The series of `rec` through its instruments (`measurement`), each signal weighted by its
+    /// own noise: 1/(σ̂² κ) per sample, so a correlated signal's samples count as the
+    /// independent data they hold (n/κ each), and the fit's χ² is in units of the noise.
+    /// Err names the signal whose noise is missing or not positive.
+    pub fn with_noise(rec: &Recording, measurement: Measurement, noise: &RecordingNoise) -> Result<Self, String> {
+        let outputs = Self::outputs(rec, Comparison::Series, measurement);
+        let mut levels = vec![("pressure", noise.pressure), ("volume", noise.volume)];
+        if rec.aortic_pressure.is_some() {
+            levels.push(("aortic", noise.aortic.ok_or("noise.aortic: the recording has an aortic pressure")?));
+        }
+        let (mut data, mut weights, mut effective) = (Vec::new(), Vec::new(), 0.0);
+        for (values, (name, n)) in Self::series(rec).iter().zip(levels) {
+            if !(n.sd.is_finite() && n.sd > 0.0 && n.kappa.is_finite() && n.kappa >= 1.0) {
+                return Err(format!("noise.{name}: σ = {} and κ = {} (need σ > 0, κ ≥ 1)", n.sd, n.kappa));
+            }
+            data.extend(values.iter());
+            weights.extend(values.iter().map(|_| 1.0 / (n.sd * n.sd * n.kappa)));
+            effective += values.len() as f64 / n.kappa;
+        }
+        Ok(Self { outputs, data, weights, effective_size: Some(effective) })
     }
 }
 
@@ -279,7 +417,7 @@ impl BeatModel {
             .set(&owned_by::<Measurement>(&self.names, theta))
             .map_err(|e| EvalFailure::model(e.to_string()))?;
         let beat = self.beat(theta).map_err(|e| EvalFailure::model(e.to_string()))?;
-        outputs.of(&beat).map_err(EvalFailure::model)
+        outputs.of(&beat, &self.heart.model().afterload).map_err(EvalFailure::model)
     }
 }
 

@@ -12,7 +12,7 @@ use lvcal_core::heart::HeartModel;
 use lvcal_core::objective::Objective;
 use lvcal_core::optim::{Evaluator, Options};
 use lvcal_core::recording::{phases, Recording};
-use lvcal_core::systolic::{BeatModel, BeatOutputs, Comparison};
+use lvcal_core::systolic::{BeatModel, BeatOutputs};
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
@@ -61,14 +61,13 @@ fn recording(effect: &[(&str, f64)], outside: Option<Disturbance>, seed: u64) ->
     let m = model();
     let names: Vec<String> = effect.iter().map(|(n, _)| n.to_string()).collect();
     let values: Vec<f64> = effect.iter().map(|(_, v)| *v).collect();
-    let probe = BeatOutputs { times_s: vec![0.0], comparison: Comparison::Series, measurement: Default::default() };
+    let probe = BeatOutputs::series(vec![0.0], Default::default());
     let mut bm = BeatModel::new(m.clone(), names.clone(), probe, Par::Seq).unwrap();
     let beat = bm.beat(&values).unwrap();
     assert!(beat.failure.is_none(), "{effect:?}: {:?}", beat.failure);
     let end = beat.landmarks.end_ivr.unwrap().time_s;
     let times: Vec<f64> = (0..).map(|k| k as f64 * 0.008).take_while(|t| *t <= end).collect();
-    let outputs =
-        BeatOutputs { times_s: times.clone(), comparison: Comparison::Series, measurement: Default::default() };
+    let outputs = BeatOutputs::series(times.clone(), Default::default());
     let mut bm = BeatModel::new(m, names, outputs, Par::Seq).unwrap();
     let y = bm.outputs(&values).unwrap();
     let n = times.len();
@@ -85,6 +84,7 @@ fn recording(effect: &[(&str, f64)], outside: Option<Disturbance>, seed: u64) ->
         pressure_kpa: pressure.iter().map(|p| p + np.sample(&mut rng)).collect(),
         volume_mm3: y[n..].iter().map(|v| v + nv.sample(&mut rng)).collect(),
         time_s: times,
+        ..Recording::default()
     }
 }
 
@@ -219,7 +219,7 @@ fn a_hidden_reference_geometry_is_found_and_sized() {
 fn every_cause_at_its_neutral_value_is_the_baseline() {
     let m = model();
     let times: Vec<f64> = (0..40).map(|k| k as f64 * 0.008).collect();
-    let outputs = BeatOutputs { times_s: times, comparison: Comparison::Series, measurement: Default::default() };
+    let outputs = BeatOutputs::series(times, Default::default());
     let theta: Vec<f64> = BASELINE.iter().map(|n| m.parameter(n).unwrap()).collect();
     let names: Vec<String> = BASELINE.map(String::from).to_vec();
     let base = BeatModel::new(m.clone(), names.clone(), outputs.clone(), Par::Seq).unwrap().outputs(&theta).unwrap();

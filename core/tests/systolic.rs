@@ -22,9 +22,8 @@ fn model() -> HeartModel {
 /// Samples every 5 ms to 1 s, past the end of the beat (≈ 0.65 s).
 fn outputs() -> BeatOutputs {
     BeatOutputs {
-        times_s: (0..=200).map(|k| k as f64 * 0.005).collect(),
         comparison: Comparison::Both,
-        measurement: Default::default(),
+        ..BeatOutputs::series((0..=200).map(|k| k as f64 * 0.005).collect(), Default::default())
     }
 }
 
@@ -36,7 +35,7 @@ fn beat_model(names: &[&str]) -> BeatModel {
 fn outputs_keep_their_length_and_hold_the_end_state_past_the_beat() {
     let mut m = beat_model(&["resistance_kpa_s_per_mm3"]);
     let beat = m.beat(&[8.13e-5]).unwrap();
-    let y = outputs().of(&beat).unwrap();
+    let y = outputs().of(&beat, &model().afterload).unwrap();
     assert_eq!(y.len(), 2 * 201 + 6);
     let end = beat.landmarks.end_ivr.unwrap();
     assert!(end.time_s < 0.9, "the beat ends at {}", end.time_s);
@@ -98,14 +97,50 @@ fn a_recording_of_a_beat_is_that_beats_outputs_in_the_same_order() {
         pressure_kpa: beat.trace.iter().map(|s| s.pressure_kpa).collect(),
         volume_mm3: beat.trace.iter().map(|s| s.volume_mm3).collect(),
         phase: Some(beat.trace.iter().map(|s| s.phase).collect()),
+        ..Recording::default()
     };
+    let afterload = model().afterload;
     let d = BeatData::new(&rec, Comparison::Both, BeatWeights::default()).unwrap();
     assert_eq!(d.data.len(), d.outputs.len());
-    assert_eq!(d.outputs.of(&beat).unwrap(), d.data);
+    assert_eq!(d.outputs.of(&beat, &afterload).unwrap(), d.data);
     assert!(d.weights.iter().all(|w| w.is_finite() && *w > 0.0));
     // Without phases the landmarks cannot be found: a clear error, not a panic.
     let bare = Recording { phase: None, ..rec };
     assert!(BeatData::new(&bare, Comparison::Landmarks, BeatWeights::default()).unwrap_err().contains("phase"));
+}
+
+/// A recording whose signals keep their own times — the pressure at every step, the volume at
+/// every other (the frames), the aortic pressure while the valve is open, where the catheter
+/// reads the LV pressure — is that beat's outputs in the order LV pressure, volume, aortic,
+/// read back from its CSV form exactly.
+#[test]
+fn a_multirate_recording_is_compared_signal_by_signal() {
+    use lvcal_core::cycle::Phase;
+    use lvcal_core::recording::{Recording, Signal};
+    use lvcal_core::systolic::{BeatData, BeatWeights};
+    let mut m = beat_model(&["t_max_kpa"]);
+    let beat = m.beat(&[136.9]).unwrap();
+    let steps = &beat.trace;
+    let frames: Vec<_> = steps.iter().step_by(2).collect();
+    let ejection: Vec<_> = steps.iter().filter(|s| s.phase == Phase::Ejection).collect();
+    let signal = |s: &[&lvcal_core::cycle::Sample]| Signal {
+        time_s: s.iter().map(|s| s.time_s).collect(),
+        values: s.iter().map(|s| s.pressure_kpa).collect(),
+        phase: Some(s.iter().map(|s| s.phase).collect()),
+    };
+    let all: Vec<_> = steps.iter().collect();
+    let rec = Recording {
+        time_s: frames.iter().map(|s| s.time_s).collect(),
+        pressure_kpa: frames.iter().map(|s| s.pressure_kpa).collect(),
+        volume_mm3: frames.iter().map(|s| s.volume_mm3).collect(),
+        phase: Some(frames.iter().map(|s| s.phase).collect()),
+        lv_pressure: Some(signal(&all)),
+        aortic_pressure: Some(signal(&ejection)),
+    };
+    assert_eq!(Recording::from_csv(&rec.to_csv()).unwrap(), rec);
+    let d = BeatData::new(&rec, Comparison::Series, BeatWeights::default()).unwrap();
+    assert_eq!(d.data.len(), steps.len() + frames.len() + ejection.len());
+    assert_eq!(d.outputs.of(&beat, &model().afterload).unwrap(), d.data);
 }
 
 /// A family of beats at their own preloads gives each beat's outputs, in order, bit for bit

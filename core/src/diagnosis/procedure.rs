@@ -15,7 +15,7 @@ use crate::heart::HeartModel;
 use crate::objective::Objective;
 use crate::optim::{minimise, Evaluator, Options, Problem, Report};
 use crate::recording::Recording;
-use crate::systolic::{BeatOutputs, Comparison, Measurement};
+use crate::systolic::{BeatOutputs, Measurement};
 use nalgebra::{DMatrix, DVector};
 
 /// Where the diagnosis gets evaluators: one per objective (in-process, or a pool of workers).
@@ -72,11 +72,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     let (np, nv) = (estimate(&rec.pressure_kpa, "pressure")?, estimate(&rec.volume_mm3, "volume")?);
     let data: Vec<f64> = rec.pressure_kpa.iter().chain(&rec.volume_mm3).copied().collect();
     let weights = noise_weights(rec.len(), np, nv);
-    let outputs = BeatOutputs {
-        times_s: rec.time_s.clone(),
-        comparison: Comparison::Series,
-        measurement: Measurement::default(),
-    };
+    let outputs = BeatOutputs::series(rec.time_s.clone(), Measurement::default());
     let mut simulations = 0;
 
     progress("baseline fit");
@@ -201,11 +197,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
         .map(|h| {
             let mut m = setup.model.clone();
             m.cycle = h.cycle.clone();
-            let out = BeatOutputs {
-                times_s: h.recording.time_s.clone(),
-                comparison: Comparison::Series,
-                measurement: Measurement::default(),
-            };
+            let out = BeatOutputs::series(h.recording.time_s.clone(), Measurement::default());
             let d = h.recording.pressure_kpa.iter().chain(&h.recording.volume_mm3).copied().collect();
             (objective(&all_names, &m, &out), d)
         })

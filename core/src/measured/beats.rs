@@ -227,6 +227,7 @@ pub fn analyse(traces: &Traces, dpdt: &[f64], number: usize, ed: f64, next: f64)
         pressure_kpa: ft[fa..fb].iter().map(|&s| interpolate(t, p, s)).collect(),
         volume_mm3: fv[fa..fb].to_vec(),
         phase: Some(ft[fa..fb].iter().map(|&s| phase_at(s)).collect()),
+        ..Recording::default()
     };
     let summary = BeatSummary {
         beat: number,

@@ -16,6 +16,7 @@
 
 pub mod beats;
 pub mod columns;
+pub mod instrument;
 pub mod signal;
 
 use crate::recording::RecordingError;

@@ -1,0 +1,233 @@
+//! What each instrument of a measured beat makes of the simulated beat (DESIGN §9.1): the
+//! measurement operators the model's outputs pass through before they meet the data, so the
+//! comparison is made on what was measured, never on data resampled onto the model's grid.
+//!
+//! * **Volume frames** ([`volume_means`]): an imaging frame is acquired over a window, not at
+//!   an instant; its volume is the mean of the cavity volume over that window — the exact
+//!   integral of the trace's piecewise-linear volume. A window of zero is the point sample.
+//! * **Catheter pressures** ([`low_pass`]): the recorded LV and aortic pressures are fitted
+//!   low-passed at a stated bandwidth; the model's pressure passes through the same Gaussian
+//!   filter, so data and model are compared through one operator.
+//! * **Aortic pressure** ([`aortic_pressure`]): the afterload's proximal pressure — the
+//!   Windkessel's input node, where a catheter in the ascending aorta sits — which is the LV
+//!   pressure while the aortic valve is open (the model has no valve loss) and, with the valve
+//!   closed, the arterial compliance discharging through the peripheral resistance.
+
+use crate::afterload::Afterload;
+use crate::cycle::{Beat, Sample};
+use serde::{Deserialize, Serialize};
+
+/// Where in its acquisition window a frame's time stamp lies.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stamp {
+    /// At the window's start: the frame averages [t, t + W].
+    Start,
+    /// At its centre: [t − W/2, t + W/2].
+    #[default]
+    Centre,
+}
+
+impl Stamp {
+    /// The window [a, b] (s) of a frame stamped `t` with acquisition window `w` (s).
+    pub fn window(self, t: f64, w: f64) -> (f64, f64) {
+        match self {
+            Stamp::Start => (t, t + w),
+            Stamp::Centre => (t - 0.5 * w, t + 0.5 * w),
+        }
+    }
+}
+
+/// The trace's volume at `t`, linearly interpolated, held beyond its ends.
+fn volume_at(trace: &[Sample], t: f64) -> f64 {
+    let k = trace.partition_point(|s| s.time_s < t);
+    match k {
+        0 => trace[0].volume_mm3,
+        _ if k == trace.len() => trace[k - 1].volume_mm3,
+        _ => {
+            let (a, b) = (&trace[k - 1], &trace[k]);
+            a.volume_mm3 + (t - a.time_s) / (b.time_s - a.time_s) * (b.volume_mm3 - a.volume_mm3)
+        }
+    }
+}
+
+/// The mean volume (mm³) over [a, b] (s) of the trace's piecewise-linear volume, held at its
+/// first and last samples outside it: the exact integral, piece by piece (trapezoids are exact
+/// on linear pieces). `b ≤ a` gives the point value at `a`.
+pub fn volume_mean(trace: &[Sample], a: f64, b: f64) -> f64 {
+    if trace.is_empty() {
+        return f64::NAN;
+    }
+    if b <= a {
+        return volume_at(trace, a);
+    }
+    let mut knots = vec![a];
+    knots.extend(trace.iter().map(|s| s.time_s).filter(|&t| t > a && t < b));
+    knots.push(b);
+    let integral: f64 =
+        knots.windows(2).map(|w| 0.5 * (w[1] - w[0]) * (volume_at(trace, w[0]) + volume_at(trace, w[1]))).sum();
+    integral / (b - a)
+}
+
+/// The frames' volumes: each frame stamped at `times` (s) the mean over its window `window_s`
+/// placed by `stamp`.
+pub fn volume_means(trace: &[Sample], times: &[f64], window_s: f64, stamp: Stamp) -> Vec<f64> {
+    times
+        .iter()
+        .map(|&t| {
+            let (a, b) = stamp.window(t, window_s);
+            volume_mean(trace, a, b)
+        })
+        .collect()
+}
+
+/// The Gaussian low-pass of standard deviation `sigma_s` (s) whose response falls to 1/√2 at
+/// `bandwidth_hz`: |H(f)| = exp(−(2π f σ)²/2), so σ = √(ln 2)/(2π B).
+pub fn filter_sigma_s(bandwidth_hz: f64) -> f64 {
+    std::f64::consts::LN_2.sqrt() / (2.0 * std::f64::consts::PI * bandwidth_hz)
+}
+
+/// `y` sampled every `dt` (s), low-passed by a Gaussian of standard deviation `sigma_s`,
+/// truncated at four σ and renormalised where it reaches past the ends (a zero-phase filter:
+/// it moves no event in time). `sigma_s = 0` returns `y` unchanged.
+pub fn low_pass(y: &[f64], dt: f64, sigma_s: f64) -> Vec<f64> {
+    if sigma_s <= 0.0 || y.is_empty() {
+        return y.to_vec();
+    }
+    let half = (4.0 * sigma_s / dt).ceil() as isize;
+    let kernel: Vec<f64> = (-half..=half).map(|k| (-0.5 * (k as f64 * dt / sigma_s).powi(2)).exp()).collect();
+    let n = y.len() as isize;
+    (0..n)
+        .map(|i| {
+            let (mut sum, mut weight) = (0.0, 0.0);
+            for (j, w) in kernel.iter().enumerate() {
+                let k = i + j as isize - half;
+                if (0..n).contains(&k) {
+                    sum += w * y[k as usize];
+                    weight += w;
+                }
+            }
+            sum / weight
+        })
+        .collect()
+}
+
+/// The trace's pressure at `times` (s) through the Gaussian low-pass `sigma_s`: the trace is
+/// sampled on a grid of σ/4 (linear between steps, held beyond its ends), filtered and
+/// interpolated back. `sigma_s = 0` is the point sample of [`crate::recording::sample`].
+pub fn filtered_pressure(trace: &[Sample], times: &[f64], sigma_s: f64) -> Vec<f64> {
+    if sigma_s <= 0.0 || times.is_empty() || trace.is_empty() {
+        return crate::recording::sample(trace, times).0;
+    }
+    let dt = 0.25 * sigma_s;
+    let reach = 4.0 * sigma_s;
+    let (t0, t1) = (times[0] - reach, times[times.len() - 1] + reach);
+    let n = ((t1 - t0) / dt).ceil() as usize + 1;
+    let grid: Vec<f64> = (0..n).map(|k| t0 + k as f64 * dt).collect();
+    let clamped: Vec<f64> = grid.iter().map(|t| t.clamp(trace[0].time_s, trace[trace.len() - 1].time_s)).collect();
+    let filtered = low_pass(&crate::recording::sample(trace, &clamped).0, dt, sigma_s);
+    times
+        .iter()
+        .map(|&t| {
+            let x = ((t - t0) / dt).clamp(0.0, (n - 1) as f64);
+            let k = (x.floor() as usize).min(n - 2);
+            let w = x - k as f64;
+            filtered[k] + w * (filtered[k + 1] - filtered[k])
+        })
+        .collect()
+}
+
+/// The aortic pressure (kPa) at the catheter at `times` (s): the afterload's proximal pressure.
+/// While the valve is open (end of IVC to end of ejection) it is the LV pressure; before the
+/// valve opens and after it closes no blood flows through the characteristic resistance (or the
+/// inertance), so it is the compliance's pressure discharging through the peripheral resistance,
+/// P(t) = P_valve exp(−(t − t_valve)/RC) from the pressure at the valve event — back in time
+/// from the opening (the diastole before this beat), forward from the closure. `pressures` are
+/// the LV pressures at `times` as the catheter sees them. Err when the beat has no ejection.
+pub fn aortic_pressure(
+    beat: &Beat,
+    afterload: &Afterload,
+    times: &[f64],
+    pressures: &[f64],
+) -> Result<Vec<f64>, String> {
+    let (open, close) = match (beat.landmarks.end_ivc, beat.landmarks.end_ejection) {
+        (Some(o), Some(c)) => (o, c),
+        _ => return Err("the beat has no ejection to give an aortic pressure".into()),
+    };
+    Ok(times
+        .iter()
+        .zip(pressures)
+        .map(|(&t, &p)| {
+            if t < open.time_s {
+                afterload.closed_valve_pressure(open.pressure_kpa, t - open.time_s)
+            } else if t <= close.time_s {
+                p
+            } else {
+                afterload.closed_valve_pressure(close.pressure_kpa, t - close.time_s)
+            }
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cycle::{Landmark, Landmarks, Phase};
+    use crate::windkessel::Windkessel;
+
+    fn s(t: f64, p: f64, v: f64) -> Sample {
+        Sample { time_s: t, pressure_kpa: p, volume_mm3: v, flow_mm3_per_s: 0.0, phase: Phase::Ejection }
+    }
+
+    /// The mean of a piecewise-linear volume over a window is its integral in closed form: on
+    /// V = 100 − 200 t for t ∈ [0, 0.1], then 80 (held), the window [0.05, 0.15] averages
+    /// (½(90 + 80)·0.05 + 80·0.05)/0.1 = 82.5; a window inside one piece gives the centre value;
+    /// before the trace the volume is held.
+    #[test]
+    fn frame_means_are_the_exact_integral() {
+        let trace = [s(0.0, 0.0, 100.0), s(0.1, 0.0, 80.0), s(0.3, 0.0, 80.0)];
+        assert!((volume_mean(&trace, 0.05, 0.15) - 82.5).abs() < 1e-12);
+        assert!((volume_mean(&trace, 0.02, 0.06) - 92.0).abs() < 1e-12);
+        assert!((volume_mean(&trace, -0.1, 0.0) - 100.0).abs() < 1e-12);
+        let centre = volume_means(&trace, &[0.1], 0.1, Stamp::Centre)[0];
+        let start = volume_means(&trace, &[0.05], 0.1, Stamp::Start)[0];
+        assert!((centre - 82.5).abs() < 1e-12 && (start - 82.5).abs() < 1e-12);
+        assert_eq!(volume_means(&trace, &[0.05], 0.0, Stamp::Centre), [90.0]);
+    }
+
+    /// The Gaussian low-pass has the response it is sized by: a sine at the bandwidth comes out
+    /// at 1/√2 of its amplitude, a slow one unchanged, and a line is kept exactly (the filter is
+    /// symmetric and normalised).
+    #[test]
+    fn the_low_pass_has_its_stated_bandwidth() {
+        let (dt, b) = (1e-3, 50.0);
+        let sigma = filter_sigma_s(b);
+        let wave =
+            |f: f64| (0..4000).map(|k| (2.0 * std::f64::consts::PI * f * k as f64 * dt).sin()).collect::<Vec<_>>();
+        let amplitude = |y: &[f64]| y[1000..3000].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!((amplitude(&low_pass(&wave(b), dt, sigma)) - std::f64::consts::FRAC_1_SQRT_2).abs() < 5e-3);
+        assert!((amplitude(&low_pass(&wave(2.0), dt, sigma)) - 1.0).abs() < 2e-3);
+        let line: Vec<f64> = (0..200).map(|k| 3.0 + 0.5 * k as f64).collect();
+        let out = low_pass(&line, dt, sigma);
+        assert!(line[20..180].iter().zip(&out[20..180]).all(|(a, b)| (a - b).abs() < 1e-10));
+    }
+
+    /// The aortic pressure: the LV's while the valve is open, the compliance's exponential
+    /// discharge through R (time constant RC) before and after, continuous at both events.
+    #[test]
+    fn aortic_pressure_is_the_proximal_node() {
+        let wk = Windkessel { compliance_mm3_per_kpa: 1000.0, resistance_kpa_s_per_mm3: 2e-4, ..Windkessel::default() };
+        let rc = 0.2;
+        let mark = |t: f64, p: f64| Some(Landmark { time_s: t, pressure_kpa: p, volume_mm3: 1.0 });
+        let beat = Beat {
+            landmarks: Landmarks { end_ivc: mark(0.05, 10.0), end_ejection: mark(0.3, 12.0), ..Default::default() },
+            ..Default::default()
+        };
+        let times = [0.0, 0.05, 0.2, 0.3, 0.5];
+        let lv = [1.0, 10.0, 15.0, 12.0, 2.0];
+        let ao = aortic_pressure(&beat, &Afterload::Windkessel(wk), &times, &lv).unwrap();
+        let want = [10.0 * (0.05f64 / rc).exp(), 10.0, 15.0, 12.0, 12.0 * (-0.2f64 / rc).exp()];
+        assert!(ao.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12), "{ao:?}");
+        assert!(aortic_pressure(&Beat::default(), &Afterload::default(), &times, &lv).is_err());
+    }
+}
