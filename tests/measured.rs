@@ -32,17 +32,49 @@ fn the_shipped_import_writes_the_table_the_beats_and_the_loops() {
     let md = std::fs::read_to_string(out.join("beats.md")).unwrap();
     assert_eq!(md.lines().count(), 22);
     assert!(md.lines().any(|l| l.starts_with("| 17 |") && l.contains("pressure_artefact")), "{md}");
+    let result = read_json(&out.join("result.json"));
+    let volume_sd = result["noise"]["volume"]["sd"].as_f64().unwrap();
+    let window = result["frame_window_s"].as_f64().unwrap();
+    let summaries = result["beats"].as_array().unwrap();
     for k in 1..=20 {
         let rec = Recording::from_csv(&std::fs::read_to_string(out.join(format!("beat-{k}.csv"))).unwrap()).unwrap();
-        // The frames of one beat (≈ 15 at 13 frames/s and 52 beats/min), ejection to filling
-        // named (the 70 ms of isovolumic contraction may fall between two frames).
+        // The frames of one beat (≈ 15 at 13 frames/s and 52 beats/min); the pressures at the
+        // 50 Hz bandwidth's 10 ms, the aortic beside the LV's, every phase among them.
         assert!((13..=17).contains(&rec.len()), "beat {k}: {} frames", rec.len());
+        let lv = rec.lv_pressure.as_ref().expect("the LV pressure at its own rate");
+        assert!((100..=130).contains(&lv.time_s.len()), "beat {k}: {} pressure samples", lv.time_s.len());
+        assert_eq!(rec.aortic_pressure.as_ref().unwrap().time_s, lv.time_s);
+        let pressure_phases = lv.phase.as_ref().unwrap();
+        for p in [Phase::Ivc, Phase::Ejection, Phase::Ivr, Phase::Refilling] {
+            assert!(pressure_phases.contains(&p), "beat {k}: no {p:?} pressure sample");
+        }
+        // Phases checked against the volume: a frame labelled isovolumic moves from the beat's
+        // end-diastolic (IVC) or smallest (IVR) volume by no more than three noise σ plus what
+        // its window reaches outside the phase at the beat's fastest frame-to-frame rate.
+        let s = &summaries[k - 1];
+        let [opening, closure, mitral] =
+            ["ejection_start_s", "t_es_s", "filling_start_s"].map(|f| s[f].as_f64().unwrap());
+        let rate = rec
+            .time_s
+            .windows(2)
+            .zip(rec.volume_mm3.windows(2))
+            .fold(0.0f64, |m, (t, v)| m.max(((v[1] - v[0]) / (t[1] - t[0])).abs()));
         let phases = rec.phase.as_ref().unwrap();
-        for p in [Phase::Ejection, Phase::Ivr, Phase::Refilling] {
+        for (i, p) in phases.iter().enumerate() {
+            let (from, to) = (rec.time_s[i] - 0.5 * window, rec.time_s[i] + 0.5 * window);
+            let (reference, inside) = match p {
+                Phase::Ivc => (s["edv_mm3"].as_f64().unwrap(), (0.0f64.max(from), opening.min(to))),
+                Phase::Ivr => (s["esv_mm3"].as_f64().unwrap(), (closure.max(from), mitral.min(to))),
+                _ => continue,
+            };
+            let reach = (window - (inside.1 - inside.0).max(0.0)) * rate;
+            let moved = (rec.volume_mm3[i] - reference).abs();
+            assert!(moved <= 3.0 * volume_sd + reach, "beat {k} frame {i} ({p:?}): moved {moved} mm³, reach {reach}");
+        }
+        for p in [Phase::Ejection, Phase::Refilling] {
             assert!(phases.contains(&p), "beat {k}: no {p:?} frame");
         }
     }
-    let result = read_json(&out.join("result.json"));
     assert_eq!(result["shift_estimated"], json!(true));
     // The repository's alignment is −44 ms; the median over beats agrees to a few ms.
     let shift = result["shift_s"].as_f64().unwrap();

@@ -90,7 +90,7 @@ pub fn summary_lines(problem: &Problem, report: &Report) -> Vec<String> {
 }
 
 /// The job's objective, data and weights.
-pub fn objective(job: &CalibrateJob, names: &[String]) -> (Objective, Vec<f64>, Vec<f64>) {
+pub fn objective(job: &CalibrateJob, names: &[String]) -> (Objective, Vec<f64>, Vec<f64>, Option<f64>) {
     let (objective, data) = match &job.model {
         CalibrationModel::Beam(spec) => (
             Objective::TipDeflection {
@@ -102,12 +102,12 @@ pub fn objective(job: &CalibrateJob, names: &[String]) -> (Objective, Vec<f64>, 
         ),
         CalibrationModel::Ventricle(lv) if job.recording.is_some() && !job.family.is_empty() => {
             let rec = job.recording.as_ref().expect("checked by the guard");
-            return crate::recorded::family_objective(lv, names, rec, &job.family, job.data.weights);
+            return crate::recorded::family_objective(lv, names, rec, &job.family, &job.data);
         }
         CalibrationModel::Ventricle(lv) if job.recording.is_some() => {
             let rec = job.recording.as_ref().expect("checked by the guard");
             let compare = job.data.compare.unwrap_or(Comparison::Series);
-            return crate::recorded::objective(lv, names, rec, compare, job.data.weights);
+            return crate::recorded::objective(lv, names, rec, compare, &job.data);
         }
         CalibrationModel::Ventricle(lv) => {
             let curve = job.data.filling.clone().unwrap_or_default();
@@ -122,21 +122,21 @@ pub fn objective(job: &CalibrateJob, names: &[String]) -> (Objective, Vec<f64>, 
         }
     };
     let weights = Problem::relative_weights(&data);
-    (objective, data, weights)
+    (objective, data, weights, None)
 }
 
 /// Runs the calibration, logging into `out_dir`, and builds `result.json` and the summary.
 pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispatch) -> anyhow::Result<Outcome> {
     let names: Vec<String> = job.parameters.iter().map(|p| p.name.clone()).collect();
     let start: Vec<f64> = job.parameters.iter().map(|p| p.start).collect();
-    let (objective, data, weights) = objective(job, &names);
+    let (objective, data, weights, effective_size) = objective(job, &names);
     let problem = Problem {
         names: names.clone(),
         lower: job.parameters.iter().map(|p| p.lower).collect(),
         upper: job.parameters.iter().map(|p| p.upper).collect(),
         weights,
         data,
-        effective_size: None,
+        effective_size,
     };
     let (mut in_process, mut pool, mut local) = (None, None, None);
     if dispatch.in_process() {

@@ -74,6 +74,8 @@ pub fn run(job: &DiagnoseJob, out_dir: &Path, threads: usize, dispatch: &Dispatc
         lower: c.parameters.iter().map(|p| p.lower).collect(),
         upper: c.parameters.iter().map(|p| p.upper).collect(),
         recording,
+        noise: c.data.noise,
+        measurement: c.data.measurement.unwrap_or_default(),
         optimiser: c.optimiser.clone(),
         causes: job.causes.clone(),
         heldout: job.heldout.clone(),

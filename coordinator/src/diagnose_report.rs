@@ -5,7 +5,7 @@ use crate::plot::{lines, Series};
 use lvcal_core::cycle::Phase;
 use lvcal_core::diagnosis::report::{Diagnosis, Prediction, Verdict};
 use lvcal_core::diagnosis::Heldout;
-use lvcal_core::recording::Recording;
+use lvcal_core::recording::{Recording, Signal};
 use plotters::prelude::*;
 
 /// `report.md`: what is wrong, the cause, the gain (on the `heldout` beats, by their labels).
@@ -112,23 +112,29 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
     s
 }
 
-/// The plots, as (file name, SVG).
+/// The plots, as (file name, SVG): each signal's data beside the baseline and the best
+/// candidate (the aortic pressure in the pressure's plot), the residuals, the candidates.
 pub fn plots(d: &Diagnosis, rec: &Recording) -> anyhow::Result<Vec<(String, String)>> {
-    let n = rec.len();
-    let t = &rec.time_s;
     let best = d.candidates.first().filter(|c| c.fitted).and_then(|c| c.model.as_ref().map(|m| (c.cause.as_str(), m)));
+    let signals = with_offsets(rec);
     let mut files = Vec::new();
-    for (name, k0, data, unit) in
-        [("pressure", 0, &rec.pressure_kpa, "pressure (kPa)"), ("volume", n, &rec.volume_mm3, "volume (mm³)")]
-    {
-        let curve = |y: &[f64]| t.iter().zip(y).map(|(a, b)| (*a, *b)).collect::<Vec<_>>();
-        let mut series = vec![
-            Series { label: "data", points: curve(data) },
-            Series { label: "baseline", points: curve(&d.baseline.model[k0..k0 + n]) },
-        ];
-        if let Some((cause, m)) = best {
-            series.push(Series { label: cause, points: curve(&m[k0..k0 + n]) });
+    for (name, unit) in [("pressure", "pressure (kPa)"), ("volume", "volume (mm³)")] {
+        let mut series = Vec::new();
+        for (signal, k0, s) in signals.iter().filter(|(n, ..)| *n == name || (name == "pressure" && *n == "aortic")) {
+            let n = s.values.len();
+            let curve = |y: &[f64]| s.time_s.iter().zip(y).map(|(a, b)| (*a, *b)).collect::<Vec<_>>();
+            let label =
+                |what: &'static str| if *signal == "aortic" { format!("aortic {what}") } else { what.to_string() };
+            series.push((label("data"), curve(&s.values)));
+            series.push((label("baseline"), curve(&d.baseline.model[*k0..k0 + n])));
+            if let Some((cause, m)) = best {
+                series.push((
+                    if *signal == "aortic" { format!("aortic {cause}") } else { cause.to_string() },
+                    curve(&m[*k0..k0 + n]),
+                ));
+            }
         }
+        let series: Vec<Series> = series.iter().map(|(l, p)| Series { label: l, points: p.clone() }).collect();
         files.push((
             format!("fit-{name}.svg"),
             lines(&format!("Recorded {name} and models"), "time (s)", unit, &series)?,
@@ -139,17 +145,37 @@ pub fn plots(d: &Diagnosis, rec: &Recording) -> anyhow::Result<Vec<(String, Stri
     Ok(files)
 }
 
-/// Baseline residuals (data − model) in noise units against time, pressure and volume, with
-/// the recording's phases shaded.
+/// The recording's signals with each one's offset in the outputs.
+fn with_offsets(rec: &Recording) -> Vec<(&'static str, usize, Signal)> {
+    let mut offset = 0;
+    rec.signals()
+        .into_iter()
+        .map(|(name, s)| {
+            offset += s.values.len();
+            (name, offset - s.values.len(), s)
+        })
+        .collect()
+}
+
+/// Baseline residuals (data − model) in noise units against time, each signal, with the
+/// recording's phases shaded (the pressure's).
 fn residuals(d: &Diagnosis, rec: &Recording) -> anyhow::Result<String> {
-    let n = rec.len();
-    let z = |k: usize, sd: f64, data: &[f64]| -> Vec<(f64, f64)> {
-        (0..n).map(|i| (rec.time_s[i], (data[i] - d.baseline.model[k + i]) / sd)).collect()
+    let sd = |name: &str| match name {
+        "pressure" => d.noise.pressure_kpa,
+        "volume" => d.noise.volume_mm3,
+        _ => d.noise.aortic_kpa.unwrap_or(f64::NAN),
     };
-    let p = z(0, d.noise.pressure_kpa, &rec.pressure_kpa);
-    let v = z(n, d.noise.volume_mm3, &rec.volume_mm3);
-    let ymax = crate::plot::span(p.iter().chain(&v).map(|(_, y)| y.abs()).chain([3.0])).end;
-    let (t0, t1) = (rec.time_s[0], rec.time_s[n - 1]);
+    let curves: Vec<(&str, Vec<(f64, f64)>)> = with_offsets(rec)
+        .into_iter()
+        .map(|(name, k, s)| {
+            let z = s.time_s.iter().zip(&s.values).enumerate();
+            (name, z.map(|(i, (t, y))| (*t, (y - d.baseline.model[k + i]) / sd(name))).collect())
+        })
+        .collect();
+    let ymax = crate::plot::span(curves.iter().flat_map(|c| c.1.iter().map(|(_, y)| y.abs())).chain([3.0])).end;
+    let pressure = rec.pressure_signal();
+    let n = pressure.time_s.len();
+    let (t0, t1) = (pressure.time_s[0].min(rec.time_s[0]), pressure.time_s[n - 1].max(rec.time_s[rec.len() - 1]));
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (720, 480)).into_drawing_area();
@@ -161,7 +187,7 @@ fn residuals(d: &Diagnosis, rec: &Recording) -> anyhow::Result<String> {
             .y_label_area_size(56)
             .build_cartesian_2d(t0..t1, -ymax..ymax)?;
         chart.configure_mesh().x_desc("time (s)").y_desc("(data − model) / noise σ̂ (dimensionless)").draw()?;
-        if let Some(phase) = &rec.phase {
+        if let Some(phase) = &pressure.phase {
             let shade = |ph: Phase| match ph {
                 Phase::Ivc => RGBColor(255, 236, 210),
                 Phase::Ejection => RGBColor(214, 234, 248),
@@ -171,13 +197,13 @@ fn residuals(d: &Diagnosis, rec: &Recording) -> anyhow::Result<String> {
             let mut k = 0;
             while k < n {
                 let j = (k..n).find(|&j| phase[j] != phase[k]).unwrap_or(n);
-                let (a, b) = (rec.time_s[k], rec.time_s[(j).min(n - 1)]);
+                let (a, b) = (pressure.time_s[k], pressure.time_s[(j).min(n - 1)]);
                 chart
                     .draw_series(std::iter::once(Rectangle::new([(a, -ymax), (b, ymax)], shade(phase[k]).filled())))?;
                 k = j;
             }
         }
-        for (k, (label, pts)) in [("pressure", p), ("volume", v)].into_iter().enumerate() {
+        for (k, (label, pts)) in curves.into_iter().enumerate() {
             let colour = Palette99::pick(k).to_rgba();
             chart
                 .draw_series(LineSeries::new(pts, colour.stroke_width(2)))?

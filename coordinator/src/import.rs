@@ -8,9 +8,13 @@
 use crate::job::import::ImportJob;
 use crate::plot::{lines, Series};
 use crate::Outcome;
+use lvcal_core::diagnosis::noise::{estimate_correlated, Correlated};
+use lvcal_core::measured::beats::Instruments;
 use lvcal_core::measured::beats::{BeatSummary, Flag};
+use lvcal_core::measured::instrument::filter_sigma_s;
 use lvcal_core::measured::signal::{interpolate, median};
-use lvcal_core::measured::{import, Traces};
+use lvcal_core::measured::{import_with, Imported, Traces};
+use lvcal_core::systolic::{Measurement, RecordingNoise, SignalNoise};
 use serde_json::json;
 
 /// The beat table as Markdown, in the units a reader of PV loops expects (ml, kPa, ms).
@@ -44,7 +48,7 @@ fn markdown(beats: &[&BeatSummary]) -> String {
 /// Imports the recording.
 pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
     let start = std::time::Instant::now();
-    let imported = import(job.traces.clone(), job.alignment)?;
+    let imported = import_with(job.traces.clone(), job.alignment, job.instruments)?;
     let mut table = BeatSummary::COLUMNS.join(",") + "\n";
     let mut files = Vec::new();
     for b in &imported.beats {
@@ -69,6 +73,11 @@ pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
         "shift_estimated": imported.shift_estimated,
         "end_diastole_from": imported.end_diastole_from,
         "wall_volume_mm3": wall,
+        "noise": recording_noise(&imported, &job.traces).map(|(_, found)| {
+            found.iter().map(|(name, c)| (name.to_string(), json!({"sd": c.noise.sd, "phi": c.phi}))).collect::<serde_json::Map<_, _>>()
+        }),
+        "bandwidth_hz": job.instruments.bandwidth_hz,
+        "frame_window_s": job.instruments.frame_window_s,
         "beats": beats,
     });
     let (first, last) = (&imported.beats[0].summary, &imported.beats[imported.beats.len() - 1].summary);
@@ -98,6 +107,54 @@ pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
     }
     summary.push("  wrote beats.csv, beats.md, beat-<k>.csv, pv-loops.svg".into());
     Ok(Outcome { result, summary, files })
+}
+
+/// The noise of each signal over the beats the import found (DESIGN §9.1), by
+/// [`estimate_correlated`] over the whole recording — every beat's samples of the LV and aortic
+/// pressures as compared (low-passed, at the Nyquist spacing of the bandwidth) and of the volume
+/// frames, without phases (the robust differences leave the valve events out): one estimate per
+/// signal from twenty beats' data, not one beat's. `traces` are the job's (frames unshifted).
+pub fn recording_noise(
+    imported: &Imported,
+    traces: &Traces,
+) -> Option<(RecordingNoise, Vec<(&'static str, Correlated)>)> {
+    let (first, last) = (imported.beats.first()?.summary.t_ed_s, imported.beats.last()?.summary.t_next_ed_s);
+    let t = &traces.time_s;
+    let f = &imported.filtered;
+    let (a, b) = (t.partition_point(|&s| s < first), t.partition_point(|&s| s < last));
+    let compared = |y: &[f64]| (a..b).step_by(f.decimation).map(|k| y[k]).collect::<Vec<f64>>();
+    let frames: Vec<f64> = traces
+        .frame_time_s
+        .iter()
+        .zip(&traces.volume_mm3)
+        .filter(|(s, _)| (first..last).contains(&(*s + imported.shift_s)))
+        .map(|(_, v)| *v)
+        .collect();
+    let mut found = vec![
+        ("pressure", estimate_correlated(&compared(&f.lv), None)?),
+        ("volume", estimate_correlated(&frames, None)?),
+    ];
+    if let Some(ao) = &f.aortic {
+        found.push(("aortic", estimate_correlated(&compared(ao), None)?));
+    }
+    let level = |c: &Correlated| SignalNoise { sd: c.noise.sd, kappa: c.kappa(), dof: Some(c.noise.dof) };
+    let noise = RecordingNoise {
+        pressure: level(&found[0].1),
+        volume: level(&found[1].1),
+        aortic: found.get(2).map(|c| level(&c.1)),
+    };
+    Some((noise, found))
+}
+
+/// The measurement operators an import's instruments imply: the frames' window and stamp, the
+/// pressures' Gaussian low-pass.
+pub fn measurement(instruments: &Instruments) -> Measurement {
+    Measurement {
+        volume_window_s: instruments.frame_window_s,
+        volume_stamp: instruments.stamp,
+        pressure_filter_s: filter_sigma_s(instruments.bandwidth_hz),
+        ..Measurement::default()
+    }
 }
 
 /// The wall's volume (mm³): the median over frames of epicardial − cavity volume (the wall is

@@ -1,24 +1,39 @@
 //! A calibration against a recorded beat: the objective (its data and weights come from
 //! [`lvcal_core::systolic::BeatData`]), and the fit's tables and plots.
 
+use crate::job::DataSpec;
 use lvcal_core::cycle::CycleSettings;
 use lvcal_core::heart::HeartModel;
 use lvcal_core::objective::Objective;
-use lvcal_core::recording::Recording;
-use lvcal_core::systolic::{BeatCase, BeatData, BeatWeights, Comparison};
+use lvcal_core::recording::{Recording, Signal};
+use lvcal_core::systolic::{BeatCase, BeatData, Comparison};
 use serde_json::{json, Value};
 
-/// The beat objective, the data vector and the weights.
+/// The data of `rec` as `spec` compares them: weighted by the signals' noise where it is given,
+/// else by `spec.weights`; measured by `spec.measurement`.
+fn beat_data(rec: &Recording, compare: Comparison, spec: &DataSpec) -> BeatData {
+    let measurement = spec.measurement.unwrap_or_default();
+    match &spec.noise {
+        Some(noise) => BeatData::with_noise(rec, measurement, noise).expect("checked with the job"),
+        None => {
+            let mut d = BeatData::new(rec, compare, spec.weights).expect("checked with the job");
+            d.outputs.measurement = measurement;
+            d
+        }
+    }
+}
+
+/// The beat objective, the data vector, the weights and the data's effective number.
 pub fn objective(
     lv: &HeartModel,
     names: &[String],
     rec: &Recording,
     compare: Comparison,
-    w: BeatWeights,
-) -> (Objective, Vec<f64>, Vec<f64>) {
-    let BeatData { outputs, data, weights, .. } = BeatData::new(rec, compare, w).expect("checked with the job");
+    spec: &DataSpec,
+) -> (Objective, Vec<f64>, Vec<f64>, Option<f64>) {
+    let BeatData { outputs, data, weights, effective_size } = beat_data(rec, compare, spec);
     let objective = Objective::Beat { ventricle: Box::new(lv.clone()), names: names.to_vec(), outputs };
-    (objective, data, weights)
+    (objective, data, weights, effective_size)
 }
 
 /// A family's objective: `lv`'s beat at its own cycle against `rec`, then each of `family`
@@ -29,17 +44,18 @@ pub fn family_objective(
     names: &[String],
     rec: &Recording,
     family: &[(Recording, CycleSettings)],
-    w: BeatWeights,
-) -> (Objective, Vec<f64>, Vec<f64>) {
-    let (mut cases, mut data, mut weights) = (Vec::new(), Vec::new(), Vec::new());
+    spec: &DataSpec,
+) -> (Objective, Vec<f64>, Vec<f64>, Option<f64>) {
+    let (mut cases, mut data, mut weights, mut effective) = (Vec::new(), Vec::new(), Vec::new(), None);
     for (rec, cycle) in std::iter::once((rec, &lv.cycle)).chain(family.iter().map(|(r, c)| (r, c))) {
-        let d = BeatData::new(rec, Comparison::Series, w).expect("checked with the job");
+        let d = beat_data(rec, Comparison::Series, spec);
         cases.push(BeatCase { cycle: cycle.clone(), outputs: d.outputs });
         data.extend(d.data);
         weights.extend(d.weights);
+        effective = d.effective_size.map(|e| e + effective.unwrap_or(0.0));
     }
     let objective = Objective::Beats { ventricle: Box::new(lv.clone()), names: names.to_vec(), beats: cases };
-    (objective, data, weights)
+    (objective, data, weights, effective)
 }
 
 /// The fit as JSON rows, `fit.csv`, and the SVG plots (PV loop, P(t), V(t)) of data and model.
@@ -53,7 +69,9 @@ pub fn fit_files(
     let model = |k: usize| fitted.map(|f| f[k]);
     let mut files = Vec::new();
     let mut fit = json!({});
-    if compare != Comparison::Landmarks {
+    if compare != Comparison::Landmarks && rec.is_multirate() {
+        files.extend(multirate_files(rec, fitted, &mut fit)?);
+    } else if compare != Comparison::Landmarks {
         let mut csv = String::from("time_s,pressure_kPa_data,pressure_kPa_model,volume_mm3_data,volume_mm3_model\n");
         let cell = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
         for k in 0..n {
@@ -126,4 +144,66 @@ pub fn fit_files(
         fit["landmarks"] = json!(rows);
     }
     Ok((fit, files))
+}
+
+/// A recording whose signals keep their own times: `fit.csv` in long form (one row per signal
+/// and time), each signal's RMS, and the plots — the LV and aortic pressures in one, the volume
+/// frames, the loop at the frames (the model's pressure interpolated to them).
+fn multirate_files(rec: &Recording, fitted: Option<&[f64]>, fit: &mut Value) -> anyhow::Result<Vec<(String, String)>> {
+    use crate::plot::{lines, Series};
+    use lvcal_core::measured::signal::interpolate;
+    let unit = |name: &str| match name {
+        "pressure" => "pressure_kPa",
+        "volume" => "volume_mm3",
+        _ => "aortic_pressure_kPa",
+    };
+    let signals: Vec<(&str, Signal)> = rec.signals().into_iter().map(|(n, s)| (unit(n), s)).collect();
+    let mut csv = String::from("signal,time_s,data,model\n");
+    let (mut offset, mut rms, mut model_of) = (0, serde_json::Map::new(), Vec::new());
+    for (name, s) in &signals {
+        let m: Option<Vec<f64>> = fitted.map(|f| f[offset..offset + s.values.len()].to_vec());
+        for (k, (t, d)) in s.time_s.iter().zip(&s.values).enumerate() {
+            let cell = m.as_ref().map_or(String::new(), |m| m[k].to_string());
+            csv.push_str(&format!("{name},{t},{d},{cell}\n"));
+        }
+        let r = m.as_ref().map(|m| {
+            (m.iter().zip(&s.values).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / s.values.len() as f64).sqrt()
+        });
+        rms.insert(name.to_string(), json!(r));
+        offset += s.values.len();
+        model_of.push(m);
+    }
+    fit["series_rms"] = Value::Object(rms);
+    let points = |t: &[f64], y: &[f64]| t.iter().zip(y).map(|(a, b)| (*a, *b)).collect::<Vec<_>>();
+    let modelled = |i: usize| model_of[i].as_ref().map_or(Vec::new(), |m| points(&signals[i].1.time_s, m));
+    let mut pressure = vec![
+        Series { label: "LV data", points: points(&signals[0].1.time_s, &signals[0].1.values) },
+        Series { label: "LV model", points: modelled(0) },
+    ];
+    if signals.len() > 2 {
+        pressure.push(Series { label: "aortic data", points: points(&signals[2].1.time_s, &signals[2].1.values) });
+        pressure.push(Series { label: "aortic model", points: modelled(2) });
+    }
+    let ml = |v: &[f64]| v.iter().map(|v| v / 1e3).collect::<Vec<f64>>();
+    let model_loop = match (&model_of[0], &model_of[1]) {
+        (Some(p), Some(v)) => {
+            let at: Vec<f64> = rec.time_s.iter().map(|&t| interpolate(&signals[0].1.time_s, p, t)).collect();
+            points(&ml(v), &at)
+        }
+        _ => Vec::new(),
+    };
+    let volume = [
+        Series { label: "data", points: points(&rec.time_s, &rec.volume_mm3) },
+        Series { label: "model", points: modelled(1) },
+    ];
+    let pv = [
+        Series { label: "data", points: points(&ml(&rec.volume_mm3), &rec.pressure_kpa) },
+        Series { label: "model", points: model_loop },
+    ];
+    Ok(vec![
+        ("fit.csv".into(), csv),
+        ("fit-pv.svg".into(), lines("PV loop", "volume (ml)", "pressure (kPa)", &pv)?),
+        ("fit-pressure.svg".into(), lines("Pressure", "time (s)", "pressure (kPa)", &pressure)?),
+        ("fit-volume.svg".into(), lines("Volume", "time (s)", "volume (mm³)", &volume)?),
+    ])
 }

@@ -235,6 +235,14 @@ impl Recording {
         })
     }
 
+    /// Every signal compared, named as the diagnosis names them, in the beat outputs' order:
+    /// `pressure`, `volume`, and `aortic` where recorded.
+    pub fn signals(&self) -> Vec<(&'static str, Signal)> {
+        let mut all = vec![("pressure", self.pressure_signal()), ("volume", self.volume_signal())];
+        all.extend(self.aortic_pressure.clone().map(|a| ("aortic", a)));
+        all
+    }
+
     /// The volume frames as a signal.
     pub fn volume_signal(&self) -> Signal {
         Signal { time_s: self.time_s.clone(), values: self.volume_mm3.clone(), phase: self.phase.clone() }

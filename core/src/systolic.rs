@@ -284,6 +284,9 @@ pub struct SignalNoise {
     pub sd: f64,
     /// κ ≥ 1 (dimensionless).
     pub kappa: f64,
+    /// Degrees of freedom of σ̂² (`None`: known exactly).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dof: Option<f64>,
 }
 
 /// The noise of each signal of a recording.

@@ -92,6 +92,8 @@ fn run(rec: Recording) -> Diagnosis {
     let m = model();
     let start: Vec<f64> = BASELINE.iter().map(|n| m.parameter(n).unwrap()).collect();
     let setup = Setup {
+        noise: None,
+        measurement: Default::default(),
         names: BASELINE.map(String::from).to_vec(),
         lower: start.iter().map(|v| 0.5 * v).collect(),
         upper: start.iter().map(|v| 2.0 * v).collect(),

@@ -3,6 +3,8 @@
 //! missing column or a bad cell is a job error naming the field, the file, line and column.
 
 use super::{typed, JobError};
+use lvcal_core::measured::beats::Instruments;
+use lvcal_core::measured::instrument::Stamp;
 use lvcal_core::measured::{Alignment, PressureColumns, Traces, VolumeColumns};
 use serde::Deserialize;
 use std::path::Path;
@@ -15,11 +17,28 @@ struct TraceFile<C> {
     columns: C,
 }
 
+/// The volume file: a trace file with its frames' acquisition window.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VolumeFile {
+    file: String,
+    columns: VolumeColumns,
+    /// Each frame's acquisition window (s; default 0, a point sample).
+    #[serde(default)]
+    window_s: f64,
+    /// Where a frame's time stamp lies in its window: `start` or `centre` (the default).
+    #[serde(default)]
+    stamp: Stamp,
+}
+
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ImportFile {
     pressure: TraceFile<PressureColumns>,
-    volume: TraceFile<VolumeColumns>,
+    volume: VolumeFile,
+    /// The catheter pressures' compared bandwidth (Hz; default 50).
+    #[serde(default = "default_bandwidth")]
+    bandwidth_hz: f64,
     #[serde(default)]
     shift_s: Option<f64>,
     #[serde(default = "default_max_shift")]
@@ -30,6 +49,10 @@ fn default_max_shift() -> f64 {
     0.3
 }
 
+fn default_bandwidth() -> f64 {
+    Instruments::default().bandwidth_hz
+}
+
 /// An import job.
 #[derive(Debug, Clone)]
 pub struct ImportJob {
@@ -38,6 +61,9 @@ pub struct ImportJob {
     /// `shift_s` (s, added to the volume's frame times) when given, else estimated within
     /// ±`max_shift_s` (s; default 0.3).
     pub alignment: Alignment,
+    /// How the instruments are read: the pressures' bandwidth (Hz), the frames' window (s) and
+    /// stamp.
+    pub instruments: Instruments,
     /// The files read (pressure, volume), as the job names them.
     pub files: [String; 2],
 }
@@ -67,5 +93,14 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Impor
         None if f.max_shift_s.is_finite() && f.max_shift_s > 0.0 => Alignment::Estimate(f.max_shift_s),
         None => return Err(invalid("max_shift_s", format!("{}: must be finite and > 0", f.max_shift_s))),
     };
-    Ok(ImportJob { traces, alignment, files: [f.pressure.file, f.volume.file] })
+    // The pressures' Nyquist spacing must hold samples; a frame window under a second.
+    if !(f.bandwidth_hz.is_finite() && f.bandwidth_hz > 0.0 && f.bandwidth_hz <= 1e4) {
+        return Err(invalid("bandwidth_hz", format!("{}: must lie in (0, 10000] Hz", f.bandwidth_hz)));
+    }
+    if !(f.volume.window_s.is_finite() && (0.0..1.0).contains(&f.volume.window_s)) {
+        return Err(invalid("volume.window_s", format!("{}: must lie in [0, 1) s", f.volume.window_s)));
+    }
+    let instruments =
+        Instruments { bandwidth_hz: f.bandwidth_hz, frame_window_s: f.volume.window_s, stamp: f.volume.stamp };
+    Ok(ImportJob { traces, alignment, instruments, files: [f.pressure.file, f.volume.file] })
 }

@@ -244,6 +244,17 @@ pub struct DataSpec {
     /// Filling curve: cavity volume at given pressures (kPa, mm³), pressures ascending.
     #[serde(default)]
     pub filling: Option<Vec<lvcal_core::cavity::PvPoint>>,
+    /// Each signal's noise — σ in its unit (kPa, mm³) and κ ≥ 1, the long-run variance factor
+    /// of its serial correlation — weighting the recording by 1/(σ²κ) instead of `weights`
+    /// (a `subject` job sets it from the recording's own noise).
+    #[serde(default)]
+    pub noise: Option<lvcal_core::systolic::RecordingNoise>,
+    /// How the recording measured the beat: the volume frames' acquisition window
+    /// (`volume_window_s`, s) and stamp (`volume_stamp`: `start` or `centre`), the catheter
+    /// pressures' low-pass (`pressure_filter_s`, the Gaussian's σ in s), fixed offsets (kPa, mm³)
+    /// and lag (s). Default: the recording is the beat itself.
+    #[serde(default)]
+    pub measurement: Option<lvcal_core::systolic::Measurement>,
 }
 
 /// The job-file form of a calibration: the model is a `beam`, or a `ventricle` (inline or a

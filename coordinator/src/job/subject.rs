@@ -82,6 +82,9 @@ pub struct SubjectJob {
     pub heldout: Vec<usize>,
     /// The diagnosis, if asked.
     pub diagnose: Option<DiagnosisOptions>,
+    /// Each signal's noise over the whole recording (`None`: too few samples to tell; the
+    /// beats are then weighted by their scale).
+    pub noise: Option<lvcal_core::systolic::RecordingNoise>,
     /// Optimiser settings.
     pub optimiser: Options,
 }
@@ -112,7 +115,7 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
     }
     let import_origin = import_path.display().to_string();
     let import = import::parse(import_value, &import_origin, import_path.parent().unwrap_or(Path::new(".")))?;
-    let imported = measured::import(import.traces.clone(), import.alignment)
+    let imported = measured::import_with(import.traces.clone(), import.alignment, import.instruments)
         .map_err(|e| invalid("import", format!("{}: {e}", f.import)))?;
     let mut model = ventricle(f.ventricle, origin, dir)?;
     model.cycle = f.cycle.unwrap_or(model.cycle);
@@ -157,7 +160,9 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
     for (i, &k) in passive.beats.iter().flatten().enumerate() {
         check(&format!("passive.beats[{i}]"), k)?;
     }
+    let noise = crate::import::recording_noise(&imported, &import.traces).map(|n| n.0);
     let job = SubjectJob {
+        noise,
         import,
         imported,
         model,
@@ -202,7 +207,7 @@ impl SubjectJob {
             beats.iter().min_by(|a, b| a.summary.edv_mm3.total_cmp(&b.summary.edv_mm3)).map_or(0, |b| b.summary.beat);
         beats
             .iter()
-            .filter(|b| b.summary.beat <= smallest && b.summary.flags.is_empty())
+            .filter(|b| b.summary.beat <= smallest && !b.summary.flags.iter().any(|f| f.distrusts()))
             .map(|b| b.summary.beat)
             .collect()
     }
@@ -230,6 +235,8 @@ impl SubjectJob {
                 weights: Default::default(),
                 tip_deflection_m: None,
                 filling: Some(points),
+                noise: None,
+                measurement: None,
             },
             recording: None,
             family: Vec::new(),
@@ -245,6 +252,9 @@ impl SubjectJob {
         let s = &b.summary;
         let mut recording = b.recording.clone();
         recording.pressure_kpa.iter_mut().for_each(|p| *p -= offset_kpa);
+        for signal in [&mut recording.lv_pressure, &mut recording.aortic_pressure].into_iter().flatten() {
+            signal.values.iter_mut().for_each(|p| *p -= offset_kpa);
+        }
         let cycle = CycleSettings {
             end_diastolic_pressure_kpa: s.edp_kpa - offset_kpa,
             aortic_opening_kpa: s.p_ejection_start_kpa - offset_kpa,
@@ -272,6 +282,8 @@ impl SubjectJob {
                 weights: Default::default(),
                 tip_deflection_m: None,
                 filling: None,
+                noise: self.noise,
+                measurement: Some(crate::import::measurement(&self.imported.instruments)),
             },
             recording: Some(recording),
             family,

@@ -29,6 +29,7 @@ mod procedure;
 pub mod report;
 pub mod score;
 mod sensitivity;
+pub mod signals;
 mod start;
 pub mod statistics;
 

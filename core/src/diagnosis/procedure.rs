@@ -1,13 +1,13 @@
 //! The diagnosis, step by step (module docs of [`super`]).
 
 use super::catalogue::Cause;
-use super::noise::{self, Noise};
 use super::report::{
-    in_words, lack_of_fit, structure, Baseline, Candidate, Diagnosis, Estimate, NoiseLevels, Prediction, Quantity, Rms,
-    ScoreReport, Test, Verdict,
+    in_words, lack_of_fit, structure, Baseline, Candidate, Diagnosis, Estimate, NoiseLevels, Prediction, ScoreReport,
+    Test, Verdict,
 };
 use super::score::{alignment, project_off, score, Score};
 use super::sensitivity::columns;
+use super::signals::Signals;
 use super::start::one_step_points;
 use super::statistics::{f_sf, holm};
 use crate::cycle::CycleSettings;
@@ -15,7 +15,7 @@ use crate::heart::HeartModel;
 use crate::objective::Objective;
 use crate::optim::{minimise, Evaluator, Options, Problem, Report};
 use crate::recording::Recording;
-use crate::systolic::{BeatOutputs, Measurement};
+use crate::systolic::{BeatOutputs, Measurement, RecordingNoise};
 use nalgebra::{DMatrix, DVector};
 
 /// Where the diagnosis gets evaluators: one per objective (in-process, or a pool of workers).
@@ -46,6 +46,12 @@ pub struct Setup {
     pub upper: Vec<f64>,
     /// The recorded beat (with its phase column).
     pub recording: Recording,
+    /// Each signal's noise, where it is known from more than this beat (a whole recording's);
+    /// `None`: estimated within the beat.
+    pub noise: Option<RecordingNoise>,
+    /// How the recording measured the beat (its instruments): the fits' measurement, the
+    /// measurement causes' ψ set on top of it.
+    pub measurement: Measurement,
     pub optimiser: Options,
     /// The candidates.
     pub causes: Vec<Cause>,
@@ -65,14 +71,10 @@ struct Fitted {
 /// Runs the diagnosis; `progress` hears each step.
 pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut(&str)) -> Result<Diagnosis, String> {
     let rec = &setup.recording;
-    let phase = rec.phase.as_deref().ok_or("the recording needs its `phase` column")?;
-    let estimate = |y: &[f64], what: &str| {
-        noise::estimate(y, Some(phase)).ok_or(format!("too few samples within phases to estimate the {what} noise"))
-    };
-    let (np, nv) = (estimate(&rec.pressure_kpa, "pressure")?, estimate(&rec.volume_mm3, "volume")?);
-    let data: Vec<f64> = rec.pressure_kpa.iter().chain(&rec.volume_mm3).copied().collect();
-    let weights = noise_weights(rec.len(), np, nv);
-    let outputs = BeatOutputs::series(rec.time_s.clone(), Measurement::default());
+    let signals = Signals::of(rec, setup.noise.as_ref())?;
+    let data = signals.data();
+    let weights = signals.weights();
+    let outputs = Signals::outputs(rec, setup.measurement);
     let mut simulations = 0;
 
     progress("baseline fit");
@@ -87,7 +89,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
         upper: setup.upper.clone(),
         data,
         weights,
-        effective_size: None,
+        effective_size: signals.effective_size(),
     };
     let base = fit(ev, &objective(&setup.names, &setup.model, &outputs), &problem, &setup.start, &setup.optimiser)?;
     simulations += base.report.evaluations + 1;
@@ -150,15 +152,15 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     let rss0 = e.norm_squared();
     let s0 = rss0 / (n - p).max(1) as f64;
 
-    let rms = |model: &[f64]| {
-        let [qp, qv] = quantities(rec, model, np, nv);
-        Rms { pressure_kpa: qp.rms(), volume_mm3: qv.rms() }
-    };
-    let [qp, qv] = quantities(rec, &centre_model, np, nv);
-    let baseline_lof = lack_of_fit([&qp, &qv], p);
-    let mut phases_misfit = structure(&qp, &rec.time_s, phase);
-    phases_misfit.extend(structure(&qv, &rec.time_s, phase));
-    let words = in_words(&phases_misfit, [&qp, &qv], &rec.time_s, 4);
+    let rms = |model: &[f64]| signals.rms(model);
+    let q = signals.quantities(&centre_model);
+    let baseline_lof = lack_of_fit(&q, p);
+    let mut phases_misfit = Vec::new();
+    for (q, s) in q.iter().zip(&signals.signals) {
+        phases_misfit.extend(structure(q, &s.signal.time_s, s.signal.phase.as_deref().expect("phases checked")));
+    }
+    let times = |k: usize| signals.signals[k].signal.time_s.as_slice();
+    let words = in_words(&phases_misfit, (&q[0], times(0)), (&q[1], times(1)), 4);
 
     // Score tests of every candidate.
     let mut scores = Vec::new();
@@ -191,30 +193,25 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     };
 
     // Held-out beats at the baseline.
-    let heldout_objectives: Vec<(Objective, Vec<f64>)> = setup
+    let heldout_objectives: Vec<(Objective, Recording)> = setup
         .heldout
         .iter()
         .map(|h| {
             let mut m = setup.model.clone();
             m.cycle = h.cycle.clone();
-            let out = BeatOutputs::series(h.recording.time_s.clone(), Measurement::default());
-            let d = h.recording.pressure_kpa.iter().chain(&h.recording.volume_mm3).copied().collect();
-            (objective(&all_names, &m, &out), d)
+            let out = Signals::outputs(&h.recording, setup.measurement);
+            (objective(&all_names, &m, &out), h.recording.clone())
         })
         .collect();
     let heldout_rms = |ev: &mut dyn Evaluators, point: &[f64]| -> Result<Vec<Prediction>, String> {
         heldout_objectives
             .iter()
-            .map(|(o, d)| {
+            .map(|(o, rec)| {
                 let y = match ev.evaluator(o)?.evaluate(&[point.to_vec()]).pop().expect("one") {
                     Ok(y) => y,
                     Err(f) => return Ok(Prediction::Failed { failed: f.to_string() }),
                 };
-                let half = d.len() / 2;
-                let rmsq = |r: std::ops::Range<usize>| {
-                    (r.clone().map(|i| (d[i] - y[i]).powi(2)).sum::<f64>() / r.len().max(1) as f64).sqrt()
-                };
-                Ok(Prediction::Rms(Rms { pressure_kpa: rmsq(0..half), volume_mm3: rmsq(half..d.len()) }))
+                Ok(Prediction::Rms(super::signals::rms_of(&held_quantities(rec, &y))))
             })
             .collect()
     };
@@ -325,8 +322,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
             cand.delta_aic = Some(ln + 2.0 * kk as f64);
             cand.delta_bic = Some(ln + kk as f64 * (n as f64).ln());
             cand.rms = Some(rms(&f.model));
-            let [ep, evv] = quantities(rec, &f.model, np, nv);
-            cand.lack_of_fit = Some(lack_of_fit([&ep, &evv], p + kk));
+            cand.lack_of_fit = Some(lack_of_fit(&signals.quantities(&f.model), p + kk));
             let point: Vec<f64> = all_names
                 .iter()
                 .enumerate()
@@ -349,7 +345,13 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
         cause,
         alternatives,
         closest,
-        noise: NoiseLevels { pressure_kpa: np.sd, volume_mm3: nv.sd, dof: [np.dof, nv.dof] },
+        noise: NoiseLevels {
+            pressure_kpa: signals.signals[0].noise.noise.sd,
+            volume_mm3: signals.signals[1].noise.noise.sd,
+            aortic_kpa: signals.signals.get(2).map(|s| s.noise.noise.sd),
+            dof: signals.signals.iter().map(|s| s.noise.noise.dof).collect(),
+            phi: signals.effective_size().map(|_| signals.signals.iter().map(|s| s.noise.phi).collect()),
+        },
         baseline: Baseline {
             parameters: estimates(&setup.names, &base),
             lack_of_fit: baseline_lof,
@@ -366,23 +368,19 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     })
 }
 
-/// The recorded pressure and volume beside a model's.
-fn quantities<'a>(rec: &'a Recording, model: &'a [f64], np: Noise, nv: Noise) -> [Quantity<'a>; 2] {
-    let nt = rec.len();
-    let q = |name, data: &'a [f64], model: &'a [f64], noise: Noise| Quantity {
-        name,
-        data,
-        model,
-        sd: noise.sd,
-        noise_dof: noise.dof,
-    };
-    [q("pressure", &rec.pressure_kpa, &model[..nt], np), q("volume", &rec.volume_mm3, &model[nt..], nv)]
-}
-
-/// Weights 1/σ̂² of the pressure samples, then of the volume samples.
-fn noise_weights(n: usize, p: Noise, v: Noise) -> Vec<f64> {
-    let w = |s: f64| 1.0 / (s * s).max(f64::MIN_POSITIVE);
-    std::iter::repeat_n(w(p.sd), n).chain(std::iter::repeat_n(w(v.sd), n)).collect()
+/// A held-out recording's signals beside the model's outputs `y` (their noise plays no part
+/// in an RMS).
+fn held_quantities<'a>(rec: &'a Recording, y: &'a [f64]) -> Vec<super::report::Quantity<'a>> {
+    let mut offset = 0;
+    [("pressure", rec.lv_pressure.as_ref().map_or(&rec.pressure_kpa, |s| &s.values)), ("volume", &rec.volume_mm3)]
+        .into_iter()
+        .chain(rec.aortic_pressure.as_ref().map(|a| ("aortic", &a.values)))
+        .map(|(name, data)| {
+            offset += data.len();
+            let model = &y[offset - data.len()..offset];
+            super::report::Quantity { name, data, model, sd: 1.0, noise_dof: 1.0, phi: 0.0 }
+        })
+        .collect()
 }
 
 fn weighted_rss(problem: &Problem, model: &[f64]) -> f64 {

@@ -37,13 +37,19 @@ pub enum Verdict {
 }
 
 /// σ̂ of each signal.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct NoiseLevels {
     #[serde(rename = "pressure_kPa")]
     pub pressure_kpa: f64,
     pub volume_mm3: f64,
-    /// Effective degrees of freedom of σ̂² (pressure, volume).
-    pub dof: [f64; 2],
+    /// The aortic pressure's, where compared.
+    #[serde(rename = "aortic_kPa", skip_serializing_if = "Option::is_none")]
+    pub aortic_kpa: Option<f64>,
+    /// Effective degrees of freedom of σ̂² (pressure, volume, aortic).
+    pub dof: Vec<f64>,
+    /// Each signal's serial correlation φ, where any is correlated.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi: Option<Vec<f64>>,
 }
 
 /// A fitted parameter in the job's units.
@@ -64,6 +70,9 @@ pub struct Rms {
     #[serde(rename = "pressure_kPa")]
     pub pressure_kpa: f64,
     pub volume_mm3: f64,
+    /// The aortic pressure's, where compared.
+    #[serde(rename = "aortic_kPa", skip_serializing_if = "Option::is_none")]
+    pub aortic_kpa: Option<f64>,
 }
 
 /// A held-out beat predicted: its RMS misfit, or why it could not be simulated (a beat that
@@ -82,11 +91,14 @@ pub enum Prediction {
 pub struct LackOfFit {
     /// RSS / (n − p), weighted by 1/σ̂² (≈ 1 at the noise).
     pub statistic: f64,
-    /// Bonferroni over the two quantities.
+    /// Bonferroni over the quantities.
     pub p_value: f64,
     /// (ratio, p-value) of the pressure and of the volume.
     pub pressure: [f64; 2],
     pub volume: [f64; 2],
+    /// Of the aortic pressure, where compared.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub aortic: Option<[f64; 2]>,
 }
 
 /// The baseline fit.
@@ -175,6 +187,8 @@ pub struct Quantity<'a> {
     pub model: &'a [f64],
     pub sd: f64,
     pub noise_dof: f64,
+    /// The noise's serial correlation φ (0: white).
+    pub phi: f64,
 }
 
 impl Quantity<'_> {
@@ -184,22 +198,35 @@ impl Quantity<'_> {
         (self.data.iter().zip(self.model).map(|(d, m)| (d - m).powi(2)).sum::<f64>() / n).sqrt()
     }
 
-    /// (RSS/σ̂²/(n − p), p-value against F(n − p, ν)) with `p` parameters' share of the dofs.
+    /// (RSS/σ̂²/(n − p), p-value against F(ν, ν_σ̂)) with `p` parameters' share of the dofs:
+    /// ν = n − p for white noise, (n − p)(1 − φ²)/(1 + φ²) for AR(1) noise
+    /// ([`super::noise::lack_of_fit`]).
     pub fn lack_of_fit(&self, p: f64) -> [f64; 2] {
         let dof = (self.data.len() as f64 - p).max(1.0);
-        let ratio = self.data.iter().zip(self.model).map(|(d, m)| ((d - m) / self.sd).powi(2)).sum::<f64>() / dof;
-        [ratio, f_sf(ratio, dof, self.noise_dof)]
+        let sum = self.data.iter().zip(self.model).map(|(d, m)| ((d - m) / self.sd).powi(2)).sum::<f64>();
+        let ratio = sum / dof;
+        let fraction = (1.0 - self.phi * self.phi) / (1.0 + self.phi * self.phi);
+        [ratio, f_sf(ratio, dof * fraction, self.noise_dof)]
     }
 }
 
-/// The two quantities' lack of fit, `p` parameters fitted in all (shared by their data).
-pub fn lack_of_fit(q: [&Quantity; 2], p: usize) -> LackOfFit {
-    let n = (q[0].data.len() + q[1].data.len()) as f64;
-    let share = |k: usize| p as f64 * q[k].data.len() as f64 / n;
-    let (lp, lv) = (q[0].lack_of_fit(share(0)), q[1].lack_of_fit(share(1)));
-    let total = (lp[0] * (q[0].data.len() as f64 - share(0)) + lv[0] * (q[1].data.len() as f64 - share(1)))
+/// The quantities' lack of fit, `p` parameters fitted in all (shared by their data), Bonferroni
+/// over the quantities.
+pub fn lack_of_fit(q: &[Quantity], p: usize) -> LackOfFit {
+    let n: f64 = q.iter().map(|q| q.data.len() as f64).sum();
+    let share = |q: &Quantity| p as f64 * q.data.len() as f64 / n;
+    let each: Vec<[f64; 2]> = q.iter().map(|x| x.lack_of_fit(share(x))).collect();
+    let total = q.iter().zip(&each).map(|(x, l)| l[0] * (x.data.len() as f64 - share(x))).sum::<f64>()
         / (n - p as f64).max(1.0);
-    LackOfFit { statistic: total, p_value: (2.0 * lp[1].min(lv[1])).min(1.0), pressure: lp, volume: lv }
+    let smallest = each.iter().fold(f64::INFINITY, |m, l| m.min(l[1]));
+    let of = |name: &str| q.iter().position(|x| x.name == name).map(|k| each[k]);
+    LackOfFit {
+        statistic: total,
+        p_value: (q.len() as f64 * smallest).min(1.0),
+        pressure: of("pressure").unwrap_or([f64::NAN; 2]),
+        volume: of("volume").unwrap_or([f64::NAN; 2]),
+        aortic: of("aortic"),
+    }
 }
 
 /// Per phase of `phase`: mean misfit, timing shift and runs of one quantity at `times`.
@@ -247,11 +274,12 @@ pub fn structure(q: &Quantity, times: &[f64], phase: &[Phase]) -> Vec<PhaseMisfi
 
 /// The largest systematic misfits in words (|z| > 3, at most `most`), then the landmark
 /// differences: end-diastolic and end-systolic (smallest) volume, peak pressure.
-pub fn in_words(structure: &[PhaseMisfit], q: [&Quantity; 2], times: &[f64], most: usize) -> Vec<String> {
+/// `p` and `v` are the pressure and the volume, each with its times.
+pub fn in_words(structure: &[PhaseMisfit], p: (&Quantity, &[f64]), v: (&Quantity, &[f64]), most: usize) -> Vec<String> {
     let mut items: Vec<(f64, String)> = Vec::new();
     for s in structure {
-        let unit = if s.quantity == "pressure" { "kPa" } else { "ml" };
-        let scale = if s.quantity == "pressure" { 1.0 } else { 1e-3 };
+        let unit = if s.quantity == "volume" { "ml" } else { "kPa" };
+        let scale = if s.quantity == "volume" { 1e-3 } else { 1.0 };
         let phase = s.phase.name().to_uppercase();
         if s.mean_z.abs() > 3.0 {
             let side = if s.mean > 0.0 { "low" } else { "high" };
@@ -281,7 +309,7 @@ pub fn in_words(structure: &[PhaseMisfit], q: [&Quantity; 2], times: &[f64], mos
     }
     items.sort_by(|a, b| b.0.total_cmp(&a.0));
     let mut words: Vec<String> = items.into_iter().take(most).map(|(_, w)| w).collect();
-    let [p, v] = q;
+    let ((p, p_times), (v, v_times)) = (p, v);
     let argmin = |y: &[f64]| (0..y.len()).min_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap_or(0);
     let argmax = |y: &[f64]| (0..y.len()).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap_or(0);
     if !v.data.is_empty() {
@@ -291,8 +319,8 @@ pub fn in_words(structure: &[PhaseMisfit], q: [&Quantity; 2], times: &[f64], mos
             (v.model[0] - v.data[0]) / 1e3,
             (v.model[mv] - v.data[dv]) / 1e3,
             v.data[dv] / 1e3,
-            times[dv] * 1e3,
-            times[mv] * 1e3
+            v_times[dv] * 1e3,
+            v_times[mv] * 1e3
         ));
     }
     if !p.data.is_empty() {
@@ -301,8 +329,8 @@ pub fn in_words(structure: &[PhaseMisfit], q: [&Quantity; 2], times: &[f64], mos
             "peak pressure {:+.2} kPa (model − data; data {:.2} kPa at {:.0} ms, model at {:.0} ms)",
             p.model[mp] - p.data[dp],
             p.data[dp],
-            times[dp] * 1e3,
-            times[mp] * 1e3
+            p_times[dp] * 1e3,
+            p_times[mp] * 1e3
         ));
     }
     words

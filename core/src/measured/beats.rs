@@ -1,11 +1,90 @@
 //! One measured beat, from one end-diastole to the next: its phases (from the pressures),
-//! its indices (the beat table) and its samples as a [`Recording`] at the volume frames.
+//! its indices (the beat table) and its samples as a [`Recording`]: the LV and aortic pressures
+//! low-passed at the import's bandwidth and sampled at its Nyquist spacing, the volume at its
+//! frames.
+//!
+//! Valve events (DESIGN §9.1): the aortic valve opens where the LV pressure reaches the aortic
+//! (without an aortic trace, at dP/dt max) and closes at the incisura — the dicrotic notch, the
+//! aortic pressure's first minimum after its systolic peak (without an aortic trace, at
+//! dP/dt min); the mitral valve opens where the LV pressure falls to the next end-diastolic
+//! pressure. Events are found on the pressures low-passed at [`EVENT_BANDWIDTH_HZ`], below the
+//! catheter's ringing. The last LV-above-aortic crossing, used before, comes 50–90 ms before
+//! the notch on the swine recording, while the volume still falls: the aortic pressure exceeds
+//! the LV's in late ejection as the outflow decelerates.
+//!
+//! Relaxation (τ) by two stated methods on the LV pressure low-passed at
+//! [`EVENT_BANDWIDTH_HZ`], from its dP/dt min to mitral opening: Weiss (ln P linear in t, on the
+//! samples with P > 0) and the free asymptote (dP/dt = −(P − P∞)/τ, Raff & Glantz 1981).
+//! The catheter's ringing — the LV pressure's oscillation after the fall, band-passed between
+//! [`EVENT_BANDWIDTH_HZ`] and the import's bandwidth — is measured (frequency from its zero
+//! crossings) and flagged where it stands above the same band in late diastole.
 
+use super::instrument::{filter_sigma_s, low_pass};
 use super::signal::{derivative, interpolate, median, slope};
 use super::Traces;
 use crate::cycle::Phase;
-use crate::recording::Recording;
+use crate::recording::{Recording, Signal};
 use serde::Serialize;
+
+/// The bandwidth (Hz) of the pressures valve events and τ are found on: below the 35–40 Hz
+/// ringing of a fluid-filled or tip catheter, above the ≈ 5 Hz content of a beat's pressure.
+pub const EVENT_BANDWIDTH_HZ: f64 = 20.0;
+
+/// How the import reads the instruments.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Instruments {
+    /// The bandwidth (Hz) the catheter pressures are low-passed to and compared at (sampled at
+    /// its Nyquist spacing 1/(2B)); above the ringing, so a catheter's dynamics stay visible.
+    pub bandwidth_hz: f64,
+    /// Each volume frame's acquisition window (s).
+    pub frame_window_s: f64,
+    /// Where a frame's stamp lies in its window.
+    pub stamp: super::instrument::Stamp,
+}
+
+impl Default for Instruments {
+    fn default() -> Self {
+        Self { bandwidth_hz: 50.0, frame_window_s: 0.0, stamp: super::instrument::Stamp::Centre }
+    }
+}
+
+/// The traces' pressures low-passed: at the compared bandwidth and at the events'.
+#[derive(Clone, Debug)]
+pub struct Filtered {
+    /// LV pressure at the import's bandwidth (kPa).
+    pub lv: Vec<f64>,
+    /// Aortic pressure at the import's bandwidth (kPa).
+    pub aortic: Option<Vec<f64>>,
+    /// LV pressure at [`EVENT_BANDWIDTH_HZ`] (kPa).
+    pub lv_events: Vec<f64>,
+    /// Aortic pressure at [`EVENT_BANDWIDTH_HZ`] (kPa).
+    pub aortic_events: Option<Vec<f64>>,
+    /// dP/dt of `lv_events` (kPa/s).
+    pub dpdt_events: Vec<f64>,
+    /// The samples between compared points: 1/(2B) in samples.
+    pub decimation: usize,
+    /// The sample spacing (s).
+    pub dt: f64,
+}
+
+impl Filtered {
+    /// The low-passes of `traces` for `instruments`.
+    pub fn new(traces: &Traces, instruments: &Instruments) -> Self {
+        let t = &traces.time_s;
+        let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1).max(1) as f64;
+        let (wide, narrow) = (filter_sigma_s(instruments.bandwidth_hz), filter_sigma_s(EVENT_BANDWIDTH_HZ));
+        let lv_events = low_pass(&traces.lv_pressure_kpa, dt, narrow);
+        Filtered {
+            lv: low_pass(&traces.lv_pressure_kpa, dt, wide),
+            aortic: traces.aortic_pressure_kpa.as_ref().map(|a| low_pass(a, dt, wide)),
+            dpdt_events: derivative(t, &lv_events, DERIVATIVE_HALF_WIDTH_S),
+            lv_events,
+            aortic_events: traces.aortic_pressure_kpa.as_ref().map(|a| low_pass(a, dt, narrow)),
+            decimation: ((0.5 / instruments.bandwidth_hz / dt).round() as usize).max(1),
+            dt,
+        }
+    }
+}
 
 /// Half-width of the window the pressure's derivative is fitted over (s): ±3 ms smooths the
 /// catheter's sample noise and keeps the upstroke (≈ 50 ms) sharp.
@@ -24,9 +103,18 @@ pub enum Flag {
     StrokeVolumeOutlier,
     /// Fewer than 8 volume frames in the beat.
     FewFrames,
+    /// The LV pressure rings after its fall (the catheter's resonance): its band-passed RMS
+    /// more than three times the same band's in late diastole.
+    Ringing,
 }
 
 impl Flag {
+    /// True when the flag says the beat's data cannot be trusted (not [`Flag::Ringing`], a
+    /// property of the catheter the measurement model can carry).
+    pub fn distrusts(&self) -> bool {
+        *self != Flag::Ringing
+    }
+
     /// The flag's name as the tables write it (`pressure_artefact`, …).
     pub fn name(&self) -> String {
         serde_json::to_value(self).expect("a name").as_str().unwrap_or_default().to_string()
@@ -57,7 +145,7 @@ pub struct BeatSummary {
     /// Pressure at end-diastole (kPa).
     #[serde(rename = "edp_kPa")]
     pub edp_kpa: f64,
-    /// End-systole, the end of ejection (s since end-diastole).
+    /// End-systole, the aortic valve's closure at the incisura (s since end-diastole).
     pub t_es_s: f64,
     /// Pressure at end-systole (kPa).
     #[serde(rename = "esp_kPa")]
@@ -77,6 +165,10 @@ pub struct BeatSummary {
     /// Time constant of isovolumic relaxation (s), from dP/dt = −(P − P∞)/τ fitted between
     /// dP/dt min and mitral opening (free asymptote P∞: the pressure has no zero reference).
     pub tau_s: Option<f64>,
+    /// τ by Weiss's method (s): ln P linear in t on the same window, where P > 0.
+    pub tau_weiss_s: Option<f64>,
+    /// The ringing's frequency after the pressure's fall (Hz), where it stands out.
+    pub ringing_hz: Option<f64>,
     /// Ejection starts (s since end-diastole): LV pressure reaches the aortic, or dP/dt max.
     pub ejection_start_s: f64,
     /// LV pressure as ejection starts (kPa): the aortic valve's opening pressure.
@@ -95,7 +187,7 @@ pub struct BeatSummary {
 
 impl BeatSummary {
     /// The columns of the beat table, in order.
-    pub const COLUMNS: [&'static str; 23] = [
+    pub const COLUMNS: [&'static str; 25] = [
         "beat",
         "t_ed_s",
         "t_next_ed_s",
@@ -113,6 +205,8 @@ impl BeatSummary {
         "dpdt_max_kPa_s",
         "dpdt_min_kPa_s",
         "tau_s",
+        "tau_weiss_s",
+        "ringing_hz",
         "ejection_start_s",
         "p_ejection_start_kPa",
         "filling_start_s",
@@ -125,7 +219,7 @@ impl BeatSummary {
     pub fn row(&self) -> String {
         let flags: Vec<String> = self.flags.iter().map(Flag::name).collect();
         format!(
-            "{},{:.4},{:.4},{:.4},{:.2},{:.0},{:.0},{:.0},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{:.2},{},{:.4},{:.4},{:.4},{:.4},{},{}",
+            "{},{:.4},{:.4},{:.4},{:.2},{:.0},{:.0},{:.0},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{:.2},{},{},{},{:.4},{:.4},{:.4},{:.4},{},{}",
             self.beat,
             self.t_ed_s,
             self.t_next_ed_s,
@@ -143,6 +237,8 @@ impl BeatSummary {
             self.dpdt_max_kpa_s,
             self.dpdt_min_kpa_s,
             self.tau_s.map_or(String::new(), |t| format!("{t:.4}")),
+            self.tau_weiss_s.map_or(String::new(), |t| format!("{t:.4}")),
+            self.ringing_hz.map_or(String::new(), |f| format!("{f:.1}")),
             self.ejection_start_s,
             self.p_ejection_start_kpa,
             self.filling_start_s,
@@ -157,14 +253,14 @@ impl BeatSummary {
 #[derive(Clone, Debug)]
 pub struct MeasuredBeat {
     pub summary: BeatSummary,
-    /// Pressure and volume at the beat's volume frames, times since end-diastole, phases from
-    /// the pressures: the calibration's recording of this beat.
+    /// The beat as the calibration compares it, times since end-diastole, phases from the
+    /// pressures: the volume frames, and the LV and aortic pressures at their own times.
     pub recording: Recording,
 }
 
 /// The beat from `ed` to `next` (s), numbered `number`; `None` when the volume frames do not
 /// cover it or fewer than two lie in it.
-pub fn analyse(traces: &Traces, dpdt: &[f64], number: usize, ed: f64, next: f64) -> Option<MeasuredBeat> {
+pub fn analyse(traces: &Traces, f: &Filtered, dpdt: &[f64], number: usize, ed: f64, next: f64) -> Option<MeasuredBeat> {
     let (ft, fv) = (&traces.frame_time_s, &traces.volume_mm3);
     if ed < ft[0] || next > ft[ft.len() - 1] {
         return None;
@@ -186,13 +282,26 @@ pub fn analyse(traces: &Traces, dpdt: &[f64], number: usize, ed: f64, next: f64)
     let k_dpmin = arg(k_pmax..within(0.75).end.max(k_pmax + 1), dpdt, false)?;
     let aortic = traces.aortic_pressure_kpa.as_deref();
     let ejection_start = aortic.and_then(|ao| (a..=k_pmax).find(|&k| p[k] >= ao[k])).map_or(t[k_dpmax], |k| t[k]);
-    let es_fallback = (t[k_dpmin] - 0.04).max(t[k_pmax]);
-    let ejection_end =
-        aortic.and_then(|ao| (k_pmax..=k_dpmin).rev().find(|&k| p[k] >= ao[k])).map_or(es_fallback, |k| t[k]);
-    let k_es = t.partition_point(|&s| s < ejection_end).min(b - 1);
+    let k_open = t.partition_point(|&s| s < ejection_start);
+    // The notch is searched from 60 ms before dP/dt min: the aortic plateau has shallow minima
+    // of its own (beats 5, 6 and 12 of the swine recording).
+    let from = k_open.max(t.partition_point(|&s| s < t[k_dpmin] - 0.06));
+    let k_close = f
+        .aortic_events
+        .as_deref()
+        .and_then(|ao| incisura(ao, from, k_dpmin, t.partition_point(|&s| s < t[k_dpmin] + 0.1).min(b - 1)))
+        .unwrap_or(k_dpmin);
+    let ejection_end = t[k_close];
     let p_next = interpolate(t, p, next);
-    let k_mvo = (k_dpmin..b).find(|&k| p[k] <= p_next).or_else(|| arg(k_dpmin..b, p, false))?;
-    let tau = relaxation_time(&p[k_dpmin..=k_mvo], &dpdt[k_dpmin..=k_mvo]);
+    let k_mvo = (k_close.max(k_dpmin)..b).find(|&k| p[k] <= p_next).or_else(|| arg(k_dpmin..b, p, false))?;
+    let (pe, de) = (&f.lv_events, &f.dpdt_events);
+    let k_fall = arg(k_pmax..k_mvo.max(k_pmax + 1), de, false).unwrap_or(k_dpmin);
+    // The fall's window: from its dP/dt min to the filtered pressure's minimum after it (the
+    // asymptote reached), at least to mitral opening.
+    let k_bottom = arg(k_fall..within(0.75).end.max(k_fall + 1), pe, false).unwrap_or(k_mvo).max(k_mvo);
+    let tau = relaxation_time(&pe[k_fall..=k_bottom], &de[k_fall..=k_bottom]);
+    let tau_weiss = weiss_time(&t[k_fall..=k_mvo.max(k_fall)], &pe[k_fall..=k_mvo.max(k_fall)]);
+    let ringing = ringing_frequency(&traces.lv_pressure_kpa, k_fall, b, f.dt);
 
     let (fa, fb) = (ft.partition_point(|&s| s < ed), ft.partition_point(|&s| s < next));
     if fb < fa + 2 {
@@ -211,6 +320,9 @@ pub fn analyse(traces: &Traces, dpdt: &[f64], number: usize, ed: f64, next: f64)
     if fb - fa < 8 {
         flags.push(Flag::FewFrames);
     }
+    if ringing.is_some() {
+        flags.push(Flag::Ringing);
+    }
     let phase_at = |s: f64| {
         if s < ejection_start {
             Phase::Ivc
@@ -222,12 +334,21 @@ pub fn analyse(traces: &Traces, dpdt: &[f64], number: usize, ed: f64, next: f64)
             Phase::Refilling
         }
     };
+    let compared: Vec<usize> = span.clone().step_by(f.decimation).collect();
+    let signal = |y: &[f64]| Signal {
+        time_s: compared.iter().map(|&k| t[k] - ed).collect(),
+        values: compared.iter().map(|&k| y[k]).collect(),
+        phase: Some(compared.iter().map(|&k| phase_at(t[k])).collect()),
+    };
+    let lv = signal(&f.lv);
+    let frames: Vec<f64> = ft[fa..fb].iter().map(|s| s - ed).collect();
     let recording = Recording {
-        time_s: ft[fa..fb].iter().map(|s| s - ed).collect(),
-        pressure_kpa: ft[fa..fb].iter().map(|&s| interpolate(t, p, s)).collect(),
+        pressure_kpa: frames.iter().map(|&s| interpolate(&lv.time_s, &lv.values, s)).collect(),
         volume_mm3: fv[fa..fb].to_vec(),
         phase: Some(ft[fa..fb].iter().map(|&s| phase_at(s)).collect()),
-        ..Recording::default()
+        time_s: frames,
+        aortic_pressure: f.aortic.as_deref().map(signal),
+        lv_pressure: Some(lv),
     };
     let summary = BeatSummary {
         beat: number,
@@ -241,12 +362,14 @@ pub fn analyse(traces: &Traces, dpdt: &[f64], number: usize, ed: f64, next: f64)
         ef: (edv - esv) / edv,
         edp_kpa: interpolate(t, p, ed),
         t_es_s: ejection_end - ed,
-        esp_kpa: p[k_es],
+        esp_kpa: p[k_close],
         p_max_kpa: p[k_pmax],
         p_min_kpa: p[span.clone()].iter().copied().fold(f64::INFINITY, f64::min),
         dpdt_max_kpa_s: dpdt[k_dpmax],
         dpdt_min_kpa_s: dpdt[k_dpmin],
         tau_s: tau,
+        tau_weiss_s: tau_weiss,
+        ringing_hz: ringing,
         ejection_start_s: ejection_start - ed,
         p_ejection_start_kpa: interpolate(t, p, ejection_start),
         filling_start_s: t[k_mvo] - ed,
@@ -257,6 +380,14 @@ pub fn analyse(traces: &Traces, dpdt: &[f64], number: usize, ed: f64, next: f64)
     Some(MeasuredBeat { summary, recording })
 }
 
+/// The incisura: the first minimum of the (low-passed) aortic pressure `ao` after its systolic
+/// peak — the peak searched from the valve's opening `open` to LV dP/dt min `fall`, the minimum
+/// up to `last`; `None` without one (a notch the catheter did not resolve).
+fn incisura(ao: &[f64], open: usize, fall: usize, last: usize) -> Option<usize> {
+    let peak = (open..=fall.max(open)).max_by(|&i, &j| ao[i].total_cmp(&ao[j]))?;
+    (peak + 1..last).find(|&k| ao[k] <= ao[k - 1] && ao[k] < ao[k + 1])
+}
+
 /// τ of dP/dt = −(P − P∞)/τ: minus the reciprocal of the least-squares slope of dP/dt on P
 /// (Raff & Glantz 1981); `None` with under 4 samples or a slope that is not negative.
 fn relaxation_time(p: &[f64], dpdt: &[f64]) -> Option<f64> {
@@ -265,6 +396,48 @@ fn relaxation_time(p: &[f64], dpdt: &[f64]) -> Option<f64> {
     }
     let slope = slope(p, dpdt);
     (slope < 0.0).then(|| -1.0 / slope)
+}
+
+/// τ of P = P₀ e^(−t/τ) (Weiss 1976): minus the reciprocal of the least-squares slope of ln P
+/// on t, over the samples with P > 0; `None` with under 4 of them or a slope that is not
+/// negative.
+fn weiss_time(t: &[f64], p: &[f64]) -> Option<f64> {
+    let (tt, lp): (Vec<f64>, Vec<f64>) = t.iter().zip(p).filter(|(_, p)| **p > 0.0).map(|(t, p)| (*t, p.ln())).unzip();
+    if tt.len() < 4 {
+        return None;
+    }
+    let slope = slope(&tt, &lp);
+    (slope < 0.0).then(|| -1.0 / slope)
+}
+
+/// The catheter's ringing after the pressure's fall: the LV pressure `p` less its 8 Hz
+/// low-pass over the 200 ms from 50 ms before the fall `fall`, against the same over the beat's
+/// last 200 ms (late diastole). Where its RMS is over three times the quiet one's, the
+/// frequency (Hz) of its largest Hann-windowed Fourier amplitude in 20–100 Hz (0.25 Hz grid);
+/// `None` otherwise.
+fn ringing_frequency(p: &[f64], fall: usize, end: usize, dt: f64) -> Option<f64> {
+    let n = (0.2 / dt).round() as usize;
+    let start = fall.checked_sub((0.05 / dt).round() as usize)?;
+    if start + n >= end || end < n + start {
+        return None;
+    }
+    let smooth = low_pass(p, dt, filter_sigma_s(8.0));
+    let band = |from: usize| (from..from + n).map(|k| p[k] - smooth[k]).collect::<Vec<f64>>();
+    let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+    let (after, quiet) = (band(start), band(end - n));
+    if rms(&after) <= 3.0 * rms(&quiet) {
+        return None;
+    }
+    let hann = |k: usize| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / (n - 1) as f64).cos();
+    let amplitude = |f: f64| {
+        let w = 2.0 * std::f64::consts::PI * f * dt;
+        let (re, im) = after.iter().enumerate().fold((0.0, 0.0), |(re, im), (k, x)| {
+            let (sin, cos) = (w * k as f64).sin_cos();
+            (re + hann(k) * x * cos, im - hann(k) * x * sin)
+        });
+        re * re + im * im
+    };
+    (80..=400).map(|q| q as f64 * 0.25).max_by(|a, b| amplitude(*a).total_cmp(&amplitude(*b)))
 }
 
 /// Beats on either side a beat is compared with: a preload reduction changes dP/dt and stroke

@@ -7,12 +7,13 @@
 //! * end-diastole at the ECG's R-peaks; without an ECG, at the onset of each pressure upstroke;
 //! * the volume aligned by a given shift, or by the shift that puts its (sub-frame) maximum on
 //!   end-diastole, the median over beats;
-//! * phases from the pressures: ejection from LV pressure reaching the aortic (without an
-//!   aortic trace, dP/dt max) to its last crossing before dP/dt min (without, dP/dt min − 40 ms,
-//!   the ES rule of Seemann et al. 2023); relaxation until the pressure falls to the next
-//!   end-diastolic pressure (mitral opening);
-//! * a beat's recording holds the volume frames only, with the pressure at those instants —
-//!   compared at what was measured, not at interpolated samples.
+//! * phases from the pressures ([`beats`]): ejection from LV pressure reaching the aortic
+//!   (without an aortic trace, dP/dt max) to the incisura (without, dP/dt min); relaxation until
+//!   the pressure falls to the next end-diastolic pressure (mitral opening);
+//! * a beat's recording holds every signal at its own rate: the LV and aortic pressures
+//!   low-passed to the import's bandwidth ([`beats::Instruments`], 50 Hz by default) at its
+//!   Nyquist spacing, the volume at its frames — compared at what was measured, through each
+//!   instrument's model ([`instrument`]), not at interpolated samples.
 
 pub mod beats;
 pub mod columns;
@@ -20,7 +21,7 @@ pub mod instrument;
 pub mod signal;
 
 use crate::recording::RecordingError;
-use beats::{analyse, flag_outliers, pressure_derivative, MeasuredBeat};
+use beats::{analyse, flag_outliers, pressure_derivative, Filtered, Instruments, MeasuredBeat};
 use columns::Dimension;
 use serde::{Deserialize, Serialize};
 
@@ -121,6 +122,10 @@ pub struct Imported {
     pub end_diastole_from: &'static str,
     /// The beats the volume covers, in order.
     pub beats: Vec<MeasuredBeat>,
+    /// How the instruments were read.
+    pub instruments: Instruments,
+    /// The pressures as filtered for the comparison.
+    pub filtered: Filtered,
 }
 
 /// Errors of an import.
@@ -140,9 +145,18 @@ pub enum ImportError {
 /// The shortest RR interval accepted (s): 150 ms, 400 beats/min.
 pub const MIN_RR_S: f64 = 0.15;
 
+/// [`import_with`] the default instruments.
+pub fn import(traces: Traces, alignment: Alignment) -> Result<Imported, ImportError> {
+    import_with(traces, alignment, Instruments::default())
+}
+
 /// Finds the beats of `traces` (frame times not yet shifted), aligns the volume, and
-/// analyses every beat the frames cover.
-pub fn import(mut traces: Traces, alignment: Alignment) -> Result<Imported, ImportError> {
+/// analyses every beat the frames cover, reading the instruments as `instruments` says.
+pub fn import_with(
+    mut traces: Traces,
+    alignment: Alignment,
+    instruments: Instruments,
+) -> Result<Imported, ImportError> {
     let dpdt = pressure_derivative(&traces);
     let (eds, from) = match &traces.ecg {
         Some(ecg) => (signal::r_peaks(&traces.time_s, ecg, MIN_RR_S), "ecg"),
@@ -160,9 +174,10 @@ pub fn import(mut traces: Traces, alignment: Alignment) -> Result<Imported, Impo
         ),
     };
     traces.frame_time_s.iter_mut().for_each(|t| *t += shift_s);
+    let filtered = Filtered::new(&traces, &instruments);
     let mut beats: Vec<MeasuredBeat> = Vec::new();
     for w in eds.windows(2) {
-        if let Some(b) = analyse(&traces, &dpdt, beats.len() + 1, w[0], w[1]) {
+        if let Some(b) = analyse(&traces, &filtered, &dpdt, beats.len() + 1, w[0], w[1]) {
             beats.push(b);
         }
     }
@@ -171,5 +186,5 @@ pub fn import(mut traces: Traces, alignment: Alignment) -> Result<Imported, Impo
         return Err(ImportError::NoCoveredBeat(ft[0], ft[ft.len() - 1]));
     }
     flag_outliers(&mut beats);
-    Ok(Imported { shift_s, shift_estimated, end_diastole_from: from, beats })
+    Ok(Imported { shift_s, shift_estimated, end_diastole_from: from, beats, instruments, filtered })
 }

@@ -1,0 +1,135 @@
+//! The signals a diagnosis compares (DESIGN §9.1): the LV pressure, the volume frames and,
+//! where recorded, the aortic pressure — each at its own times, with its own phases and noise.
+//! The data vector is their concatenation in the beat outputs' order
+//! ([`crate::systolic::BeatOutputs::of`]); each signal is weighted by its own noise, 1/(σ̂² κ)
+//! with κ its serial correlation's long-run variance factor (1 for white noise, as a plain
+//! recording's noise is estimated within the beat).
+
+use super::noise::{self, Correlated, Noise};
+use super::report::{Quantity, Rms};
+use crate::recording::{Recording, Signal};
+use crate::systolic::{BeatOutputs, Comparison, Measurement, RecordingNoise, SignalNoise};
+
+/// One compared signal: its name (`pressure`, `volume`, `aortic`), samples and noise.
+#[derive(Clone, Debug)]
+pub struct Compared {
+    pub name: &'static str,
+    pub signal: Signal,
+    pub noise: Correlated,
+}
+
+/// A recording's compared signals, in the outputs' order.
+#[derive(Clone, Debug)]
+pub struct Signals {
+    pub signals: Vec<Compared>,
+}
+
+impl Signals {
+    /// The signals of `rec`, their noise `given` (estimated over a whole recording, say) or, if
+    /// not, each estimated within the beat from its differences inside phases
+    /// ([`noise::estimate`]: white). Err when the recording has no phases or too few samples.
+    pub fn of(rec: &Recording, given: Option<&RecordingNoise>) -> Result<Self, String> {
+        rec.phase.as_ref().ok_or("the recording needs its `phase` column")?;
+        let given = |name: &str| {
+            let g = given?;
+            match name {
+                "pressure" => Some(g.pressure),
+                "volume" => Some(g.volume),
+                _ => g.aortic,
+            }
+        };
+        let signals = rec
+            .signals()
+            .into_iter()
+            .map(|(name, signal)| {
+                let given = given(name);
+                let noise = match given {
+                    Some(g) => correlated(g),
+                    None => {
+                        let estimate = noise::estimate(&signal.values, signal.phase.as_deref());
+                        Correlated::white(
+                            estimate.ok_or(format!("too few samples within phases to estimate the {name} noise"))?,
+                        )
+                    }
+                };
+                Ok(Compared { name, signal, noise })
+            })
+            .collect::<Result<_, String>>()?;
+        Ok(Self { signals })
+    }
+
+    /// The data vector.
+    pub fn data(&self) -> Vec<f64> {
+        self.signals.iter().flat_map(|s| s.signal.values.iter().copied()).collect()
+    }
+
+    /// One weight per datum: 1/(σ̂² κ).
+    pub fn weights(&self) -> Vec<f64> {
+        self.signals
+            .iter()
+            .flat_map(|s| {
+                let w = 1.0 / (s.noise.noise.sd.powi(2) * s.noise.kappa()).max(f64::MIN_POSITIVE);
+                std::iter::repeat_n(w, s.signal.values.len())
+            })
+            .collect()
+    }
+
+    /// The data's effective number Σ n/κ where any signal is correlated; `None` for white noise.
+    pub fn effective_size(&self) -> Option<f64> {
+        self.signals
+            .iter()
+            .any(|s| s.noise.phi != 0.0)
+            .then(|| self.signals.iter().map(|s| s.signal.values.len() as f64 / s.noise.kappa()).sum())
+    }
+
+    /// The beat outputs that predict these signals of `rec`, through `measurement`.
+    pub fn outputs(rec: &Recording, measurement: Measurement) -> BeatOutputs {
+        BeatOutputs {
+            comparison: Comparison::Series,
+            pressure_times_s: rec.lv_pressure.as_ref().map(|s| s.time_s.clone()),
+            aortic_times_s: rec.aortic_pressure.as_ref().map(|s| s.time_s.clone()),
+            ..BeatOutputs::series(rec.time_s.clone(), measurement)
+        }
+    }
+
+    /// Each signal beside `model` (the outputs in the same order).
+    pub fn quantities<'a>(&'a self, model: &'a [f64]) -> Vec<Quantity<'a>> {
+        let mut offset = 0;
+        self.signals
+            .iter()
+            .map(|s| {
+                let n = s.signal.values.len();
+                offset += n;
+                Quantity {
+                    name: s.name,
+                    data: &s.signal.values,
+                    model: &model[offset - n..offset],
+                    sd: s.noise.noise.sd,
+                    noise_dof: s.noise.noise.dof,
+                    phi: s.noise.phi,
+                }
+            })
+            .collect()
+    }
+
+    /// The RMS misfit of each signal against `model`.
+    pub fn rms(&self, model: &[f64]) -> Rms {
+        rms_of(&self.quantities(model))
+    }
+}
+
+/// The RMS of quantities named as [`Signals`] names them.
+pub fn rms_of(q: &[Quantity]) -> Rms {
+    let of = |name: &str| q.iter().find(|q| q.name == name).map(Quantity::rms);
+    Rms {
+        pressure_kpa: of("pressure").unwrap_or(f64::NAN),
+        volume_mm3: of("volume").unwrap_or(f64::NAN),
+        aortic_kpa: of("aortic"),
+    }
+}
+
+/// A given signal noise as the statistics use it: φ from κ = (1 + φ)/(1 − φ).
+fn correlated(g: SignalNoise) -> Correlated {
+    let phi = (g.kappa - 1.0) / (g.kappa + 1.0);
+    Correlated { noise: Noise { sd: g.sd, differences: 0, dof: g.dof.unwrap_or(1e12) }, phi }
+}
