@@ -33,7 +33,7 @@ fn the_shipped_import_writes_the_table_the_beats_and_the_loops() {
     assert_eq!(md.lines().count(), 22);
     assert!(md.lines().any(|l| l.starts_with("| 17 |") && l.contains("pressure_artefact")), "{md}");
     let result = read_json(&out.join("result.json"));
-    let volume_sd = result["noise"]["volume"]["sd"].as_f64().unwrap();
+    let volume_sd = result["noise"]["compared"]["volume"]["sd"].as_f64().unwrap();
     let window = result["frame_window_s"].as_f64().unwrap();
     let summaries = result["beats"].as_array().unwrap();
     for k in 1..=20 {

@@ -8,10 +8,11 @@
 use crate::job::import::ImportJob;
 use crate::plot::{lines, Series};
 use crate::Outcome;
-use lvcal_core::diagnosis::noise::{estimate_correlated, Correlated};
+use lvcal_core::cycle::Phase;
+use lvcal_core::diagnosis::noise::{estimate, estimate_correlated, Correlated};
 use lvcal_core::measured::beats::Instruments;
 use lvcal_core::measured::beats::{BeatSummary, Flag};
-use lvcal_core::measured::instrument::filter_sigma_s;
+use lvcal_core::measured::instrument::{filter_sigma_s, filtered_ar1};
 use lvcal_core::measured::signal::{interpolate, median};
 use lvcal_core::measured::{import_with, Imported, Traces};
 use lvcal_core::systolic::{Measurement, RecordingNoise, SignalNoise};
@@ -73,9 +74,11 @@ pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
         "shift_estimated": imported.shift_estimated,
         "end_diastole_from": imported.end_diastole_from,
         "wall_volume_mm3": wall,
-        "noise": recording_noise(&imported, &job.traces).map(|(_, found)| {
-            found.iter().map(|(name, c)| (name.to_string(), json!({"sd": c.noise.sd, "phi": c.phi}))).collect::<serde_json::Map<_, _>>()
-        }),
+        "noise": recording_noise(&imported, &job.traces).map(|(compared, raw)| json!({
+            "raw": raw.iter().map(|(name, c)| (name.to_string(), json!({"sd": c.noise.sd, "phi": c.phi})))
+                .collect::<serde_json::Map<_, _>>(),
+            "compared": compared,
+        })),
         "bandwidth_hz": job.instruments.bandwidth_hz,
         "frame_window_s": job.instruments.frame_window_s,
         "beats": beats,
@@ -109,11 +112,16 @@ pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
     Ok(Outcome { result, summary, files })
 }
 
-/// The noise of each signal over the beats the import found (DESIGN §9.1), by
-/// [`estimate_correlated`] over the whole recording — every beat's samples of the LV and aortic
-/// pressures as compared (low-passed, at the Nyquist spacing of the bandwidth) and of the volume
-/// frames, without phases (the robust differences leave the valve events out): one estimate per
-/// signal from twenty beats' data, not one beat's. `traces` are the job's (frames unshifted).
+/// The noise of each signal over the beats the import found (DESIGN §9.1), from differences
+/// within phases, pooled over every beat (twenty beats' data, not one's):
+/// * the catheter pressures from their raw samples ([`estimate_correlated`]: third differences at
+///   1–8 samples, where a beat is locally cubic), then carried through the import's low-pass
+///   and decimation ([`filtered_ar1`]) — the noise the compared samples carry;
+/// * the volume from its frames' third differences within phases (white: at 13 frames/s the
+///   frames are separate acquisitions, and a correlation between them cannot be told from the
+///   beat's own curvature).
+///
+/// `traces` are the job's (frames unshifted). The estimates, each signal's (name, raw noise).
 pub fn recording_noise(
     imported: &Imported,
     traces: &Traces,
@@ -122,27 +130,45 @@ pub fn recording_noise(
     let t = &traces.time_s;
     let f = &imported.filtered;
     let (a, b) = (t.partition_point(|&s| s < first), t.partition_point(|&s| s < last));
-    let compared = |y: &[f64]| (a..b).step_by(f.decimation).map(|k| y[k]).collect::<Vec<f64>>();
-    let frames: Vec<f64> = traces
+    let phase_at = |s: f64| {
+        let beat = imported.beats.iter().find(|x| s >= x.summary.t_ed_s && s < x.summary.t_next_ed_s)?;
+        let x = &beat.summary;
+        let since = s - x.t_ed_s;
+        Some(if since < x.ejection_start_s {
+            Phase::Ivc
+        } else if since <= x.t_es_s {
+            Phase::Ejection
+        } else if since < x.filling_start_s {
+            Phase::Ivr
+        } else {
+            Phase::Refilling
+        })
+    };
+    let phases: Vec<Phase> = t[a..b].iter().map(|&s| phase_at(s).unwrap_or(Phase::Refilling)).collect();
+    let sigma = filter_sigma_s(imported.instruments.bandwidth_hz);
+    let compared = |raw: &[f64]| {
+        let c = estimate_correlated(&raw[a..b], Some(&phases))?;
+        let (sd, phi) = filtered_ar1(c.noise.sd, c.phi, f.dt, sigma, f.decimation);
+        Some((c, SignalNoise { sd, kappa: (1.0 + phi) / (1.0 - phi), dof: Some(c.noise.dof) }))
+    };
+    let (frame_t, frame_v): (Vec<f64>, Vec<f64>) = traces
         .frame_time_s
         .iter()
-        .zip(&traces.volume_mm3)
-        .filter(|(s, _)| (first..last).contains(&(*s + imported.shift_s)))
-        .map(|(_, v)| *v)
-        .collect();
-    let mut found = vec![
-        ("pressure", estimate_correlated(&compared(&f.lv), None)?),
-        ("volume", estimate_correlated(&frames, None)?),
-    ];
-    if let Some(ao) = &f.aortic {
-        found.push(("aortic", estimate_correlated(&compared(ao), None)?));
-    }
-    let level = |c: &Correlated| SignalNoise { sd: c.noise.sd, kappa: c.kappa(), dof: Some(c.noise.dof) };
+        .map(|s| s + imported.shift_s)
+        .zip(traces.volume_mm3.iter().copied())
+        .filter(|(s, _)| (first..last).contains(s))
+        .unzip();
+    let frame_phases: Vec<Phase> = frame_t.iter().map(|&s| phase_at(s).unwrap_or(Phase::Refilling)).collect();
+    let volume = Correlated::white(estimate(&frame_v, Some(&frame_phases))?);
+    let (lv, pressure) = compared(&traces.lv_pressure_kpa)?;
+    let aortic = traces.aortic_pressure_kpa.as_deref().and_then(compared);
     let noise = RecordingNoise {
-        pressure: level(&found[0].1),
-        volume: level(&found[1].1),
-        aortic: found.get(2).map(|c| level(&c.1)),
+        pressure,
+        volume: SignalNoise { sd: volume.noise.sd, kappa: 1.0, dof: Some(volume.noise.dof) },
+        aortic: aortic.map(|a| a.1),
     };
+    let mut found = vec![("pressure", lv), ("volume", volume)];
+    found.extend(aortic.map(|a| ("aortic", a.0)));
     Some((noise, found))
 }
 

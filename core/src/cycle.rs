@@ -26,6 +26,13 @@ pub struct CycleSettings {
     /// Refill after IVR: the pressure rises linearly from P_end back to the end-diastolic
     /// pressure over this time (s), with the active law still running. `None`: stop at end-IVR.
     pub refill_s: Option<f64>,
+    /// The refilling's pressure from the data instead of the ramp: (time since the mitral
+    /// valve opens (s), LV pressure (kPa)) pairs, times increasing from 0, linear between them
+    /// and held after the last — the measured diastolic pressure, started at the model's own
+    /// mitral opening, so a fit pays for when the valve opens, not for a ramp no heart has.
+    /// Its first pressure should be `mitral_opening_kpa` (the refilling starts there).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refill_pressure: Option<Vec<[f64; 2]>>,
     /// Error tolerance per step, relative to the pressure scale P_open and the volume scale EDV.
     pub tolerance: f64,
     /// First step of each phase (s).
@@ -71,6 +78,7 @@ impl Default for CycleSettings {
             aortic_opening_kpa: 10.0,
             mitral_opening_kpa: 1.0,
             refill_s: None,
+            refill_pressure: None,
             tolerance: 1e-3,
             initial_step_s: 2e-3,
             min_step_s: 1e-7,
@@ -135,6 +143,12 @@ impl CycleSettings {
         if let Some(r) = self.refill_s {
             if !(r.is_finite() && r > 0.0) {
                 return bad("refill_s", &format!("{r}: must be positive"));
+            }
+        }
+        if let Some(table) = &self.refill_pressure {
+            let finite = table.iter().all(|[t, p]| t.is_finite() && p.is_finite());
+            if table.is_empty() || !finite || table[0][0] != 0.0 || table.windows(2).any(|w| w[1][0] <= w[0][0]) {
+                return bad("refill_pressure", "need finite (s, kPa) pairs, times from 0 strictly increasing");
             }
         }
         Ok(())
@@ -325,5 +339,10 @@ mod tests {
         assert!(err.starts_with("cycle.aortic_opening_kpa"), "{err}");
         let err = CycleSettings { tolerance: -1.0, ..CycleSettings::default() }.validate().unwrap_err();
         assert!(err.starts_with("cycle.tolerance"), "{err}");
+        for table in [vec![], vec![[0.1, 1.0]], vec![[0.0, 1.0], [0.0, 2.0]], vec![[0.0, f64::NAN]]] {
+            let err =
+                CycleSettings { refill_pressure: Some(table), ..CycleSettings::default() }.validate().unwrap_err();
+            assert!(err.starts_with("cycle.refill_pressure"), "{err}");
+        }
     }
 }

@@ -246,7 +246,9 @@ impl SubjectJob {
 
     /// Beat `k` on the true pressure scale (recorded − `offset_kpa`): its recording, and the
     /// cycle of `model` with the beat's preload, valve pressures and refill time (to its next
-    /// end-diastole).
+    /// end-diastole). The refilling follows the measured LV pressure from the beat's mitral
+    /// opening (its compared samples), started at the model's own opening
+    /// ([`CycleSettings::refill_pressure`]), where the recording has the pressure at its own rate.
     pub fn beat_data(&self, k: usize, model: &HeartModel, offset_kpa: f64) -> (Recording, CycleSettings) {
         let b = self.beat(k);
         let s = &b.summary;
@@ -255,7 +257,15 @@ impl SubjectJob {
         for signal in [&mut recording.lv_pressure, &mut recording.aortic_pressure].into_iter().flatten() {
             signal.values.iter_mut().for_each(|p| *p -= offset_kpa);
         }
+        let refill_pressure = recording.lv_pressure.as_ref().map(|lv| {
+            let opening = s.filling_start_s;
+            let mut table = vec![[0.0, s.p_filling_start_kpa - offset_kpa]];
+            let after = lv.time_s.iter().zip(&lv.values).filter(|(t, _)| **t > opening);
+            table.extend(after.map(|(t, p)| [t - opening, *p]));
+            table
+        });
         let cycle = CycleSettings {
+            refill_pressure,
             end_diastolic_pressure_kpa: s.edp_kpa - offset_kpa,
             aortic_opening_kpa: s.p_ejection_start_kpa - offset_kpa,
             mitral_opening_kpa: s.p_filling_start_kpa - offset_kpa,

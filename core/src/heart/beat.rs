@@ -371,7 +371,10 @@ impl Heart {
             }
             _ => {
                 let (p0, p1, (t0, t1)) = (c.mitral_opening_kpa, c.end_diastolic_pressure_kpa, ctx.refill);
-                SideCondition::load(p0 + (p1 - p0) * ((t - t0) / (t1 - t0)).min(1.0))
+                SideCondition::load(match &c.refill_pressure {
+                    Some(table) => refill_pressure(table, t - t0),
+                    None => p0 + (p1 - p0) * ((t - t0) / (t1 - t0)).min(1.0),
+                })
             }
         };
         let (disc, height) = (self.disc.clone(), self.lv.ventricle.reference().base_height_mm);
@@ -399,6 +402,20 @@ fn fibre_sites(lv: &HeartModel, disc: &Discretisation) -> Arc<Vec<Option<FibreSi
     }))
 }
 
+/// The tabulated refilling pressure `elapsed_s` after the mitral valve opened: linear between
+/// the table's points, held after the last ([`crate::cycle::CycleSettings::refill_pressure`]).
+fn refill_pressure(table: &[[f64; 2]], elapsed_s: f64) -> f64 {
+    let k = table.partition_point(|[t, _]| *t < elapsed_s);
+    match k {
+        0 => table[0][1],
+        _ if k == table.len() => table[k - 1][1],
+        _ => {
+            let ([t0, p0], [t1, p1]) = (table[k - 1], table[k]);
+            p0 + (p1 - p0) * (elapsed_s - t0) / (t1 - t0)
+        }
+    }
+}
+
 fn sample(s: &State, phase: Phase) -> Sample {
     Sample { time_s: s.t, pressure_kpa: s.p, volume_mm3: s.v, flow_mm3_per_s: s.flow, phase }
 }
@@ -409,5 +426,20 @@ fn phase_end(phase: Phase) -> &'static str {
         Phase::Ejection => "end_ejection",
         Phase::Ivr => "end_ivr",
         _ => "end_refilling",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// The tabulated refilling pressure: the table's values at its times, linear between them,
+    /// held after the last.
+    #[test]
+    fn refill_pressure_interpolates_the_table() {
+        let table = [[0.0, -0.5], [0.1, -0.9], [0.3, 0.1]];
+        let at = |t: f64| super::refill_pressure(&table, t);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(close(at(0.0), -0.5) && close(at(0.1), -0.9) && close(at(0.3), 0.1));
+        assert!(close(at(0.05), -0.7) && close(at(0.2), -0.4));
+        assert_eq!(at(1.0), 0.1);
     }
 }

@@ -413,8 +413,8 @@ fn weiss_time(t: &[f64], p: &[f64]) -> Option<f64> {
 /// The catheter's ringing after the pressure's fall: the LV pressure `p` less its 8 Hz
 /// low-pass over the 200 ms from 50 ms before the fall `fall`, against the same over the beat's
 /// last 200 ms (late diastole). Where its RMS is over three times the quiet one's, the
-/// frequency (Hz) of its largest Hann-windowed Fourier amplitude in 20–100 Hz (0.25 Hz grid);
-/// `None` otherwise.
+/// frequency (Hz) of its largest Hann-windowed Fourier amplitude in 20–100 Hz (0.25 Hz grid),
+/// if that is a peak inside the band; `None` otherwise.
 fn ringing_frequency(p: &[f64], fall: usize, end: usize, dt: f64) -> Option<f64> {
     let n = (0.2 / dt).round() as usize;
     let start = fall.checked_sub((0.05 / dt).round() as usize)?;
@@ -437,7 +437,8 @@ fn ringing_frequency(p: &[f64], fall: usize, end: usize, dt: f64) -> Option<f64>
         });
         re * re + im * im
     };
-    (80..=400).map(|q| q as f64 * 0.25).max_by(|a, b| amplitude(*a).total_cmp(&amplitude(*b)))
+    // A ringing is a spectral peak; a fall's own spectrum only decreases, its maximum at 20 Hz.
+    (80..=400).map(|q| q as f64 * 0.25).max_by(|a, b| amplitude(*a).total_cmp(&amplitude(*b))).filter(|f| *f > 20.0)
 }
 
 /// Beats on either side a beat is compared with: a preload reduction changes dP/dt and stroke
@@ -465,4 +466,64 @@ pub fn flag_outliers(beats: &mut [MeasuredBeat]) {
 /// dP/dt of the traces' LV pressure (kPa/s).
 pub fn pressure_derivative(traces: &Traces) -> Vec<f64> {
     derivative(&traces.time_s, &traces.lv_pressure_kpa, DERIVATIVE_HALF_WIDTH_S)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both τ methods recover the time constant of an exponential fall in closed form: Weiss on
+    /// P = 8 e^(−t/0.04), the free asymptote on P = −1 + 8 e^(−t/0.04) (Weiss is biased there:
+    /// ln P needs the zero the offset moved).
+    #[test]
+    fn relaxation_times_of_an_exponential_fall() {
+        let t: Vec<f64> = (0..120).map(|k| k as f64 * 1e-3).collect();
+        let p: Vec<f64> = t.iter().map(|t| 8.0 * (-t / 0.04).exp()).collect();
+        assert!((weiss_time(&t, &p).unwrap() - 0.04).abs() < 1e-9);
+        let shifted: Vec<f64> = p.iter().map(|p| p - 1.0).collect();
+        let dpdt: Vec<f64> = shifted.iter().map(|p| -(p + 1.0) / 0.04).collect();
+        assert!((relaxation_time(&shifted, &dpdt).unwrap() - 0.04).abs() < 1e-9);
+        assert!((weiss_time(&t, &shifted).unwrap() - 0.04).abs() > 5e-3);
+    }
+
+    /// The incisura is the first minimum after the aortic peak, not a shallow dip before it.
+    #[test]
+    fn the_incisura_follows_the_aortic_peak() {
+        // A dip at 20, the peak at 40, the notch at 60, the dicrotic wave after.
+        let ao: Vec<f64> = (0..100)
+            .map(|k| {
+                let k = k as f64;
+                6.0 + 0.05 * (k - 20.0).abs().min(3.0)
+                    + if k < 40.0 { k / 40.0 } else { 1.0 - (k - 40.0) / 20.0 }
+                    + if k > 60.0 { 0.08 * (k - 60.0) } else { 0.0 }
+            })
+            .collect();
+        assert_eq!(incisura(&ao, 25, 50, 99), Some(60));
+        assert_eq!(incisura(&ao, 25, 50, 55), None);
+    }
+
+    /// A damped 37 Hz ringing after a 40 ms exponential fall is found within 2.5 Hz (it reads
+    /// 35.3 Hz: the fall's own spectrum, left above the 8 Hz low-pass, pulls the Hann-windowed
+    /// peak low — the method's stated accuracy); without the ringing, nothing.
+    #[test]
+    fn ringing_is_found_at_its_frequency() {
+        let dt = 1e-3;
+        let fall = 400;
+        let base = |k: usize| if k < fall { 6.0 } else { 6.0 * (-((k - fall) as f64) * dt / 0.04).exp() };
+        let ring = |k: usize| {
+            let s = (k as f64 - fall as f64) * dt;
+            if s > 0.0 {
+                0.3 * (-s / 0.08).exp() * (2.0 * std::f64::consts::PI * 37.0 * s).sin()
+            } else {
+                0.0
+            }
+        };
+        let quiet: Vec<f64> = (0..1100).map(base).collect();
+        let ringing: Vec<f64> = (0..1100).map(|k| base(k) + ring(k) + 1e-3 * ((k * 7919 % 13) as f64 - 6.0)).collect();
+        let f = ringing_frequency(&ringing, fall, 1100, dt).unwrap();
+        assert!((f - 37.0).abs() < 2.5, "{f}");
+        let with_noise: Vec<f64> =
+            quiet.iter().enumerate().map(|(k, p)| p + 1e-3 * ((k * 7919 % 13) as f64 - 6.0)).collect();
+        assert_eq!(ringing_frequency(&with_noise, fall, 1100, dt), None);
+    }
 }

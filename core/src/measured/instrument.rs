@@ -112,6 +112,31 @@ pub fn low_pass(y: &[f64], dt: f64, sigma_s: f64) -> Vec<f64> {
         .collect()
 }
 
+/// AR(1) noise of marginal `sd` and coefficient `phi`, sampled every `dt` (s), after the
+/// Gaussian low-pass `sigma_s` (as [`low_pass`]) and kept every `decimation`-th sample: the
+/// marginal σ and the lag-one correlation of what is kept, from the filter's weights h,
+/// Var = σ² Σ_jk h_j h_k φ^|j−k| and Cov(lag D) = σ² Σ_jk h_j h_k φ^|j−k+D| — the noise the
+/// compared samples carry, as (σ, φ) of the AR(1) that matches those two moments.
+pub fn filtered_ar1(sd: f64, phi: f64, dt: f64, sigma_s: f64, decimation: usize) -> (f64, f64) {
+    let half = if sigma_s > 0.0 { (4.0 * sigma_s / dt).ceil() as isize } else { 0 };
+    let raw: Vec<f64> = (-half..=half)
+        .map(|k| if sigma_s > 0.0 { (-0.5 * (k as f64 * dt / sigma_s).powi(2)).exp() } else { 1.0 })
+        .collect();
+    let total: f64 = raw.iter().sum();
+    let h: Vec<f64> = raw.iter().map(|w| w / total).collect();
+    let moment = |lag: isize| -> f64 {
+        let mut sum = 0.0;
+        for (j, a) in h.iter().enumerate() {
+            for (k, b) in h.iter().enumerate() {
+                sum += a * b * phi.powi((j as isize - k as isize + lag).unsigned_abs() as i32);
+            }
+        }
+        sum
+    };
+    let var = moment(0);
+    ((sd * sd * var).sqrt(), (moment(decimation as isize) / var).clamp(0.0, 0.999))
+}
+
 /// The trace's pressure at `times` (s) through the Gaussian low-pass `sigma_s`: the trace is
 /// sampled on a grid of σ/4 (linear between steps, held beyond its ends), filtered and
 /// interpolated back. `sigma_s = 0` is the point sample of [`crate::recording::sample`].
@@ -210,6 +235,21 @@ mod tests {
         let line: Vec<f64> = (0..200).map(|k| 3.0 + 0.5 * k as f64).collect();
         let out = low_pass(&line, dt, sigma);
         assert!(line[20..180].iter().zip(&out[20..180]).all(|(a, b)| (a - b).abs() < 1e-10));
+    }
+
+    /// White noise through the filter keeps σ² Σ h² and, a decimation wider than the kernel,
+    /// no correlation; AR(1) noise through no filter is unchanged at lag one and φ^D at lag D.
+    #[test]
+    fn filtered_noise_has_the_filters_moments() {
+        let (dt, sigma) = (1e-3, filter_sigma_s(50.0));
+        let (sd, phi) = filtered_ar1(1.0, 0.0, dt, sigma, 30);
+        let half = (4.0 * sigma / dt).ceil() as isize;
+        let h: Vec<f64> = (-half..=half).map(|k| (-0.5 * (k as f64 * dt / sigma).powi(2)).exp()).collect();
+        let total: f64 = h.iter().sum();
+        let sum_sq: f64 = h.iter().map(|w| (w / total).powi(2)).sum();
+        assert!((sd - sum_sq.sqrt()).abs() < 1e-12 && phi == 0.0, "{sd} {phi}");
+        let (sd, phi) = filtered_ar1(2.0, 0.6, dt, 0.0, 3);
+        assert!((sd - 2.0).abs() < 1e-12 && (phi - 0.216).abs() < 1e-12, "{sd} {phi}");
     }
 
     /// The aortic pressure: the LV's while the valve is open, the compliance's exponential
