@@ -114,10 +114,60 @@ fn an_occlusion_family_is_fitted_at_once() {
     for i in [1, 2] {
         assert!(out.join(format!("beats-1-5/beat{i}-fit-pv.svg")).is_file());
     }
+    // The first volume frame's model value (fit.csv: signal, time, data, model).
     let edv = |i: usize| {
         let csv = std::fs::read_to_string(out.join(format!("beats-1-5/beat{i}-fit.csv"))).unwrap();
-        csv.lines().nth(1).unwrap().split(',').nth(4).unwrap().parse::<f64>().unwrap()
+        let row = csv.lines().find(|l| l.starts_with("volume_mm3,")).unwrap();
+        row.split(',').nth(3).unwrap().parse::<f64>().unwrap()
     };
     // Beat 5 is filled to a lower pressure than beat 1: its model volume is smaller.
     assert!(edv(2) < edv(1) - 1000.0, "{} vs {}", edv(2), edv(1));
+}
+
+/// Effects hidden in the measured beat itself — on data no model made, so the model's own
+/// misfit stays in: beat 1 of the swine recording on the coarse wall, with the subject's preload,
+/// valve pressures, instruments, noise and measured refilling (the passive law as sized, the
+/// catheter's offset fixed at −0.6 kPa, the passive stage's value to 0.05), fitted with θ and one
+/// measurement cause's ψ — once as recorded, once with the effect added: a 5 ml volume offset,
+/// a 10 ms lag of both catheters' pressures. The two fits' ψ differ by the effect within two of
+/// the modified fit's standard errors. (Sizes fixed before the first run.)
+#[test]
+fn effects_added_to_the_measured_beat_are_found_on_top_of_its_misfit() {
+    use lvcal_coordinator::job::{Job, ParameterSpec};
+    use lvcal_core::measured::signal::interpolate;
+    let out = scratch("subject-hidden");
+    let Some(path) = coarse_job(&out) else { return };
+    let Job::Subject(subject) = job::load(&path).unwrap() else { panic!("a subject job") };
+    let base = subject.beat_job(&subject.model, -0.6);
+    fn lag(rec: &mut lvcal_core::recording::Recording, d: f64) {
+        for s in [&mut rec.lv_pressure, &mut rec.aortic_pressure].into_iter().flatten() {
+            let (t, v) = (s.time_s.clone(), s.values.clone());
+            s.values = t.iter().map(|&x| interpolate(&t, &v, x - d)).collect();
+        }
+        let lv = rec.lv_pressure.clone().unwrap();
+        rec.pressure_kpa = rec.time_s.iter().map(|&x| interpolate(&lv.time_s, &lv.values, x)).collect();
+    }
+    type Effect = fn(&mut lvcal_core::recording::Recording, f64);
+    let effects: [(&str, f64, [f64; 2], Effect); 2] = [
+        ("volume_offset_mm3", 5000.0, [-20_000.0, 20_000.0], |r, d| r.volume_mm3.iter_mut().for_each(|v| *v += d)),
+        ("pressure_lag_s", 0.01, [-0.05, 0.05], lag),
+    ];
+    for (k, (psi, size, [lower, upper], add)) in effects.into_iter().enumerate() {
+        let fit = |modified: bool| {
+            let mut job = base.clone();
+            job.parameters.push(ParameterSpec { name: psi.into(), start: 0.0, lower, upper });
+            job.optimiser.max_iterations = 10;
+            if modified {
+                add(job.recording.as_mut().unwrap(), size);
+            }
+            let dir = out.join(format!("{psi}-{modified}"));
+            lvcal_coordinator::run(&Job::Calibrate(job), &dir, 2, &Default::default()).unwrap();
+            let r = read_json(&dir.join("result.json"));
+            let p = r["parameters"].as_array().unwrap().iter().find(|p| p["name"] == psi).unwrap().clone();
+            (p["value"].as_f64().unwrap(), p["std_error"].as_f64().unwrap_or(f64::INFINITY))
+        };
+        let ((before, _), (after, se)) = (fit(false), fit(true));
+        eprintln!("{k}: {psi}: {before} → {after} ± {se} for an added {size}");
+        assert!(((after - before) - size).abs() <= 2.0 * se, "{psi}: {before} → {after} ± {se}, added {size}");
+    }
 }

@@ -224,7 +224,7 @@ fn family_fit_files(
 ) -> anyhow::Result<(Value, Vec<(String, String)>)> {
     let (mut fits, mut files, mut offset) = (Vec::new(), Vec::new(), 0);
     for (i, rec) in std::iter::once(first).chain(family.iter().map(|(r, _)| r)).enumerate() {
-        let n = 2 * rec.len();
+        let n = rec.series_len();
         let own = fitted.map(|f| &f[offset..offset + n]);
         let (fit, beat_files) = crate::recorded::fit_files(rec, Comparison::Series, own)?;
         fits.push(fit);

@@ -243,6 +243,11 @@ impl Recording {
         all
     }
 
+    /// The number of compared values: every signal's samples.
+    pub fn series_len(&self) -> usize {
+        self.signals().iter().map(|(_, s)| s.values.len()).sum()
+    }
+
     /// The volume frames as a signal.
     pub fn volume_signal(&self) -> Signal {
         Signal { time_s: self.time_s.clone(), values: self.volume_mm3.clone(), phase: self.phase.clone() }
