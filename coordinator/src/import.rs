@@ -21,13 +21,13 @@ use serde_json::json;
 /// The beat table as Markdown, in the units a reader of PV loops expects (ml, kPa, ms).
 fn markdown(beats: &[&BeatSummary]) -> String {
     let mut s = String::from(
-        "| beat | HR (bpm) | EDV (ml) | ESV (ml) | SV (ml) | EF (%) | EDP (kPa) | ESP (kPa) | P max (kPa) | dP/dt max, min (kPa/s) | τ (ms) | flags |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
+        "| beat | HR (bpm) | EDV (ml) | ESV (ml) | SV (ml) | EF (%) | EDP (kPa) | ESP (kPa) | P max (kPa) | dP/dt max, min (kPa/s) | τ, Weiss (ms) | ringing (Hz) | flags |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
     );
     for b in beats {
         let flags: Vec<String> = b.flags.iter().map(Flag::name).collect();
         s += &format!(
-            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.2} | {:.2} | {:.0}, {:.0} | {} | {} |\n",
+            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.2} | {:.2} | {:.0}, {:.0} | {}, {} | {} | {} |\n",
             b.beat,
             b.hr_bpm,
             b.edv_mm3 / 1e3,
@@ -40,6 +40,8 @@ fn markdown(beats: &[&BeatSummary]) -> String {
             b.dpdt_max_kpa_s,
             b.dpdt_min_kpa_s,
             b.tau_s.map_or("–".into(), |t| format!("{:.0}", t * 1e3)),
+            b.tau_weiss_s.map_or("–".into(), |t| format!("{:.0}", t * 1e3)),
+            b.ringing_hz.map_or("–".into(), |f| format!("{f:.1}")),
             flags.join(", ")
         );
     }

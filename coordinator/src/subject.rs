@@ -44,6 +44,9 @@ pub fn run(job: &SubjectJob, out_dir: &Path, threads: usize, dispatch: &Dispatch
                     Heldout { label: format!("beat {k}"), recording, cycle }
                 })
                 .collect();
+            // The diagnosis weighs each signal by its noise (DESIGN §9): the recording's own.
+            let mut calibrate = calibrate;
+            calibrate.data.noise = job.noise;
             let diagnose = DiagnoseJob {
                 causes: options.causes(&job.parameters).map_err(|(f, why)| anyhow::anyhow!("diagnose.{f}: {why}"))?,
                 calibrate,

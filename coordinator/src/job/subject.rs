@@ -38,6 +38,24 @@ struct SubjectFile {
     diagnose: Option<DiagnosisOptions>,
     #[serde(default)]
     optimiser: Options,
+    #[serde(default)]
+    weights: Weighting,
+}
+
+/// How the fitted beats' signals are weighted.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Weighting {
+    /// Each signal alike: ω/(N s²), s its largest magnitude (its mean squared relative misfit).
+    /// The default: on the swine beat the model's misfit is 30–250 noise σ per sample, and
+    /// weights from the noise alone let the pressures' 230 precise samples decide the fit — it
+    /// abandons the volume (20 ml RMS, no ejection; `docs/methods.md`).
+    #[default]
+    Scale,
+    /// Each signal by its own noise, 1/(σ̂² κ), from the whole recording
+    /// ([`crate::import::recording_noise`]): the statistically weighted fit, right where the
+    /// model's misfit is at the noise.
+    Noise,
 }
 
 fn yes() -> bool {
@@ -85,6 +103,8 @@ pub struct SubjectJob {
     /// Each signal's noise over the whole recording (`None`: too few samples to tell; the
     /// beats are then weighted by their scale).
     pub noise: Option<lvcal_core::systolic::RecordingNoise>,
+    /// How the fitted beats' signals are weighted (`weights`: `scale`, the default, or `noise`).
+    pub weights: Weighting,
     /// Optimiser settings.
     pub optimiser: Options,
 }
@@ -163,6 +183,7 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
     let noise = crate::import::recording_noise(&imported, &import.traces).map(|n| n.0);
     let job = SubjectJob {
         noise,
+        weights: f.weights,
         import,
         imported,
         model,
@@ -292,7 +313,7 @@ impl SubjectJob {
                 weights: Default::default(),
                 tip_deflection_m: None,
                 filling: None,
-                noise: self.noise,
+                noise: self.noise.filter(|_| self.weights == Weighting::Noise),
                 measurement: Some(crate::import::measurement(&self.imported.instruments)),
             },
             recording: Some(recording),
