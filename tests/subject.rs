@@ -126,8 +126,8 @@ fn an_occlusion_family_is_fitted_at_once() {
 
 /// Effects hidden in the measured beat itself — on data no model made, so the model's own
 /// misfit stays in: beat 1 of the swine recording on the coarse wall, with the subject's preload,
-/// valve pressures, instruments, noise and measured refilling (the passive law as sized, the
-/// catheter's offset fixed at −0.6 kPa, the passive stage's value to 0.05), fitted with θ and one
+/// valve pressures, instruments and measured refilling (the passive law and the catheter's
+/// offset from the subject's passive stage, run first), fitted with θ and one
 /// measurement cause's ψ — once as recorded, once with the effect added: a 5 ml volume offset,
 /// a 10 ms lag of both catheters' pressures. The two fits' ψ differ by the effect within two of
 /// the modified fit's standard errors. (Sizes fixed before the first run.)
@@ -138,7 +138,19 @@ fn effects_added_to_the_measured_beat_are_found_on_top_of_its_misfit() {
     let out = scratch("subject-hidden");
     let Some(path) = coarse_job(&out) else { return };
     let Job::Subject(subject) = job::load(&path).unwrap() else { panic!("a subject job") };
-    let base = subject.beat_job(&subject.model, -0.6);
+    // The passive stage, as the subject job runs it: its fitted law and offset.
+    let passive_dir = out.join("passive");
+    lvcal_coordinator::run(&Job::Calibrate(subject.passive_job()), &passive_dir, 2, &Default::default()).unwrap();
+    let fitted: Vec<(String, f64)> = read_json(&passive_dir.join("result.json"))["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p["name"].as_str().unwrap().to_string(), p["value"].as_f64().unwrap()))
+        .collect();
+    let offset = fitted.iter().find(|(n, _)| n == "pressure_offset_kpa").unwrap().1;
+    let (names, values): (Vec<String>, Vec<f64>) =
+        fitted.into_iter().filter(|(n, _)| n != "pressure_offset_kpa").unzip();
+    let base = subject.beat_job(&subject.model.with_parameters(&names, &values).unwrap(), offset);
     fn lag(rec: &mut lvcal_core::recording::Recording, d: f64) {
         for s in [&mut rec.lv_pressure, &mut rec.aortic_pressure].into_iter().flatten() {
             let (t, v) = (s.time_s.clone(), s.values.clone());
