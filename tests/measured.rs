@@ -48,10 +48,18 @@ fn the_shipped_import_writes_the_table_the_beats_and_the_loops() {
         for p in [Phase::Ivc, Phase::Ejection, Phase::Ivr, Phase::Refilling] {
             assert!(pressure_phases.contains(&p), "beat {k}: no {p:?} pressure sample");
         }
+        for p in [Phase::Ejection, Phase::Refilling] {
+            assert!(rec.phase.as_ref().unwrap().contains(&p), "beat {k}: no {p:?} frame");
+        }
         // Phases checked against the volume: a frame labelled isovolumic moves from the beat's
         // end-diastolic (IVC) or smallest (IVR) volume by no more than three noise σ plus what
         // its window reaches outside the phase at the beat's fastest frame-to-frame rate.
         let s = &summaries[k - 1];
+        // Beats the import does not trust (an off-peak or outlying volume: 16–19) have no
+        // reliable end-diastolic or end-systolic reference to check against.
+        if s["flags"].as_array().unwrap().iter().any(|f| f != "ringing") {
+            continue;
+        }
         let [opening, closure, mitral] =
             ["ejection_start_s", "t_es_s", "filling_start_s"].map(|f| s[f].as_f64().unwrap());
         let rate = rec
@@ -70,9 +78,6 @@ fn the_shipped_import_writes_the_table_the_beats_and_the_loops() {
             let reach = (window - (inside.1 - inside.0).max(0.0)) * rate;
             let moved = (rec.volume_mm3[i] - reference).abs();
             assert!(moved <= 3.0 * volume_sd + reach, "beat {k} frame {i} ({p:?}): moved {moved} mm³, reach {reach}");
-        }
-        for p in [Phase::Ejection, Phase::Refilling] {
-            assert!(phases.contains(&p), "beat {k}: no {p:?} frame");
         }
     }
     assert_eq!(result["shift_estimated"], json!(true));

@@ -201,10 +201,7 @@ impl Recording {
         let pressure_kpa = if plain {
             frames.iter().filter_map(|r| r.pressure).collect()
         } else {
-            time_s
-                .iter()
-                .map(|&t| crate::measured::signal::interpolate(&pressure.time_s, &pressure.values, t))
-                .collect()
+            time_s.iter().map(|&t| interpolate(&pressure.time_s, &pressure.values, t)).collect()
         };
         let aortic = signal(|r| r.aortic);
         if has_aortic && aortic.time_s.len() < 2 {
@@ -331,6 +328,19 @@ impl Recording {
         let peak = crate::cycle::peak(&samples).ok_or("no points")?;
         Ok([last(Phase::Ivc)?, peak, last(Phase::Ejection)?])
     }
+}
+
+/// y at `at` by linear interpolation of (t, y), t increasing; held at the ends.
+pub fn interpolate(t: &[f64], y: &[f64], at: f64) -> f64 {
+    let k = t.partition_point(|&s| s < at);
+    if k == 0 {
+        return y[0];
+    }
+    if k == t.len() {
+        return y[t.len() - 1];
+    }
+    let w = (at - t[k - 1]) / (t[k] - t[k - 1]);
+    y[k - 1] + w * (y[k] - y[k - 1])
 }
 
 /// Pressures and volumes of `trace` (accepted steps, times increasing) at `times`, linearly

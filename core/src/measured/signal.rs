@@ -1,18 +1,7 @@
 //! Signal operations on sampled traces: interpolation, smoothed derivatives, robust levels,
 //! R-peaks of an ECG, pressure upstrokes, and the shift that aligns a volume trace with them.
 
-/// y at `at` by linear interpolation of (t, y), t increasing; held at the ends.
-pub fn interpolate(t: &[f64], y: &[f64], at: f64) -> f64 {
-    let k = t.partition_point(|&s| s < at);
-    if k == 0 {
-        return y[0];
-    }
-    if k == t.len() {
-        return y[t.len() - 1];
-    }
-    let w = (at - t[k - 1]) / (t[k] - t[k - 1]);
-    y[k - 1] + w * (y[k] - y[k - 1])
-}
+pub use crate::recording::interpolate;
 
 /// The slope of the least-squares line of y on x.
 pub fn slope(x: &[f64], y: &[f64]) -> f64 {
