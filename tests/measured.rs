@@ -36,6 +36,7 @@ fn the_shipped_import_writes_the_table_the_beats_and_the_loops() {
     let volume_sd = result["noise"]["compared"]["volume"]["sd"].as_f64().unwrap();
     let window = result["frame_window_s"].as_f64().unwrap();
     let summaries = result["beats"].as_array().unwrap();
+    let mut checked = 0;
     for k in 1..=20 {
         let rec = Recording::from_csv(&std::fs::read_to_string(out.join(format!("beat-{k}.csv"))).unwrap()).unwrap();
         // The frames of one beat (≈ 15 at 13 frames/s and 52 beats/min); the pressures at the
@@ -77,9 +78,13 @@ fn the_shipped_import_writes_the_table_the_beats_and_the_loops() {
             };
             let reach = (window - (inside.1 - inside.0).max(0.0)) * rate;
             let moved = (rec.volume_mm3[i] - reference).abs();
+            checked += 1;
             assert!(moved <= 3.0 * volume_sd + reach, "beat {k} frame {i} ({p:?}): moved {moved} mm³, reach {reach}");
         }
     }
+    // The check is not empty: trusted beats have isovolumic frames (at 13 frames/s, IVC's ≈ 80 ms
+    // holds a frame in most beats).
+    assert!(checked >= 5, "{checked} isovolumic frames checked");
     assert_eq!(result["shift_estimated"], json!(true));
     // The repository's alignment is −44 ms; the median over beats agrees to a few ms.
     let shift = result["shift_s"].as_f64().unwrap();

@@ -134,17 +134,7 @@ pub fn recording_noise(
     let (a, b) = (t.partition_point(|&s| s < first), t.partition_point(|&s| s < last));
     let phase_at = |s: f64| {
         let beat = imported.beats.iter().find(|x| s >= x.summary.t_ed_s && s < x.summary.t_next_ed_s)?;
-        let x = &beat.summary;
-        let since = s - x.t_ed_s;
-        Some(if since < x.ejection_start_s {
-            Phase::Ivc
-        } else if since <= x.t_es_s {
-            Phase::Ejection
-        } else if since < x.filling_start_s {
-            Phase::Ivr
-        } else {
-            Phase::Refilling
-        })
+        Some(beat.summary.phase_at(s))
     };
     let phases: Vec<Phase> = t[a..b].iter().map(|&s| phase_at(s).unwrap_or(Phase::Refilling)).collect();
     let sigma = filter_sigma_s(imported.instruments.bandwidth_hz);

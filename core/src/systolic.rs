@@ -151,6 +151,18 @@ impl BeatOutputs {
         Self { times_s, comparison: Comparison::Series, measurement, pressure_times_s: None, aortic_times_s: None }
     }
 
+    /// The outputs that predict `rec` — each signal at its own times — measured by
+    /// `measurement`.
+    pub fn of_recording(rec: &Recording, comparison: Comparison, measurement: Measurement) -> Self {
+        Self {
+            times_s: rec.time_s.clone(),
+            comparison,
+            measurement,
+            pressure_times_s: rec.lv_pressure.as_ref().map(|s| s.time_s.clone()),
+            aortic_times_s: rec.aortic_pressure.as_ref().map(|s| s.time_s.clone()),
+        }
+    }
+
     /// The LV pressure's times: its own, or the frames'.
     pub fn pressure_times(&self) -> &[f64] {
         self.pressure_times_s.as_deref().unwrap_or(&self.times_s)
@@ -302,34 +314,28 @@ pub struct RecordingNoise {
     pub aortic: Option<SignalNoise>,
 }
 
-impl BeatData {
-    /// The outputs of `rec` — each signal at its own times — measured by `measurement`.
-    fn outputs(rec: &Recording, comparison: Comparison, measurement: Measurement) -> BeatOutputs {
-        BeatOutputs {
-            times_s: rec.time_s.clone(),
-            comparison,
-            measurement,
-            pressure_times_s: rec.lv_pressure.as_ref().map(|s| s.time_s.clone()),
-            aortic_times_s: rec.aortic_pressure.as_ref().map(|s| s.time_s.clone()),
+impl RecordingNoise {
+    /// The noise of the signal `name` (as [`Recording::signals`] names them).
+    pub fn of(&self, name: &str) -> Option<SignalNoise> {
+        match name {
+            "pressure" => Some(self.pressure),
+            "volume" => Some(self.volume),
+            _ => self.aortic,
         }
     }
+}
 
-    /// The signals in the outputs' order, with the weight ω of each (BeatWeights' pressure
-    /// weighs both catheters).
-    fn series(rec: &Recording) -> Vec<Vec<f64>> {
-        let mut series = vec![rec.pressure_signal().values, rec.volume_mm3.clone()];
-        series.extend(rec.aortic_pressure.as_ref().map(|a| a.values.clone()));
-        series
-    }
-
+impl BeatData {
     /// The data vector and weights of `rec` for the comparison `compare`; an error when the
     /// landmarks are compared and the recording has no phases to find them by.
     pub fn new(rec: &Recording, compare: Comparison, w: BeatWeights) -> Result<Self, String> {
-        let outputs = Self::outputs(rec, compare, Measurement::default());
+        let outputs = BeatOutputs::of_recording(rec, compare, Measurement::default());
         let (mut data, mut weights) = (Vec::with_capacity(outputs.len()), Vec::with_capacity(outputs.len()));
         if compare != Comparison::Landmarks {
+            // ω_pressure weighs both catheters.
             let omegas = [w.pressure, w.volume, w.pressure];
-            for (values, omega) in Self::series(rec).iter().zip(omegas) {
+            for ((_, signal), omega) in rec.signals().iter().zip(omegas) {
+                let values = &signal.values;
                 let n = values.len() as f64;
                 let scale = values.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
                 data.extend(values.iter());
@@ -353,13 +359,11 @@ impl BeatData {
     /// independent data they hold (n/κ each), and the fit's χ² is in units of the noise.
     /// Err names the signal whose noise is missing or not positive.
     pub fn with_noise(rec: &Recording, measurement: Measurement, noise: &RecordingNoise) -> Result<Self, String> {
-        let outputs = Self::outputs(rec, Comparison::Series, measurement);
-        let mut levels = vec![("pressure", noise.pressure), ("volume", noise.volume)];
-        if rec.aortic_pressure.is_some() {
-            levels.push(("aortic", noise.aortic.ok_or("noise.aortic: the recording has an aortic pressure")?));
-        }
+        let outputs = BeatOutputs::of_recording(rec, Comparison::Series, measurement);
         let (mut data, mut weights, mut effective) = (Vec::new(), Vec::new(), 0.0);
-        for (values, (name, n)) in Self::series(rec).iter().zip(levels) {
+        for (name, signal) in rec.signals() {
+            let n = noise.of(name).ok_or(format!("noise.{name}: the recording has this signal"))?;
+            let values = &signal.values;
             if !(n.sd.is_finite() && n.sd > 0.0 && n.kappa.is_finite() && n.kappa >= 1.0) {
                 return Err(format!("noise.{name}: σ = {} and κ = {} (need σ > 0, κ ≥ 1)", n.sd, n.kappa));
             }

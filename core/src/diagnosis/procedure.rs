@@ -15,7 +15,7 @@ use crate::heart::HeartModel;
 use crate::objective::Objective;
 use crate::optim::{minimise, Evaluator, Options, Problem, Report};
 use crate::recording::Recording;
-use crate::systolic::{BeatOutputs, Measurement, RecordingNoise};
+use crate::systolic::{BeatOutputs, Comparison, Measurement, RecordingNoise};
 use nalgebra::{DMatrix, DVector};
 
 /// Where the diagnosis gets evaluators: one per objective (in-process, or a pool of workers).
@@ -74,7 +74,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     let signals = Signals::of(rec, setup.noise.as_ref())?;
     let data = signals.data();
     let weights = signals.weights();
-    let outputs = Signals::outputs(rec, setup.measurement);
+    let outputs = BeatOutputs::of_recording(rec, Comparison::Series, setup.measurement);
     let mut simulations = 0;
 
     progress("baseline fit");
@@ -199,7 +199,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
         .map(|h| {
             let mut m = setup.model.clone();
             m.cycle = h.cycle.clone();
-            let out = Signals::outputs(&h.recording, setup.measurement);
+            let out = BeatOutputs::of_recording(&h.recording, Comparison::Series, setup.measurement);
             (objective(&all_names, &m, &out), h.recording.clone())
         })
         .collect();
@@ -211,7 +211,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
                     Ok(y) => y,
                     Err(f) => return Ok(Prediction::Failed { failed: f.to_string() }),
                 };
-                Ok(Prediction::Rms(super::signals::rms_of(&held_quantities(rec, &y))))
+                Ok(Prediction::Rms(super::signals::recording_rms(rec, &y)))
             })
             .collect()
     };
@@ -366,21 +366,6 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
         significance: alpha,
         simulations,
     })
-}
-
-/// A held-out recording's signals beside the model's outputs `y` (their noise plays no part
-/// in an RMS).
-fn held_quantities<'a>(rec: &'a Recording, y: &'a [f64]) -> Vec<super::report::Quantity<'a>> {
-    let mut offset = 0;
-    [("pressure", rec.lv_pressure.as_ref().map_or(&rec.pressure_kpa, |s| &s.values)), ("volume", &rec.volume_mm3)]
-        .into_iter()
-        .chain(rec.aortic_pressure.as_ref().map(|a| ("aortic", &a.values)))
-        .map(|(name, data)| {
-            offset += data.len();
-            let model = &y[offset - data.len()..offset];
-            super::report::Quantity { name, data, model, sd: 1.0, noise_dof: 1.0, phi: 0.0 }
-        })
-        .collect()
 }
 
 fn weighted_rss(problem: &Problem, model: &[f64]) -> f64 {

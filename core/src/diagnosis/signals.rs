@@ -8,7 +8,7 @@
 use super::noise::{self, Correlated, Noise};
 use super::report::{Quantity, Rms};
 use crate::recording::{Recording, Signal};
-use crate::systolic::{BeatOutputs, Comparison, Measurement, RecordingNoise, SignalNoise};
+use crate::systolic::{RecordingNoise, SignalNoise};
 
 /// One compared signal: its name (`pressure`, `volume`, `aortic`), samples and noise.
 #[derive(Clone, Debug)]
@@ -30,20 +30,11 @@ impl Signals {
     /// ([`noise::estimate`]: white). Err when the recording has no phases or too few samples.
     pub fn of(rec: &Recording, given: Option<&RecordingNoise>) -> Result<Self, String> {
         rec.phase.as_ref().ok_or("the recording needs its `phase` column")?;
-        let given = |name: &str| {
-            let g = given?;
-            match name {
-                "pressure" => Some(g.pressure),
-                "volume" => Some(g.volume),
-                _ => g.aortic,
-            }
-        };
         let signals = rec
             .signals()
             .into_iter()
             .map(|(name, signal)| {
-                let given = given(name);
-                let noise = match given {
+                let noise = match given.and_then(|g| g.of(name)) {
                     Some(g) => correlated(g),
                     None => {
                         let estimate = noise::estimate(&signal.values, signal.phase.as_deref());
@@ -82,16 +73,6 @@ impl Signals {
             .then(|| self.signals.iter().map(|s| s.signal.values.len() as f64 / s.noise.kappa()).sum())
     }
 
-    /// The beat outputs that predict these signals of `rec`, through `measurement`.
-    pub fn outputs(rec: &Recording, measurement: Measurement) -> BeatOutputs {
-        BeatOutputs {
-            comparison: Comparison::Series,
-            pressure_times_s: rec.lv_pressure.as_ref().map(|s| s.time_s.clone()),
-            aortic_times_s: rec.aortic_pressure.as_ref().map(|s| s.time_s.clone()),
-            ..BeatOutputs::series(rec.time_s.clone(), measurement)
-        }
-    }
-
     /// Each signal beside `model` (the outputs in the same order).
     pub fn quantities<'a>(&'a self, model: &'a [f64]) -> Vec<Quantity<'a>> {
         let mut offset = 0;
@@ -114,13 +95,26 @@ impl Signals {
 
     /// The RMS misfit of each signal against `model`.
     pub fn rms(&self, model: &[f64]) -> Rms {
-        rms_of(&self.quantities(model))
+        rms_of(self.quantities(model).iter().map(|q| (q.name, q.rms())))
     }
 }
 
-/// The RMS of quantities named as [`Signals`] names them.
-pub fn rms_of(q: &[Quantity]) -> Rms {
-    let of = |name: &str| q.iter().find(|q| q.name == name).map(Quantity::rms);
+/// The RMS misfit of each signal of `rec` against the outputs `y` in the same order (a held-out
+/// beat: no noise is needed for an RMS).
+pub fn recording_rms(rec: &Recording, y: &[f64]) -> Rms {
+    let mut offset = 0;
+    rms_of(rec.signals().into_iter().map(|(name, s)| {
+        let model = &y[offset..offset + s.values.len()];
+        offset += s.values.len();
+        let sum: f64 = s.values.iter().zip(model).map(|(d, m)| (d - m).powi(2)).sum();
+        (name, (sum / s.values.len().max(1) as f64).sqrt())
+    }))
+}
+
+/// (signal name, RMS) pairs, named as [`Signals`] names them, as an [`Rms`].
+fn rms_of<'a>(named: impl IntoIterator<Item = (&'a str, f64)>) -> Rms {
+    let named: Vec<(&str, f64)> = named.into_iter().collect();
+    let of = |name: &str| named.iter().find(|(n, _)| *n == name).map(|(_, r)| *r);
     Rms {
         pressure_kpa: of("pressure").unwrap_or(f64::NAN),
         volume_mm3: of("volume").unwrap_or(f64::NAN),

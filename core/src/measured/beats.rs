@@ -249,6 +249,22 @@ impl BeatSummary {
     }
 }
 
+impl BeatSummary {
+    /// The phase at `t` (s, on the traces' clock) within this beat: IVC before ejection starts,
+    /// ejection to the incisura (inclusive), IVR until mitral opening, refilling after.
+    pub fn phase_at(&self, t: f64) -> Phase {
+        if t < self.t_ed_s + self.ejection_start_s {
+            Phase::Ivc
+        } else if t <= self.t_ed_s + self.t_es_s {
+            Phase::Ejection
+        } else if t < self.t_ed_s + self.filling_start_s {
+            Phase::Ivr
+        } else {
+            Phase::Refilling
+        }
+    }
+}
+
 /// A measured beat: its summary and its samples.
 #[derive(Clone, Debug)]
 pub struct MeasuredBeat {
@@ -323,33 +339,6 @@ pub fn analyse(traces: &Traces, f: &Filtered, dpdt: &[f64], number: usize, ed: f
     if ringing.is_some() {
         flags.push(Flag::Ringing);
     }
-    let phase_at = |s: f64| {
-        if s < ejection_start {
-            Phase::Ivc
-        } else if s <= ejection_end {
-            Phase::Ejection
-        } else if s < t[k_mvo] {
-            Phase::Ivr
-        } else {
-            Phase::Refilling
-        }
-    };
-    let compared: Vec<usize> = span.clone().step_by(f.decimation).collect();
-    let signal = |y: &[f64]| Signal {
-        time_s: compared.iter().map(|&k| t[k] - ed).collect(),
-        values: compared.iter().map(|&k| y[k]).collect(),
-        phase: Some(compared.iter().map(|&k| phase_at(t[k])).collect()),
-    };
-    let lv = signal(&f.lv);
-    let frames: Vec<f64> = ft[fa..fb].iter().map(|s| s - ed).collect();
-    let recording = Recording {
-        pressure_kpa: frames.iter().map(|&s| interpolate(&lv.time_s, &lv.values, s)).collect(),
-        volume_mm3: fv[fa..fb].to_vec(),
-        phase: Some(ft[fa..fb].iter().map(|&s| phase_at(s)).collect()),
-        time_s: frames,
-        aortic_pressure: f.aortic.as_deref().map(signal),
-        lv_pressure: Some(lv),
-    };
     let summary = BeatSummary {
         beat: number,
         t_ed_s: ed,
@@ -377,6 +366,22 @@ pub fn analyse(traces: &Traces, f: &Filtered, dpdt: &[f64], number: usize, ed: f
         frames: fb - fa,
         flags,
     };
+    let compared: Vec<usize> = span.step_by(f.decimation).collect();
+    let signal = |y: &[f64]| Signal {
+        time_s: compared.iter().map(|&k| t[k] - ed).collect(),
+        values: compared.iter().map(|&k| y[k]).collect(),
+        phase: Some(compared.iter().map(|&k| summary.phase_at(t[k])).collect()),
+    };
+    let lv = signal(&f.lv);
+    let frames: Vec<f64> = ft[fa..fb].iter().map(|s| s - ed).collect();
+    let recording = Recording {
+        pressure_kpa: frames.iter().map(|&s| interpolate(&lv.time_s, &lv.values, s)).collect(),
+        volume_mm3: fv[fa..fb].to_vec(),
+        phase: Some(ft[fa..fb].iter().map(|&s| summary.phase_at(s)).collect()),
+        time_s: frames,
+        aortic_pressure: f.aortic.as_deref().map(signal),
+        lv_pressure: Some(lv),
+    };
     Some(MeasuredBeat { summary, recording })
 }
 
@@ -388,26 +393,26 @@ fn incisura(ao: &[f64], open: usize, fall: usize, last: usize) -> Option<usize> 
     (peak + 1..last).find(|&k| ao[k] <= ao[k - 1] && ao[k] < ao[k + 1])
 }
 
-/// τ of dP/dt = −(P − P∞)/τ: minus the reciprocal of the least-squares slope of dP/dt on P
-/// (Raff & Glantz 1981); `None` with under 4 samples or a slope that is not negative.
+/// τ of dP/dt = −(P − P∞)/τ (Raff & Glantz 1981): the [`decay_time`] of dP/dt on P.
 fn relaxation_time(p: &[f64], dpdt: &[f64]) -> Option<f64> {
-    if p.len() < 4 {
+    decay_time(p, dpdt)
+}
+
+/// Minus the reciprocal of the least-squares slope of y on x — a time constant where y decays
+/// with x; `None` with under 4 samples or a slope that is not negative.
+fn decay_time(x: &[f64], y: &[f64]) -> Option<f64> {
+    if x.len() < 4 {
         return None;
     }
-    let slope = slope(p, dpdt);
+    let slope = slope(x, y);
     (slope < 0.0).then(|| -1.0 / slope)
 }
 
-/// τ of P = P₀ e^(−t/τ) (Weiss 1976): minus the reciprocal of the least-squares slope of ln P
-/// on t, over the samples with P > 0; `None` with under 4 of them or a slope that is not
-/// negative.
+/// τ of P = P₀ e^(−t/τ) (Weiss 1976): the [`decay_time`] of ln P on t, over the samples with
+/// P > 0.
 fn weiss_time(t: &[f64], p: &[f64]) -> Option<f64> {
     let (tt, lp): (Vec<f64>, Vec<f64>) = t.iter().zip(p).filter(|(_, p)| **p > 0.0).map(|(t, p)| (*t, p.ln())).unzip();
-    if tt.len() < 4 {
-        return None;
-    }
-    let slope = slope(&tt, &lp);
-    (slope < 0.0).then(|| -1.0 / slope)
+    decay_time(&tt, &lp)
 }
 
 /// The catheter's ringing after the pressure's fall: the LV pressure `p` less its 8 Hz
@@ -418,7 +423,7 @@ fn weiss_time(t: &[f64], p: &[f64]) -> Option<f64> {
 fn ringing_frequency(p: &[f64], fall: usize, end: usize, dt: f64) -> Option<f64> {
     let n = (0.2 / dt).round() as usize;
     let start = fall.checked_sub((0.05 / dt).round() as usize)?;
-    if start + n >= end || end < n + start {
+    if start + n >= end {
         return None;
     }
     let smooth = low_pass(p, dt, filter_sigma_s(8.0));

@@ -15,6 +15,7 @@
 
 use crate::afterload::Afterload;
 use crate::cycle::{Beat, Sample};
+use crate::recording::sample;
 use serde::{Deserialize, Serialize};
 
 /// Where in its acquisition window a frame's time stamp lies.
@@ -38,19 +39,6 @@ impl Stamp {
     }
 }
 
-/// The trace's volume at `t`, linearly interpolated, held beyond its ends.
-fn volume_at(trace: &[Sample], t: f64) -> f64 {
-    let k = trace.partition_point(|s| s.time_s < t);
-    match k {
-        0 => trace[0].volume_mm3,
-        _ if k == trace.len() => trace[k - 1].volume_mm3,
-        _ => {
-            let (a, b) = (&trace[k - 1], &trace[k]);
-            a.volume_mm3 + (t - a.time_s) / (b.time_s - a.time_s) * (b.volume_mm3 - a.volume_mm3)
-        }
-    }
-}
-
 /// The mean volume (mm³) over [a, b] (s) of the trace's piecewise-linear volume, held at its
 /// first and last samples outside it: the exact integral, piece by piece (trapezoids are exact
 /// on linear pieces). `b ≤ a` gives the point value at `a`.
@@ -59,13 +47,13 @@ pub fn volume_mean(trace: &[Sample], a: f64, b: f64) -> f64 {
         return f64::NAN;
     }
     if b <= a {
-        return volume_at(trace, a);
+        return sample(trace, &[a]).1[0];
     }
     let mut knots = vec![a];
     knots.extend(trace.iter().map(|s| s.time_s).filter(|&t| t > a && t < b));
     knots.push(b);
-    let integral: f64 =
-        knots.windows(2).map(|w| 0.5 * (w[1] - w[0]) * (volume_at(trace, w[0]) + volume_at(trace, w[1]))).sum();
+    let v = sample(trace, &knots).1;
+    let integral: f64 = knots.windows(2).zip(v.windows(2)).map(|(t, v)| 0.5 * (t[1] - t[0]) * (v[0] + v[1])).sum();
     integral / (b - a)
 }
 
@@ -142,15 +130,15 @@ pub fn filtered_ar1(sd: f64, phi: f64, dt: f64, sigma_s: f64, decimation: usize)
 /// interpolated back. `sigma_s = 0` is the point sample of [`crate::recording::sample`].
 pub fn filtered_pressure(trace: &[Sample], times: &[f64], sigma_s: f64) -> Vec<f64> {
     if sigma_s <= 0.0 || times.is_empty() || trace.is_empty() {
-        return crate::recording::sample(trace, times).0;
+        return sample(trace, times).0;
     }
     let dt = 0.25 * sigma_s;
     let reach = 4.0 * sigma_s;
     let (t0, t1) = (times[0] - reach, times[times.len() - 1] + reach);
     let n = ((t1 - t0) / dt).ceil() as usize + 1;
+    // (`sample` holds the trace's first and last values beyond its ends.)
     let grid: Vec<f64> = (0..n).map(|k| t0 + k as f64 * dt).collect();
-    let clamped: Vec<f64> = grid.iter().map(|t| t.clamp(trace[0].time_s, trace[trace.len() - 1].time_s)).collect();
-    let filtered = low_pass(&crate::recording::sample(trace, &clamped).0, dt, sigma_s);
+    let filtered = low_pass(&sample(trace, &grid).0, dt, sigma_s);
     times
         .iter()
         .map(|&t| {
