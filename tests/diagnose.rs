@@ -14,9 +14,11 @@ fn cycle() -> Value {
 
 /// The coarse LV with Tables 7.11–7.12 (its beat ends with them), written into `dir`.
 fn model(dir: &Path) {
-    let mut lv = lvcal_core::heart::HeartModel::thesis([2, 6, 4]);
-    lv.contraction.law = lvcal_core::active::ActiveLaw::Guccione(lvcal_core::active::Guccione::TABLE_7_11);
-    lv.afterload = lvcal_core::afterload::Afterload::Windkessel(lvcal_core::windkessel::Windkessel::TABLE_7_12);
+    let mut lv = lvcal_core::model::heart::HeartModel::thesis([2, 6, 4]);
+    lv.contraction.law =
+        lvcal_core::model::active::ActiveLaw::Guccione(lvcal_core::model::active::Guccione::TABLE_7_11);
+    lv.afterload =
+        lvcal_core::model::afterload::Afterload::Windkessel(lvcal_core::model::windkessel::Windkessel::TABLE_7_12);
     std::fs::write(dir.join("lv.json"), serde_json::to_string(&lv).unwrap()).unwrap();
 }
 

@@ -138,8 +138,8 @@ fn workers_serve_tls_and_the_pool_verifies_them() {
     let arg = |f: &str| tls.join(f).to_string_lossy().into_owned();
     let extra = ["--tls-cert".to_string(), arg("worker.pem"), "--tls-key".to_string(), arg("worker.key")];
     let workers = LocalWorkers::spawn(1, 1, None, &extra).unwrap();
-    let objective = lvcal_core::objective::Objective::TipDeflection {
-        beam: lvcal_core::cantilever::Cantilever::thesis(),
+    let objective = lvcal_core::calibration::objective::Objective::TipDeflection {
+        beam: lvcal_core::benchmarks::cantilever::Cantilever::thesis(),
         names: vec!["youngs_modulus_pa".into()],
         tractions: vec![0.25],
     };
@@ -148,7 +148,7 @@ fn workers_serve_tls_and_the_pool_verifies_them() {
     let settings = PoolSettings { tls_ca: Some(ca), tls_domain: Some("localhost".into()), ..Default::default() };
     let mut pool = lvcal_coordinator::remote::Pool::new(&objective, sources.clone(), settings).unwrap();
     assert_eq!(pool.alive(), 1, "connected over TLS");
-    use lvcal_core::optim::Evaluator;
+    use lvcal_core::calibration::optim::Evaluator;
     let got = pool.evaluate(&[vec![2100.0]]).pop().unwrap().unwrap();
     let mut direct = objective.evaluator(faer::Par::Seq).unwrap();
     assert_eq!(got, direct.evaluate(&[vec![2100.0]]).pop().unwrap().unwrap());
@@ -211,13 +211,13 @@ fn a_resume_refuses_the_log_of_another_objective() {
 /// waiting for workers that will never take it.
 #[test]
 fn workers_that_refuse_the_coordinator_say_why_and_stop_it_early() {
-    use lvcal_core::optim::Evaluator;
+    use lvcal_core::calibration::optim::Evaluator;
     let dir = scratch("distributed-refused");
     let token = dir.join("token");
     std::fs::write(&token, "s3cret\n").unwrap();
     let workers = LocalWorkers::spawn(1, 1, Some(&token), &[]).unwrap();
-    let objective = lvcal_core::objective::Objective::TipDeflection {
-        beam: lvcal_core::cantilever::Cantilever::thesis(),
+    let objective = lvcal_core::calibration::objective::Objective::TipDeflection {
+        beam: lvcal_core::benchmarks::cantilever::Cantilever::thesis(),
         names: vec!["youngs_modulus_pa".into()],
         tractions: vec![0.25],
     };
@@ -238,13 +238,13 @@ fn workers_that_refuse_the_coordinator_say_why_and_stop_it_early() {
 /// Workers listed in a host file that joins later are used from the next batch on.
 #[test]
 fn a_worker_added_to_the_hostfile_joins_at_the_next_batch() {
-    use lvcal_core::optim::Evaluator;
+    use lvcal_core::calibration::optim::Evaluator;
     let dir = scratch("distributed-join");
     let first = LocalWorkers::spawn(1, 1, None, &[]).unwrap();
     let hostfile = dir.join("hosts");
     std::fs::write(&hostfile, format!("# workers\n{}\n", first.addresses[0])).unwrap();
-    let objective = lvcal_core::objective::Objective::TipDeflection {
-        beam: lvcal_core::cantilever::Cantilever::thesis(),
+    let objective = lvcal_core::calibration::objective::Objective::TipDeflection {
+        beam: lvcal_core::benchmarks::cantilever::Cantilever::thesis(),
         names: vec!["youngs_modulus_pa".into()],
         tractions: vec![0.25],
     };

@@ -175,7 +175,7 @@ fn objective_seeds() -> Vec<Value> {
         serde_json::from_str(&std::fs::read_to_string(root().join("examples/lv-coarse.json")).unwrap()).unwrap();
     vec![
         json!({"kind": "filling", "ventricle": lv, "names": ["a", "a_comp"], "pressures_kpa": [0.5, 1.0]}),
-        json!({"kind": "tip_deflection", "beam": serde_json::to_value(lvcal_core::cantilever::Cantilever::thesis()).unwrap(),
+        json!({"kind": "tip_deflection", "beam": serde_json::to_value(lvcal_core::benchmarks::cantilever::Cantilever::thesis()).unwrap(),
                "names": ["youngs_modulus_pa"], "tractions": [0.25, 0.5]}),
     ]
 }
@@ -212,7 +212,7 @@ proptest! {
             line[c % m] = token.clone();
         }
         let text: String = lines.iter().map(|l| l.join(",") + "\n").collect();
-        let _ = lvcal_core::recording::Recording::from_csv(&text);
+        let _ = lvcal_core::measured::recording::Recording::from_csv(&text);
         traces_import_or_refuse(&text);
     }
 
@@ -221,7 +221,7 @@ proptest! {
     fn objective_requests_never_panic(seed in any::<prop::sample::Index>(), edits in edits()) {
         let objectives = objective_seeds();
         let text = mutate(objectives[seed.index(objectives.len())].clone(), &edits);
-        if let Ok(o) = serde_json::from_str::<lvcal_core::objective::Objective>(&text) {
+        if let Ok(o) = serde_json::from_str::<lvcal_core::calibration::objective::Objective>(&text) {
             if o.validate().is_ok() {
                 let _ = (o.hash(), o.particles(), o.memory_bytes(), o.steps());
             }

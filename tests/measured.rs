@@ -4,8 +4,8 @@
 
 use lvcal::{measured_import, read_json, scratch};
 use lvcal_coordinator::job::{self, Job};
-use lvcal_core::cycle::Phase;
-use lvcal_core::recording::Recording;
+use lvcal_core::measured::recording::Recording;
+use lvcal_core::model::cycle::Phase;
 use serde_json::json;
 
 /// `job` written to `dir`.

@@ -151,7 +151,7 @@ fn effects_added_to_the_measured_beat_are_found_on_top_of_its_misfit() {
     let (names, values): (Vec<String>, Vec<f64>) =
         fitted.into_iter().filter(|(n, _)| n != "pressure_offset_kpa").unzip();
     let base = subject.beat_job(&subject.model.with_parameters(&names, &values).unwrap(), offset);
-    fn lag(rec: &mut lvcal_core::recording::Recording, d: f64) {
+    fn lag(rec: &mut lvcal_core::measured::recording::Recording, d: f64) {
         for s in [&mut rec.lv_pressure, &mut rec.aortic_pressure].into_iter().flatten() {
             let (t, v) = (s.time_s.clone(), s.values.clone());
             s.values = t.iter().map(|&x| interpolate(&t, &v, x - d)).collect();
@@ -159,7 +159,7 @@ fn effects_added_to_the_measured_beat_are_found_on_top_of_its_misfit() {
         let lv = rec.lv_pressure.clone().unwrap();
         rec.pressure_kpa = rec.time_s.iter().map(|&x| interpolate(&lv.time_s, &lv.values, x)).collect();
     }
-    type Effect = fn(&mut lvcal_core::recording::Recording, f64);
+    type Effect = fn(&mut lvcal_core::measured::recording::Recording, f64);
     let effects: [(&str, f64, [f64; 2], Effect); 2] = [
         ("volume_offset_mm3", 5000.0, [-20_000.0, 20_000.0], |r, d| r.volume_mm3.iter_mut().for_each(|v| *v += d)),
         ("pressure_lag_s", 0.01, [-0.05, 0.05], lag),

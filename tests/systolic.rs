@@ -31,7 +31,7 @@ fn cycle() -> Value {
 
 /// Writes the coarse model and a recording of its beat at the truth; returns the CSV path.
 fn recording(dir: &Path, noise: (f64, f64, u64), duration_s: Option<f64>) -> PathBuf {
-    let lv = lvcal_core::heart::HeartModel::thesis([2, 6, 4]);
+    let lv = lvcal_core::model::heart::HeartModel::thesis([2, 6, 4]);
     std::fs::write(dir.join("lv.json"), serde_json::to_string(&lv).unwrap()).unwrap();
     let truth: serde_json::Map<String, Value> = TRUTH.iter().map(|(n, v)| (n.to_string(), json!(v))).collect();
     let mut syn = json!({

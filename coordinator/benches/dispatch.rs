@@ -6,9 +6,9 @@
 
 use lvcal_coordinator::local::LocalWorkers;
 use lvcal_coordinator::remote::{Pool, PoolSettings, Sources};
-use lvcal_core::heart::HeartModel;
-use lvcal_core::objective::Objective;
-use lvcal_core::optim::Evaluator;
+use lvcal_core::calibration::objective::Objective;
+use lvcal_core::calibration::optim::Evaluator;
+use lvcal_core::model::heart::HeartModel;
 use std::time::Instant;
 
 fn main() -> anyhow::Result<()> {

@@ -1,4 +1,4 @@
-//! Runs a calibration job: the projected LM optimiser of `lvcal_core::optim` driving the
+//! Runs a calibration job: the projected LM optimiser of `lvcal_core::calibration::optim` driving the
 //! job's objective — in-process (`--local 0`) or on gRPC workers ([`crate::remote`]) — with
 //! every evaluation logged ([`crate::checkpoint`]), then the fitted parameters with their
 //! uncertainty.
@@ -7,9 +7,9 @@ use crate::cantilever::{beam, parallelism};
 use crate::checkpoint::Logged;
 use crate::job::{CalibrateJob, CalibrationModel};
 use crate::{Dispatch, Outcome};
-use lvcal_core::objective::Objective;
-use lvcal_core::optim::{minimise, Evaluator, Problem, Report, Termination};
-use lvcal_core::systolic::Comparison;
+use lvcal_core::calibration::beat::Comparison;
+use lvcal_core::calibration::objective::Objective;
+use lvcal_core::calibration::optim::{minimise, Evaluator, Problem, Report, Termination};
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -218,8 +218,8 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
 /// Each beat's fit of a family (`fit` a list, one per beat in order; files `beat<i>-fit.csv`,
 /// `beat<i>-fit-pv.svg`, … with i from 1).
 fn family_fit_files(
-    first: &lvcal_core::recording::Recording,
-    family: &[(lvcal_core::recording::Recording, lvcal_core::cycle::CycleSettings)],
+    first: &lvcal_core::measured::recording::Recording,
+    family: &[(lvcal_core::measured::recording::Recording, lvcal_core::model::cycle::CycleSettings)],
     fitted: Option<&[f64]>,
 ) -> anyhow::Result<(Value, Vec<(String, String)>)> {
     let (mut fits, mut files, mut offset) = (Vec::new(), Vec::new(), 0);

@@ -4,9 +4,9 @@
 use crate::job::{BeamSpec, CantileverJob};
 use crate::Outcome;
 use faer::Par;
-use lvcal_core::cantilever::{Cantilever, TipResult};
-use lvcal_core::discretisation::Settings;
-use lvcal_core::material::StVenantKirchhoff;
+use lvcal_core::benchmarks::cantilever::{Cantilever, TipResult};
+use lvcal_core::mechanics::material::StVenantKirchhoff;
+use lvcal_core::numerics::discretisation::Settings;
 use serde_json::{json, Value};
 use std::time::Instant;
 

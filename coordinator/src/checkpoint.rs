@@ -9,7 +9,7 @@
 //! the evaluations already done are answered from the log (none is redone) and the run
 //! continues to the same result as an uninterrupted one.
 
-use lvcal_core::optim::{EvalFailure, Evaluator, Iteration};
+use lvcal_core::calibration::optim::{EvalFailure, Evaluator, Iteration};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::io::Write;

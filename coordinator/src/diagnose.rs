@@ -9,10 +9,10 @@ use crate::checkpoint::Log;
 use crate::job::diagnose::DiagnoseJob;
 use crate::job::CalibrationModel;
 use crate::{Dispatch, Outcome};
+use lvcal_core::calibration::objective::Objective;
+use lvcal_core::calibration::optim::{EvalFailure, Evaluator};
 use lvcal_core::diagnosis::report::{Diagnosis, Verdict};
 use lvcal_core::diagnosis::{diagnose, Evaluators, Setup};
-use lvcal_core::objective::Objective;
-use lvcal_core::optim::{EvalFailure, Evaluator};
 use serde_json::json;
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
@@ -57,7 +57,7 @@ impl Evaluator for Recorded<'_> {
         self.log.evaluate(self.inner.as_mut(), points)
     }
 
-    fn iteration_done(&mut self, it: &lvcal_core::optim::Iteration) {
+    fn iteration_done(&mut self, it: &lvcal_core::calibration::optim::Iteration) {
         self.inner.iteration_done(it);
     }
 }

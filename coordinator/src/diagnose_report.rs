@@ -2,10 +2,10 @@
 //! shaded, data beside the baseline and the best extended model, and the candidates' tests.
 
 use crate::plot::{lines, Series};
-use lvcal_core::cycle::Phase;
 use lvcal_core::diagnosis::report::{Diagnosis, Prediction, Verdict};
 use lvcal_core::diagnosis::Heldout;
-use lvcal_core::recording::{Recording, Signal};
+use lvcal_core::measured::recording::{Recording, Signal};
+use lvcal_core::model::cycle::Phase;
 use plotters::prelude::*;
 
 /// `report.md`: what is wrong, the cause, the gain (on the `heldout` beats, by their labels).

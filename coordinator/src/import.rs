@@ -8,14 +8,14 @@
 use crate::job::import::ImportJob;
 use crate::plot::{lines, Series};
 use crate::Outcome;
-use lvcal_core::cycle::Phase;
+use lvcal_core::calibration::beat::{Measurement, RecordingNoise, SignalNoise};
 use lvcal_core::diagnosis::noise::{estimate, estimate_correlated, Correlated};
 use lvcal_core::measured::beats::Instruments;
 use lvcal_core::measured::beats::{BeatSummary, Flag};
 use lvcal_core::measured::instrument::{filter_sigma_s, filtered_ar1};
 use lvcal_core::measured::signal::{interpolate, median};
 use lvcal_core::measured::{import_with, Imported, Traces};
-use lvcal_core::systolic::{Measurement, RecordingNoise, SignalNoise};
+use lvcal_core::model::cycle::Phase;
 use serde_json::json;
 
 /// The beat table as Markdown, in the units a reader of PV loops expects (ml, kPa, ms).

@@ -14,11 +14,15 @@ pub fn run(job: &Land2015Job, threads: usize) -> anyhow::Result<Outcome> {
     for &k in &job.bulk_kpa {
         let settings = job.discretisation.clone();
         let points: Value = if job.problem == 1 {
-            let tip = lvcal_core::land2015::problem1(settings, k, job.load_steps, par)?.points;
+            let tip = lvcal_core::benchmarks::land2015::problem1(settings, k, job.load_steps, par)?.points;
             summary.push(format!("Land 2015 problem 1, A_comp = {k} kPa: (10, 0.5, 1) → {tip:.4?} mm"));
             json!({ "(10, 0.5, 1)": tip })
         } else {
-            let solve = if job.problem == 2 { lvcal_core::land2015::problem2 } else { lvcal_core::land2015::problem3 };
+            let solve = if job.problem == 2 {
+                lvcal_core::benchmarks::land2015::problem2
+            } else {
+                lvcal_core::benchmarks::land2015::problem3
+            };
             let (endo, epi) = solve(settings, k, job.load_steps, par)?.points;
             summary.push(format!(
                 "Land 2015 problem {}, A_comp = {k} kPa: endo apex {endo:.4?}, epi apex {epi:.4?} mm",

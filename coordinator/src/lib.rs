@@ -55,7 +55,7 @@ impl Dispatch {
     /// long as the pool).
     pub fn pool(
         &self,
-        objective: &lvcal_core::objective::Objective,
+        objective: &lvcal_core::calibration::objective::Objective,
         threads: usize,
     ) -> anyhow::Result<(remote::Pool, Option<local::LocalWorkers>)> {
         let mut sources = self.sources.clone();

@@ -2,7 +2,7 @@
 //! per iteration — when stderr is a log file, so a long job under Slurm is never silent.
 
 use indicatif::{ProgressBar, ProgressStyle};
-use lvcal_core::optim::Iteration;
+use lvcal_core::calibration::optim::Iteration;
 
 /// Iterations done of the allowed maximum, with the cost and evaluations so far.
 #[derive(Clone)]

@@ -1,12 +1,12 @@
 //! A calibration against a recorded beat: the objective (its data and weights come from
-//! [`lvcal_core::systolic::BeatData`]), and the fit's tables and plots.
+//! [`lvcal_core::calibration::beat::BeatData`]), and the fit's tables and plots.
 
 use crate::job::DataSpec;
-use lvcal_core::cycle::CycleSettings;
-use lvcal_core::heart::HeartModel;
-use lvcal_core::objective::Objective;
-use lvcal_core::recording::{Recording, Signal};
-use lvcal_core::systolic::{BeatCase, BeatData, Comparison};
+use lvcal_core::calibration::beat::{BeatCase, BeatData, Comparison};
+use lvcal_core::calibration::objective::Objective;
+use lvcal_core::measured::recording::{Recording, Signal};
+use lvcal_core::model::cycle::CycleSettings;
+use lvcal_core::model::heart::HeartModel;
 use serde_json::{json, Value};
 
 /// The data of `rec` as `spec` compares them: weighted by the signals' noise where it is given,

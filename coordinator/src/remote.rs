@@ -9,8 +9,8 @@
 //! pure function of (objective, θ), none of this changes the answer.
 
 use futures::stream::{FuturesUnordered, StreamExt};
-use lvcal_core::objective::{Objective, SCHEMA};
-use lvcal_core::optim::{EvalFailure, Evaluator};
+use lvcal_core::calibration::objective::{Objective, SCHEMA};
+use lvcal_core::calibration::optim::{EvalFailure, Evaluator};
 use lvcal_proto::v1::worker_client::WorkerClient;
 use lvcal_proto::v1::{failure, simulate_reply, InfoRequest, PutObjectiveRequest, SimulateRequest};
 use std::collections::VecDeque;

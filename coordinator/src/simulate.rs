@@ -19,7 +19,7 @@ pub fn run(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
     let start = Instant::now();
     let disc = lv.discretise()?;
     let pressures = job.filling.pressures();
-    let lvcal_core::ventricle::Filling { curve, states } =
+    let lvcal_core::model::ventricle::Filling { curve, states } =
         lv.ventricle.filling(disc.clone(), &pressures, parallelism(threads))?;
     let elapsed = start.elapsed().as_secs_f64();
     let mut csv = String::from("pressure_kPa,volume_mm3\n");
@@ -57,7 +57,7 @@ fn beat(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
     let lv = &job.model;
     let start = Instant::now();
     let disc = lv.discretise()?;
-    let mut heart = lvcal_core::heart::Heart::new(lv.clone(), disc.clone(), parallelism(threads))?;
+    let mut heart = lvcal_core::model::heart::Heart::new(lv.clone(), disc.clone(), parallelism(threads))?;
     let b = heart.beat();
     let elapsed = start.elapsed().as_secs_f64();
     let mut csv = String::from("time_s,pressure_kPa,volume_mm3,flow_mm3_per_s,phase\n");
@@ -72,7 +72,8 @@ fn beat(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
         .chain(b.trace.iter().map(|s| (s.volume_mm3 / 1e3, s.pressure_kpa)))
         .collect();
     let pv = lines("PV loop", "volume (ml)", "pressure (kPa)", &[Series { label: "LV", points: loop_points }])?;
-    let over_time = |f: &dyn Fn(&lvcal_core::cycle::Sample) -> f64| b.trace.iter().map(|s| (s.time_s, f(s))).collect();
+    let over_time =
+        |f: &dyn Fn(&lvcal_core::model::cycle::Sample) -> f64| b.trace.iter().map(|s| (s.time_s, f(s))).collect();
     let p_t = lines(
         "Pressure",
         "time (s)",
@@ -107,7 +108,7 @@ fn beat(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
         b.stats.solver.newton_iterations,
         b.stats.solver.factorisations
     )];
-    let show = |name: &str, m: Option<lvcal_core::cycle::Landmark>| {
+    let show = |name: &str, m: Option<lvcal_core::model::cycle::Landmark>| {
         m.map(|m| {
             format!(
                 "  {name}: t = {:.1} ms, P = {:.2} kPa, V = {:.2} ml",

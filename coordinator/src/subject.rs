@@ -8,8 +8,8 @@
 use crate::job::subject::SubjectJob;
 use crate::job::{diagnose::DiagnoseJob, Job};
 use crate::{Dispatch, Outcome};
+use lvcal_core::calibration::filling::FILLING_OFFSET;
 use lvcal_core::diagnosis::Heldout;
-use lvcal_core::ventricle::FILLING_OFFSET;
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -81,6 +81,6 @@ pub fn run(job: &SubjectJob, out_dir: &Path, threads: usize, dispatch: &Dispatch
 }
 
 /// The (first) fitted beat's cycle settings, as the beats' stage used them.
-fn model_cycle(job: &SubjectJob, model: &lvcal_core::heart::HeartModel, offset: f64) -> Value {
+fn model_cycle(job: &SubjectJob, model: &lvcal_core::model::heart::HeartModel, offset: f64) -> Value {
     serde_json::to_value(job.beat_data(job.beats[0], model, offset).1).unwrap_or(Value::Null)
 }

@@ -9,15 +9,15 @@
 use crate::cantilever::parallelism;
 use crate::job::SynthesizeJob;
 use crate::Outcome;
-use lvcal_core::recording::{phases, Recording};
+use lvcal_core::measured::recording::{phases, Recording};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use serde_json::json;
 
 /// Simulates, samples and adds the noise.
 pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
-    use lvcal_core::parameters::Parameters;
-    use lvcal_core::systolic::{BeatOutputs, Measurement};
+    use lvcal_core::calibration::beat::{BeatOutputs, Measurement};
+    use lvcal_core::model::parameters::Parameters;
     let heart = job.truth.iter().chain(job.effects.iter().filter(|(k, _)| !Measurement::owns(k)));
     let (names, values): (Vec<String>, Vec<f64>) = heart.map(|(k, v)| (k.clone(), *v)).unzip();
     let lv = job.model.with_parameters(&names, &values)?;
@@ -25,7 +25,7 @@ pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
     let measured: Vec<(&str, f64)> =
         job.effects.iter().filter(|(k, _)| Measurement::owns(k)).map(|(k, v)| (k.as_str(), *v)).collect();
     measurement.set(&measured)?;
-    let mut heart = lvcal_core::heart::Heart::new(lv.clone(), lv.discretise()?, parallelism(threads))?;
+    let mut heart = lvcal_core::model::heart::Heart::new(lv.clone(), lv.discretise()?, parallelism(threads))?;
     let beat = heart.beat();
     if let Some(f) = &beat.failure {
         anyhow::bail!("the beat at the true parameters failed: {f}");

@@ -2,7 +2,7 @@
 //! Particles are vertex cells at their reference positions; apply "Warp By Vector" with
 //! `displacement_mm` to see the deformed wall.
 
-use lvcal_core::ventricle::ParticleField;
+use lvcal_core::model::ventricle::ParticleField;
 use std::fmt::Write;
 
 fn vector_array(out: &mut String, name: &str, values: impl Iterator<Item = [f64; 3]>) {

@@ -3,9 +3,9 @@
 //! threads; also with the previous default's supports of 2 spacings (`docs/performance.md`).
 //! Run: `cargo bench -p lvcal-core --bench beat` (363 particles; `-- --fine` adds 2884).
 
-use lvcal_core::discretisation::Support;
-use lvcal_core::heart::Heart;
-use lvcal_core::heart::HeartModel;
+use lvcal_core::model::heart::Heart;
+use lvcal_core::model::heart::HeartModel;
+use lvcal_core::numerics::discretisation::Support;
 
 mod common;
 use common::{for_threads, time};

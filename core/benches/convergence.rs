@@ -6,9 +6,9 @@
 //! Run: `cargo bench -p lvcal-core --bench convergence` (`-- --fine` adds the finest lattice,
 //! ≈ 30 min).
 
-use lvcal_core::cycle::Landmark;
-use lvcal_core::discretisation::Support;
-use lvcal_core::heart::{Heart, HeartModel};
+use lvcal_core::model::cycle::Landmark;
+use lvcal_core::model::heart::{Heart, HeartModel};
+use lvcal_core::numerics::discretisation::Support;
 
 #[allow(dead_code)] // one thread only: `for_threads` is not used here
 mod common;

@@ -2,9 +2,9 @@
 //! for 1 and 2 threads, and the end-diastolic volume per resolution (the convergence study).
 //! Run: `cargo bench -p lvcal-core --bench filling` (`-- --quick`: the 363 preset only).
 
-use lvcal_core::assembly::Pattern;
-use lvcal_core::linear::SparseLu;
-use lvcal_core::ventricle::PassiveVentricle;
+use lvcal_core::model::ventricle::PassiveVentricle;
+use lvcal_core::numerics::assembly::Pattern;
+use lvcal_core::numerics::linear::SparseLu;
 
 mod common;
 use common::{for_threads, time};
@@ -29,10 +29,15 @@ fn main() {
             let (_, t_asm) = time(|| pattern.tangent(&disc, &terms, &mut values));
             let mut lu = SparseLu::new(pattern.csc.clone(), par).unwrap();
             let (_, t_lu) = time(|| lu.factor(&values).unwrap());
-            let mut solver = lvcal_core::solver::Solver::new(&problem, lv.newton.clone(), par).unwrap();
+            let mut solver = lvcal_core::mechanics::solver::Solver::new(&problem, lv.newton.clone(), par).unwrap();
             let (steps, t_fill) = time(|| solver.solve(&problem, &pressures).unwrap());
             let its: usize = steps.iter().map(|s| s.iterations).sum();
-            let edv = lvcal_core::cavity::cavity_volume(&disc, &steps.last().unwrap().u, lv.geometry.base_height_mm).0;
+            let edv = lvcal_core::mechanics::cavity::cavity_volume(
+                &disc,
+                &steps.last().unwrap().u,
+                lv.geometry.base_height_mm,
+            )
+            .0;
             println!(
                 "| {} | {} | {} | {threads} | {t_pre:.3} | {t_asm:.3} | {t_lu:.3} | {t_fill:.2} | {its} | {:.2} |",
                 disc.particles.len(),

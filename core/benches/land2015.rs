@@ -8,8 +8,8 @@
 //! default; `--fine` adds the finest lattice of each and the supports of 2 past
 //! 4 × (16 × 16 + 1)).
 
-use lvcal_core::discretisation::{Settings, Support};
-use lvcal_core::land2015::{problem1, problem2, problem3, Answer};
+use lvcal_core::benchmarks::land2015::{problem1, problem2, problem3, Answer};
+use lvcal_core::numerics::discretisation::{Settings, Support};
 
 #[allow(dead_code)] // one thread only: `for_threads` is not used here
 mod common;

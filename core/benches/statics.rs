@@ -3,10 +3,10 @@
 //! for 1 and 2 threads. Run: `cargo bench -p lvcal-core --bench statics` (add `-- --quick` for
 //! the 189-particle case only). Prints a markdown table.
 
-use lvcal_core::assembly::Pattern;
-use lvcal_core::cantilever::Cantilever;
-use lvcal_core::linear::SparseLu;
-use lvcal_core::solver::Solver;
+use lvcal_core::benchmarks::cantilever::Cantilever;
+use lvcal_core::mechanics::solver::Solver;
+use lvcal_core::numerics::assembly::Pattern;
+use lvcal_core::numerics::linear::SparseLu;
 
 mod common;
 use common::{for_threads, time};

@@ -1,49 +1,28 @@
-//! lvcal-core: the science of lvcal, free of I/O.
+//! lvcal-core: the science of lvcal, free of I/O, in layers — each folder imports only the
+//! folders listed before it:
 //!
-//! Entry points:
-//! * [`discretisation::Discretisation`] — particles, MLS shape functions and quadrature of a
-//!   reference domain, built once and reused by every solve on that geometry;
-//! * [`statics::Problem`] and [`solver::Solver`] — quasi-static large-deformation equilibrium
-//!   with load stepping;
-//! * [`cantilever`] — the thesis's verification beam (section 7.2);
-//! * [`ventricle`] — the passive LV: wall, fibres, Usyk law, base conditions, filling, and the
-//!   filling curve as a calibration model;
-//! * [`heart`] — the heart model composed of its parts (passive ventricle, [`contraction`],
-//!   [`afterload`], [`cycle`] settings) and [`heart::Heart`], which simulates its beats;
-//! * [`systolic`] — the beat as a calibration model against a recording;
-//! * [`optim`] — the projected Levenberg–Marquardt calibrator.
+//! 1. [`numerics`] — the reference domain, MLS approximation, quadrature, the EFG
+//!    discretisation, assembly, sparse direct and Krylov solvers;
+//! 2. [`mechanics`] — kinematics, hyperelastic laws, the quasi-static weak form and its Newton
+//!    solver, the cavity volume;
+//! 3. [`model`] — the heart's parts (geometry, fibres, passive ventricle, contraction,
+//!    afterload, cycle, their parameters) and [`model::heart::Heart`], which simulates a beat;
+//! 4. [`benchmarks`] — the cantilever (section 7.2) and Land et al. (2015), with their
+//!    published answers;
+//! 5. [`measured`] — recordings, and raw traces made into beats through the model of each
+//!    instrument;
+//! 6. [`calibration`] — the projected Levenberg–Marquardt optimiser and the objectives it fits;
+//! 7. [`diagnosis`] — what a calibrated model gets wrong and which cause explains it.
 //!
 //! Units: the mechanics is unit-consistent; the LV models use mm, kPa, s (DESIGN §3).
 
-pub mod active;
-pub mod afterload;
-pub mod assembly;
-pub mod cantilever;
-pub mod cavity;
-pub mod contraction;
-pub mod cycle;
+pub mod benchmarks;
+pub mod calibration;
 pub mod diagnosis;
-pub mod discretisation;
-pub mod fibres;
-pub mod geometry;
-pub mod heart;
-pub mod kinematics;
-pub mod krylov;
-pub mod land2015;
-pub mod linear;
-pub mod material;
 pub mod measured;
-pub mod mls;
-pub mod objective;
-pub mod optim;
-pub mod parameters;
-pub mod quadrature;
-pub mod recording;
-pub mod solver;
-pub mod statics;
-pub mod systolic;
-pub mod ventricle;
-pub mod windkessel;
+pub mod mechanics;
+pub mod model;
+pub mod numerics;
 
 /// A parameter outside its admissible range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -2,11 +2,11 @@
 //! phase equations hold at every step, the landmarks converge as the step tolerance tightens,
 //! the loop closes with refilling, and impossible parameters end with a typed reason.
 
-use lvcal_core::active::ActiveLaw;
-use lvcal_core::cycle::{Beat, BeatFailure, Phase};
-use lvcal_core::heart::Heart;
-use lvcal_core::heart::HeartModel;
-use lvcal_core::windkessel::bdf_weights;
+use lvcal_core::model::active::ActiveLaw;
+use lvcal_core::model::cycle::{Beat, BeatFailure, Phase};
+use lvcal_core::model::heart::Heart;
+use lvcal_core::model::heart::HeartModel;
+use lvcal_core::model::windkessel::bdf_weights;
 
 fn coarse() -> HeartModel {
     HeartModel::thesis([3, 8, 6])
@@ -151,7 +151,8 @@ fn the_default_363_beat_ends_near_the_start_of_filling() {
 #[test]
 fn ivr_ends_at_the_atrial_pressure_where_the_relaxed_wall_holds_a_positive_one() {
     let mut weak = coarse();
-    weak.contraction.law = ActiveLaw::Guccione(lvcal_core::active::Guccione { t_max_kpa: 45.0, ..Default::default() });
+    weak.contraction.law =
+        ActiveLaw::Guccione(lvcal_core::model::active::Guccione { t_max_kpa: 45.0, ..Default::default() });
     let b = beat(weak.clone());
     assert!(b.failure.is_none(), "{:?}", b.failure);
     let (es, end) = (b.landmarks.end_ejection.unwrap(), b.landmarks.end_ivr.unwrap());
@@ -165,7 +166,8 @@ fn ivr_ends_at_the_atrial_pressure_where_the_relaxed_wall_holds_a_positive_one()
 #[test]
 fn impossible_beats_end_with_a_typed_reason() {
     let mut weak = coarse();
-    weak.contraction.law = ActiveLaw::Guccione(lvcal_core::active::Guccione { t_max_kpa: 5.0, ..Default::default() });
+    weak.contraction.law =
+        ActiveLaw::Guccione(lvcal_core::model::active::Guccione { t_max_kpa: 5.0, ..Default::default() });
     assert!(matches!(beat(weak).failure, Some(BeatFailure::ValveNeverOpens { .. })));
     let mut short = coarse();
     short.cycle.max_time_s = 0.1;
@@ -190,7 +192,7 @@ fn a_beat_is_independent_of_earlier_beats() {
     heart.beat();
     let mut late = lv.clone();
     late.contraction.activation =
-        lvcal_core::active::Activation::Linear { time_s: 0.0, per_transmural_s: 0.01, per_longitudinal_s: 0.02 };
+        lvcal_core::model::active::Activation::Linear { time_s: 0.0, per_transmural_s: 0.01, per_longitudinal_s: 0.02 };
     heart.with_model(late.clone()).unwrap();
     let switched = heart.beat();
     assert_ne!(switched.trace, first.trace);
@@ -204,8 +206,8 @@ fn a_beat_is_independent_of_earlier_beats() {
 /// solvers keep), a volume-controlled step to that volume + 1 ml.
 #[test]
 fn full_modified_and_krylov_newton_solve_the_same_bordered_step() {
-    use lvcal_core::cavity::cavity_volume;
-    use lvcal_core::solver::{NewtonSettings, SideCondition, Solver};
+    use lvcal_core::mechanics::cavity::cavity_volume;
+    use lvcal_core::mechanics::solver::{NewtonSettings, SideCondition, Solver};
     let lv = coarse();
     let disc = lv.discretise().unwrap();
     let problem = lv.ventricle.problem(disc.clone());
@@ -273,11 +275,11 @@ fn a_soft_wall_fills_at_prescribed_pressure() {
 /// lower-order extrapolation when the quadratic one's residual is out of scale.
 #[test]
 fn exact_newton_retreats_from_an_overshoot_at_the_rate_one_over_e() {
-    use lvcal_core::cavity::cavity_volume;
-    use lvcal_core::solver::{NewtonSettings, SideCondition, SolveError, Solver};
+    use lvcal_core::mechanics::cavity::cavity_volume;
+    use lvcal_core::mechanics::solver::{NewtonSettings, SideCondition, SolveError, Solver};
     // Supports of two spacings, where the slow steps were seen.
     let mut lv = coarse();
-    lv.ventricle.discretisation.support = lvcal_core::discretisation::Support::Uniform(2.0);
+    lv.ventricle.discretisation.support = lvcal_core::numerics::discretisation::Support::Uniform(2.0);
     let disc = lv.discretise().unwrap();
     let problem = lv.ventricle.problem(disc.clone());
     let h = lv.ventricle.geometry.base_height_mm;
@@ -313,7 +315,7 @@ fn exact_newton_retreats_from_an_overshoot_at_the_rate_one_over_e() {
 #[test]
 fn no_step_of_the_beat_retreats_from_an_overshooting_predictor() {
     let mut lv = HeartModel::thesis([3, 15, 8]);
-    lv.ventricle.discretisation.support = lvcal_core::discretisation::Support::Uniform(2.0);
+    lv.ventricle.discretisation.support = lvcal_core::numerics::discretisation::Support::Uniform(2.0);
     let b = beat(lv);
     assert!(b.failure.is_none(), "{:?}", b.failure);
     let hardest = b.stats.solver.hardest_solve;

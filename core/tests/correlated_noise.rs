@@ -7,8 +7,8 @@
 //! samples), one segment of it (400 samples) is fitted. Seeds, sizes and bounds were fixed
 //! before the first run: 500 seeds, φ = 0.7, σ = 0.1; bounds are the binomial 99.9 % ranges.
 
+use lvcal_core::calibration::optim::{minimise, EvalFailure, Options, Problem};
 use lvcal_core::diagnosis::noise::{estimate_correlated, lack_of_fit};
-use lvcal_core::optim::{minimise, EvalFailure, Options, Problem};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 

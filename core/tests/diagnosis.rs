@@ -5,14 +5,14 @@
 //! outside the catalogue must come out `unexplained`. A coarse LV keeps it fast.
 
 use faer::Par;
-use lvcal_core::cycle::StepControl;
+use lvcal_core::calibration::beat::{BeatModel, BeatOutputs};
+use lvcal_core::calibration::objective::Objective;
+use lvcal_core::calibration::optim::{Evaluator, Options};
 use lvcal_core::diagnosis::report::Verdict;
 use lvcal_core::diagnosis::{catalogue, diagnose, Diagnosis, Evaluators, Setup};
-use lvcal_core::heart::HeartModel;
-use lvcal_core::objective::Objective;
-use lvcal_core::optim::{Evaluator, Options};
-use lvcal_core::recording::{phases, Recording};
-use lvcal_core::systolic::{BeatModel, BeatOutputs};
+use lvcal_core::measured::recording::{phases, Recording};
+use lvcal_core::model::cycle::StepControl;
+use lvcal_core::model::heart::HeartModel;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
@@ -35,10 +35,12 @@ impl Evaluators for InProcess {
 /// below falls short of significance (p = 0.012).
 fn model() -> HeartModel {
     let mut lv = HeartModel::thesis([2, 6, 4]);
-    lv.ventricle.discretisation.support = lvcal_core::discretisation::Support::Uniform(2.0);
+    lv.ventricle.discretisation.support = lvcal_core::numerics::discretisation::Support::Uniform(2.0);
     lv.cycle.mitral_opening_kpa = 0.0;
-    lv.contraction.law = lvcal_core::active::ActiveLaw::Guccione(lvcal_core::active::Guccione::TABLE_7_11);
-    lv.afterload = lvcal_core::afterload::Afterload::Windkessel(lvcal_core::windkessel::Windkessel::TABLE_7_12);
+    lv.contraction.law =
+        lvcal_core::model::active::ActiveLaw::Guccione(lvcal_core::model::active::Guccione::TABLE_7_11);
+    lv.afterload =
+        lvcal_core::model::afterload::Afterload::Windkessel(lvcal_core::model::windkessel::Windkessel::TABLE_7_12);
     lv.cycle.step_control = StepControl::Geometric { growth: 1.25 };
     lv.cycle.initial_step_s = 1e-3;
     lv.cycle.max_step_s = 0.01;

@@ -2,8 +2,8 @@
 //! Published solutions (11 codes) put its z at about 4.17 mm.
 
 use faer::Par;
-use lvcal_core::discretisation::Settings;
-use lvcal_core::land2015::problem1;
+use lvcal_core::benchmarks::land2015::problem1;
+use lvcal_core::numerics::discretisation::Settings;
 
 fn tip_z(bulk_order: Option<usize>, bulk_kpa: f64) -> f64 {
     let settings = Settings { particles: [31, 5, 5], bulk_order, ..Settings::default() };
@@ -24,7 +24,7 @@ fn problem1_converges_in_the_bulk_penalty_with_reduced_bulk_integration() {
 
 #[test]
 fn problem2_apex_converges_in_the_bulk_penalty() {
-    use lvcal_core::land2015::problem2;
+    use lvcal_core::benchmarks::land2015::problem2;
     let apex = |k: f64| {
         let s = Settings { particles: [3, 12, 12], bulk_order: Some(1), ..Settings::default() };
         problem2(s, k, 10, Par::rayon(0)).unwrap().points
@@ -44,7 +44,7 @@ fn problem2_apex_converges_in_the_bulk_penalty() {
 /// `examples/land2015-problem3.json`): −11.78 / −15.16 mm.
 #[test]
 fn problem3_loads_through_on_the_finer_lattice() {
-    use lvcal_core::land2015::problem3;
+    use lvcal_core::benchmarks::land2015::problem3;
     let s = Settings { particles: [4, 16, 16], bulk_order: Some(1), ..Settings::default() };
     let (endo, epi) = problem3(s, 500.0, 10, Par::rayon(0)).unwrap().points;
     eprintln!("endo apex {endo:?}, epi apex {epi:?}");
@@ -58,8 +58,8 @@ fn problem3_loads_through_on_the_finer_lattice() {
 /// 15 558-DOF mesh gives −26.524 / −28.173). Within 0.1 mm of it on both.
 #[test]
 fn problem2_example_lattice_agrees_with_the_refined_fem_peer() {
-    use lvcal_core::discretisation::Support;
-    use lvcal_core::land2015::problem2;
+    use lvcal_core::benchmarks::land2015::problem2;
+    use lvcal_core::numerics::discretisation::Support;
     let s = Settings {
         particles: [3, 12, 12],
         support: Support::PerDirection([2.0, 1.5, 1.5]),

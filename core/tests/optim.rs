@@ -1,7 +1,7 @@
 //! The projected LM optimiser: every branch of the algorithm, bounds with independently
 //! checked constrained optima, parameter scaling, batching invariance and failure handling.
 
-use lvcal_core::optim::{
+use lvcal_core::calibration::optim::{
     minimise, Criterion, Differences, EvalFailure, LineSearch, Options, Problem, Report, StepKind, Termination,
 };
 

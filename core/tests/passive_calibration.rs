@@ -3,8 +3,9 @@
 //! (0.301, 98.8) kPa with a coarse LV (3 × (8 × 6 + 1) particles, to keep the test fast). Then with a1…a6 freed as well.
 
 use faer::Par;
-use lvcal_core::optim::{minimise, Options, Problem};
-use lvcal_core::ventricle::{FillingModel, PassiveVentricle};
+use lvcal_core::calibration::filling::FillingModel;
+use lvcal_core::calibration::optim::{minimise, Options, Problem};
+use lvcal_core::model::ventricle::PassiveVentricle;
 
 fn coarse() -> PassiveVentricle {
     PassiveVentricle::thesis([3, 8, 6])

@@ -2,12 +2,12 @@
 //! Timoshenko beam, the thesis's cantilever and determinism across thread counts.
 
 use faer::Par;
-use lvcal_core::cantilever::Cantilever;
-use lvcal_core::discretisation::{Discretisation, Settings};
-use lvcal_core::geometry::Block;
-use lvcal_core::material::StVenantKirchhoff;
-use lvcal_core::solver::{NewtonSettings, Solver};
-use lvcal_core::statics::{field_at, Affine, Constraint, Load, Problem, Spring};
+use lvcal_core::benchmarks::cantilever::Cantilever;
+use lvcal_core::mechanics::material::StVenantKirchhoff;
+use lvcal_core::mechanics::solver::{NewtonSettings, Solver};
+use lvcal_core::mechanics::statics::{field_at, Affine, Constraint, Load, Problem, Spring};
+use lvcal_core::numerics::discretisation::{Discretisation, Settings};
+use lvcal_core::numerics::domain::Block;
 use std::sync::Arc;
 
 fn lcg(seed: &mut u64) -> f64 {

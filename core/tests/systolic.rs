@@ -1,18 +1,18 @@
 //! The beat as a calibration model: fixed-length outputs that vary smoothly with θ.
 
 use faer::Par;
-use lvcal_core::active::{ActiveLaw, Guccione};
-use lvcal_core::cycle::StepControl;
-use lvcal_core::heart::HeartModel;
-use lvcal_core::optim::Evaluator;
-use lvcal_core::systolic::{BeatModel, BeatOutputs, Comparison};
-use lvcal_core::windkessel::Windkessel;
+use lvcal_core::calibration::beat::{BeatModel, BeatOutputs, Comparison};
+use lvcal_core::calibration::optim::Evaluator;
+use lvcal_core::model::active::{ActiveLaw, Guccione};
+use lvcal_core::model::cycle::StepControl;
+use lvcal_core::model::heart::HeartModel;
+use lvcal_core::model::windkessel::Windkessel;
 
 /// The coarse model with the thesis's active and Windkessel values (Tables 7.11–7.12).
 fn model() -> HeartModel {
     let mut lv = HeartModel::thesis([2, 6, 4]);
     lv.contraction.law = ActiveLaw::Guccione(Guccione::TABLE_7_11);
-    lv.afterload = lvcal_core::afterload::Afterload::Windkessel(Windkessel::TABLE_7_12);
+    lv.afterload = lvcal_core::model::afterload::Afterload::Windkessel(Windkessel::TABLE_7_12);
     lv.cycle.step_control = StepControl::Geometric { growth: 1.25 };
     lv.cycle.initial_step_s = 1e-3;
     lv.cycle.max_step_s = 0.01;
@@ -88,8 +88,8 @@ fn a_calibration_refuses_adaptive_steps_and_unknown_parameters() {
 /// by that beat — series and landmarks — and every weight is finite and positive.
 #[test]
 fn a_recording_of_a_beat_is_that_beats_outputs_in_the_same_order() {
-    use lvcal_core::recording::Recording;
-    use lvcal_core::systolic::{BeatData, BeatWeights};
+    use lvcal_core::calibration::beat::{BeatData, BeatWeights};
+    use lvcal_core::measured::recording::Recording;
     let mut m = beat_model(&["t_max_kpa"]);
     let beat = m.beat(&[136.9]).unwrap();
     let rec = Recording {
@@ -115,15 +115,15 @@ fn a_recording_of_a_beat_is_that_beats_outputs_in_the_same_order() {
 /// read back from its CSV form exactly.
 #[test]
 fn a_multirate_recording_is_compared_signal_by_signal() {
-    use lvcal_core::cycle::Phase;
-    use lvcal_core::recording::{Recording, Signal};
-    use lvcal_core::systolic::{BeatData, BeatWeights};
+    use lvcal_core::calibration::beat::{BeatData, BeatWeights};
+    use lvcal_core::measured::recording::{Recording, Signal};
+    use lvcal_core::model::cycle::Phase;
     let mut m = beat_model(&["t_max_kpa"]);
     let beat = m.beat(&[136.9]).unwrap();
     let steps = &beat.trace;
     let frames: Vec<_> = steps.iter().step_by(2).collect();
     let ejection: Vec<_> = steps.iter().filter(|s| s.phase == Phase::Ejection).collect();
-    let signal = |s: &[&lvcal_core::cycle::Sample]| Signal {
+    let signal = |s: &[&lvcal_core::model::cycle::Sample]| Signal {
         time_s: s.iter().map(|s| s.time_s).collect(),
         values: s.iter().map(|s| s.pressure_kpa).collect(),
         phase: Some(s.iter().map(|s| s.phase).collect()),
@@ -147,12 +147,12 @@ fn a_multirate_recording_is_compared_signal_by_signal() {
 /// as the beats alone do — and the preloads matter (the beats differ).
 #[test]
 fn a_family_is_its_beats_in_order() {
-    use lvcal_core::systolic::{BeatCase, BeatFamily};
+    use lvcal_core::calibration::beat::{BeatCase, BeatFamily};
     let names = vec!["t_max_kpa".to_string()];
     let series = BeatOutputs { comparison: Comparison::Series, ..outputs() };
     let cycles: Vec<_> = [1.0, 0.6]
         .iter()
-        .map(|&edp| lvcal_core::cycle::CycleSettings { end_diastolic_pressure_kpa: edp, ..model().cycle })
+        .map(|&edp| lvcal_core::model::cycle::CycleSettings { end_diastolic_pressure_kpa: edp, ..model().cycle })
         .collect();
     let cases: Vec<BeatCase> = cycles.iter().map(|c| BeatCase { cycle: c.clone(), outputs: series.clone() }).collect();
     let mut family = BeatFamily::new(&model(), &names, &cases, Par::Seq).unwrap();

@@ -1,8 +1,8 @@
 //! The LV wall discretised: volumes against closed forms, for the Table 4.1 canine geometry
 //! and a non-confocal (Land et al. 2015) ellipsoid.
 
-use lvcal_core::discretisation::{Discretisation, PointKind, Settings};
-use lvcal_core::geometry::{Shape, TruncatedEllipsoid};
+use lvcal_core::model::geometry::{Shape, TruncatedEllipsoid};
+use lvcal_core::numerics::discretisation::{Discretisation, PointKind, Settings};
 use std::sync::Arc;
 
 fn land() -> TruncatedEllipsoid {
@@ -41,12 +41,12 @@ fn pressurised_hemisphere(
     ri: f64,
     ro: f64,
     settings: Settings,
-    material: impl Fn(&Discretisation) -> Arc<dyn lvcal_core::material::MaterialField>,
+    material: impl Fn(&Discretisation) -> Arc<dyn lvcal_core::mechanics::material::MaterialField>,
     p: &[f64],
     spring: f64,
 ) -> (Arc<Discretisation>, Vec<Vec<f64>>) {
-    use lvcal_core::solver::{NewtonSettings, Solver};
-    use lvcal_core::statics::{Constraint, Load, Problem, Spring};
+    use lvcal_core::mechanics::solver::{NewtonSettings, Solver};
+    use lvcal_core::mechanics::statics::{Constraint, Load, Problem, Spring};
     let g = TruncatedEllipsoid {
         shape: Shape::Radii { endo_short_mm: ri, endo_long_mm: ri, epi_short_mm: ro, epi_long_mm: ro },
         base_height_mm: 0.0,
@@ -82,9 +82,9 @@ fn thick_hemisphere_matches_lame_free_and_on_a_spring() {
 }
 
 fn thick_hemisphere(k: f64) {
-    use lvcal_core::cavity::cavity_volume;
-    use lvcal_core::material::StVenantKirchhoff;
-    use lvcal_core::statics::field_at;
+    use lvcal_core::mechanics::cavity::cavity_volume;
+    use lvcal_core::mechanics::material::StVenantKirchhoff;
+    use lvcal_core::mechanics::statics::field_at;
     let (ri, ro, e, nu, p): (f64, f64, f64, f64, f64) = (10.0, 15.0, 10.0, 0.3, 1e-4);
     let (lambda, mu) = (e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), e / (2.0 * (1.0 + nu)));
     // [3λ+2μ, −4μ/R_i³; 3λ+2μ + k R_o, −4μ/R_o³ + k/R_o²] (A, B) = (−p, 0).
@@ -138,8 +138,8 @@ fn thick_hemisphere(k: f64) {
 /// that pressure–radius relation at every load step and converge to it under refinement.
 #[test]
 fn finite_strain_hemisphere_follows_the_neo_hookean_pressure_radius_relation() {
-    use lvcal_core::cavity::cavity_volume;
-    use lvcal_core::material::{NeoHookean, PointMaterials};
+    use lvcal_core::mechanics::cavity::cavity_volume;
+    use lvcal_core::mechanics::material::{NeoHookean, PointMaterials};
     let (ri, ro, mu) = (10.0f64, 15.0f64, 10.0);
     let law = NeoHookean { shear_modulus: mu, bulk_modulus: 1000.0 * mu };
     let closed_form = |a: f64| {
@@ -192,7 +192,7 @@ fn finite_strain_hemisphere_follows_the_neo_hookean_pressure_radius_relation() {
 /// stiff than the thesis's coarse one, the fine within 10 % of its fine one.
 #[test]
 fn end_diastolic_volume_converges_under_refinement() {
-    use lvcal_core::heart::HeartModel;
+    use lvcal_core::model::heart::HeartModel;
     let edv = |n: [usize; 3]| {
         let lv = HeartModel::thesis(n);
         let pv =
@@ -209,7 +209,7 @@ fn end_diastolic_volume_converges_under_refinement() {
 /// dV/du of the cavity volume against central differences along a random direction.
 #[test]
 fn volume_derivative_matches_finite_differences() {
-    let lv = lvcal_core::ventricle::PassiveVentricle::thesis([3, 8, 8]);
+    let lv = lvcal_core::model::ventricle::PassiveVentricle::thesis([3, 8, 8]);
     let disc = lv.discretise().unwrap();
     let mut s = 3u64;
     let mut rnd = || {
@@ -218,11 +218,15 @@ fn volume_derivative_matches_finite_differences() {
     };
     let u: Vec<f64> = (0..disc.dofs()).map(|_| 2.0 * rnd()).collect();
     let dir: Vec<f64> = (0..disc.dofs()).map(|_| rnd()).collect();
-    let (_, g) = lvcal_core::cavity::cavity_volume(&disc, &u, 24.8);
+    let (_, g) = lvcal_core::mechanics::cavity::cavity_volume(&disc, &u, 24.8);
     let h = 1e-5;
     let at = |t: f64| {
-        lvcal_core::cavity::cavity_volume(&disc, &u.iter().zip(&dir).map(|(a, b)| a + t * b).collect::<Vec<_>>(), 24.8)
-            .0
+        lvcal_core::mechanics::cavity::cavity_volume(
+            &disc,
+            &u.iter().zip(&dir).map(|(a, b)| a + t * b).collect::<Vec<_>>(),
+            24.8,
+        )
+        .0
     };
     let fd = (at(h) - at(-h)) / (2.0 * h);
     let an: f64 = g.iter().zip(&dir).map(|(a, b)| a * b).sum();

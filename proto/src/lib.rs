@@ -1,5 +1,5 @@
 //! Generated gRPC code for the coordinator ↔ worker protocol (package `lvcal.v1`); the schema
-//! of the objectives it carries is `lvcal_core::objective::SCHEMA`.
+//! of the objectives it carries is `lvcal_core::calibration::objective::SCHEMA`.
 
 /// Messages and the `Worker` service.
 pub mod v1 {

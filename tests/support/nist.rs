@@ -142,8 +142,8 @@ pub fn lre(x: f64, certified: f64) -> f64 {
 }
 
 /// Optimiser settings for the suite: run to full precision (as Ceres's and scipy's NIST runs do).
-pub fn options() -> lvcal_core::optim::Options {
-    lvcal_core::optim::Options {
+pub fn options() -> lvcal_core::calibration::optim::Options {
+    lvcal_core::calibration::optim::Options {
         eps_cost: 0.0,
         eps_gradient: 1e-12,
         eps_step: 1e-12,
@@ -160,14 +160,14 @@ pub struct Outcome {
     /// 1 or 2.
     pub start: usize,
     /// The optimiser's report.
-    pub report: lvcal_core::optim::Report,
+    pub report: lvcal_core::calibration::optim::Report,
     /// Smallest LRE over the parameters.
     pub min_lre: f64,
 }
 
 /// Fits all 54 problem-starts.
 pub fn fit_all() -> Vec<Outcome> {
-    use lvcal_core::optim::{minimise, EvalFailure, Problem};
+    use lvcal_core::calibration::optim::{minimise, EvalFailure, Problem};
     let mut out = Vec::new();
     for name in NAMES {
         let p = load(name);

@@ -2,9 +2,9 @@
 //! evaluators: discretisation, pattern, symbolic factorisation), a semaphore of slots, and one
 //! rayon pool per slot so that simulations never oversubscribe the cores.
 
-use lvcal_core::objective::{Objective, SCHEMA};
-use lvcal_core::optim::Evaluator;
-use lvcal_core::optim::{EvalFailure, FailureKind};
+use lvcal_core::calibration::objective::{Objective, SCHEMA};
+use lvcal_core::calibration::optim::Evaluator;
+use lvcal_core::calibration::optim::{EvalFailure, FailureKind};
 use lvcal_proto::v1::worker_server::Worker;
 use lvcal_proto::v1::{
     failure, simulate_event, simulate_reply, Failure, InfoReply, InfoRequest, NotCached, PutObjectiveReply,

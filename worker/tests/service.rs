@@ -1,7 +1,7 @@
 //! The `worker` binary over loopback: token checks, malformed and oversized requests, cache
 //! misses and bad parameter vectors are clear statuses — the worker keeps serving.
 
-use lvcal_core::objective::{Objective, SCHEMA};
+use lvcal_core::calibration::objective::{Objective, SCHEMA};
 use lvcal_proto::v1::worker_client::WorkerClient;
 use lvcal_proto::v1::{failure, simulate_event, simulate_reply, InfoRequest, PutObjectiveRequest, SimulateRequest};
 use std::io::{BufRead, BufReader};
@@ -68,12 +68,12 @@ fn a_worker_ends_with_the_parent_holding_its_stdin() {
 
 fn beam() -> Objective {
     Objective::TipDeflection {
-        beam: lvcal_core::cantilever::Cantilever {
-            discretisation: lvcal_core::discretisation::Settings {
+        beam: lvcal_core::benchmarks::cantilever::Cantilever {
+            discretisation: lvcal_core::numerics::discretisation::Settings {
                 particles: [6, 2, 2],
-                ..lvcal_core::cantilever::Cantilever::thesis().discretisation
+                ..lvcal_core::benchmarks::cantilever::Cantilever::thesis().discretisation
             },
-            ..lvcal_core::cantilever::Cantilever::thesis()
+            ..lvcal_core::benchmarks::cantilever::Cantilever::thesis()
         },
         names: vec!["youngs_modulus_pa".into()],
         tractions: vec![0.25],
@@ -152,7 +152,7 @@ async fn requests_beyond_any_machine_or_this_worker_are_refused_before_allocatin
     let w = start(&["--max-memory-gib", "0.001"]);
     let mut c = WorkerClient::connect(format!("http://{}", w.addr)).await.unwrap();
     let Objective::TipDeflection { beam, names, tractions } = beam() else { unreachable!() };
-    let with = |edit: &dyn Fn(&mut lvcal_core::discretisation::Settings)| {
+    let with = |edit: &dyn Fn(&mut lvcal_core::numerics::discretisation::Settings)| {
         let mut b = beam.clone();
         edit(&mut b.discretisation);
         Objective::TipDeflection { beam: b, names: names.clone(), tractions: tractions.clone() }

@@ -2,9 +2,9 @@
 //! try, held-out beats and the family-wise significance.
 
 use super::{calibrate_job, recording, typed, CalibrateJob, CalibrationModel, JobError, ParameterSpec};
-use lvcal_core::cycle::CycleSettings;
 use lvcal_core::diagnosis::catalogue::{self, Cause};
 use lvcal_core::diagnosis::Heldout;
+use lvcal_core::model::cycle::CycleSettings;
 use serde::Deserialize;
 use std::path::Path;
 

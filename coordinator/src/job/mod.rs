@@ -1,13 +1,13 @@
 //! Job files: JSON, one object with a `kind` tag. Unknown fields are rejected, and every
 //! error names the field (`discretisation.order: ...`) and the reason.
 
-use lvcal_core::cycle::CycleSettings;
-use lvcal_core::discretisation::Settings;
-use lvcal_core::heart::HeartModel;
-use lvcal_core::optim::Options;
-use lvcal_core::recording::Recording;
-use lvcal_core::solver::NewtonSettings;
-use lvcal_core::systolic::Comparison;
+use lvcal_core::calibration::beat::Comparison;
+use lvcal_core::calibration::optim::Options;
+use lvcal_core::measured::recording::Recording;
+use lvcal_core::mechanics::solver::NewtonSettings;
+use lvcal_core::model::cycle::CycleSettings;
+use lvcal_core::model::heart::HeartModel;
+use lvcal_core::numerics::discretisation::Settings;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -186,7 +186,7 @@ pub struct BeamSpec {
     #[serde(default = "default_beam_discretisation")]
     pub discretisation: Settings,
     /// Dimensionless clamp penalty γ (β = γ E / h).
-    #[serde(default = "lvcal_core::statics::default_penalty")]
+    #[serde(default = "lvcal_core::mechanics::statics::default_penalty")]
     pub penalty: f64,
     /// Newton settings.
     #[serde(default)]
@@ -237,24 +237,24 @@ pub struct DataSpec {
     pub compare: Option<Comparison>,
     /// Weights of the recording's parts (dimensionless, default 1 each; see `calibrate`).
     #[serde(default)]
-    pub weights: lvcal_core::systolic::BeatWeights,
+    pub weights: lvcal_core::calibration::beat::BeatWeights,
     /// Vertical (downward) tip deflection per traction of the beam (m).
     #[serde(default)]
     pub tip_deflection_m: Option<Vec<f64>>,
     /// Filling curve: cavity volume at given pressures (kPa, mm³), pressures ascending.
     #[serde(default)]
-    pub filling: Option<Vec<lvcal_core::cavity::PvPoint>>,
+    pub filling: Option<Vec<lvcal_core::mechanics::cavity::PvPoint>>,
     /// Each signal's noise — σ in its unit (kPa, mm³) and κ ≥ 1, the long-run variance factor
     /// of its serial correlation — weighting the recording by 1/(σ²κ) instead of `weights`
     /// (a `subject` job sets it from the recording's own noise).
     #[serde(default)]
-    pub noise: Option<lvcal_core::systolic::RecordingNoise>,
+    pub noise: Option<lvcal_core::calibration::beat::RecordingNoise>,
     /// How the recording measured the beat: the volume frames' acquisition window
     /// (`volume_window_s`, s) and stamp (`volume_stamp`: `start` or `centre`), the catheter
     /// pressures' low-pass (`pressure_filter_s`, the Gaussian's σ in s), fixed offsets (kPa, mm³)
     /// and lag (s). Default: the recording is the beat itself.
     #[serde(default)]
-    pub measurement: Option<lvcal_core::systolic::Measurement>,
+    pub measurement: Option<lvcal_core::calibration::beat::Measurement>,
 }
 
 /// The job-file form of a calibration: the model is a `beam`, or a `ventricle` (inline or a
@@ -575,11 +575,11 @@ mod tests {
         let Job::Simulate(s) = parse_in(&text, "t.json", &root).unwrap() else { panic!("a simulation") };
         assert_eq!(
             s.model.contraction.law,
-            lvcal_core::active::ActiveLaw::Guccione(lvcal_core::active::Guccione::TABLE_7_11)
+            lvcal_core::model::active::ActiveLaw::Guccione(lvcal_core::model::active::Guccione::TABLE_7_11)
         );
         assert_eq!(
             s.model.afterload,
-            lvcal_core::afterload::Afterload::Windkessel(lvcal_core::windkessel::Windkessel::TABLE_7_12)
+            lvcal_core::model::afterload::Afterload::Windkessel(lvcal_core::model::windkessel::Windkessel::TABLE_7_12)
         );
         let e = parse_in(&text.replace("t_max_kpa", "heart_rate"), "t.json", &root).unwrap_err().to_string();
         assert!(e.contains("parameters") && e.contains("heart_rate"), "{e}");

@@ -9,14 +9,14 @@
 use super::diagnose::DiagnosisOptions;
 use super::import::{self, ImportJob};
 use super::{typed, ventricle, CalibrateJob, CalibrationModel, DataSpec, JobError, ParameterSpec};
-use lvcal_core::cavity::PvPoint;
-use lvcal_core::cycle::CycleSettings;
-use lvcal_core::heart::HeartModel;
+use lvcal_core::calibration::beat::Comparison;
+use lvcal_core::calibration::optim::Options;
 use lvcal_core::measured::beats::MeasuredBeat;
+use lvcal_core::measured::recording::Recording;
 use lvcal_core::measured::{self, Imported};
-use lvcal_core::optim::Options;
-use lvcal_core::recording::Recording;
-use lvcal_core::systolic::Comparison;
+use lvcal_core::mechanics::cavity::PvPoint;
+use lvcal_core::model::cycle::CycleSettings;
+use lvcal_core::model::heart::HeartModel;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -102,7 +102,7 @@ pub struct SubjectJob {
     pub diagnose: Option<DiagnosisOptions>,
     /// Each signal's noise over the whole recording (`None`: too few samples to tell; the
     /// beats are then weighted by their scale).
-    pub noise: Option<lvcal_core::systolic::RecordingNoise>,
+    pub noise: Option<lvcal_core::calibration::beat::RecordingNoise>,
     /// How the fitted beats' signals are weighted (`weights`: `scale`, the default, or `noise`).
     pub weights: Weighting,
     /// Optimiser settings.

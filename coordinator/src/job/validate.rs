@@ -2,7 +2,7 @@
 //! may fit; every error is (field, reason).
 
 use super::*;
-use lvcal_core::ventricle::FILLING_OFFSET;
+use lvcal_core::calibration::filling::FILLING_OFFSET;
 
 /// The most samples a synthesised recording may have.
 const MAX_SAMPLES: f64 = 1e6;
@@ -27,9 +27,9 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
             Ok(())
         }
         Job::Calibrate(c) => {
-            let beat_parameters = lvcal_core::systolic::beat_parameter_names();
+            let beat_parameters = lvcal_core::calibration::beat::beat_parameter_names();
             let filling_parameters = [
-                <lvcal_core::ventricle::PassiveVentricle as lvcal_core::parameters::Parameters>::NAMES,
+                <lvcal_core::model::ventricle::PassiveVentricle as lvcal_core::model::parameters::Parameters>::NAMES,
                 &[FILLING_OFFSET],
             ]
             .concat();
@@ -51,7 +51,7 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
                             "values must be finite and non-zero (weights are 1/d²)".into(),
                         ));
                     }
-                    &lvcal_core::objective::BEAM_PARAMETERS
+                    &lvcal_core::calibration::objective::BEAM_PARAMETERS
                 }
                 (
                     CalibrationModel::Ventricle(lv),
@@ -102,7 +102,8 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
                 if c.parameters[..k].iter().any(|q| q.name == p.name) {
                     return Err((field("name"), format!("`{}` is listed twice", p.name)));
                 }
-                lvcal_core::optim::check_bounds(p.start, p.lower, p.upper, true).map_err(|(f, why)| (field(f), why))?;
+                lvcal_core::calibration::optim::check_bounds(p.start, p.lower, p.upper, true)
+                    .map_err(|(f, why)| (field(f), why))?;
             }
             c.optimiser.validate().map_err(|e| ("optimiser".into(), e))
         }
@@ -131,7 +132,7 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
             let names: Vec<String> = s.truth.keys().cloned().collect();
             let values: Vec<f64> = s.truth.values().copied().collect();
             s.model.with_parameters(&names, &values).map_err(|e| ("truth".to_string(), e.to_string()))?;
-            let known = lvcal_core::systolic::beat_parameter_names();
+            let known = lvcal_core::calibration::beat::beat_parameter_names();
             if let Some(bad) = s.effects.keys().find(|k| !known.contains(&k.as_str()) || s.truth.contains_key(*k)) {
                 return Err((
                     "effects".into(),
@@ -232,8 +233,10 @@ fn validate_beam(b: &BeamSpec, at: &str) -> Result<(), (String, String)> {
     if b.size_m.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
         return Err((field("size_m"), format!("{:?}: every edge must be positive", b.size_m)));
     }
-    let m =
-        lvcal_core::material::StVenantKirchhoff { youngs_modulus: b.youngs_modulus_pa, poisson_ratio: b.poisson_ratio };
+    let m = lvcal_core::mechanics::material::StVenantKirchhoff {
+        youngs_modulus: b.youngs_modulus_pa,
+        poisson_ratio: b.poisson_ratio,
+    };
     m.validate().map_err(|e| {
         (field(if e.name == "youngs_modulus" { "youngs_modulus_pa" } else { "poisson_ratio" }), e.to_string())
     })?;

@@ -22,6 +22,9 @@
 //!
 //! Every simulation goes through an [`Evaluators`]' evaluator in batches, so the diagnosis
 //! runs in-process or on workers with the same result.
+//!
+//! The top layer: imports [`crate::calibration`], [`crate::measured`], [`crate::model`] and
+//! the layers below them.
 
 pub mod catalogue;
 pub mod noise;

@@ -10,7 +10,7 @@
 //! robust standard deviations (the median absolute difference's scale), which catches corners
 //! a recording does not label. Equal spacing is assumed (the recordings' own).
 
-use crate::cycle::Phase;
+use crate::model::cycle::Phase;
 
 /// The order of the differences.
 pub const ORDER: usize = 3;

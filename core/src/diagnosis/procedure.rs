@@ -10,12 +10,12 @@ use super::sensitivity::columns;
 use super::signals::Signals;
 use super::start::one_step_points;
 use super::statistics::{f_sf, holm};
-use crate::cycle::CycleSettings;
-use crate::heart::HeartModel;
-use crate::objective::Objective;
-use crate::optim::{minimise, Evaluator, Options, Problem, Report};
-use crate::recording::Recording;
-use crate::systolic::{BeatOutputs, Comparison, Measurement, RecordingNoise};
+use crate::calibration::beat::{BeatOutputs, Comparison, Measurement, RecordingNoise};
+use crate::calibration::objective::Objective;
+use crate::calibration::optim::{minimise, Evaluator, Options, Problem, Report};
+use crate::measured::recording::Recording;
+use crate::model::cycle::CycleSettings;
+use crate::model::heart::HeartModel;
 use nalgebra::{DMatrix, DVector};
 
 /// Where the diagnosis gets evaluators: one per objective (in-process, or a pool of workers).

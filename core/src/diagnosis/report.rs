@@ -3,7 +3,7 @@
 //! residual signs; the largest of them, and the landmark differences, in words.
 
 use super::statistics::{f_sf, runs_test, Runs};
-use crate::cycle::Phase;
+use crate::model::cycle::Phase;
 use serde::Serialize;
 
 /// The diagnosis of one recorded beat.

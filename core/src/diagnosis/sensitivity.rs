@@ -7,7 +7,7 @@
 //! diagnosis to decide — without the baseline's columns there is no test, a candidate's makes
 //! that candidate untestable, not the diagnosis impossible.
 
-use crate::optim::Evaluator;
+use crate::calibration::optim::Evaluator;
 use nalgebra::DMatrix;
 
 /// Columns at a centre and the outputs there.
@@ -73,7 +73,7 @@ pub(super) fn columns(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::optim::EvalFailure;
+    use crate::calibration::optim::EvalFailure;
 
     /// y = (x₀², x₀ x₁) on x₁ ≤ 1.0000005 (a beat that fails beyond), and nowhere for x₀ ≠ 1
     /// beyond 1e-3 from it.

@@ -1,14 +1,14 @@
 //! The signals a diagnosis compares (DESIGN §9.1): the LV pressure, the volume frames and,
 //! where recorded, the aortic pressure — each at its own times, with its own phases and noise.
 //! The data vector is their concatenation in the beat outputs' order
-//! ([`crate::systolic::BeatOutputs::of`]); each signal is weighted by its own noise, 1/(σ̂² κ)
+//! ([`crate::calibration::beat::BeatOutputs::of`]); each signal is weighted by its own noise, 1/(σ̂² κ)
 //! with κ its serial correlation's long-run variance factor (1 for white noise, as a plain
 //! recording's noise is estimated within the beat).
 
 use super::noise::{self, Correlated, Noise};
 use super::report::{Quantity, Rms};
-use crate::recording::{Recording, Signal};
-use crate::systolic::{RecordingNoise, SignalNoise};
+use crate::calibration::beat::{RecordingNoise, SignalNoise};
+use crate::measured::recording::{Recording, Signal};
 
 /// One compared signal: its name (`pressure`, `volume`, `aortic`), samples and noise.
 #[derive(Clone, Debug)]

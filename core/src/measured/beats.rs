@@ -22,8 +22,8 @@
 use super::instrument::{filter_sigma_s, low_pass};
 use super::signal::{derivative, interpolate, median, slope};
 use super::Traces;
-use crate::cycle::Phase;
-use crate::recording::{Recording, Signal};
+use crate::measured::recording::{Recording, Signal};
+use crate::model::cycle::Phase;
 use serde::Serialize;
 
 /// The bandwidth (Hz) of the pressures valve events and τ are found on: below the 35–40 Hz

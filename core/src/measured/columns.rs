@@ -3,7 +3,7 @@
 //! sample. Each column a job names is read and converted to lvcal's units (DESIGN §3) at this
 //! edge; columns it does not name are ignored, so the files are read as they are.
 
-use crate::recording::{RecordingError, KPA_PER_MMHG};
+use crate::measured::recording::{RecordingError, KPA_PER_MMHG};
 
 /// What a column measures; its unit is the suffix of its name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

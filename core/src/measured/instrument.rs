@@ -13,9 +13,9 @@
 //!   pressure while the aortic valve is open (the model has no valve loss) and, with the valve
 //!   closed, the arterial compliance discharging through the peripheral resistance.
 
-use crate::afterload::Afterload;
-use crate::cycle::{Beat, Sample};
-use crate::recording::sample;
+use crate::measured::recording::sample;
+use crate::model::afterload::Afterload;
+use crate::model::cycle::{Beat, Sample};
 use serde::{Deserialize, Serialize};
 
 /// Where in its acquisition window a frame's time stamp lies.
@@ -127,7 +127,7 @@ pub fn filtered_ar1(sd: f64, phi: f64, dt: f64, sigma_s: f64, decimation: usize)
 
 /// The trace's pressure at `times` (s) through the Gaussian low-pass `sigma_s`: the trace is
 /// sampled on a grid of σ/4 (linear between steps, held beyond its ends), filtered and
-/// interpolated back. `sigma_s = 0` is the point sample of [`crate::recording::sample`].
+/// interpolated back. `sigma_s = 0` is the point sample of [`crate::measured::recording::sample`].
 pub fn filtered_pressure(trace: &[Sample], times: &[f64], sigma_s: f64) -> Vec<f64> {
     if sigma_s <= 0.0 || times.is_empty() || trace.is_empty() {
         return sample(trace, times).0;
@@ -185,8 +185,8 @@ pub fn aortic_pressure(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cycle::{Landmark, Landmarks, Phase};
-    use crate::windkessel::Windkessel;
+    use crate::model::cycle::{Landmark, Landmarks, Phase};
+    use crate::model::windkessel::Windkessel;
 
     fn s(t: f64, p: f64, v: f64) -> Sample {
         Sample { time_s: t, pressure_kpa: p, volume_mm3: v, flow_mm3_per_s: 0.0, phase: Phase::Ejection }

@@ -14,13 +14,17 @@
 //!   low-passed to the import's bandwidth ([`beats::Instruments`], 50 Hz by default) at its
 //!   Nyquist spacing, the volume at its frames — compared at what was measured, through each
 //!   instrument's model ([`instrument`]), not at interpolated samples.
+//!
+//! Imports [`crate::model`] (the beat's phases and landmarks, the afterload an aortic
+//! catheter sees) and the layers below it.
 
 pub mod beats;
 pub mod columns;
 pub mod instrument;
+pub mod recording;
 pub mod signal;
 
-use crate::recording::RecordingError;
+use crate::measured::recording::RecordingError;
 use beats::{analyse, flag_outliers, pressure_derivative, Filtered, Instruments, MeasuredBeat};
 use columns::Dimension;
 use serde::{Deserialize, Serialize};

@@ -1,7 +1,7 @@
 //! Signal operations on sampled traces: interpolation, smoothed derivatives, robust levels,
 //! R-peaks of an ECG, pressure upstrokes, and the shift that aligns a volume trace with them.
 
-pub use crate::recording::interpolate;
+pub use crate::measured::recording::interpolate;
 
 /// The slope of the least-squares line of y on x.
 pub fn slope(x: &[f64], y: &[f64]) -> f64 {

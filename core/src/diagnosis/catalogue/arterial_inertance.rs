@@ -1,6 +1,6 @@
 //! Arterial inertance: the blood in the proximal aorta has mass, so the pressure the ventricle
 //! ejects against includes L dI/dt — a four-element Windkessel with the inertance in series
-//! with the characteristic resistance ([`crate::windkessel`]); L = 0 in the baseline. It
+//! with the characteristic resistance ([`crate::model::windkessel`]); L = 0 in the baseline. It
 //! shows where the flow accelerates and decelerates: early and late ejection. Sizes: the
 //! coarse LV's outflow accelerates at ≈ 10⁷ mm³/s², so L = 10⁻⁷ kPa·s²/mm³ adds ≈ 1 kPa
 //! early in ejection.

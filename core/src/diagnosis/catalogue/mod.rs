@@ -1,6 +1,6 @@
 //! The catalogue of candidate causes: nested extensions of the baseline model, one file per
 //! cause. Each names the parameters ψ it adds (job-file names of the heart model or of the
-//! measurement, [`crate::systolic::beat_parameter_names`]), the value ψ₀ at which the
+//! measurement, [`crate::calibration::beat::beat_parameter_names`]), the value ψ₀ at which the
 //! extended model gives back the baseline exactly, and the range a fit may move ψ in. Adding a
 //! cause is adding a file and a line in [`all`].
 
@@ -14,7 +14,7 @@ mod relaxation_timing;
 mod time_lag;
 mod volume_offset;
 
-use crate::heart::HeartModel;
+use crate::model::heart::HeartModel;
 
 /// A candidate cause of misfit.
 #[derive(Clone, Debug, PartialEq)]

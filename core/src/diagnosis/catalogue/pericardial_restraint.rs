@@ -1,5 +1,5 @@
 //! Pericardial restraint: the pericardium and the surrounding tissue hold the epicardium back,
-//! a linear spring normal to it, traction −k (u·N) N ([`crate::statics::Spring`]); k = 0 in
+//! a linear spring normal to it, traction −k (u·N) N ([`crate::mechanics::statics::Spring`]); k = 0 in
 //! the baseline. It acts wherever the wall moves outward — filling, and less so at end-systole —
 //! so it stiffens the end-diastolic state and moves the loop's right edge. Sizes: on the coarse
 //! LV the epicardium moves ≈ 2 mm in filling, so k = 0.1 kPa/mm carries a fifth of the

@@ -1,5 +1,5 @@
 //! Reference geometry: the unloaded ventricle is larger or smaller than the model's — every
-//! length of the reference wall × s ([`crate::geometry::TruncatedEllipsoid::scaled`]), the cavity
+//! length of the reference wall × s ([`crate::model::geometry::TruncatedEllipsoid::scaled`]), the cavity
 //! volume × s³; s = 1 in the baseline. Each value of s is a new wall, discretised anew. It moves
 //! the whole loop along the volume axis, end-diastole more than end-systole, unlike an additive
 //! volume offset which moves both alike.

@@ -1,0 +1,13 @@
+//! Calibration: the projected Levenberg–Marquardt optimiser (chapter 6) and the models it
+//! fits — the cantilever's tip deflections, the filling curve, and one or several beats
+//! against their recordings — gathered in the [`objective::Objective`] a worker evaluates
+//! (DESIGN §7–§8).
+//!
+//! Imports every layer below it: [`crate::numerics`], [`crate::mechanics`], [`crate::model`],
+//! [`crate::benchmarks`] and [`crate::measured`].
+
+pub mod beat;
+pub mod filling;
+pub mod objective;
+pub mod optim;
+pub mod tip_deflection;

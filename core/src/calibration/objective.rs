@@ -1,0 +1,224 @@
+//! What one evaluation of a calibration computes: a model, the names of the parameters θ sets,
+//! and the fixed inputs (tractions, pressures), mapping θ to the model's predictions of the
+//! data — a fixed-length vector (DESIGN §7). An [`Objective`] is plain data (serde), so the
+//! coordinator can send it to workers once and refer to it by its content hash
+//! ([`Objective::hash`]); every evaluation is a pure function of (objective, θ), which is what
+//! lets the coordinator retry, move or duplicate jobs freely (DESIGN §8).
+
+use crate::benchmarks::cantilever::Cantilever;
+use crate::calibration::beat::{BeatCase, BeatFamily, BeatModel, BeatOutputs};
+use crate::calibration::filling::{FillingModel, FILLING_OFFSET};
+use crate::calibration::optim::{EvalFailure, Evaluator};
+use crate::calibration::tip_deflection::TipDeflectionModel;
+use crate::model::heart::HeartModel;
+use crate::model::parameters::Parameters;
+use crate::model::ventricle::PassiveVentricle;
+use faer::Par;
+use serde::{Deserialize, Serialize};
+
+/// Version of the objective schema; workers refuse objectives of another version.
+pub const SCHEMA: u32 = 1;
+
+/// Parameters a cantilever calibration may fit.
+pub const BEAM_PARAMETERS: [&str; 2] = ["youngs_modulus_pa", "poisson_ratio"];
+
+/// A calibration's forward model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Objective {
+    /// Tip deflections (model units, downward) of the cantilever at `tractions`; θ sets the
+    /// parameters `names` (of [`BEAM_PARAMETERS`]), the others keep the beam's values.
+    TipDeflection { beam: Cantilever, names: Vec<String>, tractions: Vec<f64> },
+    /// Cavity volumes (mm³) of the LV at `pressures_kpa`; θ sets `names` (of the passive
+    /// ventricle's parameters, and the recorded pressure's offset
+    /// [`FILLING_OFFSET`]). The model's other parts play no part in a filling.
+    Filling { ventricle: Box<HeartModel>, names: Vec<String>, pressures_kpa: Vec<f64> },
+    /// A whole beat of the LV compared with a recording ([`BeatOutputs`]); θ sets `names` (of
+    /// [`crate::calibration::beat::beat_parameter_names`]).
+    Beat { ventricle: Box<HeartModel>, names: Vec<String>, outputs: BeatOutputs },
+    /// Several beats of the LV, each at its own cycle (an occlusion's preloads), θ shared:
+    /// their outputs in order ([`BeatFamily`]).
+    Beats { ventricle: Box<HeartModel>, names: Vec<String>, beats: Vec<BeatCase> },
+}
+
+impl Objective {
+    /// Checks the model and the parameter names, naming the bad field.
+    pub fn validate(&self) -> Result<(), String> {
+        let beat = crate::calibration::beat::beat_parameter_names();
+        let filling = [PassiveVentricle::NAMES, &[FILLING_OFFSET]].concat();
+        let (names, allowed): (&[String], &[&str]) = match self {
+            Objective::TipDeflection { beam, names, .. } => {
+                beam.material.validate().map_err(|e| format!("beam.material.{e}"))?;
+                beam.discretisation.validate().map_err(|e| format!("beam.discretisation: {e}"))?;
+                (names, &BEAM_PARAMETERS)
+            }
+            Objective::Filling { ventricle, names, .. } => {
+                ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;
+                (names, &filling)
+            }
+            Objective::Beat { ventricle, names, outputs } => {
+                ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;
+                outputs.validate().map_err(|e| format!("outputs.{e}"))?;
+                (names, &beat)
+            }
+            Objective::Beats { ventricle, names, beats: cases } => {
+                ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;
+                if cases.is_empty() {
+                    return Err("beats: at least one beat".into());
+                }
+                for (k, c) in cases.iter().enumerate() {
+                    c.cycle.validate().map_err(|e| format!("beats[{k}].{e}"))?;
+                    c.outputs.validate().map_err(|e| format!("beats[{k}].outputs.{e}"))?;
+                }
+                (names, &beat)
+            }
+        };
+        match names.iter().find(|n| !allowed.contains(&n.as_str())) {
+            Some(bad) => Err(format!("names: unknown parameter `{bad}`; one of {allowed:?}")),
+            None => Ok(()),
+        }
+    }
+
+    /// The names of the parameters θ sets.
+    pub fn names(&self) -> &[String] {
+        match self {
+            Objective::TipDeflection { names, .. }
+            | Objective::Filling { names, .. }
+            | Objective::Beat { names, .. }
+            | Objective::Beats { names, .. } => names,
+        }
+    }
+
+    /// Particles of the model's discretisation (for workers' work limits).
+    pub fn particles(&self) -> usize {
+        let p = match self {
+            Objective::TipDeflection { beam, .. } => beam.discretisation.particles,
+            Objective::Filling { ventricle, .. }
+            | Objective::Beat { ventricle, .. }
+            | Objective::Beats { ventricle, .. } => ventricle.ventricle.discretisation.particles,
+        };
+        p.iter().try_fold(1usize, |a, &n| a.checked_mul(n)).unwrap_or(usize::MAX)
+    }
+
+    /// Memory one evaluation's discretisation takes (bytes, estimated; for workers' limits).
+    pub fn memory_bytes(&self) -> u64 {
+        let settings = match self {
+            Objective::TipDeflection { beam, .. } => &beam.discretisation,
+            Objective::Filling { ventricle, .. }
+            | Objective::Beat { ventricle, .. }
+            | Objective::Beats { ventricle, .. } => &ventricle.ventricle.discretisation,
+        };
+        // A family holds one prepared heart per beat.
+        let copies = if let Objective::Beats { beats, .. } = self { beats.len() as u64 } else { 1 };
+        settings.memory_bytes().and_then(|b| b.checked_mul(copies)).unwrap_or(u64::MAX)
+    }
+
+    /// Load or pressure steps of one evaluation (for workers' work limits).
+    pub fn steps(&self) -> usize {
+        match self {
+            Objective::TipDeflection { tractions, .. } => tractions.len(),
+            Objective::Filling { pressures_kpa, .. } => pressures_kpa.len(),
+            // The fewest steps a beat lasting max_time_s can take.
+            Objective::Beat { ventricle, .. } => beat_steps(&ventricle.cycle),
+            Objective::Beats { beats, .. } => beats.iter().map(|b| beat_steps(&b.cycle)).sum(),
+        }
+    }
+
+    /// SHA-256 of the objective's JSON, hex: the name workers cache it under.
+    pub fn hash(&self) -> String {
+        use sha2::Digest;
+        let json = serde_json::to_vec(self).expect("objectives serialise");
+        sha2::Sha256::digest(&json).iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    /// The evaluator: discretisation, pattern and symbolic factorisation built once, reused by
+    /// every θ.
+    pub fn evaluator(&self, par: Par) -> Result<Box<dyn Evaluator + Send>, String> {
+        self.validate()?;
+        Ok(match self {
+            Objective::TipDeflection { beam, names, tractions } => {
+                let model = TipDeflectionModel::new(beam.clone(), tractions.clone(), par).map_err(|e| e.to_string())?;
+                let fixed = [beam.material.youngs_modulus, beam.material.poisson_ratio];
+                Box::new(Beam { model, names: names.clone(), fixed })
+            }
+            Objective::Filling { ventricle, names, pressures_kpa } => Box::new(
+                FillingModel::new(ventricle.ventricle.clone(), names.clone(), pressures_kpa.clone(), par)
+                    .map_err(|e| e.to_string())?,
+            ),
+            Objective::Beat { ventricle, names, outputs } => Box::new(
+                BeatModel::new((**ventricle).clone(), names.clone(), outputs.clone(), par)
+                    .map_err(|e| e.to_string())?,
+            ),
+            Objective::Beats { ventricle, names, beats } => {
+                Box::new(BeatFamily::new(ventricle, names, beats, par).map_err(|e| e.to_string())?)
+            }
+        })
+    }
+}
+
+/// The fewest steps a beat lasting `max_time_s` can take.
+fn beat_steps(c: &crate::model::cycle::CycleSettings) -> usize {
+    c.filling_steps + (c.max_time_s / c.max_step_s).ceil() as usize
+}
+
+/// The cantilever with θ mapped onto (E, ν).
+struct Beam {
+    model: TipDeflectionModel,
+    names: Vec<String>,
+    fixed: [f64; 2],
+}
+
+impl Evaluator for Beam {
+    fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
+        points
+            .iter()
+            .map(|theta| {
+                let mut ev = self.fixed;
+                for (name, v) in self.names.iter().zip(theta) {
+                    ev[if name == BEAM_PARAMETERS[0] { 0 } else { 1 }] = *v;
+                }
+                self.model.deflections(ev[0], ev[1]).map_err(|e| EvalFailure::model(e.to_string()))
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn beam() -> Objective {
+        Objective::TipDeflection {
+            beam: Cantilever::thesis(),
+            names: vec!["youngs_modulus_pa".into()],
+            tractions: vec![0.25, 0.5],
+        }
+    }
+
+    #[test]
+    fn json_round_trip_keeps_the_hash() {
+        let o = beam();
+        let back: Objective = serde_json::from_str(&serde_json::to_string(&o).unwrap()).unwrap();
+        assert_eq!(back, o);
+        assert_eq!(back.hash(), o.hash());
+        assert_eq!(o.hash().len(), 64);
+        let Objective::TipDeflection { beam, names, .. } = o.clone() else { unreachable!() };
+        let other = Objective::TipDeflection { beam, names, tractions: vec![0.25, 0.75] };
+        assert_ne!(other.hash(), o.hash());
+    }
+
+    #[test]
+    fn unknown_parameters_are_named() {
+        let Objective::TipDeflection { beam, tractions, .. } = beam() else { unreachable!() };
+        let bad = Objective::TipDeflection { beam, names: vec!["density".into()], tractions };
+        assert!(bad.validate().unwrap_err().contains("density"));
+    }
+
+    #[test]
+    fn evaluator_matches_the_model() {
+        let mut e = beam().evaluator(Par::Seq).unwrap();
+        let got = e.evaluate(&[vec![2100.0]]).pop().unwrap().unwrap();
+        let mut m = TipDeflectionModel::new(Cantilever::thesis(), vec![0.25, 0.5], Par::Seq).unwrap();
+        assert_eq!(got, m.deflections(2100.0, 0.3).unwrap());
+    }
+}

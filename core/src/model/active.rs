@@ -1,0 +1,325 @@
+//! Active contraction: the Guccione active stress S_a = T_a M_f (3.23–3.31, corrected in
+//! DESIGN §5) added to the passive law at every point of the wall.
+//!
+//! T_a = T_max Ca0² / (Ca0² + ECa50(l)²) · C_t(l, t), with
+//! ECa50 = Ca0max / √(exp(B(l − l0)) − 1) for l > l0 and T_a = 0 for l ≤ l0 (the text's
+//! "ECa50 = 0" there would give full tension), C_t = (1 − cos ω)/2,
+//! ω = π τ/t0 for 0 ≤ τ < t0, ω = π(τ − t0 + t_r)/t_r for t0 ≤ τ < t0 + t_r, 0 after, with
+//! τ = t − t_act and t_r = m l + b (3.28–3.29); l = l_R √(2E_ff + 1) (3.26). The tangent
+//! includes T_a's dependence on E_ff through l (in ECa50 and in t_r).
+
+use crate::mechanics::kinematics::{to_voigt_stress, Tensor2};
+use crate::mechanics::material::{MaterialField, StressTangent};
+use crate::ParamError;
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Guccione's active-tension parameters (Table 7.11). Sarcomere lengths in µm, times in s,
+/// calcium in µM, tension in kPa.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Guccione {
+    /// Peak isometric tension T_max (kPa); Table 7.11: 136.9, default 90 (see [`Default`]).
+    pub t_max_kpa: f64,
+    /// Peak intracellular calcium Ca0 (µM); 4.35.
+    pub ca0_um: f64,
+    /// Maximum peak calcium (Ca0)max (µM); 4.35.
+    pub ca0_max_um: f64,
+    /// Shape B of the tension–length relation (µm⁻¹); 2.48.
+    pub b_per_um: f64,
+    /// Sarcomere length l0 below which no tension develops (µm); 1.58.
+    pub l0_um: f64,
+    /// Time to peak tension t0 (s); 0.1.
+    pub t0_s: f64,
+    /// Slope m of the relaxation duration t_r = m l + b (s/µm); Table 7.11: 2.047.
+    pub m_s_per_um: f64,
+    /// Intercept b of t_r = m l + b (s). Not in the thesis; the default −3.0 s gives
+    /// t_r = 0.23 s at l0 and 0.48 s at 1.7 µm, and with the other defaults a 363-particle beat
+    /// with IVC / ejection / IVR ≈ 43 / 249 / 572 ms (`docs/verification.md`, "The beat"). Guccione's b = −1.429 s
+    /// with the thesis's m gives t_r ≈ 2.5 s, slower than a heartbeat. Keep m·l0 + b > 0: a
+    /// non-positive t_r drops the tension to zero at t0 discontinuously.
+    pub b_s: f64,
+}
+
+impl Guccione {
+    /// The thesis's final values (Table 7.11), with our b = −3.0 s.
+    pub const TABLE_7_11: Guccione = Guccione {
+        t_max_kpa: 136.9,
+        ca0_um: 4.35,
+        ca0_max_um: 4.35,
+        b_per_um: 2.48,
+        l0_um: 1.58,
+        t0_s: 0.1,
+        m_s_per_um: 2.047,
+        b_s: -3.0,
+    };
+}
+
+/// Table 7.11 with T_max = 90 kPa: with the default Windkessel the 363-particle beat then ends
+/// its ejection just below the unloaded volume at a physiological pressure (≈ 12.5 kPa), so the
+/// loop closes as in the thesis (7.3.4.5). With Table 7.11's 136.9 kPa our wall ejects to 31 ml,
+/// far below the unloaded 44 ml (`docs/verification.md`, "The beat").
+impl Default for Guccione {
+    fn default() -> Self {
+        Guccione { t_max_kpa: 90.0, ..Guccione::TABLE_7_11 }
+    }
+}
+
+/// The active law: Guccione's, or a constant tension for verification problems (Land et al.
+/// 2015 Problem 3), or none.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum ActiveLaw {
+    /// Time- and length-dependent tension (3.23–3.29).
+    Guccione(Guccione),
+    /// T_a (kPa) at every point and time.
+    Constant { tension_kpa: f64 },
+    /// Passive only.
+    None,
+}
+
+impl Default for ActiveLaw {
+    fn default() -> Self {
+        ActiveLaw::Guccione(Guccione::default())
+    }
+}
+
+impl Guccione {
+    /// Checks every field, naming it.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        ParamError::check("t_max_kpa", self.t_max_kpa, -f64::MIN_POSITIVE, f64::INFINITY)?;
+        ParamError::check("ca0_um", self.ca0_um, 0.0, f64::INFINITY)?;
+        ParamError::check("ca0_max_um", self.ca0_max_um, 0.0, f64::INFINITY)?;
+        ParamError::check("b_per_um", self.b_per_um, 0.0, f64::INFINITY)?;
+        ParamError::check("l0_um", self.l0_um, 0.0, f64::INFINITY)?;
+        ParamError::check("t0_s", self.t0_s, 0.0, f64::INFINITY)?;
+        ParamError::check("m_s_per_um", self.m_s_per_um, f64::NEG_INFINITY, f64::INFINITY)?;
+        ParamError::check("b_s", self.b_s, f64::NEG_INFINITY, f64::INFINITY)
+    }
+
+    /// Relaxation duration t_r = m l + b (s) at sarcomere length `l` (µm) (3.29).
+    pub fn relaxation_s(&self, l: f64) -> f64 {
+        self.m_s_per_um * l + self.b_s
+    }
+
+    /// (T_a, ∂T_a/∂l) at sarcomere length `l` (µm) and time since activation `tau` (s).
+    pub fn tension(&self, l: f64, tau: f64) -> (f64, f64) {
+        if l <= self.l0_um || tau < 0.0 {
+            return (0.0, 0.0);
+        }
+        // Calcium sensitivity: Ca0²/(Ca0² + ECa50²) = Ca0²(e − 1)/(Ca0²(e − 1) + Ca0max²).
+        let (c2, cm2) = (self.ca0_um.powi(2), self.ca0_max_um.powi(2));
+        let e = (self.b_per_um * (l - self.l0_um)).exp();
+        let den = c2 * (e - 1.0) + cm2;
+        let (f, df) = (c2 * (e - 1.0) / den, c2 * cm2 * self.b_per_um * e / (den * den));
+        // Time course ω(l, τ); only the relaxation branch depends on l (through t_r).
+        let t0 = self.t0_s;
+        let tr = self.relaxation_s(l);
+        let (omega, domega) = if tau < t0 {
+            (std::f64::consts::PI * tau / t0, 0.0)
+        } else if tr > 0.0 && tau < t0 + tr {
+            let pi = std::f64::consts::PI;
+            (pi * (tau - t0 + tr) / tr, -pi * (tau - t0) / (tr * tr) * self.m_s_per_um)
+        } else {
+            return (0.0, 0.0);
+        };
+        let ct = 0.5 * (1.0 - omega.cos());
+        let dct = 0.5 * omega.sin() * domega;
+        (self.t_max_kpa * f * ct, self.t_max_kpa * (df * ct + f * dct))
+    }
+}
+
+/// Local activation time t_act (s) over the wall (normalised coordinates: transmural 0 endo → 1
+/// epi, longitudinal 0 apex → 1 base): synchronous by default (the thesis's assumption).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Activation {
+    /// The same time everywhere (s).
+    Uniform { time_s: f64 },
+    /// t_act = time_s + per_transmural_s · ξ_transmural + per_longitudinal_s · ξ_longitudinal.
+    Linear { time_s: f64, per_transmural_s: f64, per_longitudinal_s: f64 },
+}
+
+impl Default for Activation {
+    fn default() -> Self {
+        Activation::Uniform { time_s: 0.0 }
+    }
+}
+
+impl Activation {
+    /// t_act (s) at normalised coordinates (transmural, longitudinal).
+    pub fn at(&self, transmural: f64, longitudinal: f64) -> f64 {
+        match *self {
+            Activation::Uniform { time_s } => time_s,
+            Activation::Linear { time_s, per_transmural_s, per_longitudinal_s } => {
+                time_s + per_transmural_s * transmural + per_longitudinal_s * longitudinal
+            }
+        }
+    }
+}
+
+/// What the active law needs at one quadrature point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FibreSite {
+    /// Reference fibre direction e_f (unit).
+    pub fibre: Vector3<f64>,
+    /// Sarcomere rest length l_R (µm).
+    pub rest_length_um: f64,
+    /// Activation time t_act (s).
+    pub activation_s: f64,
+}
+
+/// One site per point of `disc` that carries active stress — volume and surface points (the
+/// surface ones for the Nitsche traction); the bulk points of a reduced rule and boundary nodes
+/// carry none. `site` gives the fibre, rest length and activation time at a point.
+pub fn sites(
+    disc: &crate::numerics::discretisation::Discretisation,
+    site: impl Fn(&crate::numerics::discretisation::Point) -> FibreSite,
+) -> Vec<Option<FibreSite>> {
+    use crate::numerics::discretisation::PointKind;
+    disc.points.iter().map(|p| matches!(p.kind, PointKind::Volume | PointKind::Surface(_)).then(|| site(p))).collect()
+}
+
+/// Passive law plus S_a = T_a(l, t) M_f at time `time_s`: the material of one instant of the
+/// beat. Points without a site (the bulk points of a reduced rule, boundary nodes) carry the
+/// passive part only.
+#[derive(Clone, Debug)]
+pub struct Contracting {
+    /// The passive field.
+    pub passive: Arc<dyn MaterialField>,
+    /// Per point, indexed like the discretisation's points.
+    pub sites: Arc<Vec<Option<FibreSite>>>,
+    /// The active law.
+    pub law: ActiveLaw,
+    /// Time since the start of the beat (s).
+    pub time_s: f64,
+}
+
+impl Contracting {
+    /// (T_a, ∂T_a/∂E_ff) at a site for fibre strain `eff`.
+    pub fn tension(&self, site: &FibreSite, eff: f64) -> (f64, f64) {
+        match self.law {
+            ActiveLaw::None => (0.0, 0.0),
+            ActiveLaw::Constant { tension_kpa } => (tension_kpa, 0.0),
+            ActiveLaw::Guccione(g) => {
+                let stretch2 = 2.0 * eff + 1.0;
+                if stretch2 <= 0.0 {
+                    return (0.0, 0.0);
+                }
+                let l = site.rest_length_um * stretch2.sqrt();
+                let (t, dt_dl) = g.tension(l, self.time_s - site.activation_s);
+                // dl/dE_ff = l_R² / l.
+                (t, dt_dl * site.rest_length_um * site.rest_length_um / l)
+            }
+        }
+    }
+}
+
+impl MaterialField for Contracting {
+    fn stress_tangent_at(&self, q: usize, e: &Tensor2) -> StressTangent {
+        let mut st = self.passive.stress_tangent_at(q, e);
+        if let Some(site) = &self.sites[q] {
+            let mf = site.fibre * site.fibre.transpose();
+            let (t, dt) = self.tension(site, site.fibre.dot(&(e * site.fibre)));
+            st.stress += t * mf;
+            // ∂E_ff/∂ε = Voigt(M_f) on engineering-shear strain vectors.
+            let m = to_voigt_stress(&mf);
+            st.tangent += dt * m * m.transpose();
+        }
+        st
+    }
+
+    fn reference_modulus(&self) -> f64 {
+        self.passive.reference_modulus()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mechanics::kinematics::VOIGT;
+    use crate::mechanics::material::{Usyk, UsykParams};
+
+    fn contracting(time_s: f64) -> Contracting {
+        let fibre = Vector3::new(0.6, 0.64, 0.48).normalize();
+        let frame = crate::model::fibres::FibreField::default()
+            .frame(&crate::model::geometry::TruncatedEllipsoid::table_4_1(), [0.3, 0.6, 0.2]);
+        Contracting {
+            passive: Arc::new(Usyk { params: UsykParams::default(), frame }),
+            sites: Arc::new(vec![Some(FibreSite { fibre, rest_length_um: 1.85, activation_s: 0.01 })]),
+            law: ActiveLaw::default(),
+            time_s,
+        }
+    }
+
+    /// ℂ = ∂S/∂E by central differences, including T_a's l-dependence in ECa50 (contraction)
+    /// and in t_r (relaxation).
+    #[test]
+    fn tangent_matches_finite_differences_in_contraction_and_relaxation() {
+        let e = Tensor2::new(0.08, 0.02, -0.03, 0.02, -0.04, 0.05, -0.03, 0.05, 0.06);
+        for time_s in [0.05, 0.2, 0.3] {
+            let m = contracting(time_s);
+            let st = m.stress_tangent_at(0, &e);
+            let (_, dt) =
+                m.tension(&m.sites[0].unwrap(), m.sites[0].unwrap().fibre.dot(&(e * m.sites[0].unwrap().fibre)));
+            if time_s > 0.15 {
+                assert!(dt.abs() > 1.0, "relaxation depends on l at t = {time_s}: {dt}");
+            }
+            let h = 1e-6;
+            for k in 0..6 {
+                let (i, j) = VOIGT[k];
+                let mut d = Tensor2::zeros();
+                let v = if i == j { h } else { 0.5 * h };
+                d[(i, j)] = v;
+                d[(j, i)] = v;
+                let sp = to_voigt_stress(&m.stress_tangent_at(0, &(e + d)).stress);
+                let sm = to_voigt_stress(&m.stress_tangent_at(0, &(e - d)).stress);
+                let col = (sp - sm) / (2.0 * h);
+                for r in 0..6 {
+                    let scale = st.tangent.amax();
+                    assert!(
+                        (col[r] - st.tangent[(r, k)]).abs() <= 1e-6 * scale,
+                        "t = {time_s}: ({r},{k}) fd {} vs {}",
+                        col[r],
+                        st.tangent[(r, k)]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn tension_follows_the_time_course() {
+        let g = Guccione::default();
+        let l = 2.0;
+        let peak = g.tension(l, g.t0_s).0;
+        // Full calcium activation factor at l: Ca0²(e − 1)/(Ca0²(e − 1) + Ca0max²).
+        let e = (g.b_per_um * (l - g.l0_um)).exp();
+        let f = (e - 1.0) / e;
+        assert!((peak - g.t_max_kpa * f).abs() < 1e-9 * peak, "{peak}");
+        assert!((g.tension(l, 0.5 * g.t0_s).0 - 0.5 * peak).abs() < 1e-9 * peak);
+        let tr = g.relaxation_s(l);
+        assert!((g.tension(l, g.t0_s + 0.5 * tr).0 - 0.5 * peak).abs() < 1e-9 * peak);
+        assert_eq!(g.tension(l, g.t0_s + tr + 1e-9).0, 0.0);
+        assert_eq!(g.tension(l, -1e-9).0, 0.0);
+        assert_eq!(g.tension(g.l0_um, g.t0_s).0, 0.0, "no tension at or below l0");
+    }
+
+    #[test]
+    fn tension_acts_along_the_fibre_only() {
+        let m = Contracting { law: ActiveLaw::Constant { tension_kpa: 60.0 }, ..contracting(0.1) };
+        let passive = m.passive.stress_tangent_at(0, &Tensor2::zeros()).stress;
+        let s = m.stress_tangent_at(0, &Tensor2::zeros()).stress - passive;
+        let f = m.sites[0].unwrap().fibre;
+        assert!((f.dot(&(s * f)) - 60.0).abs() < 1e-12);
+        let other = f.cross(&Vector3::z()).normalize();
+        assert!(other.dot(&(s * other)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_parameters_name_the_field() {
+        let err = Guccione { t0_s: 0.0, ..Guccione::default() }.validate().unwrap_err();
+        assert_eq!(err.name, "t0_s");
+    }
+}

@@ -1,0 +1,76 @@
+//! The afterload the ventricle ejects into: the three-element Windkessel today (3.35,
+//! [`crate::model::windkessel`]), behind one type so another arterial model is another variant. Each
+//! step of ejection the afterload gives the LV pressure as an affine function of the cavity
+//! volume at the step's end, which the beat solves together with the mechanics.
+
+use crate::model::parameters::{ParameterError, Parameters};
+use crate::model::windkessel::{History, StepRelation, Windkessel};
+use serde::{Deserialize, Serialize};
+
+/// An arterial model.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Afterload {
+    /// The three-element Windkessel (Table 7.12 with R = 1.2e-4 kPa·s/mm³ by default).
+    Windkessel(Windkessel),
+}
+
+impl Default for Afterload {
+    fn default() -> Self {
+        Afterload::Windkessel(Windkessel::default())
+    }
+}
+
+impl Afterload {
+    /// Checks every field; the message names it as in the job file (`windkessel.…`).
+    pub fn validate(&self) -> Result<(), String> {
+        match self {
+            Afterload::Windkessel(w) => w.validate().map_err(|e| format!("windkessel.{e}")),
+        }
+    }
+
+    /// The step relation for a step `h` (s) from the histories of V (mm³), P_c (kPa) and the
+    /// outflow I (mm³/s).
+    pub fn step(&self, h: f64, volume: &History, capacitor: &History, flow: &History) -> StepRelation {
+        match self {
+            Afterload::Windkessel(w) => w.step(h, volume, capacitor, flow),
+        }
+    }
+
+    /// P_lv = a + b V at the step's end (kPa, kPa/mm³) for the step relation `relation`.
+    pub fn pressure(&self, relation: &StepRelation) -> (f64, f64) {
+        match self {
+            Afterload::Windkessel(w) => relation.pressure(w),
+        }
+    }
+
+    /// The proximal pressure (kPa) `elapsed_s` after a valve event at which it was `at_event_kpa`,
+    /// the valve closed: no flow passes the characteristic resistance or the inertance, so the
+    /// compliance discharges through the peripheral resistance, P = P_event exp(−elapsed/RC)
+    /// (3.35 with I = 0). A negative `elapsed_s` runs it back in time (the diastole before an
+    /// opening).
+    pub fn closed_valve_pressure(&self, at_event_kpa: f64, elapsed_s: f64) -> f64 {
+        match self {
+            Afterload::Windkessel(w) => {
+                at_event_kpa * (-elapsed_s / (w.resistance_kpa_s_per_mm3 * w.compliance_mm3_per_kpa)).exp()
+            }
+        }
+    }
+
+    /// The Windkessel, if that is the model.
+    pub fn windkessel(&self) -> Option<&Windkessel> {
+        match self {
+            Afterload::Windkessel(w) => Some(w),
+        }
+    }
+}
+
+impl Parameters for Afterload {
+    const NAMES: &'static [&'static str] = Windkessel::NAMES;
+
+    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+        match self {
+            Afterload::Windkessel(w) => w.slot(name),
+        }
+    }
+}

@@ -1,0 +1,142 @@
+//! The contraction: the active law with its activation over the wall and the sarcomere rest
+//! lengths it reads the fibre stretch against (3.23–3.31, DESIGN §5) — the part of a heart
+//! model that makes it beat. It owns the active law's fittable parameters.
+
+use crate::model::active::{Activation, ActiveLaw, Guccione};
+use crate::model::parameters::{unknown, ParameterError, Parameters};
+use serde::{Deserialize, Serialize};
+
+/// Active law, activation times and sarcomere rest lengths.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Contraction {
+    /// Active law (Guccione: Table 7.11 with T_max = 90 kPa by default).
+    pub law: ActiveLaw,
+    /// Local activation time (synchronous at t = 0 by default).
+    pub activation: Activation,
+    /// Sarcomere rest length l_R (µm) at the endocardium and epicardium, linear across the wall
+    /// (DESIGN §5: 1.78 and 1.91).
+    pub rest_sarcomere_um: [f64; 2],
+}
+
+impl Default for Contraction {
+    fn default() -> Self {
+        Self { law: ActiveLaw::default(), activation: Activation::default(), rest_sarcomere_um: [1.78, 1.91] }
+    }
+}
+
+impl Contraction {
+    /// Checks every field; the message names it as in the job file (`active.guccione.…`,
+    /// `rest_sarcomere_um[k]`).
+    pub fn validate(&self) -> Result<(), String> {
+        if let ActiveLaw::Guccione(g) = &self.law {
+            g.validate().map_err(|e| format!("active.guccione.{e}"))?;
+        }
+        for (k, l) in self.rest_sarcomere_um.into_iter().enumerate() {
+            crate::ParamError::check(&format!("rest_sarcomere_um[{k}]"), l, 0.0, f64::INFINITY)
+                .map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+
+    /// Sarcomere rest length l_R (µm) at transmural coordinate ξ₀ (0 endo, 1 epi): linear between
+    /// [`Self::rest_sarcomere_um`].
+    pub fn sarcomere_rest_length(&self, xi0: f64) -> f64 {
+        let [endo, epi] = self.rest_sarcomere_um;
+        endo + xi0 * (epi - endo)
+    }
+
+    /// Whether the contraction can put tension into the wall at end-diastole (t = 0): a
+    /// Guccione tension is exactly zero until a point activates, so only an activation before
+    /// t = 0, or a law that does not wait for activation, acts on the filling.
+    pub fn acts_at_end_diastole(&self) -> bool {
+        let earliest = match self.activation {
+            Activation::Uniform { time_s } => time_s,
+            Activation::Linear { time_s, per_transmural_s, per_longitudinal_s } => {
+                time_s + per_transmural_s.min(0.0) + per_longitudinal_s.min(0.0)
+            }
+        };
+        match self.law {
+            ActiveLaw::Guccione(_) => earliest.is_nan() || earliest < 0.0,
+            ActiveLaw::Constant { .. } => true,
+            ActiveLaw::None => false,
+        }
+    }
+}
+
+/// The activation delays across the wall (s per unit of the normalised coordinate): how much
+/// later the epicardium activates than the endocardium, and the base than the apex. Zero:
+/// synchronous activation, the thesis's assumption.
+const DELAYS: [&str; 2] = ["activation_transmural_s", "activation_longitudinal_s"];
+
+impl Parameters for Contraction {
+    /// The Guccione parameters (field names of [`Guccione`]) — the thesis's systolic θ (7.16)
+    /// holds `t_max_kpa`, `b_per_um` and `m_s_per_um` — and the activation delays.
+    const NAMES: &'static [&'static str] =
+        &["t_max_kpa", "ca0_um", "ca0_max_um", "b_per_um", "l0_um", "t0_s", "m_s_per_um", "b_s", DELAYS[0], DELAYS[1]];
+
+    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+        self.field(name)
+    }
+}
+
+impl Contraction {
+    /// The field a parameter names; an activation delay turns a uniform activation into the
+    /// linear one with the same start and zero delays (the same activation times exactly).
+    fn field(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+        if DELAYS.contains(&name) {
+            if let Activation::Uniform { time_s } = self.activation {
+                self.activation = Activation::Linear { time_s, per_transmural_s: 0.0, per_longitudinal_s: 0.0 };
+            }
+            let Activation::Linear { per_transmural_s, per_longitudinal_s, .. } = &mut self.activation else {
+                unreachable!("made linear above")
+            };
+            return Ok(if name == DELAYS[0] { per_transmural_s } else { per_longitudinal_s });
+        }
+        guccione_slot(self, name)
+    }
+}
+
+fn guccione_slot<'a>(c: &'a mut Contraction, name: &str) -> Result<&'a mut f64, ParameterError> {
+    let ActiveLaw::Guccione(g) = &mut c.law else {
+        return Err(ParameterError::Inapplicable { name: name.into(), why: "needs the Guccione active law".into() });
+    };
+    let g: &mut Guccione = g;
+    Ok(match name {
+        "t_max_kpa" => &mut g.t_max_kpa,
+        "ca0_um" => &mut g.ca0_um,
+        "ca0_max_um" => &mut g.ca0_max_um,
+        "b_per_um" => &mut g.b_per_um,
+        "l0_um" => &mut g.l0_um,
+        "t0_s" => &mut g.t0_s,
+        "m_s_per_um" => &mut g.m_s_per_um,
+        "b_s" => &mut g.b_s,
+        _ => return Err(unknown::<Contraction>(name)),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_name_reads_back_what_was_set() {
+        let mut c = Contraction::default();
+        for (k, name) in Contraction::NAMES.iter().enumerate() {
+            c.set(&[(name, 10.0 + k as f64)]).unwrap();
+            assert_eq!(c.value(name).unwrap(), 10.0 + k as f64, "{name}");
+        }
+        assert!(matches!(c.value("a"), Err(ParameterError::Unknown { .. })));
+        let passive = Contraction { law: ActiveLaw::None, ..c };
+        assert!(matches!(passive.value("t_max_kpa"), Err(ParameterError::Inapplicable { .. })));
+    }
+
+    #[test]
+    fn only_an_early_activation_acts_on_the_filling() {
+        let c = Contraction::default();
+        assert!(!c.acts_at_end_diastole());
+        let early = Activation::Linear { time_s: 0.01, per_transmural_s: -0.02, per_longitudinal_s: 0.0 };
+        assert!(Contraction { activation: early, ..c }.acts_at_end_diastole());
+        assert!(Contraction { law: ActiveLaw::Constant { tension_kpa: 1.0 }, ..c }.acts_at_end_diastole());
+    }
+}

@@ -1,0 +1,445 @@
+//! The beat of a [`HeartModel`] in time (chapters 3.5–3.6, 5.3–5.4; DESIGN §5–§6).
+//!
+//! Every step solves displacement and pressure together ([`Solver::solve_bordered`]): at fixed
+//! volume in IVC and IVR, with the implicitly discretised afterload P = a + bV during ejection,
+//! at prescribed pressure in filling and refilling. Steps adapt to an error estimate — the
+//! distance between the converged (P, V) and their extrapolation from the last steps (the
+//! trace's curvature) — or follow a fixed geometric schedule, and shrink when Newton fails;
+//! events (valve opening and closing, mitral opening) are located inside the step by regula
+//! falsi on the step length.
+
+use super::steps::{error_estimate, extrapolation_weights, Scales, Schedule, State};
+use super::{FillingKey, HeartModel};
+use crate::mechanics::cavity::{cavity_volume, PvPoint};
+use crate::mechanics::solver::{load_steps, norm, NewtonSettings, SideCondition, Solver};
+use crate::mechanics::statics::Problem;
+use crate::model::active::{Contracting, FibreSite};
+use crate::model::cycle::{peak, Beat, BeatFailure, Landmark, Phase, Sample};
+use crate::model::ventricle::VentricleError;
+use crate::model::windkessel::History;
+use crate::numerics::discretisation::Discretisation;
+use faer::Par;
+use std::sync::Arc;
+
+/// A heart model prepared for beats: discretisation, passive laws, fibre sites, pattern and symbolic
+/// factorisation, all reused by every beat (and every parameter set with the same geometry).
+#[derive(Debug)]
+pub struct Heart {
+    lv: HeartModel,
+    disc: Arc<Discretisation>,
+    passive: Problem,
+    sites: Arc<Vec<Option<FibreSite>>>,
+    solver: Solver,
+    par: Par,
+    /// The last end-diastolic state, under the key of what it depends on.
+    filled: Option<(FillingKey, Vec<PvPoint>, State)>,
+}
+
+/// What a step of a phase depends on besides the state.
+struct PhaseContext {
+    phase: Phase,
+    /// Windkessel histories of V, P_c and the outflow I.
+    volume: History,
+    capacitor: History,
+    flow: History,
+    /// The volume held in IVC and IVR (mm³).
+    fixed_volume: f64,
+    /// Start and end of refilling (s).
+    refill: (f64, f64),
+}
+
+impl Heart {
+    /// Prepares `lv` on the discretisation `disc` (from [`HeartModel::discretise`]).
+    pub fn new(lv: HeartModel, disc: Arc<Discretisation>, par: Par) -> Result<Self, VentricleError> {
+        lv.validate()?;
+        let wall = &lv.ventricle;
+        let passive = wall.problem(disc.clone());
+        let mut solver = Solver::new(&passive, wall.newton.clone(), par)?;
+        solver.settings.rtol = lv.cycle.newton_rtol;
+        let sites = fibre_sites(&lv, &disc);
+        Ok(Self { lv, disc, passive, sites, solver, par, filled: None })
+    }
+
+    /// The same heart with other model parameters: reuses the discretisation, pattern and
+    /// symbolic factorisation while the reference wall and its discretisation stay the same,
+    /// and builds them anew when they do not (a fit of the reference geometry's scale).
+    pub fn with_model(&mut self, lv: HeartModel) -> Result<(), VentricleError> {
+        lv.validate()?;
+        let (old, new) = (&self.lv.ventricle, &lv.ventricle);
+        if (old.reference(), &old.discretisation) != (new.reference(), &new.discretisation) {
+            let disc = lv.discretise()?;
+            *self = Self::new(lv, disc, self.par)?;
+            return Ok(());
+        }
+        self.passive = lv.ventricle.problem(self.disc.clone());
+        self.solver.settings = NewtonSettings { rtol: lv.cycle.newton_rtol, ..lv.ventricle.newton.clone() };
+        let (old, new) = (&self.lv, &lv);
+        let same_sites = old.ventricle.fibres == new.ventricle.fibres
+            && (old.contraction.activation, old.contraction.rest_sarcomere_um)
+                == (new.contraction.activation, new.contraction.rest_sarcomere_um);
+        if !same_sites {
+            self.sites = fibre_sites(&lv, &self.disc);
+        }
+        self.lv = lv;
+        Ok(())
+    }
+
+    /// The model.
+    pub fn model(&self) -> &HeartModel {
+        &self.lv
+    }
+
+    /// The discretisation.
+    pub fn discretisation(&self) -> &Arc<Discretisation> {
+        &self.disc
+    }
+
+    /// The problem at time `t` (s since end-diastole).
+    fn problem_at(&self, t: f64) -> Problem {
+        let material = Contracting {
+            passive: self.passive.material.clone(),
+            sites: self.sites.clone(),
+            law: self.lv.contraction.law,
+            time_s: t,
+        };
+        Problem { material: Arc::new(material), ..self.passive.clone() }
+    }
+
+    fn volume(&self, u: &[f64]) -> f64 {
+        cavity_volume(&self.disc, u, self.lv.ventricle.reference().base_height_mm).0
+    }
+
+    /// Simulates one beat; a beat that cannot complete carries its [`BeatFailure`].
+    pub fn beat(&mut self) -> Beat {
+        let mut beat = Beat::default();
+        // A beat is a pure function of the model: nothing carries over from an earlier beat.
+        self.solver.stats = Default::default();
+        self.solver.forget_factorisation();
+        let outcome = self.run(&mut beat);
+        beat.failure = outcome.err();
+        beat.stats.solver = self.solver.stats;
+        if let Some(peak) = peak(&beat.trace) {
+            beat.landmarks.peak_pressure = Some(peak);
+        }
+        beat
+    }
+
+    fn run(&mut self, beat: &mut Beat) -> Result<(), BeatFailure> {
+        let key = self.lv.filling_key();
+        let mut state = match &self.filled {
+            Some((k, curve, state)) if *k == key => {
+                beat.filling = curve.clone();
+                state.clone()
+            }
+            _ => {
+                let state = self.fill(beat)?;
+                self.filled = Some((key, beat.filling.clone(), state.clone()));
+                state
+            }
+        };
+        // The systole starts from a fresh factorisation whether or not the filling was just
+        // computed, so a beat does not depend on what the heart simulated before.
+        self.solver.forget_factorisation();
+        let mark = |beat: &mut Beat, name: &str, s: &State| {
+            beat.states.push((name.to_string(), s.u.clone()));
+            Landmark { time_s: s.t, pressure_kpa: s.p, volume_mm3: s.v }
+        };
+        beat.landmarks.end_diastole = Some(mark(beat, "end_diastole", &state));
+        beat.trace.push(sample(&state, Phase::Ivc));
+        for phase in [Phase::Ivc, Phase::Ejection, Phase::Ivr] {
+            state = self.phase(beat, phase, state)?;
+            let l = Some(mark(beat, phase_end(phase), &state));
+            match phase {
+                Phase::Ivc => beat.landmarks.end_ivc = l,
+                Phase::Ejection => beat.landmarks.end_ejection = l,
+                _ => beat.landmarks.end_ivr = l,
+            }
+        }
+        if self.lv.cycle.refill_s.is_some() {
+            self.phase(beat, Phase::Refilling, state)?;
+        }
+        Ok(())
+    }
+
+    /// Quasi-static filling to the end-diastolic pressure in `filling_steps` equal pressure
+    /// steps ([`load_steps`]), each a bordered solve at prescribed pressure.
+    fn fill(&mut self, beat: &mut Beat) -> Result<State, BeatFailure> {
+        let c = &self.lv.cycle;
+        let (edp, n) = (c.end_diastolic_pressure_kpa, c.filling_steps);
+        let (increment, mut targets, mut p) = (edp / n as f64, Vec::with_capacity(n), 0.0);
+        while p < edp {
+            p = (p + increment).min(edp);
+            targets.push(p);
+        }
+        let (disc, h) = (self.disc.clone(), self.lv.ventricle.reference().base_height_mm);
+        let volume = |u: &[f64]| cavity_volume(&disc, u, h);
+        let problem = self.problem_at(0.0);
+        let stats = &mut beat.stats;
+        let solver = &mut self.solver;
+        let reached = load_steps(vec![0.0; disc.dofs()], &targets, self.lv.ventricle.newton.max_cuts, |p, u| {
+            let mut pt = p;
+            let out = solver.solve_bordered(&problem, u, &mut pt, SideCondition::load(p), &volume);
+            match out {
+                Ok(_) => stats.steps += 1,
+                Err(_) => stats.rejected_steps += 1,
+            }
+            out
+        })
+        .map_err(|stuck| BeatFailure::Filling { message: stuck.error.to_string() })?;
+        beat.filling.push(PvPoint { pressure_kpa: 0.0, volume_mm3: volume(&vec![0.0; disc.dofs()]).0 });
+        for (p, (u, _)) in targets.iter().zip(&reached) {
+            beat.filling.push(PvPoint { pressure_kpa: *p, volume_mm3: volume(u).0 });
+        }
+        let (u, _) = reached.into_iter().last().expect("at least one filling step");
+        let v = volume(&u).0;
+        Ok(State { t: 0.0, u, p: edp, v, flow: 0.0, capacitor: edp })
+    }
+
+    /// Steps one phase from `start` until its event; returns the state at the event.
+    fn phase(&mut self, beat: &mut Beat, phase: Phase, start: State) -> Result<State, BeatFailure> {
+        let c = self.lv.cycle.clone();
+        let mut scales = Scales::new(&c, &start);
+        let mut ctx = PhaseContext {
+            phase,
+            volume: History::start(start.v),
+            capacitor: History::start(start.capacitor),
+            flow: History::start(start.flow),
+            fixed_volume: start.v,
+            refill: (start.t, start.t + c.refill_s.unwrap_or(0.0)),
+        };
+        let t_end_refill = (phase == Phase::Refilling).then_some(ctx.refill.1);
+        let mut schedule = Schedule::start(&c, start.t);
+        let mut now = start;
+        // Up to two accepted states before `now` in this phase, oldest first.
+        let mut past: Vec<State> = Vec::new();
+        let mut peak_kpa = now.p;
+        let event = |s: &State| match phase {
+            Phase::Ivc => (s.p - c.aortic_opening_kpa) / scales.pressure,
+            Phase::Ejection => -s.flow / scales.volume,
+            Phase::Ivr => (c.mitral_opening_kpa - s.p) / scales.pressure,
+            _ => s.t - ctx.refill.1,
+        };
+        loop {
+            if now.t >= c.max_time_s {
+                return Err(BeatFailure::NoEnd { phase, time_s: now.t });
+            }
+            let h = schedule.next(&c, now.t, t_end_refill);
+            let Ok(trial) = self.step(&ctx, &now, &past, h) else {
+                beat.stats.rejected_steps += 1;
+                if !schedule.cut(&c) {
+                    return Err(BeatFailure::NotConverged { phase, time_s: now.t });
+                }
+                continue;
+            };
+            if trial.v <= 0.0 {
+                return Err(BeatFailure::NegativeVolume { phase, time_s: trial.t });
+            }
+            let estimate = error_estimate(&past, &now, &trial, h, phase, &scales);
+            if schedule.rejects(&c, estimate) {
+                beat.stats.rejected_steps += 1;
+                continue;
+            }
+            let done = event(&trial) >= 0.0;
+            let accepted = if done && phase != Phase::Refilling {
+                self.locate(beat, &ctx, &now, &past, (h, c.event_tolerance), &event)?
+            } else {
+                trial
+            };
+            if phase == Phase::Ivc {
+                if accepted.p < now.p && accepted.t > c.initial_step_s && !done {
+                    return Err(BeatFailure::ValveNeverOpens { time_s: now.t, peak_kpa });
+                }
+                peak_kpa = peak_kpa.max(accepted.p);
+            }
+            let hh = accepted.t - now.t;
+            ctx.volume = ctx.volume.advance(accepted.v, hh);
+            ctx.capacitor = ctx.capacitor.advance(accepted.capacitor, hh);
+            ctx.flow = ctx.flow.advance(accepted.flow, hh);
+            beat.trace.push(sample(&accepted, phase));
+            beat.stats.steps += 1;
+            scales.flow = scales.flow.max(accepted.flow.abs());
+            past.push(std::mem::replace(&mut now, accepted));
+            if past.len() > 2 {
+                past.remove(0);
+            }
+            if done {
+                return Ok(now);
+            }
+            schedule.accepted(&c, now.t, estimate);
+        }
+    }
+
+    /// Finds the step length at which the event function crosses zero (Illinois regula falsi
+    /// on the step length; every trial is a full solve from `now`).
+    fn locate(
+        &mut self,
+        beat: &mut Beat,
+        ctx: &PhaseContext,
+        now: &State,
+        past: &[State],
+        (h_hi, tol): (f64, f64),
+        event: &dyn Fn(&State) -> f64,
+    ) -> Result<State, BeatFailure> {
+        let failed = |_| BeatFailure::NotConverged { phase: ctx.phase, time_s: now.t };
+        let (mut lo, mut g_lo) = (0.0, event(now));
+        let mut hi = h_hi;
+        let mut best = self.step(ctx, now, past, hi).map_err(failed)?;
+        let mut g_hi = event(&best);
+        let mut side = 0;
+        for _ in 0..60 {
+            if g_hi.abs() <= tol || hi - lo <= 1e-12 {
+                break;
+            }
+            let h = lo + (hi - lo) * g_lo / (g_lo - g_hi);
+            let h = if h.is_finite() && h > lo && h < hi { h } else { 0.5 * (lo + hi) };
+            beat.stats.event_solves += 1;
+            let s = self.step(ctx, now, past, h).map_err(failed)?;
+            let g = event(&s);
+            if g >= 0.0 {
+                (hi, g_hi, best) = (h, g, s);
+                if side == 1 {
+                    g_lo *= 0.5;
+                }
+                side = 1;
+            } else {
+                (lo, g_lo) = (h, g);
+                if side == -1 {
+                    g_hi *= 0.5;
+                }
+                side = -1;
+                if g.abs() <= tol {
+                    best = s;
+                    break;
+                }
+            }
+        }
+        Ok(best)
+    }
+
+    /// The predictor of a step to `t`: the polynomial extrapolation through the last states
+    /// (quadratic once two are past) — unless its residual exceeds the force of the opening
+    /// pressure, P_open ‖∂R/∂λ‖; then the lower-order extrapolation with the smallest residual.
+    /// The passive law stiffens exponentially (W = A/2 (e^Q − 1), (3.20)): an extrapolation that
+    /// overshoots the strain by ΔQ somewhere multiplies the residual by ≈ e^ΔQ, and Newton walks
+    /// back about one unit of Q per iteration — the residual falls by 1/e per exact iteration —
+    /// which cost ~20 iterations per step in early IVC, where the trace bends.
+    fn predict(&self, problem: &Problem, now: &State, past: &[State], t: f64) -> (Vec<f64>, f64) {
+        let extrapolate = |past: &[State]| {
+            let w = extrapolation_weights(past, now, t);
+            let mut u = vec![0.0; now.u.len()];
+            for (s, w) in past.iter().chain([now]).zip(&w) {
+                u.iter_mut().zip(&s.u).for_each(|(a, b)| *a += w * b);
+            }
+            let p: f64 = past.iter().chain([now]).zip(&w).map(|(s, w)| w * s.p).sum();
+            (u, p)
+        };
+        let misfit = |(u, p): &(Vec<f64>, f64)| norm(&self.solver.residual(problem, u, *p));
+        let first = extrapolate(past);
+        if past.is_empty() {
+            return first;
+        }
+        let pattern = self.solver.pattern();
+        let force = self.lv.cycle.aortic_opening_kpa.abs().max(1.0)
+            * norm(&pattern.residual_of(&problem.disc, &problem.load_rate_terms(&first.0)));
+        let mut best = (misfit(&first), first);
+        if best.0 <= force {
+            return best.1;
+        }
+        for k in 1..=past.len() {
+            let lower = extrapolate(&past[k..]);
+            let m = misfit(&lower);
+            if m < best.0 {
+                best = (m, lower);
+            }
+        }
+        best.1
+    }
+
+    /// One step of length `h` from `now`; Err(()) when Newton fails.
+    fn step(&mut self, ctx: &PhaseContext, now: &State, past: &[State], h: f64) -> Result<State, ()> {
+        let t = now.t + h;
+        let c = &self.lv.cycle;
+        let problem = self.problem_at(t);
+        let (mut u, mut p) = self.predict(&problem, now, past, t);
+        let afterload = self.lv.afterload;
+        let relation = afterload.step(h, &ctx.volume, &ctx.capacitor, &ctx.flow);
+        let side = match ctx.phase {
+            Phase::Ivc | Phase::Ivr => SideCondition::volume(ctx.fixed_volume),
+            Phase::Ejection => {
+                let (a, b) = afterload.pressure(&relation);
+                SideCondition::affine(a, b)
+            }
+            _ => {
+                let (p0, p1, (t0, t1)) = (c.mitral_opening_kpa, c.end_diastolic_pressure_kpa, ctx.refill);
+                SideCondition::load(match &c.refill_pressure {
+                    Some(table) => refill_pressure(table, t - t0),
+                    None => p0 + (p1 - p0) * ((t - t0) / (t1 - t0)).min(1.0),
+                })
+            }
+        };
+        let (disc, height) = (self.disc.clone(), self.lv.ventricle.reference().base_height_mm);
+        self.solver
+            .solve_bordered(&problem, &mut u, &mut p, side, &|u| cavity_volume(&disc, u, height))
+            .map_err(|_| ())?;
+        let v = self.volume(&u);
+        let (flow, capacitor) = match ctx.phase {
+            Phase::Ejection => (relation.flow.0 + relation.flow.1 * v, relation.capacitor.0 + relation.capacitor.1 * v),
+            Phase::Refilling => (relation.flow.0 + relation.flow.1 * v, p),
+            _ => (0.0, p),
+        };
+        Ok(State { t, u, p, v, flow, capacitor })
+    }
+}
+
+/// The fibre, sarcomere rest length and activation time at every point that carries active
+/// stress.
+fn fibre_sites(lv: &HeartModel, disc: &Discretisation) -> Arc<Vec<Option<FibreSite>>> {
+    let (fibres, wall) = (&lv.ventricle.fibres, lv.ventricle.reference());
+    Arc::new(crate::model::active::sites(disc, |p| FibreSite {
+        fibre: fibres.frame(&wall, [p.xi[0], p.xi[1].max(1e-9), p.xi[2]]).column(0).into_owned(),
+        rest_length_um: lv.contraction.sarcomere_rest_length(p.xi[0]),
+        activation_s: lv.contraction.activation.at(p.xi[0], p.xi[1]),
+    }))
+}
+
+/// The tabulated refilling pressure `elapsed_s` after the mitral valve opened: linear between
+/// the table's points, held after the last ([`crate::model::cycle::CycleSettings::refill_pressure`]).
+fn refill_pressure(table: &[[f64; 2]], elapsed_s: f64) -> f64 {
+    let k = table.partition_point(|[t, _]| *t < elapsed_s);
+    match k {
+        0 => table[0][1],
+        _ if k == table.len() => table[k - 1][1],
+        _ => {
+            let ([t0, p0], [t1, p1]) = (table[k - 1], table[k]);
+            p0 + (p1 - p0) * (elapsed_s - t0) / (t1 - t0)
+        }
+    }
+}
+
+fn sample(s: &State, phase: Phase) -> Sample {
+    Sample { time_s: s.t, pressure_kpa: s.p, volume_mm3: s.v, flow_mm3_per_s: s.flow, phase }
+}
+
+fn phase_end(phase: Phase) -> &'static str {
+    match phase {
+        Phase::Ivc => "end_ivc",
+        Phase::Ejection => "end_ejection",
+        Phase::Ivr => "end_ivr",
+        _ => "end_refilling",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// The tabulated refilling pressure: the table's values at its times, linear between them,
+    /// held after the last.
+    #[test]
+    fn refill_pressure_interpolates_the_table() {
+        let table = [[0.0, -0.5], [0.1, -0.9], [0.3, 0.1]];
+        let at = |t: f64| super::refill_pressure(&table, t);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(close(at(0.0), -0.5) && close(at(0.1), -0.9) && close(at(0.3), 0.1));
+        assert!(close(at(0.05), -0.7) && close(at(0.2), -0.4));
+        assert_eq!(at(1.0), 0.1);
+    }
+}

@@ -1,0 +1,335 @@
+//! A heart model composed of its parts, as fenicsx-pulse composes
+//! `CardiacModel(material, active, compressibility)`: the passive ventricle (wall,
+//! discretisation, material, fibres, base conditions), the contraction (active law and
+//! activation), the afterload and the cycle settings. [`Heart`] prepares it for beats.
+//!
+//! Each part owns its fittable parameters ([`Parameters`]); the model's list is theirs in
+//! order: contraction, afterload, passive ventricle. The end-diastolic state is keyed on the
+//! values it depends on ([`FillingKey`]): the whole passive part, the contraction only where it
+//! acts at t = 0, and the filling settings — so a field added to a part is in the key.
+//!
+//! In job files the model keeps the flat shape it always had (`geometry`, …, `active`,
+//! `activation`, `rest_sarcomere_um`, `windkessel`, `cycle`), converted by [`ModelFile`], so
+//! every job file and every objective hash stays what it was.
+//!
+//! ```
+//! use lvcal_core::model::heart::HeartModel;
+//! // The thesis's model on a coarse lattice; a calibration sets parameters by name, each in the
+//! // part that owns it.
+//! let model = HeartModel::thesis([2, 6, 4]);
+//! let names = ["t_max_kpa".to_string(), "resistance_kpa_s_per_mm3".to_string()];
+//! let stiffer = model.with_parameters(&names, &[100.0, 2e-4]).unwrap();
+//! assert_eq!(stiffer.parameter("t_max_kpa").unwrap(), 100.0);
+//! // A systolic parameter leaves the end-diastolic state alone.
+//! assert_eq!(stiffer.filling_key(), model.filling_key());
+//! // Job files keep their flat shape.
+//! let json = serde_json::to_value(&model).unwrap();
+//! assert!(json.get("windkessel").is_some() && json.get("cycle").is_some());
+//! ```
+
+mod beat;
+mod steps;
+
+pub use beat::Heart;
+
+use crate::mechanics::material::UsykParams;
+use crate::mechanics::solver::NewtonSettings;
+use crate::mechanics::statics::default_penalty;
+use crate::model::active::{Activation, ActiveLaw};
+use crate::model::afterload::Afterload;
+use crate::model::contraction::Contraction;
+use crate::model::cycle::CycleSettings;
+use crate::model::fibres::FibreField;
+use crate::model::geometry::TruncatedEllipsoid;
+use crate::model::parameters::{owned_by, ParameterError, Parameters};
+use crate::model::ventricle::{PassiveVentricle, VentricleError};
+use crate::model::windkessel::Windkessel;
+use crate::numerics::discretisation::{Discretisation, Settings};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// A left-ventricle model for beats (lengths mm, pressures kPa, times s).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(from = "ModelFile", into = "ModelFile")]
+pub struct HeartModel {
+    /// Wall, discretisation, passive law, fibres, base conditions.
+    pub ventricle: PassiveVentricle,
+    /// Active law, activation, sarcomere rest lengths.
+    pub contraction: Contraction,
+    /// What the ventricle ejects into.
+    pub afterload: Afterload,
+    /// Valve pressures, filling, time stepping of the beat.
+    pub cycle: CycleSettings,
+}
+
+impl HeartModel {
+    /// The thesis's model on `particles` = [transmural, rings, around], with the defaults of
+    /// every part.
+    pub fn thesis(particles: [usize; 3]) -> Self {
+        Self {
+            ventricle: PassiveVentricle::thesis(particles),
+            contraction: Contraction::default(),
+            afterload: Afterload::default(),
+            cycle: CycleSettings::default(),
+        }
+    }
+
+    /// The 363-particle preset: 3 × (15 × 8 + 1).
+    pub fn preset_363() -> Self {
+        Self::thesis([3, 15, 8])
+    }
+
+    /// The 2884-particle preset: 4 × (30 × 24 + 1).
+    pub fn preset_2884() -> Self {
+        Self::thesis([4, 30, 24])
+    }
+
+    /// Checks every part, naming the field.
+    pub fn validate(&self) -> Result<(), VentricleError> {
+        self.ventricle.validate()?;
+        self.contraction.validate().map_err(VentricleError::Field)?;
+        self.afterload.validate().map_err(VentricleError::Field)?;
+        self.cycle.validate().map_err(VentricleError::Field)?;
+        Ok(())
+    }
+
+    /// Particles, shape functions and quadrature of the wall (reusable across beats).
+    pub fn discretise(&self) -> Result<Arc<Discretisation>, VentricleError> {
+        self.validate()?;
+        self.ventricle.discretise()
+    }
+
+    /// Displacement, fibre strain, sarcomere length and fibre stress at every particle for the
+    /// displacement coefficients `u` (the passive wall's fields, read against this model's
+    /// sarcomere rest lengths).
+    pub fn particle_fields(
+        &self,
+        disc: &Discretisation,
+        u: &[f64],
+    ) -> Result<Vec<crate::model::ventricle::ParticleField>, VentricleError> {
+        self.ventricle.particle_fields(disc, u, |xi0| self.contraction.sarcomere_rest_length(xi0))
+    }
+
+    /// Every parameter a beat calibration may fit: the contraction's, the afterload's, then the
+    /// passive ventricle's.
+    pub fn parameter_names() -> Vec<&'static str> {
+        [Contraction::NAMES, Afterload::NAMES, PassiveVentricle::NAMES].concat()
+    }
+
+    /// The current value of the parameter `name`.
+    pub fn parameter(&self, name: &str) -> Result<f64, ParameterError> {
+        if Contraction::owns(name) {
+            self.contraction.value(name)
+        } else if Afterload::owns(name) {
+            self.afterload.value(name)
+        } else if PassiveVentricle::owns(name) {
+            self.ventricle.value(name)
+        } else {
+            Err(ParameterError::Unknown { name: name.to_string(), known: Self::parameter_names() })
+        }
+    }
+
+    /// The model with the parameters `names` set to θ, each by the part that owns it,
+    /// validated.
+    pub fn with_parameters(&self, names: &[String], theta: &[f64]) -> Result<HeartModel, VentricleError> {
+        let known = Self::parameter_names();
+        if let Some(bad) = names.iter().find(|n| !known.contains(&n.as_str())) {
+            return Err(ParameterError::Unknown { name: bad.clone(), known }.into());
+        }
+        let mut model = self.clone();
+        model.contraction.set(&owned_by::<Contraction>(names, theta))?;
+        model.afterload.set(&owned_by::<Afterload>(names, theta))?;
+        model.ventricle.set(&owned_by::<PassiveVentricle>(names, theta))?;
+        model.validate()?;
+        Ok(model)
+    }
+
+    /// What the end-diastolic state depends on, as values.
+    pub fn filling_key(&self) -> FillingKey {
+        let c = &self.cycle;
+        FillingKey {
+            ventricle: self.ventricle.clone(),
+            contraction: self.contraction.acts_at_end_diastole().then_some(self.contraction),
+            end_diastolic_pressure_kpa: c.end_diastolic_pressure_kpa,
+            filling_steps: c.filling_steps,
+            newton_rtol: c.newton_rtol,
+        }
+    }
+}
+
+/// What the end-diastolic state of a [`HeartModel`] depends on: equal keys mean bit-identical
+/// fillings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FillingKey {
+    /// The whole passive part.
+    pub ventricle: PassiveVentricle,
+    /// The contraction, where it can act at t = 0 ([`Contraction::acts_at_end_diastole`]).
+    pub contraction: Option<Contraction>,
+    /// The filling's target pressure (kPa), its pressure steps and Newton tolerance.
+    pub end_diastolic_pressure_kpa: f64,
+    pub filling_steps: usize,
+    pub newton_rtol: f64,
+}
+
+/// The job-file shape of a [`HeartModel`]: one flat object, as it has always been.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelFile {
+    /// The wall.
+    pub geometry: TruncatedEllipsoid,
+    /// Particles `[transmural, rings, around]`, supports and quadrature.
+    pub discretisation: Settings,
+    /// Passive law (Table 7.4 by default).
+    #[serde(default)]
+    pub material: UsykParams,
+    /// Fibre architecture (Table 4.3 by default).
+    #[serde(default)]
+    pub fibres: FibreField,
+    /// Dimensionless penalty γ of the base conditions (1000 by default).
+    #[serde(default = "default_penalty")]
+    pub penalty: f64,
+    /// Newton settings.
+    #[serde(default)]
+    pub newton: NewtonSettings,
+    /// Pericardial restraint k (kPa/mm), a spring normal to the epicardium (0: none).
+    #[serde(default, skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
+    pub pericardial_stiffness_kpa_per_mm: f64,
+    /// Scale of the unloaded reference geometry (dimensionless, 1 by default).
+    #[serde(
+        default = "crate::model::parameters::neutral::one",
+        skip_serializing_if = "crate::model::parameters::neutral::is_one"
+    )]
+    pub reference_scale: f64,
+    /// Active law (Guccione: Table 7.11 with T_max = 90 kPa by default).
+    #[serde(default)]
+    pub active: ActiveLaw,
+    /// Local activation time (synchronous at t = 0 by default).
+    #[serde(default)]
+    pub activation: Activation,
+    /// Sarcomere rest length l_R (µm) at the endocardium and epicardium (1.78, 1.91).
+    #[serde(default = "default_rest_sarcomere")]
+    pub rest_sarcomere_um: [f64; 2],
+    /// Afterload (Table 7.12 with R = 1.2e-4 kPa·s/mm³ by default).
+    #[serde(default)]
+    pub windkessel: Windkessel,
+    /// Valve pressures, filling, time stepping of the beat.
+    #[serde(default)]
+    pub cycle: CycleSettings,
+}
+
+fn default_rest_sarcomere() -> [f64; 2] {
+    Contraction::default().rest_sarcomere_um
+}
+
+impl From<ModelFile> for HeartModel {
+    fn from(f: ModelFile) -> Self {
+        let ModelFile {
+            geometry,
+            discretisation,
+            material,
+            fibres,
+            penalty,
+            newton,
+            pericardial_stiffness_kpa_per_mm,
+            reference_scale,
+            ..
+        } = f;
+        Self {
+            ventricle: PassiveVentricle {
+                geometry,
+                discretisation,
+                material,
+                fibres,
+                penalty,
+                newton,
+                pericardial_stiffness_kpa_per_mm,
+                reference_scale,
+            },
+            contraction: Contraction {
+                law: f.active,
+                activation: f.activation,
+                rest_sarcomere_um: f.rest_sarcomere_um,
+            },
+            afterload: Afterload::Windkessel(f.windkessel),
+            cycle: f.cycle,
+        }
+    }
+}
+
+impl From<HeartModel> for ModelFile {
+    fn from(m: HeartModel) -> Self {
+        let PassiveVentricle {
+            geometry,
+            discretisation,
+            material,
+            fibres,
+            penalty,
+            newton,
+            pericardial_stiffness_kpa_per_mm,
+            reference_scale,
+        } = m.ventricle;
+        let Afterload::Windkessel(windkessel) = m.afterload;
+        Self {
+            geometry,
+            discretisation,
+            material,
+            fibres,
+            penalty,
+            newton,
+            pericardial_stiffness_kpa_per_mm,
+            reference_scale,
+            active: m.contraction.law,
+            activation: m.contraction.activation,
+            rest_sarcomere_um: m.contraction.rest_sarcomere_um,
+            windkessel,
+            cycle: m.cycle,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_file_shape_round_trips_unchanged() {
+        let json = r#"{"geometry":{"shape":{"kind":"confocal","focal_length_mm":43.0,"eta_endo":0.37,"eta_epi":0.68},"base_height_mm":24.8},
+            "discretisation":{"particles":[2,6,4]},"windkessel":{"resistance_kpa_s_per_mm3":1e-4},
+            "cycle":{"end_diastolic_pressure_kpa":0.8}}"#;
+        let m: HeartModel = serde_json::from_str(json).unwrap();
+        assert_eq!(m.afterload.windkessel().unwrap().resistance_kpa_s_per_mm3, 1e-4);
+        assert_eq!(m.cycle.end_diastolic_pressure_kpa, 0.8);
+        let back: HeartModel = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
+        assert_eq!(back, m);
+        let e = serde_json::from_str::<HeartModel>(&json.replace("\"cycle\"", "\"cylce\"")).unwrap_err();
+        assert!(e.to_string().contains("cylce"), "{e}");
+    }
+
+    #[test]
+    fn each_parameter_goes_to_its_part() {
+        let m = HeartModel::thesis([2, 6, 4]);
+        let names: Vec<String> = ["t_max_kpa", "resistance_kpa_s_per_mm3", "a", "a3"].map(String::from).into();
+        let theta = [100.0, 2e-4, 0.5, 7.0];
+        let set = m.with_parameters(&names, &theta).unwrap();
+        for (n, v) in names.iter().zip(theta) {
+            assert!((set.parameter(n).unwrap() - v).abs() < 1e-12 * v.abs(), "{n}");
+        }
+        assert_eq!(set.cycle, m.cycle);
+        let e = m.with_parameters(&["stiffness".into()], &[1.0]).unwrap_err().to_string();
+        assert!(e.contains("stiffness") && e.contains("t_max_kpa") && e.contains("a_comp"), "{e}");
+        assert_eq!(HeartModel::parameter_names().len(), 24);
+    }
+
+    #[test]
+    fn the_filling_key_follows_the_passive_part_and_nothing_systolic() {
+        let m = HeartModel::thesis([2, 6, 4]);
+        let systolic = m.with_parameters(&["t_max_kpa".into(), "compliance_mm3_per_kpa".into()], &[70.0, 3000.0]);
+        assert_eq!(systolic.unwrap().filling_key(), m.filling_key());
+        let mut stiffer = m.clone();
+        stiffer.ventricle.penalty *= 2.0;
+        assert_ne!(stiffer.filling_key(), m.filling_key());
+        let mut fuller = m.clone();
+        fuller.cycle.end_diastolic_pressure_kpa = 1.5;
+        assert_ne!(fuller.filling_key(), m.filling_key());
+    }
+}
