@@ -12,7 +12,7 @@ use crate::{Dispatch, Outcome};
 use lvcal_core::calibration::objective::Objective;
 use lvcal_core::calibration::optim::{EvalFailure, Evaluator};
 use lvcal_core::diagnosis::report::{Diagnosis, Verdict};
-use lvcal_core::diagnosis::{diagnose, Evaluators, Setup};
+use lvcal_core::diagnosis::{diagnose, DiagnosisError, Evaluators, Setup};
 use serde_json::json;
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
@@ -31,16 +31,17 @@ struct Dispatched {
 }
 
 impl Evaluators for Dispatched {
-    fn evaluator(&mut self, objective: &Objective) -> Result<Box<dyn Evaluator + '_>, String> {
+    fn evaluator(&mut self, objective: &Objective) -> Result<Box<dyn Evaluator + '_>, DiagnosisError> {
         let hash = objective.hash();
         let path = self.logs.join(format!("{hash}.jsonl"));
         let resume = (self.dispatch.resume && path.exists()) || self.opened.contains(&hash);
-        let log = Log::open(&path, &hash, resume).map_err(|e| e.to_string())?;
+        let log = Log::open(&path, &hash, resume).map_err(|e| DiagnosisError::NoEvaluator(e.to_string()))?;
         self.opened.insert(hash);
         let inner: Box<dyn Evaluator> = if self.dispatch.in_process() {
             objective.evaluator(parallelism(self.threads))?
         } else {
-            Box::new(self.dispatch.pool(objective, self.threads).map_err(|e| e.to_string())?.0)
+            let pool = self.dispatch.pool(objective, self.threads);
+            Box::new(pool.map_err(|e| DiagnosisError::NoEvaluator(e.to_string()))?.0)
         };
         Ok(Box::new(Recorded { inner, log }))
     }

@@ -14,37 +14,15 @@
 //! 6. [`calibration`] — the projected Levenberg–Marquardt optimiser and the objectives it fits;
 //! 7. [`diagnosis`] — what a calibrated model gets wrong and which cause explains it.
 //!
+//! Beneath them, [`error`]: the input and parameter errors every layer shares.
+//!
 //! Units: the mechanics is unit-consistent; the LV models use mm, kPa, s (DESIGN §3).
 
 pub mod benchmarks;
 pub mod calibration;
 pub mod diagnosis;
+pub mod error;
 pub mod measured;
 pub mod mechanics;
 pub mod model;
 pub mod numerics;
-
-/// A parameter outside its admissible range.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{name} = {value} is outside its admissible range ({lower}, {upper})")]
-pub struct ParamError {
-    /// Field name as in the job file.
-    pub name: String,
-    /// The rejected value.
-    pub value: f64,
-    /// Exclusive lower bound.
-    pub lower: f64,
-    /// Exclusive upper bound.
-    pub upper: f64,
-}
-
-impl ParamError {
-    /// `Ok` when `lower < value < upper` (and finite), otherwise the error naming `name`.
-    pub fn check(name: &str, value: f64, lower: f64, upper: f64) -> Result<(), ParamError> {
-        if value.is_finite() && value > lower && value < upper {
-            Ok(())
-        } else {
-            Err(ParamError { name: name.to_string(), value, lower, upper })
-        }
-    }
-}

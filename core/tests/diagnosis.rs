@@ -9,7 +9,7 @@ use lvcal_core::calibration::beat::{BeatModel, BeatOutputs};
 use lvcal_core::calibration::objective::Objective;
 use lvcal_core::calibration::optim::{Evaluator, Options};
 use lvcal_core::diagnosis::report::Verdict;
-use lvcal_core::diagnosis::{catalogue, diagnose, Diagnosis, Evaluators, Setup};
+use lvcal_core::diagnosis::{catalogue, diagnose, Diagnosis, DiagnosisError, Evaluators, Setup};
 use lvcal_core::measured::recording::{phases, Recording};
 use lvcal_core::model::cycle::StepControl;
 use lvcal_core::model::heart::HeartModel;
@@ -20,7 +20,7 @@ use rand_distr::{Distribution, Normal};
 struct InProcess;
 
 impl Evaluators for InProcess {
-    fn evaluator(&mut self, objective: &Objective) -> Result<Box<dyn Evaluator + '_>, String> {
+    fn evaluator(&mut self, objective: &Objective) -> Result<Box<dyn Evaluator + '_>, DiagnosisError> {
         Ok(objective.evaluator(Par::Seq)?)
     }
 }

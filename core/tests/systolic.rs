@@ -106,7 +106,7 @@ fn a_recording_of_a_beat_is_that_beats_outputs_in_the_same_order() {
     assert!(d.weights.iter().all(|w| w.is_finite() && *w > 0.0));
     // Without phases the landmarks cannot be found: a clear error, not a panic.
     let bare = Recording { phase: None, ..rec };
-    assert!(BeatData::new(&bare, Comparison::Landmarks, BeatWeights::default()).unwrap_err().contains("phase"));
+    assert!(BeatData::new(&bare, Comparison::Landmarks, BeatWeights::default()).unwrap_err().field.contains("phase"));
 }
 
 /// A recording whose signals keep their own times — the pressure at every step, the volume at

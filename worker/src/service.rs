@@ -155,7 +155,7 @@ impl Service {
                 let start = std::time::Instant::now();
                 let mut evaluator = match evaluator {
                     Some(e) => e,
-                    None => objective.evaluator(par).map_err(Status::invalid_argument)?,
+                    None => objective.evaluator(par).map_err(|e| Status::invalid_argument(e.to_string()))?,
                 };
                 let result = evaluator.evaluate(std::slice::from_ref(&theta)).pop().expect("one result");
                 if let Some(e) = cache.lock().expect("cache lock").iter_mut().find(|e| e.hash == hash) {

@@ -38,7 +38,7 @@ impl DiagnosisOptions {
     /// The causes to try, checked against the baseline's parameters: Err((field, reason)).
     pub fn causes(&self, baseline: &[ParameterSpec]) -> Result<Vec<Cause>, (String, String)> {
         let causes = match &self.catalogue {
-            Some(names) => catalogue::named(names).map_err(|e| ("catalogue".to_string(), e))?,
+            Some(names) => catalogue::named(names).map_err(|e| (e.field, e.reason))?,
             None => catalogue::all(),
         };
         if !(self.significance > 0.0 && self.significance < 0.5) {
@@ -118,7 +118,7 @@ pub(super) fn parse(mut value: serde_json::Value, origin: &str, dir: &Path) -> R
             cycle[key] = v.clone();
         }
         let cycle: CycleSettings = typed(cycle, &format!("{origin}: {field}.cycle"))?;
-        cycle.validate().map_err(|e| invalid(&format!("{field}.cycle"), e))?;
+        cycle.validate().map_err(|e| invalid(&format!("{field}.{}", e.field), e.reason))?;
         heldout.push(Heldout { label: h.recording.clone(), recording, cycle });
     }
     Ok(DiagnoseJob {

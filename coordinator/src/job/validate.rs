@@ -103,9 +103,9 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
                     return Err((field("name"), format!("`{}` is listed twice", p.name)));
                 }
                 lvcal_core::calibration::optim::check_bounds(p.start, p.lower, p.upper, true)
-                    .map_err(|(f, why)| (field(f), why))?;
+                    .map_err(|e| (field(&e.field), e.reason))?;
             }
-            c.optimiser.validate().map_err(|e| ("optimiser".into(), e))
+            c.optimiser.validate().map_err(|e| ("optimiser".into(), e.to_string()))
         }
         Job::Simulate(s) => validate_simulate(s),
         // Read and checked (traces, and each stage) as the job is parsed.
@@ -189,16 +189,16 @@ fn validate_beat_data(c: &CalibrateJob) -> Result<(), (String, String)> {
     if compare != Comparison::Series {
         rec.landmarks().map_err(|e| ("data.compare".to_string(), format!("{e} (data.recording)")))?;
     }
-    c.data.weights.validate().map_err(|(field, why)| (format!("data.weights.{field}"), why))?;
+    c.data.weights.validate().map_err(|e| (format!("data.weights.{}", e.field), e.reason))?;
     if let CalibrationModel::Ventricle(lv) = &c.model {
-        lv.cycle.calibration_ready().map_err(|e| ("cycle.step_control".to_string(), e))?;
+        lv.cycle.calibration_ready().map_err(|e| (e.field, e.reason))?;
     }
     if !c.family.is_empty() && compare != Comparison::Series {
         return Err(("data.compare".into(), "a multi-beat fit compares the series".into()));
     }
     for (k, (_, cycle)) in c.family.iter().enumerate() {
-        cycle.validate().map_err(|e| (format!("family[{k}].{e}"), "invalid".into()))?;
-        cycle.calibration_ready().map_err(|e| (format!("family[{k}].cycle.step_control"), e))?;
+        cycle.validate().map_err(|e| (format!("family[{k}].{}", e.field), e.reason))?;
+        cycle.calibration_ready().map_err(|e| (format!("family[{k}].{}", e.field), e.reason))?;
     }
     Ok(())
 }
@@ -238,7 +238,7 @@ fn validate_beam(b: &BeamSpec, at: &str) -> Result<(), (String, String)> {
         poisson_ratio: b.poisson_ratio,
     };
     m.validate().map_err(|e| {
-        (field(if e.name == "youngs_modulus" { "youngs_modulus_pa" } else { "poisson_ratio" }), e.to_string())
+        (field(if e.name() == "youngs_modulus" { "youngs_modulus_pa" } else { "poisson_ratio" }), e.to_string())
     })?;
     if b.tractions_pa.is_empty() {
         return Err((field("tractions_pa"), "at least one load step is needed".into()));

@@ -44,7 +44,7 @@ pub enum CantileverError {
     Discretisation(#[from] DiscretisationError),
     /// Bad material parameter.
     #[error("material.{0}")]
-    Material(#[from] crate::ParamError),
+    Material(#[from] crate::error::ParameterError),
     /// The solve failed.
     #[error(transparent)]
     Solve(#[from] SolveError),

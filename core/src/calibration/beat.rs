@@ -22,10 +22,11 @@
 //! from a fresh factorisation either way, so an evaluation is a pure function of θ.
 
 use crate::calibration::optim::{EvalFailure, Evaluator};
+use crate::error::Invalid;
 use crate::measured::instrument::{aortic_pressure, filtered_pressure, volume_means, Stamp};
 use crate::measured::recording::Recording;
 use crate::model::afterload::Afterload;
-use crate::model::cycle::{Beat, Landmark};
+use crate::model::cycle::{Beat, BeatFailure, Landmark};
 use crate::model::heart::{Heart, HeartModel};
 use crate::model::parameters::{owned_by, unknown, ParameterError, Parameters};
 use crate::model::ventricle::VentricleError;
@@ -171,9 +172,9 @@ impl BeatOutputs {
     /// The outputs of a simulated beat ejecting into `afterload` (which gives the aortic
     /// pressure with the valve closed); a beat that failed, or lacks a compared landmark, is an
     /// error naming why.
-    pub fn of(&self, beat: &Beat, afterload: &Afterload) -> Result<Vec<f64>, String> {
+    pub fn of(&self, beat: &Beat, afterload: &Afterload) -> Result<Vec<f64>, OutputError> {
         if let Some(f) = &beat.failure {
-            return Err(f.to_string());
+            return Err(OutputError::Failed(f.clone()));
         }
         let m = &self.measurement;
         let mut out = Vec::with_capacity(self.len());
@@ -195,7 +196,7 @@ impl BeatOutputs {
             out.extend(v.iter().map(|v| v + m.volume_offset_mm3));
             if let Some(times) = &self.aortic_times_s {
                 let (lv, delayed) = catheter(times);
-                let ao = aortic_pressure(beat, afterload, &delayed, &lv)?;
+                let ao = aortic_pressure(beat, afterload, &delayed, &lv).ok_or(OutputError::Missing("ejection"))?;
                 out.extend(ao.iter().map(|p| p + m.pressure_offset_kpa));
             }
         }
@@ -204,7 +205,7 @@ impl BeatOutputs {
             let marks: Vec<Landmark> =
                 [("end_ivc", l.end_ivc), ("peak_pressure", l.peak_pressure), ("end_ejection", l.end_ejection)]
                     .into_iter()
-                    .map(|(name, m)| m.ok_or(format!("the beat has no {name}")))
+                    .map(|(name, m)| m.ok_or(OutputError::Missing(name)))
                     .collect::<Result<_, _>>()?;
             out.extend(marks.iter().map(|l| l.pressure_kpa + m.pressure_offset_kpa));
             out.extend(marks.iter().map(|l| l.volume_mm3 + m.volume_offset_mm3));
@@ -213,9 +214,9 @@ impl BeatOutputs {
     }
 
     /// Checks the times and the instruments, naming the field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Invalid> {
         if self.times_s.is_empty() && self.comparison != Comparison::Landmarks {
-            return Err("times_s: the series needs at least one time".into());
+            return Err(Invalid::new("times_s", "the series needs at least one time"));
         }
         let times = [
             ("times_s", Some(&self.times_s)),
@@ -224,17 +225,28 @@ impl BeatOutputs {
         ];
         for (field, t) in times.iter().filter_map(|(f, t)| Some((f, (*t)?))) {
             if t.iter().any(|t| !(t.is_finite() && *t >= 0.0)) || t.windows(2).any(|w| w[1] <= w[0]) {
-                return Err(format!("{field}: must be finite, ≥ 0 and strictly increasing"));
+                return Err(Invalid::new(*field, "must be finite, ≥ 0 and strictly increasing"));
             }
         }
         let m = &self.measurement;
         for (field, v) in [("volume_window_s", m.volume_window_s), ("pressure_filter_s", m.pressure_filter_s)] {
             if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
-                return Err(format!("measurement.{field}: {v} s must lie in [0, 1]"));
+                return Err(Invalid::new(format!("measurement.{field}"), format!("{v} s must lie in [0, 1]")));
             }
         }
         Ok(())
     }
+}
+
+/// Why a simulated beat gives no outputs to compare.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OutputError {
+    /// The beat did not complete.
+    #[error(transparent)]
+    Failed(BeatFailure),
+    /// The beat lacks a phase or landmark the comparison needs.
+    #[error("the beat has no {0}")]
+    Missing(&'static str),
 }
 
 /// The weights ω of (7.17) for a recorded beat, dimensionless.
@@ -256,11 +268,11 @@ impl Default for BeatWeights {
 }
 
 impl BeatWeights {
-    /// Checks that every weight is finite and ≥ 0: Err((field, why)).
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    /// Checks that every weight is finite and ≥ 0, naming the field.
+    pub fn validate(&self) -> Result<(), Invalid> {
         for (field, v) in [("pressure", self.pressure), ("volume", self.volume), ("landmarks", self.landmarks)] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err((field, format!("{v}: must be finite and ≥ 0")));
+                return Err(Invalid::new(field, format!("{v}: must be finite and ≥ 0")));
             }
         }
         Ok(())
@@ -328,7 +340,7 @@ impl RecordingNoise {
 impl BeatData {
     /// The data vector and weights of `rec` for the comparison `compare`; an error when the
     /// landmarks are compared and the recording has no phases to find them by.
-    pub fn new(rec: &Recording, compare: Comparison, w: BeatWeights) -> Result<Self, String> {
+    pub fn new(rec: &Recording, compare: Comparison, w: BeatWeights) -> Result<Self, Invalid> {
         let outputs = BeatOutputs::of_recording(rec, compare, Measurement::default());
         let (mut data, mut weights) = (Vec::with_capacity(outputs.len()), Vec::with_capacity(outputs.len()));
         if compare != Comparison::Landmarks {
@@ -358,14 +370,15 @@ impl BeatData {
     /// own noise: 1/(σ̂² κ) per sample, so a correlated signal's samples count as the
     /// independent data they hold (n/κ each), and the fit's χ² is in units of the noise.
     /// Err names the signal whose noise is missing or not positive.
-    pub fn with_noise(rec: &Recording, measurement: Measurement, noise: &RecordingNoise) -> Result<Self, String> {
+    pub fn with_noise(rec: &Recording, measurement: Measurement, noise: &RecordingNoise) -> Result<Self, Invalid> {
         let outputs = BeatOutputs::of_recording(rec, Comparison::Series, measurement);
         let (mut data, mut weights, mut effective) = (Vec::new(), Vec::new(), 0.0);
         for (name, signal) in rec.signals() {
-            let n = noise.of(name).ok_or(format!("noise.{name}: the recording has this signal"))?;
+            let field = || format!("noise.{name}");
+            let n = noise.of(name).ok_or_else(|| Invalid::new(field(), "the recording has this signal"))?;
             let values = &signal.values;
             if !(n.sd.is_finite() && n.sd > 0.0 && n.kappa.is_finite() && n.kappa >= 1.0) {
-                return Err(format!("noise.{name}: σ = {} and κ = {} (need σ > 0, κ ≥ 1)", n.sd, n.kappa));
+                return Err(Invalid::new(field(), format!("σ = {} and κ = {} (need σ > 0, κ ≥ 1)", n.sd, n.kappa)));
             }
             data.extend(values.iter());
             weights.extend(values.iter().map(|_| 1.0 / (n.sd * n.sd * n.kappa)));
@@ -395,8 +408,8 @@ impl BeatModel {
     /// ([`crate::model::cycle::StepControl::Geometric`]): adaptive steps make the outputs jump with θ by
     /// up to the step tolerance, which a difference Jacobian cannot tell from signal.
     pub fn new(lv: HeartModel, names: Vec<String>, outputs: BeatOutputs, par: Par) -> Result<Self, VentricleError> {
-        lv.cycle.calibration_ready().map_err(VentricleError::Field)?;
-        outputs.validate().map_err(VentricleError::Field)?;
+        lv.cycle.calibration_ready()?;
+        outputs.validate()?;
         let known = beat_parameter_names();
         if let Some(bad) = names.iter().find(|n| !known.contains(&n.as_str())) {
             return Err(ParameterError::Unknown { name: bad.clone(), known }.into());
@@ -424,7 +437,7 @@ impl BeatModel {
             .set(&owned_by::<Measurement>(&self.names, theta))
             .map_err(|e| EvalFailure::model(e.to_string()))?;
         let beat = self.beat(theta).map_err(|e| EvalFailure::model(e.to_string()))?;
-        outputs.of(&beat, &self.heart.model().afterload).map_err(EvalFailure::model)
+        outputs.of(&beat, &self.heart.model().afterload).map_err(|e| EvalFailure::model(e.to_string()))
     }
 }
 

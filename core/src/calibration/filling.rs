@@ -3,6 +3,7 @@
 //! parameter.
 
 use crate::calibration::optim::{EvalFailure, Evaluator};
+use crate::error::Invalid;
 use crate::mechanics::cavity::cavity_volume;
 use crate::mechanics::solver::Solver;
 use crate::model::geometry::TruncatedEllipsoid;
@@ -60,9 +61,8 @@ impl FillingModel {
         let offset = self.names.iter().zip(theta).find(|(n, _)| n.as_str() == FILLING_OFFSET).map_or(0.0, |(_, v)| *v);
         let pressures: Vec<f64> = self.pressures.iter().map(|p| p - offset).collect();
         if let Some(p) = pressures.iter().find(|p| p.is_nan() || **p <= 0.0) {
-            return Err(VentricleError::Field(format!(
-                "{FILLING_OFFSET} = {offset} kPa leaves a filling pressure of {p} kPa; the filling needs pressures > 0"
-            )));
+            let why = format!("= {offset} kPa leaves a filling pressure of {p} kPa; the filling needs pressures > 0");
+            return Err(Invalid::new(FILLING_OFFSET, why).into());
         }
         let wall = lv.reference();
         if wall != self.wall {

@@ -5,14 +5,15 @@
 //! ([`Objective::hash`]); every evaluation is a pure function of (objective, θ), which is what
 //! lets the coordinator retry, move or duplicate jobs freely (DESIGN §8).
 
-use crate::benchmarks::cantilever::Cantilever;
+use crate::benchmarks::cantilever::{Cantilever, CantileverError};
 use crate::calibration::beat::{BeatCase, BeatFamily, BeatModel, BeatOutputs};
 use crate::calibration::filling::{FillingModel, FILLING_OFFSET};
 use crate::calibration::optim::{EvalFailure, Evaluator};
 use crate::calibration::tip_deflection::TipDeflectionModel;
+use crate::error::Invalid;
 use crate::model::heart::HeartModel;
 use crate::model::parameters::Parameters;
-use crate::model::ventricle::PassiveVentricle;
+use crate::model::ventricle::{PassiveVentricle, VentricleError};
 use faer::Par;
 use serde::{Deserialize, Serialize};
 
@@ -43,38 +44,39 @@ pub enum Objective {
 
 impl Objective {
     /// Checks the model and the parameter names, naming the bad field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Invalid> {
         let beat = crate::calibration::beat::beat_parameter_names();
         let filling = [PassiveVentricle::NAMES, &[FILLING_OFFSET]].concat();
         let (names, allowed): (&[String], &[&str]) = match self {
             Objective::TipDeflection { beam, names, .. } => {
-                beam.material.validate().map_err(|e| format!("beam.material.{e}"))?;
-                beam.discretisation.validate().map_err(|e| format!("beam.discretisation: {e}"))?;
+                beam.material.validate().map_err(|e| Invalid::from(e).within("beam.material"))?;
+                let discretisation = beam.discretisation.validate();
+                discretisation.map_err(|e| Invalid::new("beam.discretisation", e.to_string()))?;
                 (names, &BEAM_PARAMETERS)
             }
             Objective::Filling { ventricle, names, .. } => {
-                ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;
+                ventricle.validate().map_err(|e| ventricle_invalid(&e))?;
                 (names, &filling)
             }
             Objective::Beat { ventricle, names, outputs } => {
-                ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;
-                outputs.validate().map_err(|e| format!("outputs.{e}"))?;
+                ventricle.validate().map_err(|e| ventricle_invalid(&e))?;
+                outputs.validate().map_err(|e| e.within("outputs"))?;
                 (names, &beat)
             }
             Objective::Beats { ventricle, names, beats: cases } => {
-                ventricle.validate().map_err(|e| format!("ventricle: {e}"))?;
+                ventricle.validate().map_err(|e| ventricle_invalid(&e))?;
                 if cases.is_empty() {
-                    return Err("beats: at least one beat".into());
+                    return Err(Invalid::new("beats", "at least one beat"));
                 }
                 for (k, c) in cases.iter().enumerate() {
-                    c.cycle.validate().map_err(|e| format!("beats[{k}].{e}"))?;
-                    c.outputs.validate().map_err(|e| format!("beats[{k}].outputs.{e}"))?;
+                    c.cycle.validate().map_err(|e| e.within(&format!("beats[{k}]")))?;
+                    c.outputs.validate().map_err(|e| e.within(&format!("beats[{k}].outputs")))?;
                 }
                 (names, &beat)
             }
         };
         match names.iter().find(|n| !allowed.contains(&n.as_str())) {
-            Some(bad) => Err(format!("names: unknown parameter `{bad}`; one of {allowed:?}")),
+            Some(bad) => Err(Invalid::new("names", format!("unknown parameter `{bad}`; one of {allowed:?}"))),
             None => Ok(()),
         }
     }
@@ -133,26 +135,44 @@ impl Objective {
 
     /// The evaluator: discretisation, pattern and symbolic factorisation built once, reused by
     /// every θ.
-    pub fn evaluator(&self, par: Par) -> Result<Box<dyn Evaluator + Send>, String> {
+    pub fn evaluator(&self, par: Par) -> Result<Box<dyn Evaluator + Send>, ObjectiveError> {
         self.validate()?;
         Ok(match self {
             Objective::TipDeflection { beam, names, tractions } => {
-                let model = TipDeflectionModel::new(beam.clone(), tractions.clone(), par).map_err(|e| e.to_string())?;
+                let model = TipDeflectionModel::new(beam.clone(), tractions.clone(), par)?;
                 let fixed = [beam.material.youngs_modulus, beam.material.poisson_ratio];
                 Box::new(Beam { model, names: names.clone(), fixed })
             }
-            Objective::Filling { ventricle, names, pressures_kpa } => Box::new(
-                FillingModel::new(ventricle.ventricle.clone(), names.clone(), pressures_kpa.clone(), par)
-                    .map_err(|e| e.to_string())?,
-            ),
-            Objective::Beat { ventricle, names, outputs } => Box::new(
-                BeatModel::new((**ventricle).clone(), names.clone(), outputs.clone(), par)
-                    .map_err(|e| e.to_string())?,
-            ),
-            Objective::Beats { ventricle, names, beats } => {
-                Box::new(BeatFamily::new(ventricle, names, beats, par).map_err(|e| e.to_string())?)
+            Objective::Filling { ventricle, names, pressures_kpa } => {
+                Box::new(FillingModel::new(ventricle.ventricle.clone(), names.clone(), pressures_kpa.clone(), par)?)
             }
+            Objective::Beat { ventricle, names, outputs } => {
+                Box::new(BeatModel::new((**ventricle).clone(), names.clone(), outputs.clone(), par)?)
+            }
+            Objective::Beats { ventricle, names, beats } => Box::new(BeatFamily::new(ventricle, names, beats, par)?),
         })
+    }
+}
+
+/// Why an objective gives no evaluator.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ObjectiveError {
+    /// A field of the objective is rejected.
+    #[error(transparent)]
+    Invalid(#[from] Invalid),
+    /// The beam cannot be prepared.
+    #[error(transparent)]
+    Cantilever(#[from] CantileverError),
+    /// The ventricle cannot be prepared.
+    #[error(transparent)]
+    Ventricle(#[from] VentricleError),
+}
+
+/// A ventricle's error as the objective's field `ventricle`.
+fn ventricle_invalid(e: &VentricleError) -> Invalid {
+    match e {
+        VentricleError::Invalid(i) => i.clone().within("ventricle"),
+        other => Invalid::new("ventricle", other.to_string()),
     }
 }
 
@@ -211,7 +231,7 @@ mod tests {
     fn unknown_parameters_are_named() {
         let Objective::TipDeflection { beam, tractions, .. } = beam() else { unreachable!() };
         let bad = Objective::TipDeflection { beam, names: vec!["density".into()], tractions };
-        assert!(bad.validate().unwrap_err().contains("density"));
+        assert!(bad.validate().unwrap_err().to_string().contains("density"));
     }
 
     #[test]

@@ -36,5 +36,5 @@ pub mod signals;
 mod start;
 pub mod statistics;
 
-pub use procedure::{diagnose, Evaluators, Heldout, Setup};
+pub use procedure::{diagnose, DiagnosisError, Evaluators, Heldout, Setup};
 pub use report::Diagnosis;

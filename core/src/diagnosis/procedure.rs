@@ -11,8 +11,9 @@ use super::signals::Signals;
 use super::start::one_step_points;
 use super::statistics::{f_sf, holm};
 use crate::calibration::beat::{BeatOutputs, Comparison, Measurement, RecordingNoise};
-use crate::calibration::objective::Objective;
-use crate::calibration::optim::{minimise, Evaluator, Options, Problem, Report};
+use crate::calibration::objective::{Objective, ObjectiveError};
+use crate::calibration::optim::{minimise, EvalFailure, Evaluator, Options, Problem, Report};
+use crate::error::Invalid;
 use crate::measured::recording::Recording;
 use crate::model::cycle::CycleSettings;
 use crate::model::heart::HeartModel;
@@ -20,8 +21,38 @@ use nalgebra::{DMatrix, DVector};
 
 /// Where the diagnosis gets evaluators: one per objective (in-process, or a pool of workers).
 pub trait Evaluators {
-    /// An evaluator of `objective`.
-    fn evaluator(&mut self, objective: &Objective) -> Result<Box<dyn Evaluator + '_>, String>;
+    /// An evaluator of `objective` ([`DiagnosisError::NoEvaluator`] when none can be had).
+    fn evaluator(&mut self, objective: &Objective) -> Result<Box<dyn Evaluator + '_>, DiagnosisError>;
+}
+
+/// Why a diagnosis could not be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DiagnosisError {
+    /// A field of the setup or the catalogue is rejected.
+    #[error(transparent)]
+    Invalid(#[from] Invalid),
+    /// No evaluator for an objective (the model cannot be prepared, the workers are gone, a log
+    /// cannot be opened).
+    #[error("{0}")]
+    NoEvaluator(String),
+    /// The model fails at the baseline fit.
+    #[error("at the baseline fit: {0}")]
+    AtBaseline(EvalFailure),
+    /// A baseline parameter's sensitivity column could not be formed.
+    #[error("sensitivity column `{name}`: {why}")]
+    Sensitivity { name: String, why: String },
+    /// A fit did not start (its start point could not be evaluated).
+    #[error("the fit of {names:?} did not run: {why}")]
+    DidNotRun { names: Vec<String>, why: String },
+    /// The model fails at a fitted point.
+    #[error("at the fit of {names:?}: {failure}")]
+    AtFit { names: Vec<String>, failure: EvalFailure },
+}
+
+impl From<ObjectiveError> for DiagnosisError {
+    fn from(e: ObjectiveError) -> Self {
+        DiagnosisError::NoEvaluator(e.to_string())
+    }
 }
 
 /// A beat predicted, never fitted: its recording and the cycle it was recorded with (another
@@ -69,7 +100,11 @@ struct Fitted {
 }
 
 /// Runs the diagnosis; `progress` hears each step.
-pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut(&str)) -> Result<Diagnosis, String> {
+pub fn diagnose(
+    setup: &Setup,
+    ev: &mut dyn Evaluators,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Diagnosis, DiagnosisError> {
     let rec = &setup.recording;
     let signals = Signals::of(rec, setup.noise.as_ref())?;
     let data = signals.data();
@@ -103,10 +138,11 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     for c in &setup.causes {
         for x in &c.parameters {
             if setup.names.iter().any(|n| n == x.name) {
-                return Err(format!("catalogue: `{}` of cause `{}` is a baseline parameter", x.name, c.name));
+                let why = format!("`{}` of cause `{}` is a baseline parameter", x.name, c.name);
+                return Err(Invalid::new("catalogue", why).into());
             }
             if !psi_names.contains(&x.name.to_string()) {
-                let v = x.neutral_value(&setup.model)?;
+                let v = x.neutral_value(&setup.model).map_err(|e| Invalid::from(e).within("catalogue"))?;
                 psi_names.push(x.name.to_string());
                 psi0.push(v);
                 psi_bounds.push(x.bounds(v));
@@ -129,7 +165,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
     if let Some((name, why)) =
         all_names.iter().zip(&sensitivity.failed).take(p).find_map(|(n, f)| Some((n, f.as_ref()?)))
     {
-        return Err(format!("sensitivity column `{name}`: {why}"));
+        return Err(DiagnosisError::Sensitivity { name: name.clone(), why: why.clone() });
     }
     let (jac, centre_model) = (sensitivity.jac, sensitivity.centre);
     // A candidate whose sensitivity could not be formed is untestable (and not fitted).
@@ -203,7 +239,7 @@ pub fn diagnose(setup: &Setup, ev: &mut dyn Evaluators, progress: &mut dyn FnMut
             (objective(&all_names, &m, &out), h.recording.clone())
         })
         .collect();
-    let heldout_rms = |ev: &mut dyn Evaluators, point: &[f64]| -> Result<Vec<Prediction>, String> {
+    let heldout_rms = |ev: &mut dyn Evaluators, point: &[f64]| -> Result<Vec<Prediction>, DiagnosisError> {
         heldout_objectives
             .iter()
             .map(|(o, rec)| {
@@ -380,13 +416,14 @@ fn fit(
     problem: &Problem,
     start: &[f64],
     opts: &Options,
-) -> Result<Fitted, String> {
+) -> Result<Fitted, DiagnosisError> {
     let mut e = ev.evaluator(objective)?;
     let report = minimise(problem, start, opts, e.as_mut());
     if !report.cost.is_finite() {
-        return Err(format!("the fit of {:?} did not run: {}", problem.names, report.termination.brief()));
+        return Err(DiagnosisError::DidNotRun { names: problem.names.clone(), why: report.termination.brief() });
     }
-    let model = e.evaluate(std::slice::from_ref(&report.theta)).pop().expect("one").map_err(|f| f.to_string())?;
+    let model = e.evaluate(std::slice::from_ref(&report.theta)).pop().expect("one");
+    let model = model.map_err(|failure| DiagnosisError::AtFit { names: problem.names.clone(), failure })?;
     Ok(Fitted { report, model })
 }
 

@@ -7,7 +7,8 @@
 //! diagnosis to decide — without the baseline's columns there is no test, a candidate's makes
 //! that candidate untestable, not the diagnosis impossible.
 
-use crate::calibration::optim::Evaluator;
+use super::DiagnosisError;
+use crate::calibration::optim::{EvalFailure, Evaluator};
 use nalgebra::DMatrix;
 
 /// Columns at a centre and the outputs there.
@@ -28,7 +29,7 @@ pub(super) fn columns(
     upper: &[f64],
     scale: &[f64],
     precision: f64,
-) -> Result<Columns, String> {
+) -> Result<Columns, DiagnosisError> {
     let k = centre.len();
     let mut steps: Vec<f64> = (0..k)
         .map(|i| {
@@ -48,15 +49,19 @@ pub(super) fn columns(
     let mut points = vec![centre.to_vec()];
     points.extend((0..k).map(|i| stepped(i, steps[i])));
     let mut results = e.evaluate(&points).into_iter();
-    let base = results.next().expect("the centre").map_err(|f| format!("at the baseline fit: {f}"))?;
-    let mut outputs: Vec<Result<Vec<f64>, String>> = results.map(|r| r.map_err(|f| f.to_string())).collect();
+    let base = results.next().expect("the centre").map_err(DiagnosisError::AtBaseline)?;
+    let mut outputs: Vec<Result<Vec<f64>, EvalFailure>> = results.collect();
     let retry: Vec<usize> = (0..k).filter(|&i| outputs[i].is_err()).collect();
     if !retry.is_empty() {
         let again = e.evaluate(&retry.iter().map(|&i| stepped(i, -steps[i])).collect::<Vec<_>>());
         for (&i, r) in retry.iter().zip(again) {
             steps[i] = -steps[i];
-            let first = std::mem::replace(&mut outputs[i], Ok(Vec::new())).err().unwrap_or_default();
-            outputs[i] = r.map_err(|second| format!("{first}; stepping the other way: {second}"));
+            let first =
+                std::mem::replace(&mut outputs[i], Ok(Vec::new())).err().map(|f| f.to_string()).unwrap_or_default();
+            outputs[i] = r.map_err(|second| EvalFailure {
+                kind: second.kind,
+                reason: format!("{first}; stepping the other way: {second}"),
+            });
         }
     }
     let mut jac = DMatrix::zeros(base.len(), k);
@@ -64,7 +69,7 @@ pub(super) fn columns(
     for (i, y) in outputs.into_iter().enumerate() {
         match y {
             Ok(y) => y.iter().zip(&base).enumerate().for_each(|(row, (a, b))| jac[(row, i)] = (a - b) / steps[i]),
-            Err(why) => failed[i] = Some(why),
+            Err(why) => failed[i] = Some(why.to_string()),
         }
     }
     Ok(Columns { jac, centre: base, failed })
@@ -73,7 +78,6 @@ pub(super) fn columns(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::calibration::optim::EvalFailure;
 
     /// y = (x₀², x₀ x₁) on x₁ ≤ 1.0000005 (a beat that fails beyond), and nowhere for x₀ ≠ 1
     /// beyond 1e-3 from it.

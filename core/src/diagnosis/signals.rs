@@ -8,6 +8,7 @@
 use super::noise::{self, Correlated, Noise};
 use super::report::{Quantity, Rms};
 use crate::calibration::beat::{RecordingNoise, SignalNoise};
+use crate::error::Invalid;
 use crate::measured::recording::{Recording, Signal};
 
 /// One compared signal: its name (`pressure`, `volume`, `aortic`), samples and noise.
@@ -28,8 +29,8 @@ impl Signals {
     /// The signals of `rec`, their noise `given` (estimated over a whole recording, say) or, if
     /// not, each estimated within the beat from its differences inside phases
     /// ([`noise::estimate`]: white). Err when the recording has no phases or too few samples.
-    pub fn of(rec: &Recording, given: Option<&RecordingNoise>) -> Result<Self, String> {
-        rec.phase.as_ref().ok_or("the recording needs its `phase` column")?;
+    pub fn of(rec: &Recording, given: Option<&RecordingNoise>) -> Result<Self, Invalid> {
+        rec.phase.as_ref().ok_or(Invalid::new("phase", "the recording needs its `phase` column"))?;
         let signals = rec
             .signals()
             .into_iter()
@@ -38,14 +39,13 @@ impl Signals {
                     Some(g) => correlated(g),
                     None => {
                         let estimate = noise::estimate(&signal.values, signal.phase.as_deref());
-                        Correlated::white(
-                            estimate.ok_or(format!("too few samples within phases to estimate the {name} noise"))?,
-                        )
+                        let why = || Invalid::new(name, "too few samples within phases to estimate its noise");
+                        Correlated::white(estimate.ok_or_else(why)?)
                     }
                 };
                 Ok(Compared { name, signal, noise })
             })
-            .collect::<Result<_, String>>()?;
+            .collect::<Result<_, Invalid>>()?;
         Ok(Self { signals })
     }
 

@@ -3,6 +3,7 @@
 //! sample. Each column a job names is read and converted to lvcal's units (DESIGN §3) at this
 //! edge; columns it does not name are ignored, so the files are read as they are.
 
+use crate::error::Invalid;
 use crate::measured::recording::{RecordingError, KPA_PER_MMHG};
 
 /// What a column measures; its unit is the suffix of its name.
@@ -33,17 +34,16 @@ const UNITS: [(&str, Dimension, f64); 6] = [
 pub const MAX_ROWS: usize = 10_000_000;
 
 /// The factor that converts column `name` to lvcal's unit of `dimension`, from its suffix.
-pub fn factor(name: &str, dimension: Dimension) -> Result<f64, String> {
+pub fn factor(name: &str, dimension: Dimension) -> Result<f64, Invalid> {
     if dimension == Dimension::Signal {
         return Ok(1.0);
     }
     let lower = name.to_ascii_lowercase();
     let fitting: Vec<&str> = UNITS.iter().filter(|u| u.1 == dimension).map(|u| u.0).collect();
-    UNITS
-        .iter()
-        .find(|(suffix, d, _)| *d == dimension && lower.ends_with(suffix))
-        .map(|u| u.2)
-        .ok_or(format!("its name gives no unit of {dimension:?} (end it in one of {fitting:?})").to_lowercase())
+    UNITS.iter().find(|(suffix, d, _)| *d == dimension && lower.ends_with(suffix)).map(|u| u.2).ok_or_else(|| {
+        let why = format!("its name gives no unit of {dimension:?} (end it in one of {fitting:?})");
+        Invalid::new(name, why.to_lowercase())
+    })
 }
 
 /// The columns `wanted` (name, dimension) of CSV `text`, each in lvcal's unit, in the order
@@ -63,7 +63,7 @@ pub fn read(text: &str, wanted: &[(&str, Dimension)]) -> Result<Vec<Vec<f64>>, R
             let have: Vec<&str> = header.iter().collect();
             err(1, Some(name), format!("not in the header; it has {have:?}"))
         })?;
-        slots.push((index, name, factor(name, dimension).map_err(|r| err(1, Some(name), r))?));
+        slots.push((index, name, factor(name, dimension).map_err(|e| err(1, Some(name), e.reason))?));
     }
     let mut columns = vec![Vec::new(); wanted.len()];
     for row in reader.records() {

@@ -156,30 +156,24 @@ pub fn filtered_pressure(trace: &[Sample], times: &[f64], sigma_s: f64) -> Vec<f
 /// inertance), so it is the compliance's pressure discharging through the peripheral resistance,
 /// P(t) = P_valve exp(−(t − t_valve)/RC) from the pressure at the valve event — back in time
 /// from the opening (the diastole before this beat), forward from the closure. `pressures` are
-/// the LV pressures at `times` as the catheter sees them. Err when the beat has no ejection.
-pub fn aortic_pressure(
-    beat: &Beat,
-    afterload: &Afterload,
-    times: &[f64],
-    pressures: &[f64],
-) -> Result<Vec<f64>, String> {
-    let (open, close) = match (beat.landmarks.end_ivc, beat.landmarks.end_ejection) {
-        (Some(o), Some(c)) => (o, c),
-        _ => return Err("the beat has no ejection to give an aortic pressure".into()),
-    };
-    Ok(times
-        .iter()
-        .zip(pressures)
-        .map(|(&t, &p)| {
-            if t < open.time_s {
-                afterload.closed_valve_pressure(open.pressure_kpa, t - open.time_s)
-            } else if t <= close.time_s {
-                p
-            } else {
-                afterload.closed_valve_pressure(close.pressure_kpa, t - close.time_s)
-            }
-        })
-        .collect())
+/// the LV pressures at `times` as the catheter sees them. `None` when the beat has no ejection.
+pub fn aortic_pressure(beat: &Beat, afterload: &Afterload, times: &[f64], pressures: &[f64]) -> Option<Vec<f64>> {
+    let (open, close) = (beat.landmarks.end_ivc?, beat.landmarks.end_ejection?);
+    Some(
+        times
+            .iter()
+            .zip(pressures)
+            .map(|(&t, &p)| {
+                if t < open.time_s {
+                    afterload.closed_valve_pressure(open.pressure_kpa, t - open.time_s)
+                } else if t <= close.time_s {
+                    p
+                } else {
+                    afterload.closed_valve_pressure(close.pressure_kpa, t - close.time_s)
+                }
+            })
+            .collect(),
+    )
 }
 
 #[cfg(test)]
@@ -256,6 +250,6 @@ mod tests {
         let ao = aortic_pressure(&beat, &Afterload::Windkessel(wk), &times, &lv).unwrap();
         let want = [10.0 * (0.05f64 / rc).exp(), 10.0, 15.0, 12.0, 12.0 * (-0.2f64 / rc).exp()];
         assert!(ao.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12), "{ao:?}");
-        assert!(aortic_pressure(&Beat::default(), &Afterload::default(), &times, &lv).is_err());
+        assert!(aortic_pressure(&Beat::default(), &Afterload::default(), &times, &lv).is_none());
     }
 }

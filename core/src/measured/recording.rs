@@ -11,6 +11,7 @@
 //! frames), and the rows with a volume are the frames. A recording whose every row holds both
 //! pressure and volume (and no aortic pressure) is the plain form, one time base for both.
 
+use crate::error::Invalid;
 use crate::model::cycle::{Landmark, Phase, Sample};
 use serde::{Deserialize, Serialize};
 
@@ -308,14 +309,19 @@ impl Recording {
 
     /// The landmarks of (7.18–7.19) — end-IVC, peak pressure, end-ejection — from the phase
     /// column: the last IVC point, the pressure maximum, the last ejection point.
-    pub fn landmarks(&self) -> Result<[Landmark; 3], String> {
-        let phase = self.phase.as_ref().ok_or("the landmark objective needs the recording's `phase` column")?;
+    pub fn landmarks(&self) -> Result<[Landmark; 3], Invalid> {
+        let phase = self
+            .phase
+            .as_ref()
+            .ok_or(Invalid::new("phase", "the landmark objective needs the recording's `phase` column"))?;
         let at = |k: usize| Landmark {
             time_s: self.time_s[k],
             pressure_kpa: self.pressure_kpa[k],
             volume_mm3: self.volume_mm3[k],
         };
-        let last = |p: Phase| phase.iter().rposition(|q| *q == p).map(at).ok_or(format!("no {} point", p.name()));
+        let last = |p: Phase| {
+            phase.iter().rposition(|q| *q == p).map(at).ok_or(Invalid::new("phase", format!("no {} point", p.name())))
+        };
         let samples: Vec<Sample> = (0..self.len())
             .map(|k| Sample {
                 time_s: self.time_s[k],
@@ -325,7 +331,7 @@ impl Recording {
                 phase: phase[k],
             })
             .collect();
-        let peak = crate::model::cycle::peak(&samples).ok_or("no points")?;
+        let peak = crate::model::cycle::peak(&samples).ok_or(Invalid::new("time_s", "no points"))?;
         Ok([last(Phase::Ivc)?, peak, last(Phase::Ejection)?])
     }
 }
@@ -449,6 +455,6 @@ mod tests {
         let [ivc, peak, ej] = r.landmarks().unwrap();
         assert_eq!((ivc.time_s, ej.time_s), (0.01, 0.04));
         assert!(peak.pressure_kpa >= 14.0 && peak.time_s > 0.02 && peak.time_s < 0.04);
-        assert!(Recording { phase: None, ..r }.landmarks().unwrap_err().contains("phase"));
+        assert_eq!(Recording { phase: None, ..r }.landmarks().unwrap_err().field, "phase");
     }
 }

@@ -6,6 +6,7 @@
 //! `max_cuts` times) from the last converged state; if that fails the solve returns
 //! [`SolveError::NotConverged`] — never a panic.
 
+use crate::error::Invalid;
 use crate::mechanics::statics::Problem;
 use crate::numerics::assembly::Pattern;
 use crate::numerics::krylov;
@@ -42,15 +43,15 @@ impl Default for NewtonSettings {
 
 impl NewtonSettings {
     /// Checks the tolerances and counts, naming the field (`rtol = -1: …`).
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Invalid> {
         if !(self.rtol.is_finite() && self.rtol > 0.0 && self.rtol < 1.0) {
-            return Err(format!("rtol = {}: a relative residual tolerance in (0, 1)", self.rtol));
+            return Err(Invalid::new("rtol", format!("= {}: a relative residual tolerance in (0, 1)", self.rtol)));
         }
         if !(self.xtol.is_finite() && (0.0..1.0).contains(&self.xtol)) {
-            return Err(format!("xtol = {}: a relative step tolerance in [0, 1)", self.xtol));
+            return Err(Invalid::new("xtol", format!("= {}: a relative step tolerance in [0, 1)", self.xtol)));
         }
         if self.max_iterations == 0 {
-            return Err("max_iterations = 0: at least one iteration".into());
+            return Err(Invalid::new("max_iterations", "= 0: at least one iteration"));
         }
         Ok(())
     }

@@ -8,9 +8,9 @@
 //! τ = t − t_act and t_r = m l + b (3.28–3.29); l = l_R √(2E_ff + 1) (3.26). The tangent
 //! includes T_a's dependence on E_ff through l (in ECa50 and in t_r).
 
+use crate::error::ParameterError;
 use crate::mechanics::kinematics::{to_voigt_stress, Tensor2};
 use crate::mechanics::material::{MaterialField, StressTangent};
-use crate::ParamError;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -87,15 +87,15 @@ impl Default for ActiveLaw {
 
 impl Guccione {
     /// Checks every field, naming it.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        ParamError::check("t_max_kpa", self.t_max_kpa, -f64::MIN_POSITIVE, f64::INFINITY)?;
-        ParamError::check("ca0_um", self.ca0_um, 0.0, f64::INFINITY)?;
-        ParamError::check("ca0_max_um", self.ca0_max_um, 0.0, f64::INFINITY)?;
-        ParamError::check("b_per_um", self.b_per_um, 0.0, f64::INFINITY)?;
-        ParamError::check("l0_um", self.l0_um, 0.0, f64::INFINITY)?;
-        ParamError::check("t0_s", self.t0_s, 0.0, f64::INFINITY)?;
-        ParamError::check("m_s_per_um", self.m_s_per_um, f64::NEG_INFINITY, f64::INFINITY)?;
-        ParamError::check("b_s", self.b_s, f64::NEG_INFINITY, f64::INFINITY)
+    pub fn validate(&self) -> Result<(), ParameterError> {
+        ParameterError::check("t_max_kpa", self.t_max_kpa, -f64::MIN_POSITIVE, f64::INFINITY)?;
+        ParameterError::check("ca0_um", self.ca0_um, 0.0, f64::INFINITY)?;
+        ParameterError::check("ca0_max_um", self.ca0_max_um, 0.0, f64::INFINITY)?;
+        ParameterError::check("b_per_um", self.b_per_um, 0.0, f64::INFINITY)?;
+        ParameterError::check("l0_um", self.l0_um, 0.0, f64::INFINITY)?;
+        ParameterError::check("t0_s", self.t0_s, 0.0, f64::INFINITY)?;
+        ParameterError::check("m_s_per_um", self.m_s_per_um, f64::NEG_INFINITY, f64::INFINITY)?;
+        ParameterError::check("b_s", self.b_s, f64::NEG_INFINITY, f64::INFINITY)
     }
 
     /// Relaxation duration t_r = m l + b (s) at sarcomere length `l` (µm) (3.29).
@@ -320,6 +320,6 @@ mod tests {
     #[test]
     fn bad_parameters_name_the_field() {
         let err = Guccione { t0_s: 0.0, ..Guccione::default() }.validate().unwrap_err();
-        assert_eq!(err.name, "t0_s");
+        assert_eq!(err.name(), "t0_s");
     }
 }

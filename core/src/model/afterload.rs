@@ -3,6 +3,7 @@
 //! step of ejection the afterload gives the LV pressure as an affine function of the cavity
 //! volume at the step's end, which the beat solves together with the mechanics.
 
+use crate::error::Invalid;
 use crate::model::parameters::{ParameterError, Parameters};
 use crate::model::windkessel::{History, StepRelation, Windkessel};
 use serde::{Deserialize, Serialize};
@@ -23,9 +24,9 @@ impl Default for Afterload {
 
 impl Afterload {
     /// Checks every field; the message names it as in the job file (`windkessel.…`).
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Invalid> {
         match self {
-            Afterload::Windkessel(w) => w.validate().map_err(|e| format!("windkessel.{e}")),
+            Afterload::Windkessel(w) => w.validate().map_err(|e| Invalid::from(e).within("windkessel")),
         }
     }
 

@@ -2,6 +2,7 @@
 //! lengths it reads the fibre stretch against (3.23–3.31, DESIGN §5) — the part of a heart
 //! model that makes it beat. It owns the active law's fittable parameters.
 
+use crate::error::Invalid;
 use crate::model::active::{Activation, ActiveLaw, Guccione};
 use crate::model::parameters::{unknown, ParameterError, Parameters};
 use serde::{Deserialize, Serialize};
@@ -28,13 +29,12 @@ impl Default for Contraction {
 impl Contraction {
     /// Checks every field; the message names it as in the job file (`active.guccione.…`,
     /// `rest_sarcomere_um[k]`).
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Invalid> {
         if let ActiveLaw::Guccione(g) = &self.law {
-            g.validate().map_err(|e| format!("active.guccione.{e}"))?;
+            g.validate().map_err(|e| Invalid::from(e).within("active.guccione"))?;
         }
         for (k, l) in self.rest_sarcomere_um.into_iter().enumerate() {
-            crate::ParamError::check(&format!("rest_sarcomere_um[{k}]"), l, 0.0, f64::INFINITY)
-                .map_err(|e| e.to_string())?;
+            ParameterError::check(&format!("rest_sarcomere_um[{k}]"), l, 0.0, f64::INFINITY)?;
         }
         Ok(())
     }

@@ -5,6 +5,7 @@
 //! refilling. [`crate::model::heart::Heart`] simulates it; a beat that cannot complete ends with a
 //! [`BeatFailure`], never a panic or a hang.
 
+use crate::error::Invalid;
 use serde::{Deserialize, Serialize};
 
 /// Valve pressures, filling and time stepping of a beat.
@@ -95,19 +96,20 @@ impl CycleSettings {
     /// Checks the settings can serve a calibration: a fixed step schedule. Adaptive steps make
     /// the simulated beat jump with the parameters by up to the step tolerance, which a
     /// difference Jacobian cannot tell from signal (DESIGN §7). Err names `cycle.step_control`.
-    pub fn calibration_ready(&self) -> Result<(), String> {
+    pub fn calibration_ready(&self) -> Result<(), Invalid> {
         match self.step_control {
-            StepControl::Adaptive => Err("cycle.step_control: a beat calibration needs a fixed schedule \
-                 ({\"geometric\": {\"growth\": 1.25}}): adaptive steps make the simulated beat jump with the \
-                 parameters (DESIGN §7)"
-                .into()),
+            StepControl::Adaptive => Err(Invalid::new(
+                "cycle.step_control",
+                "a beat calibration needs a fixed schedule ({\"geometric\": {\"growth\": 1.25}}): adaptive steps \
+                 make the simulated beat jump with the parameters (DESIGN §7)",
+            )),
             StepControl::Geometric { .. } => Ok(()),
         }
     }
 
     /// Checks every field, naming it (the message is `cycle.<field> …`).
-    pub fn validate(&self) -> Result<(), String> {
-        let bad = |field: &str, why: &str| Err(format!("cycle.{field}: {why}"));
+    pub fn validate(&self) -> Result<(), Invalid> {
+        let bad = |field: &str, why: &str| Err(Invalid::new(field, why).within("cycle"));
         let positive = [
             ("end_diastolic_pressure_kpa", self.end_diastolic_pressure_kpa),
             ("tolerance", self.tolerance),
@@ -336,13 +338,13 @@ mod tests {
     #[test]
     fn bad_settings_name_the_field() {
         let err = CycleSettings { aortic_opening_kpa: 0.5, ..CycleSettings::default() }.validate().unwrap_err();
-        assert!(err.starts_with("cycle.aortic_opening_kpa"), "{err}");
+        assert!(err.to_string().starts_with("cycle.aortic_opening_kpa"), "{err}");
         let err = CycleSettings { tolerance: -1.0, ..CycleSettings::default() }.validate().unwrap_err();
-        assert!(err.starts_with("cycle.tolerance"), "{err}");
+        assert!(err.to_string().starts_with("cycle.tolerance"), "{err}");
         for table in [vec![], vec![[0.1, 1.0]], vec![[0.0, 1.0], [0.0, 2.0]], vec![[0.0, f64::NAN]]] {
             let err =
                 CycleSettings { refill_pressure: Some(table), ..CycleSettings::default() }.validate().unwrap_err();
-            assert!(err.starts_with("cycle.refill_pressure"), "{err}");
+            assert!(err.to_string().starts_with("cycle.refill_pressure"), "{err}");
         }
     }
 }

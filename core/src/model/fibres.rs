@@ -8,6 +8,7 @@
 //! (The text's (4.24) swaps the roles of e_c and e_l.) Sheet normal and sheet:
 //! e_n = normalise(e_f × e_t), e_s = e_n × e_f (4.25–4.26).
 
+use crate::error::Invalid;
 use crate::model::geometry::TruncatedEllipsoid;
 use crate::numerics::domain::Domain;
 use nalgebra::{Matrix3, Vector3};
@@ -47,7 +48,7 @@ pub fn wall_directions(g: &TruncatedEllipsoid, xi: [f64; 3]) -> (Vector3<f64>, V
 impl FibreField {
     /// Checks the angles, naming the field: finite, and within one turn (|p| ≤ 2π rad,
     /// |angle| ≤ 360°) — larger values are typing errors, not fibre architectures.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Invalid> {
         let (fields, limit, unit) = match *self {
             FibreField::Thesis { p1, p2, p3 } => (vec![("p1", p1), ("p2", p2), ("p3", p3)], 2.0 * PI, "rad"),
             FibreField::LinearHelix { endo_deg, epi_deg } => {
@@ -55,7 +56,9 @@ impl FibreField {
             }
         };
         match fields.into_iter().find(|(_, v)| !(v.is_finite() && v.abs() <= limit)) {
-            Some((name, v)) => Err(format!("{name} = {v}: an angle of at most {limit:.4} {unit} in magnitude")),
+            Some((name, v)) => {
+                Err(Invalid::new(name, format!("= {v}: an angle of at most {limit:.4} {unit} in magnitude")))
+            }
             None => Ok(()),
         }
     }

@@ -10,6 +10,7 @@
 //! * Confocal (Table 4.1): a = C sinh η, c = C cosh η, η linear from η_endo to η_epi.
 //! * Radii (Land et al. 2015): a and c linear in ξ₁ between the endo and epi radii.
 
+use crate::error::Invalid;
 use crate::numerics::domain::{BoundaryFace, Counts, Domain, Lattice};
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
@@ -76,35 +77,43 @@ impl TruncatedEllipsoid {
     }
 
     /// Checks the shape, naming the field and the reason.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Invalid> {
         let h = self.base_height_mm;
         match self.shape {
             Shape::Confocal { focal_length_mm, eta_endo, eta_epi } => {
                 if !(focal_length_mm.is_finite() && focal_length_mm > 0.0) {
-                    return Err(format!("shape.focal_length_mm = {focal_length_mm}: must be positive"));
+                    return Err(Invalid::new(
+                        "shape.focal_length_mm",
+                        format!("= {focal_length_mm}: must be positive"),
+                    ));
                 }
                 if !(eta_endo > 0.0 && eta_endo < eta_epi && eta_epi.is_finite()) {
-                    return Err(format!(
-                        "shape.eta_endo = {eta_endo}, eta_epi = {eta_epi}: need 0 < eta_endo < eta_epi"
+                    return Err(Invalid::new(
+                        "shape.eta_endo",
+                        format!("= {eta_endo}, eta_epi = {eta_epi}: need 0 < eta_endo < eta_epi"),
                     ));
                 }
             }
             Shape::Radii { endo_short_mm, endo_long_mm, epi_short_mm, epi_long_mm } => {
                 if !(endo_short_mm > 0.0 && endo_long_mm > 0.0) {
-                    return Err("shape.endo_short_mm, endo_long_mm: must be positive".into());
+                    return Err(Invalid::new("shape.endo_short_mm, endo_long_mm", "must be positive"));
                 }
                 if !(epi_short_mm > endo_short_mm
                     && epi_long_mm > endo_long_mm
                     && epi_long_mm.is_finite()
                     && epi_short_mm.is_finite())
                 {
-                    return Err("shape: the epicardium must enclose the endocardium (epi radii > endo radii)".into());
+                    return Err(Invalid::new(
+                        "shape",
+                        "the epicardium must enclose the endocardium (epi radii > endo radii)",
+                    ));
                 }
             }
         }
         let (_, c_endo, _, _) = self.radii(0.0);
         if !(h.is_finite() && h > -c_endo && h < c_endo) {
-            return Err(format!("base_height_mm = {h}: the base must cut the endocardium (|H| < {c_endo:.3} mm)"));
+            let why = format!("= {h}: the base must cut the endocardium (|H| < {c_endo:.3} mm)");
+            return Err(Invalid::new("base_height_mm", why));
         }
         Ok(())
     }
@@ -259,8 +268,8 @@ mod tests {
             shape: Shape::Confocal { focal_length_mm: 43.0, eta_endo: 0.7, eta_epi: 0.68 },
             base_height_mm: 24.8,
         };
-        assert!(bad.validate().unwrap_err().contains("eta_endo"));
+        assert!(bad.validate().unwrap_err().to_string().contains("eta_endo"));
         let above = TruncatedEllipsoid { base_height_mm: 60.0, ..TruncatedEllipsoid::table_4_1() };
-        assert!(above.validate().unwrap_err().contains("base_height_mm"));
+        assert!(above.validate().unwrap_err().to_string().contains("base_height_mm"));
     }
 }

@@ -15,17 +15,7 @@
 //! assert!(wk.value("t_max_kpa").is_err());
 //! ```
 
-/// Why a parameter cannot be set.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ParameterError {
-    /// No part of the model owns the name.
-    #[error("`{name}` is not a parameter of this model; known: {known:?}")]
-    Unknown { name: String, known: Vec<&'static str> },
-    /// The part exists but the parameter does not apply to its current form (a Guccione
-    /// parameter with a constant active law, say).
-    #[error("`{name}`: {why}")]
-    Inapplicable { name: String, why: String },
-}
+pub use crate::error::ParameterError;
 
 /// A part of a model that owns fittable parameters (job-file names, in the job's units).
 pub trait Parameters {

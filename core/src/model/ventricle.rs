@@ -4,6 +4,7 @@
 //! end-diastolic state depends on. [`PassiveVentricle::filling`] inflates it: the diastolic
 //! P–V curve. The beat's other parts compose with it in [`crate::model::heart::HeartModel`].
 
+use crate::error::Invalid;
 use crate::mechanics::cavity::{cavity_volume, PvPoint};
 use crate::mechanics::material::{PointMaterials, Usyk, UsykParams};
 use crate::mechanics::solver::{NewtonSettings, SolveError, Solver};
@@ -53,21 +54,15 @@ pub struct PassiveVentricle {
 /// Failure to set up or solve the LV.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum VentricleError {
-    /// Bad geometry (names the field).
-    #[error("geometry.{0}")]
-    Geometry(String),
-    /// Bad material parameter.
-    #[error("material.{0}")]
-    Material(#[from] crate::ParamError),
+    /// A bad field (names it and says why).
+    #[error(transparent)]
+    Invalid(#[from] Invalid),
     /// Bad discretisation.
     #[error(transparent)]
     Discretisation(#[from] DiscretisationError),
     /// The solve failed.
     #[error(transparent)]
     Solve(#[from] SolveError),
-    /// Another bad field (names it and says why).
-    #[error("{0}")]
-    Field(String),
     /// A calibration names a parameter the model does not have, or one that does not apply.
     #[error(transparent)]
     Parameter(#[from] ParameterError),
@@ -102,20 +97,19 @@ impl PassiveVentricle {
 
     /// Checks the wall, naming the field.
     pub fn validate(&self) -> Result<(), VentricleError> {
-        self.geometry.validate().map_err(VentricleError::Geometry)?;
+        self.geometry.validate().map_err(|e| e.within("geometry"))?;
         let k = self.pericardial_stiffness_kpa_per_mm;
         if !(k.is_finite() && k >= 0.0) {
-            return Err(VentricleError::Field(format!(
-                "pericardial_stiffness_kpa_per_mm = {k}: must be finite and ≥ 0 (kPa/mm)"
-            )));
+            let why = format!("= {k}: must be finite and ≥ 0 (kPa/mm)");
+            return Err(Invalid::new("pericardial_stiffness_kpa_per_mm", why).into());
         }
         let s = self.reference_scale;
         if !(s.is_finite() && s > 0.0) {
-            return Err(VentricleError::Field(format!("reference_scale = {s}: must be finite and > 0")));
+            return Err(Invalid::new("reference_scale", format!("= {s}: must be finite and > 0")).into());
         }
-        self.material.validate()?;
-        self.fibres.validate().map_err(|e| VentricleError::Field(format!("fibres.{e}")))?;
-        self.newton.validate().map_err(|e| VentricleError::Field(format!("newton.{e}")))?;
+        self.material.validate().map_err(|e| Invalid::from(e).within("material"))?;
+        self.fibres.validate().map_err(|e| e.within("fibres"))?;
+        self.newton.validate().map_err(|e| e.within("newton"))?;
         self.discretisation.validate()?;
         Ok(())
     }

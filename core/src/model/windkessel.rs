@@ -10,7 +10,6 @@
 //! relation together with the mechanics every step ([`crate::model::cycle`]), so nothing is lagged.
 
 use crate::model::parameters::{unknown, ParameterError, Parameters};
-use crate::ParamError;
 use serde::{Deserialize, Serialize};
 
 /// Windkessel parameters (Table 7.12, with a higher peripheral resistance by default).
@@ -138,16 +137,21 @@ impl StepRelation {
 
 impl Windkessel {
     /// Checks C, R > 0 and R0 ≥ 0, naming the field.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        ParamError::check("compliance_mm3_per_kpa", self.compliance_mm3_per_kpa, 0.0, f64::INFINITY)?;
-        ParamError::check("resistance_kpa_s_per_mm3", self.resistance_kpa_s_per_mm3, 0.0, f64::INFINITY)?;
-        ParamError::check(
+    pub fn validate(&self) -> Result<(), ParameterError> {
+        ParameterError::check("compliance_mm3_per_kpa", self.compliance_mm3_per_kpa, 0.0, f64::INFINITY)?;
+        ParameterError::check("resistance_kpa_s_per_mm3", self.resistance_kpa_s_per_mm3, 0.0, f64::INFINITY)?;
+        ParameterError::check(
             "characteristic_resistance_kpa_s_per_mm3",
             self.characteristic_resistance_kpa_s_per_mm3,
             -f64::MIN_POSITIVE,
             f64::INFINITY,
         )?;
-        ParamError::check("inertance_kpa_s2_per_mm3", self.inertance_kpa_s2_per_mm3, -f64::MIN_POSITIVE, f64::INFINITY)
+        ParameterError::check(
+            "inertance_kpa_s2_per_mm3",
+            self.inertance_kpa_s2_per_mm3,
+            -f64::MIN_POSITIVE,
+            f64::INFINITY,
+        )
     }
 
     /// The step relation for a step `h` (s) from the histories of V (mm³), P_c (kPa) and I
@@ -272,6 +276,6 @@ mod tests {
     #[test]
     fn bad_parameters_name_the_field() {
         let err = Windkessel { compliance_mm3_per_kpa: 0.0, ..Windkessel::default() }.validate().unwrap_err();
-        assert_eq!(err.name, "compliance_mm3_per_kpa");
+        assert_eq!(err.name(), "compliance_mm3_per_kpa");
     }
 }

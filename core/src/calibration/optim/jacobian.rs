@@ -78,6 +78,17 @@ fn stencil(p: &Problem, theta: &[f64], i: usize, h: f64, opts: &Options, flip: b
     }
 }
 
+/// Why a difference Jacobian could not be formed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub(crate) enum JacobianError {
+    /// The evaluator cannot answer at all (workers gone); the optimiser stops on it.
+    #[error("{0}")]
+    Unavailable(String),
+    /// A column failed on both sides and at a ten times smaller step.
+    #[error("Jacobian column of {0} could not be evaluated after retries")]
+    Column(String),
+}
+
 /// ∂d/∂θ (m × n) at θ with model output `base` there.
 pub(crate) fn jacobian(
     eval: &mut Counted,
@@ -86,7 +97,7 @@ pub(crate) fn jacobian(
     base: &[f64],
     scale: &[f64],
     opts: &Options,
-) -> Result<DMatrix<f64>, String> {
+) -> Result<DMatrix<f64>, JacobianError> {
     let n = theta.len();
     let m = base.len();
     let mut jac = DMatrix::zeros(m, n);
@@ -108,7 +119,7 @@ pub(crate) fn jacobian(
         let results = eval.evaluate(&points);
         if let Some(reason) = &eval.unavailable {
             // No result to retry around: the optimiser stops on it.
-            return Err(reason.clone());
+            return Err(JacobianError::Unavailable(reason.clone()));
         }
         let mut next = Vec::new();
         let mut k = 0;
@@ -134,6 +145,6 @@ pub(crate) fn jacobian(
     }
     match pending.first() {
         None => Ok(jac),
-        Some(&(i, _, _)) => Err(format!("Jacobian column of {} could not be evaluated after retries", p.names[i])),
+        Some(&(i, _, _)) => Err(JacobianError::Column(p.names[i].clone())),
     }
 }

@@ -21,7 +21,7 @@
 //!    below 10 ε₃ in every component; otherwise the run reports
 //!    [`Termination::Stalled`] or [`Termination::NoProgress`], never success.
 
-use super::jacobian::{jacobian, Counted};
+use super::jacobian::{jacobian, Counted, JacobianError};
 use super::uncertainty::uncertainty;
 use super::{Criterion, Evaluator, Iteration, Options, Problem, Report, StepKind, Termination};
 use nalgebra::{DMatrix, DVector};
@@ -88,7 +88,8 @@ impl Damping {
 /// Minimises the problem from `start`, handing every model evaluation to `eval`.
 pub fn minimise(problem: &Problem, start: &[f64], opts: &Options, eval: &mut dyn Evaluator) -> Report {
     let mut run = Run { p: problem, opts, eval: Counted::new(eval), history: Vec::new() };
-    if let Err(reason) = problem.validate(start).and_then(|_| opts.validate()) {
+    if let Err(e) = problem.validate(start).and_then(|_| opts.validate()) {
+        let reason = e.to_string();
         return run.report(start.to_vec(), f64::NAN, f64::NAN, f64::NAN, Termination::DidNotRun { reason }, 0, None);
     }
     run.go(start)
@@ -152,7 +153,7 @@ impl Run<'_> {
     }
 
     /// Weighted Jacobian ∂r/∂θ at a state.
-    fn weighted_jacobian(&mut self, s: &State, scale: &[f64]) -> Result<DMatrix<f64>, String> {
+    fn weighted_jacobian(&mut self, s: &State, scale: &[f64]) -> Result<DMatrix<f64>, JacobianError> {
         let mut jac = jacobian(&mut self.eval, self.p, &s.theta, &s.model, scale, self.opts)?;
         for (j, mut row) in jac.row_iter_mut().enumerate() {
             row *= self.p.weights[j].sqrt();
@@ -189,8 +190,8 @@ impl Run<'_> {
                     last_jacobian = Some((cur.theta.clone(), j.clone()));
                     j * DMatrix::from_diagonal(&DVector::from(scale.clone()))
                 }
-                Err(reason) => {
-                    termination = self.unavailable().unwrap_or(Termination::EvaluationFailed { reason });
+                Err(e) => {
+                    termination = self.unavailable().unwrap_or(Termination::EvaluationFailed { reason: e.to_string() });
                     break;
                 }
             };

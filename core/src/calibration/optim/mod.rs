@@ -38,6 +38,7 @@ mod uncertainty;
 pub use lm::minimise;
 pub use uncertainty::{Combination, Uncertainty};
 
+use crate::error::Invalid;
 use serde::{Deserialize, Serialize};
 
 /// Why one model evaluation produced no values.
@@ -151,34 +152,44 @@ impl Problem {
     }
 
     /// Checks dimensions, bounds and the start point, naming what is wrong.
-    pub fn validate(&self, start: &[f64]) -> Result<(), String> {
+    pub fn validate(&self, start: &[f64]) -> Result<(), Invalid> {
         let n = self.names.len();
         if start.len() != n || self.lower.len() != n || self.upper.len() != n {
-            return Err(format!(
-                "{} names, {} start values, {} lower, {} upper bounds: must agree",
-                n,
-                start.len(),
-                self.lower.len(),
-                self.upper.len()
+            return Err(Invalid::new(
+                "start",
+                format!(
+                    "{} names, {} start values, {} lower, {} upper bounds: must agree",
+                    n,
+                    start.len(),
+                    self.lower.len(),
+                    self.upper.len()
+                ),
             ));
         }
         if self.weights.len() != self.data.len() {
-            return Err(format!("{} weights for {} data", self.weights.len(), self.data.len()));
+            return Err(Invalid::new(
+                "weights",
+                format!("{} weights for {} data", self.weights.len(), self.data.len()),
+            ));
         }
         if let Some(j) = self.weights.iter().position(|w| !(w.is_finite() && *w >= 0.0)) {
-            return Err(format!("weight {j} = {} must be finite and non-negative", self.weights[j]));
+            return Err(Invalid::new(
+                format!("weights[{j}]"),
+                format!("= {}: must be finite and non-negative", self.weights[j]),
+            ));
         }
         if let Some(j) = self.data.iter().position(|d| !d.is_finite()) {
-            return Err(format!("datum {j} is not finite"));
+            return Err(Invalid::new(format!("data[{j}]"), "not finite"));
         }
         if !self.weights.is_empty() && self.weights.iter().all(|w| *w == 0.0) {
-            return Err("every weight is 0 (relative weights 1/d̂² of data beyond ≈ 1e154 underflow): \
-                        the cost would be 0 whatever the parameters"
-                .into());
+            return Err(Invalid::new(
+                "weights",
+                "every weight is 0 (relative weights 1/d̂² of data beyond ≈ 1e154 underflow): \
+                 the cost would be 0 whatever the parameters",
+            ));
         }
         for i in 0..n {
-            check_bounds(start[i], self.lower[i], self.upper[i], false)
-                .map_err(|(field, why)| format!("{}: {field} {why}", self.names[i]))?;
+            check_bounds(start[i], self.lower[i], self.upper[i], false).map_err(|e| e.within(&self.names[i]))?;
         }
         Ok(())
     }
@@ -190,16 +201,15 @@ impl Problem {
 }
 
 /// The one check of a parameter's box and start: lower < upper (both finite where `finite`,
-/// else ±∞ allowed) and a finite start inside. Err((field, why)), `field` being `lower` or
-/// `start`.
-pub fn check_bounds(start: f64, lower: f64, upper: f64, finite: bool) -> Result<(), (&'static str, String)> {
+/// else ±∞ allowed) and a finite start inside. The error names `lower` or `start`.
+pub fn check_bounds(start: f64, lower: f64, upper: f64, finite: bool) -> Result<(), Invalid> {
     let finite_ok = !finite || (lower.is_finite() && upper.is_finite());
     if !(finite_ok && lower < upper) {
         let need = if finite { "finite with lower < upper" } else { "lower < upper" };
-        return Err(("lower", format!("bounds [{lower}, {upper}] must be {need}")));
+        return Err(Invalid::new("lower", format!("bounds [{lower}, {upper}] must be {need}")));
     }
     if !(start.is_finite() && start >= lower && start <= upper) {
-        return Err(("start", format!("{start} lies outside [{lower}, {upper}]")));
+        return Err(Invalid::new("start", format!("{start} lies outside [{lower}, {upper}]")));
     }
     Ok(())
 }
@@ -292,28 +302,17 @@ impl Default for Options {
 
 impl Options {
     /// Checks ranges, naming the field.
-    pub fn validate(&self) -> Result<(), String> {
-        let pos = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+    pub fn validate(&self) -> Result<(), Invalid> {
+        let check = |name: &str, v: f64, ok: bool, need: &str| {
+            if ok {
                 Ok(())
             } else {
-                Err(format!("{name} = {v}: must be positive"))
+                Err(Invalid::new(name, format!("= {v}: {need}")))
             }
         };
-        let nonneg = |name: &str, v: f64| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(format!("{name} = {v}: must be non-negative"))
-            }
-        };
-        let unit = |name: &str, v: f64| {
-            if v > 0.0 && v < 1.0 {
-                Ok(())
-            } else {
-                Err(format!("{name} = {v}: must lie in (0, 1)"))
-            }
-        };
+        let pos = |name: &str, v: f64| check(name, v, v.is_finite() && v > 0.0, "must be positive");
+        let nonneg = |name: &str, v: f64| check(name, v, v.is_finite() && v >= 0.0, "must be non-negative");
+        let unit = |name: &str, v: f64| check(name, v, v > 0.0 && v < 1.0, "must lie in (0, 1)");
         pos("mu0", self.mu0)?;
         pos("armijo_alpha0", self.armijo_alpha0)?;
         unit("armijo_delta", self.armijo_delta)?;
@@ -325,10 +324,10 @@ impl Options {
         nonneg("eps_reduction", self.eps_reduction)?;
         unit("evaluation_precision", self.evaluation_precision)?;
         if self.t_max == 0 {
-            return Err("t_max = 0: must be at least 1".into());
+            return Err(Invalid::new("t_max", "= 0: must be at least 1"));
         }
         if self.trial_batch == 0 {
-            return Err("trial_batch = 0: must be at least 1".into());
+            return Err(Invalid::new("trial_batch", "= 0: must be at least 1"));
         }
         Ok(())
     }

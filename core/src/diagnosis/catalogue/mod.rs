@@ -14,6 +14,7 @@ mod relaxation_timing;
 mod time_lag;
 mod volume_offset;
 
+use crate::error::{Invalid, ParameterError};
 use crate::model::heart::HeartModel;
 
 /// A candidate cause of misfit.
@@ -64,10 +65,10 @@ pub enum Range {
 
 impl Extension {
     /// ψ₀ for `model`.
-    pub fn neutral_value(&self, model: &HeartModel) -> Result<f64, String> {
+    pub fn neutral_value(&self, model: &HeartModel) -> Result<f64, ParameterError> {
         match self.neutral {
             Neutral::Zero => Ok(0.0),
-            Neutral::Model => model.parameter(self.name).map_err(|e| e.to_string()),
+            Neutral::Model => model.parameter(self.name),
         }
     }
 
@@ -106,14 +107,14 @@ pub fn all() -> Vec<Cause> {
 }
 
 /// The causes named, in the order given; an error names an unknown one.
-pub fn named(names: &[String]) -> Result<Vec<Cause>, String> {
+pub fn named(names: &[String]) -> Result<Vec<Cause>, Invalid> {
     let every = all();
     names
         .iter()
         .map(|n| {
             every.iter().find(|c| c.name == n).cloned().ok_or_else(|| {
                 let known: Vec<&str> = every.iter().map(|c| c.name).collect();
-                format!("unknown cause `{n}`; the catalogue: {known:?}")
+                Invalid::new("catalogue", format!("unknown cause `{n}`; the catalogue: {known:?}"))
             })
         })
         .collect()

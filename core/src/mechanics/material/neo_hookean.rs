@@ -4,8 +4,8 @@
 //! bulk term as the Usyk law (3.1).
 
 use super::{bulk, Material, StressTangent};
+use crate::error::ParameterError;
 use crate::mechanics::kinematics::{Tensor2, VOIGT};
-use crate::ParamError;
 use nalgebra::Matrix6;
 use serde::{Deserialize, Serialize};
 
@@ -21,9 +21,9 @@ pub struct NeoHookean {
 
 impl NeoHookean {
     /// Checks μ > 0 and κ ≥ 0, naming the field.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        ParamError::check("shear_modulus", self.shear_modulus, 0.0, f64::INFINITY)?;
-        ParamError::check("bulk_modulus", self.bulk_modulus, -f64::MIN_POSITIVE, f64::INFINITY)
+    pub fn validate(&self) -> Result<(), ParameterError> {
+        ParameterError::check("shear_modulus", self.shear_modulus, 0.0, f64::INFINITY)?;
+        ParameterError::check("bulk_modulus", self.bulk_modulus, -f64::MIN_POSITIVE, f64::INFINITY)
     }
 
     /// The part a point integrates when the bulk term has its own reduced rule (as
@@ -115,6 +115,6 @@ mod tests {
     #[test]
     fn bad_parameters_name_the_field() {
         let err = NeoHookean { shear_modulus: -1.0, bulk_modulus: 1.0 }.validate().unwrap_err();
-        assert_eq!(err.name, "shear_modulus");
+        assert_eq!(err.name(), "shear_modulus");
     }
 }

@@ -23,9 +23,9 @@ impl StVenantKirchhoff {
     }
 
     /// Checks that the law is positive definite; names the bad field.
-    pub fn validate(&self) -> Result<(), crate::ParamError> {
-        crate::ParamError::check("youngs_modulus", self.youngs_modulus, 0.0, f64::INFINITY)?;
-        crate::ParamError::check("poisson_ratio", self.poisson_ratio, -1.0, 0.5)
+    pub fn validate(&self) -> Result<(), crate::error::ParameterError> {
+        crate::error::ParameterError::check("youngs_modulus", self.youngs_modulus, 0.0, f64::INFINITY)?;
+        crate::error::ParameterError::check("poisson_ratio", self.poisson_ratio, -1.0, 0.5)
     }
 }
 

@@ -10,8 +10,8 @@
 //! factor); stresses and tangents are derived from ψ and checked against finite differences.
 
 use super::{bulk, Material, StressTangent};
+use crate::error::{Invalid, ParameterError};
 use crate::mechanics::kinematics::{from_voigt_stress, Tensor2, VOIGT};
-use crate::ParamError;
 use nalgebra::{Matrix6, Vector6};
 use serde::{Deserialize, Serialize};
 
@@ -39,13 +39,16 @@ struct UsykSpec {
 }
 
 impl TryFrom<UsykSpec> for UsykParams {
-    type Error = String;
+    type Error = Invalid;
 
-    fn try_from(s: UsykSpec) -> Result<Self, String> {
+    fn try_from(s: UsykSpec) -> Result<Self, Invalid> {
         match (s.b, s.invariant) {
             (Some(b), None) => Ok(Self { a: s.a, a_comp: s.a_comp, b }),
             (None, Some(c)) => Ok(Self::from_invariant(s.a, s.a_comp, c)),
-            _ => Err("give exactly one of `b` [b_ff, b_ss, b_nn, b_fs, b_fn, b_sn] and `invariant` [a1 … a6]".into()),
+            _ => Err(Invalid::new(
+                "b, invariant",
+                "give exactly one of `b` [b_ff, b_ss, b_nn, b_fs, b_fn, b_sn] and `invariant` [a1 … a6]",
+            )),
         }
     }
 }
@@ -84,11 +87,11 @@ impl UsykParams {
     }
 
     /// Checks A > 0, A_comp ≥ 0, b_ij ≥ 0, naming the field.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        ParamError::check("a", self.a, 0.0, f64::INFINITY)?;
-        ParamError::check("a_comp", self.a_comp, -f64::MIN_POSITIVE, f64::INFINITY)?;
+    pub fn validate(&self) -> Result<(), ParameterError> {
+        ParameterError::check("a", self.a, 0.0, f64::INFINITY)?;
+        ParameterError::check("a_comp", self.a_comp, -f64::MIN_POSITIVE, f64::INFINITY)?;
         for (name, v) in ["b_ff", "b_ss", "b_nn", "b_fs", "b_fn", "b_sn"].iter().zip(self.b) {
-            ParamError::check(name, v, -f64::MIN_POSITIVE, f64::INFINITY)?;
+            ParameterError::check(name, v, -f64::MIN_POSITIVE, f64::INFINITY)?;
         }
         Ok(())
     }
@@ -270,8 +273,8 @@ mod tests {
     #[test]
     fn bad_parameters_name_the_field() {
         let p = UsykParams { a: -1.0, ..UsykParams::default() };
-        assert_eq!(p.validate().unwrap_err().name, "a");
+        assert_eq!(p.validate().unwrap_err().name(), "a");
         let p = UsykParams { b: [1.0, 1.0, -1.0, 1.0, 1.0, 1.0], ..UsykParams::default() };
-        assert_eq!(p.validate().unwrap_err().name, "b_nn");
+        assert_eq!(p.validate().unwrap_err().name(), "b_nn");
     }
 }

@@ -87,9 +87,9 @@ impl HeartModel {
     /// Checks every part, naming the field.
     pub fn validate(&self) -> Result<(), VentricleError> {
         self.ventricle.validate()?;
-        self.contraction.validate().map_err(VentricleError::Field)?;
-        self.afterload.validate().map_err(VentricleError::Field)?;
-        self.cycle.validate().map_err(VentricleError::Field)?;
+        self.contraction.validate()?;
+        self.afterload.validate()?;
+        self.cycle.validate()?;
         Ok(())
     }
 
