@@ -154,7 +154,7 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
         (None, Some(p)) => p,
         (None, None) => unreachable!("one evaluator is built"),
     };
-    let mut logged = Logged::new(inner, out_dir, &objective.hash(), dispatch.resume)?;
+    let mut logged = Logged::new(inner, out_dir, &objective, dispatch.resume)?;
     logged.progress = Some(progress.clone());
     let report = minimise(&problem, &start, &job.optimiser, &mut logged);
     let fitted = logged.evaluate(std::slice::from_ref(&report.theta)).pop().and_then(Result::ok);

@@ -34,6 +34,39 @@ struct Header {
     objective_hash: String,
 }
 
+/// What every entry of an objective's log must hold: θ of `parameters` values, and a
+/// prediction of `outputs` finite values (or a failure).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shape {
+    /// Parameters θ sets.
+    pub parameters: usize,
+    /// Values one evaluation predicts.
+    pub outputs: usize,
+}
+
+impl Shape {
+    /// The shape of `objective`'s evaluations.
+    pub fn of(objective: &lvcal_core::calibration::objective::Objective) -> Self {
+        Self { parameters: objective.names().len(), outputs: objective.outputs_len() }
+    }
+
+    /// Why `entry` cannot be one of this objective's evaluations, if it cannot.
+    fn refuses(&self, entry: &Entry) -> Option<String> {
+        if entry.theta_bits.len() != self.parameters {
+            return Some(format!(
+                "θ has {} values, the objective {} parameters",
+                entry.theta_bits.len(),
+                self.parameters
+            ));
+        }
+        let values = entry.values_bits.as_ref()?;
+        if values.len() != self.outputs {
+            return Some(format!("{} predicted values, the objective predicts {}", values.len(), self.outputs));
+        }
+        values.iter().any(|b| !f64::from_bits(*b).is_finite()).then(|| "a predicted value is not finite".to_string())
+    }
+}
+
 /// An evaluation log: the results known (loaded or logged this run) and the file they go to.
 pub struct Log {
     known: HashMap<Vec<u64>, Result<Vec<f64>, EvalFailure>>,
@@ -47,8 +80,10 @@ impl Log {
     /// The log of the objective `hash` at `path`; with `resume`, its entries are loaded first
     /// and new ones appended, else it starts empty. Its first line names the objective, and a
     /// resume refuses the log of another (naming both hashes): its answers would be another
-    /// model's.
-    pub fn open(path: &Path, hash: &str, resume: bool) -> anyhow::Result<Self> {
+    /// model's. Every entry is checked against the objective's `shape`: a resume refuses a log
+    /// with an entry that is not one of its evaluations (naming the log and the line), and
+    /// skips only a last line cut short by a kill.
+    pub fn open(path: &Path, hash: &str, shape: Shape, resume: bool) -> anyhow::Result<Self> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)
                 .map_err(|e| anyhow::anyhow!("cannot create the log's directory {}: {e}", dir.display()))?;
@@ -69,8 +104,18 @@ impl Log {
                 None if text.trim().is_empty() => {}
                 None => anyhow::bail!("--resume: {} does not start with its objective's hash", path.display()),
             }
-            // A line cut by a kill is incomplete: ignore it (that evaluation is redone).
-            for e in text.lines().filter_map(|l| serde_json::from_str::<Entry>(l).ok()) {
+            let lines: Vec<&str> = text.lines().collect();
+            for (k, line) in lines.iter().enumerate().skip(1) {
+                let at = || format!("--resume: {} line {}", path.display(), k + 1);
+                let e = match serde_json::from_str::<Entry>(line) {
+                    Ok(e) => e,
+                    // A line cut by a kill is incomplete: ignore it (that evaluation is redone).
+                    Err(_) if k + 1 == lines.len() => continue,
+                    Err(why) => anyhow::bail!("{}: not an evaluation ({why}); start afresh without --resume", at()),
+                };
+                if let Some(why) = shape.refuses(&e) {
+                    anyhow::bail!("{}: {why}; start afresh without --resume", at());
+                }
                 let r = match (e.values_bits, e.failure) {
                     (Some(v), _) => Ok(v.into_iter().map(f64::from_bits).collect()),
                     (None, reason) => Err(EvalFailure::model(reason.unwrap_or_default())),
@@ -148,8 +193,13 @@ pub struct Logged<'a> {
 
 impl<'a> Logged<'a> {
     /// Logs into `dir`; with `resume`, first loads the log already there.
-    pub fn new(inner: &'a mut dyn Evaluator, dir: &Path, hash: &str, resume: bool) -> anyhow::Result<Self> {
-        let log = Log::open(&dir.join("evaluations.jsonl"), hash, resume)?;
+    pub fn new(
+        inner: &'a mut dyn Evaluator,
+        dir: &Path,
+        objective: &lvcal_core::calibration::objective::Objective,
+        resume: bool,
+    ) -> anyhow::Result<Self> {
+        let log = Log::open(&dir.join("evaluations.jsonl"), &objective.hash(), Shape::of(objective), resume)?;
         Ok(Self { inner, log, checkpoint: dir.join("checkpoint.json"), progress: None })
     }
 
@@ -190,7 +240,8 @@ mod tests {
         if !full.exists() {
             return;
         }
-        let e = Log::open(full, "h", false).err().expect("refused").to_string();
+        let shape = Shape { parameters: 1, outputs: 1 };
+        let e = Log::open(full, "h", shape, false).err().expect("refused").to_string();
         assert!(e.contains("/dev/full"), "{e}");
         let file = std::fs::OpenOptions::new().write(true).open(full).unwrap();
         let mut log = Log { known: HashMap::new(), file, path: full.to_path_buf(), reused: 0 };
@@ -198,5 +249,42 @@ mod tests {
         let out = log.evaluate(&mut model, &[vec![1.0]]);
         let f = out[0].as_ref().unwrap_err();
         assert!(!f.is_model() && f.reason.contains("/dev/full"), "{f:?}");
+    }
+
+    /// A resumed log is checked entry by entry: an entry with too few predictions, a non-finite
+    /// one or θ of the wrong length is refused naming the log and its line; a corrupt line in
+    /// the middle too; a last line cut short by a kill is skipped (redone).
+    #[test]
+    fn a_resumed_log_is_checked_entry_by_entry() {
+        let dir = std::env::temp_dir().join(format!("lvcal-log-shape-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("evaluations.jsonl");
+        let shape = Shape { parameters: 1, outputs: 2 };
+        let entry = |theta: &[f64], values: &[f64]| {
+            let e = Entry {
+                theta_bits: bits(theta),
+                theta: theta.to_vec(),
+                values_bits: Some(bits(values)),
+                failure: None,
+            };
+            serde_json::to_string(&e).unwrap()
+        };
+        let header = r#"{"objective_hash":"h"}"#;
+        let write = |lines: &[String]| std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+        let good = entry(&[1.0], &[2.0, 3.0]);
+        write(&[header.into(), good.clone(), "{\"theta_bits\":[46".into()]);
+        let log = Log::open(&path, "h", shape, true).expect("a cut last line is skipped");
+        assert_eq!(log.known.len(), 1);
+        for (bad, why) in [
+            (entry(&[1.5], &[2.0]), "1 predicted values"),
+            (entry(&[1.5], &[2.0, f64::NAN]), "not finite"),
+            (entry(&[1.5, 2.0], &[2.0, 3.0]), "θ has 2 values"),
+            ("not json".to_string(), "not an evaluation"),
+        ] {
+            write(&[header.into(), bad, good.clone()]);
+            let e = Log::open(&path, "h", shape, true).err().expect("refused").to_string();
+            assert!(e.contains("evaluations.jsonl line 2") && e.contains(why), "{e}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

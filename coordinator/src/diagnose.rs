@@ -5,7 +5,7 @@
 //! simulation is logged per objective (`evaluations/`), so `--resume` redoes none.
 
 use crate::cantilever::parallelism;
-use crate::checkpoint::Log;
+use crate::checkpoint::{Log, Shape};
 use crate::job::diagnose::DiagnoseJob;
 use crate::job::CalibrationModel;
 use crate::{Dispatch, Outcome};
@@ -35,7 +35,8 @@ impl Evaluators for Dispatched {
         let hash = objective.hash();
         let path = self.logs.join(format!("{hash}.jsonl"));
         let resume = (self.dispatch.resume && path.exists()) || self.opened.contains(&hash);
-        let log = Log::open(&path, &hash, resume).map_err(|e| DiagnosisError::NoEvaluator(e.to_string()))?;
+        let log = Log::open(&path, &hash, Shape::of(objective), resume)
+            .map_err(|e| DiagnosisError::NoEvaluator(e.to_string()))?;
         self.opened.insert(hash);
         let inner: Box<dyn Evaluator> = if self.dispatch.in_process() {
             objective.evaluator(parallelism(self.threads))?

@@ -2,7 +2,7 @@
 //! [`lvcal_core::calibration::beat::BeatData`]), and the fit's tables and plots.
 
 use crate::job::DataSpec;
-use lvcal_core::calibration::beat::{BeatCase, BeatData, Comparison};
+use lvcal_core::calibration::beat::{BeatCase, BeatData, Comparison, COMPARED_LANDMARKS};
 use lvcal_core::calibration::objective::Objective;
 use lvcal_core::measured::recording::{Recording, Signal};
 use lvcal_core::model::cycle::CycleSettings;
@@ -130,12 +130,12 @@ pub fn fit_files(
     if compare != Comparison::Series {
         let off = if compare == Comparison::Both { 2 * n } else { 0 };
         let marks = rec.landmarks().map_err(anyhow::Error::msg)?;
-        let rows: Vec<Value> = ["end_ivc", "peak_pressure", "end_ejection"]
+        let rows: Vec<Value> = COMPARED_LANDMARKS
             .iter()
             .enumerate()
-            .map(|(k, name)| {
+            .map(|(k, kind)| {
                 json!({
-                    "landmark": name,
+                    "landmark": kind.name(),
                     "pressure_kPa_data": marks[k].pressure_kpa, "pressure_kPa_model": model(off + k),
                     "volume_mm3_data": marks[k].volume_mm3, "volume_mm3_model": model(off + 3 + k),
                 })

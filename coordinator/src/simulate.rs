@@ -93,8 +93,8 @@ fn beat(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
         ("volume_time.svg".to_string(), v_t),
     ];
     if !job.vtu_steps.is_empty() {
-        for (name, u) in &b.states {
-            files.push((format!("{name}.vtu"), vtu::particles(&lv.particle_fields(&disc, u)?)));
+        for (kind, u) in &b.states {
+            files.push((format!("{}.vtu", kind.name()), vtu::particles(&lv.particle_fields(&disc, u)?)));
         }
     }
     let [ivc, ejection, ivr] = b.durations_s();

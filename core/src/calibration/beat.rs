@@ -26,7 +26,7 @@ use crate::error::Invalid;
 use crate::measured::instrument::{aortic_pressure, filtered_pressure, volume_means, Stamp};
 use crate::measured::recording::Recording;
 use crate::model::afterload::Afterload;
-use crate::model::cycle::{Beat, BeatFailure, Landmark};
+use crate::model::cycle::{Beat, BeatFailure, Landmark, LandmarkKind};
 use crate::model::heart::{Heart, HeartModel};
 use crate::model::parameters::{owned_by, unknown, ParameterError, Parameters};
 use crate::model::ventricle::VentricleError;
@@ -201,12 +201,10 @@ impl BeatOutputs {
             }
         }
         if self.comparison != Comparison::Series {
-            let l = &beat.landmarks;
-            let marks: Vec<Landmark> =
-                [("end_ivc", l.end_ivc), ("peak_pressure", l.peak_pressure), ("end_ejection", l.end_ejection)]
-                    .into_iter()
-                    .map(|(name, m)| m.ok_or(OutputError::Missing(name)))
-                    .collect::<Result<_, _>>()?;
+            let marks: Vec<Landmark> = COMPARED_LANDMARKS
+                .into_iter()
+                .map(|kind| beat.landmarks.get(kind).ok_or(OutputError::Missing(kind.name())))
+                .collect::<Result<_, _>>()?;
             out.extend(marks.iter().map(|l| l.pressure_kpa + m.pressure_offset_kpa));
             out.extend(marks.iter().map(|l| l.volume_mm3 + m.volume_offset_mm3));
         }
@@ -237,6 +235,10 @@ impl BeatOutputs {
         Ok(())
     }
 }
+
+/// The landmarks a landmark comparison (7.18–7.19) compares, in order.
+pub const COMPARED_LANDMARKS: [LandmarkKind; 3] =
+    [LandmarkKind::EndIvc, LandmarkKind::PeakPressure, LandmarkKind::EndEjection];
 
 /// Why a simulated beat gives no outputs to compare.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

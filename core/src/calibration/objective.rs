@@ -91,6 +91,16 @@ impl Objective {
         }
     }
 
+    /// The length of one evaluation's output vector.
+    pub fn outputs_len(&self) -> usize {
+        match self {
+            Objective::TipDeflection { tractions, .. } => tractions.len(),
+            Objective::Filling { pressures_kpa, .. } => pressures_kpa.len(),
+            Objective::Beat { outputs, .. } => outputs.len(),
+            Objective::Beats { beats, .. } => beats.iter().map(|b| b.outputs.len()).sum(),
+        }
+    }
+
     /// Particles of the model's discretisation (for workers' work limits).
     pub fn particles(&self) -> usize {
         let p = match self {

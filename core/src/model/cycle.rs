@@ -225,6 +225,59 @@ pub struct Landmarks {
     pub end_ivr: Option<Landmark>,
 }
 
+/// Which landmark of the beat.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LandmarkKind {
+    EndDiastole,
+    EndIvc,
+    PeakPressure,
+    EndEjection,
+    EndIvr,
+}
+
+impl LandmarkKind {
+    /// Name as in `result.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            LandmarkKind::EndDiastole => "end_diastole",
+            LandmarkKind::EndIvc => "end_ivc",
+            LandmarkKind::PeakPressure => "peak_pressure",
+            LandmarkKind::EndEjection => "end_ejection",
+            LandmarkKind::EndIvr => "end_ivr",
+        }
+    }
+}
+
+impl Landmarks {
+    /// The landmark `kind`, if the beat reached it.
+    pub fn get(&self, kind: LandmarkKind) -> Option<Landmark> {
+        *self.slot(kind)
+    }
+
+    fn slot(&self, kind: LandmarkKind) -> &Option<Landmark> {
+        match kind {
+            LandmarkKind::EndDiastole => &self.end_diastole,
+            LandmarkKind::EndIvc => &self.end_ivc,
+            LandmarkKind::PeakPressure => &self.peak_pressure,
+            LandmarkKind::EndEjection => &self.end_ejection,
+            LandmarkKind::EndIvr => &self.end_ivr,
+        }
+    }
+
+    /// Records the landmark `kind`.
+    pub fn set(&mut self, kind: LandmarkKind, at: Landmark) {
+        let slot = match kind {
+            LandmarkKind::EndDiastole => &mut self.end_diastole,
+            LandmarkKind::EndIvc => &mut self.end_ivc,
+            LandmarkKind::PeakPressure => &mut self.peak_pressure,
+            LandmarkKind::EndEjection => &mut self.end_ejection,
+            LandmarkKind::EndIvr => &mut self.end_ivr,
+        };
+        *slot = Some(at);
+    }
+}
+
 /// Why a beat ended early.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, thiserror::Error)]
 #[serde(tag = "reason", rename_all = "snake_case")]
@@ -270,8 +323,8 @@ pub struct Beat {
     pub landmarks: Landmarks,
     /// Why the beat stopped early, if it did.
     pub failure: Option<BeatFailure>,
-    /// Displacement coefficients at the landmarks reached (name, u).
-    pub states: Vec<(String, Vec<f64>)>,
+    /// Displacement coefficients at the landmarks reached (the valve events and end-diastole).
+    pub states: Vec<(LandmarkKind, Vec<f64>)>,
     /// Cost accounting.
     pub stats: BeatStats,
 }

@@ -14,7 +14,7 @@ use crate::mechanics::cavity::{cavity_volume, PvPoint};
 use crate::mechanics::solver::{load_steps, norm, NewtonSettings, SideCondition, Solver};
 use crate::mechanics::statics::Problem;
 use crate::model::active::{Contracting, FibreSite};
-use crate::model::cycle::{peak, Beat, BeatFailure, Landmark, Phase, Sample};
+use crate::model::cycle::{peak, Beat, BeatFailure, Landmark, LandmarkKind, Phase, Sample};
 use crate::model::ventricle::VentricleError;
 use crate::model::windkessel::History;
 use crate::numerics::discretisation::Discretisation;
@@ -140,20 +140,20 @@ impl Heart {
         // The systole starts from a fresh factorisation whether or not the filling was just
         // computed, so a beat does not depend on what the heart simulated before.
         self.solver.forget_factorisation();
-        let mark = |beat: &mut Beat, name: &str, s: &State| {
-            beat.states.push((name.to_string(), s.u.clone()));
-            Landmark { time_s: s.t, pressure_kpa: s.p, volume_mm3: s.v }
+        let mark = |beat: &mut Beat, kind: LandmarkKind, s: &State| {
+            beat.states.push((kind, s.u.clone()));
+            beat.landmarks.set(kind, Landmark { time_s: s.t, pressure_kpa: s.p, volume_mm3: s.v });
         };
-        beat.landmarks.end_diastole = Some(mark(beat, "end_diastole", &state));
+        mark(beat, LandmarkKind::EndDiastole, &state);
         beat.trace.push(sample(&state, Phase::Ivc));
-        for phase in [Phase::Ivc, Phase::Ejection, Phase::Ivr] {
+        let ends = [
+            (Phase::Ivc, LandmarkKind::EndIvc),
+            (Phase::Ejection, LandmarkKind::EndEjection),
+            (Phase::Ivr, LandmarkKind::EndIvr),
+        ];
+        for (phase, end) in ends {
             state = self.phase(beat, phase, state)?;
-            let l = Some(mark(beat, phase_end(phase), &state));
-            match phase {
-                Phase::Ivc => beat.landmarks.end_ivc = l,
-                Phase::Ejection => beat.landmarks.end_ejection = l,
-                _ => beat.landmarks.end_ivr = l,
-            }
+            mark(beat, end, &state);
         }
         if self.lv.cycle.refill_s.is_some() {
             self.phase(beat, Phase::Refilling, state)?;
@@ -418,15 +418,6 @@ fn refill_pressure(table: &[[f64; 2]], elapsed_s: f64) -> f64 {
 
 fn sample(s: &State, phase: Phase) -> Sample {
     Sample { time_s: s.t, pressure_kpa: s.p, volume_mm3: s.v, flow_mm3_per_s: s.flow, phase }
-}
-
-fn phase_end(phase: Phase) -> &'static str {
-    match phase {
-        Phase::Ivc => "end_ivc",
-        Phase::Ejection => "end_ejection",
-        Phase::Ivr => "end_ivr",
-        _ => "end_refilling",
-    }
 }
 
 #[cfg(test)]
