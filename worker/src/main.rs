@@ -19,8 +19,8 @@ struct Args {
     /// Address to listen on (host:port); port 0 picks a free one. Loopback by default.
     #[arg(long, default_value = "127.0.0.1:50051")]
     listen: SocketAddr,
-    /// Simulations run at once.
-    #[arg(long, default_value_t = 1)]
+    /// Simulations run at once, at least 1.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     slots: u32,
     /// Threads per simulation (default: the cores divided among the slots).
     #[arg(long)]
@@ -28,14 +28,15 @@ struct Args {
     /// File holding a bearer token; when given, every request must carry it.
     #[arg(long)]
     token_file: Option<std::path::PathBuf>,
-    /// Largest model (particles) accepted.
-    #[arg(long, default_value_t = 100_000)]
+    /// Largest model (particles) accepted, at least 1.
+    #[arg(long, default_value_t = 100_000, value_parser = at_least_one)]
     max_particles: usize,
-    /// Most memory (GiB) one objective's discretisation may take, estimated before it is built.
-    #[arg(long, default_value_t = 8.0)]
+    /// Most memory (GiB) one objective's discretisation may take, estimated before it is built;
+    /// a finite number > 0.
+    #[arg(long, default_value_t = 8.0, value_parser = positive_gib)]
     max_memory_gib: f64,
-    /// Most load or pressure steps per evaluation accepted.
-    #[arg(long, default_value_t = 10_000)]
+    /// Most load or pressure steps per evaluation accepted, at least 1.
+    #[arg(long, default_value_t = 10_000, value_parser = at_least_one)]
     max_steps: usize,
     /// Largest request accepted (bytes).
     #[arg(long, default_value_t = 16 << 20)]
@@ -72,6 +73,24 @@ struct Args {
     fault_hang_after: Option<usize>,
 }
 
+/// A count of at least 1: a limit of 0 would start a worker that refuses every job.
+fn at_least_one(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        Ok(_) => Err("must be at least 1 (a limit of 0 refuses every job)".into()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// A memory limit in GiB: finite and > 0.
+fn positive_gib(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(g) if g.is_finite() && g > 0.0 => Ok(g),
+        Ok(g) => Err(format!("{g}: must be a finite number of GiB > 0")),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 #[tokio::main]
 async fn main() -> anyhow::Result<()> {
     tracing_subscriber::fmt()
@@ -92,7 +111,7 @@ async fn main() -> anyhow::Result<()> {
     };
     let limits = Limits {
         max_particles: args.max_particles,
-        max_memory_bytes: (args.max_memory_gib.max(0.0) * (1u64 << 30) as f64) as u64,
+        max_memory_bytes: (args.max_memory_gib * (1u64 << 30) as f64) as u64,
         max_steps: args.max_steps,
         cached_objectives: args.cache,
     };

@@ -66,6 +66,25 @@ fn a_worker_ends_with_the_parent_holding_its_stdin() {
     panic!("the worker outlived its parent's pipe");
 }
 
+/// Limits that would make a worker refuse every job are refused at start, naming the flag:
+/// a non-positive or non-finite memory, zero particles, steps or slots.
+#[test]
+fn limits_that_refuse_everything_are_refused_at_start() {
+    for flag in [
+        "--max-memory-gib=-1",
+        "--max-memory-gib=nan",
+        "--max-memory-gib=0",
+        "--max-particles=0",
+        "--max-steps=0",
+        "--slots=0",
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_worker")).args(["--listen", "127.0.0.1:0", flag]).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        let name = flag.split('=').next().unwrap();
+        assert!(!out.status.success() && err.contains(name), "{flag}: {err}");
+    }
+}
+
 fn beam() -> Objective {
     Objective::TipDeflection {
         beam: lvcal_core::benchmarks::cantilever::Cantilever {
