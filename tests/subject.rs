@@ -7,7 +7,7 @@
 
 use lvcal::{measured_import, read_json, root, scratch};
 use lvcal_coordinator::job;
-use serde_json::json;
+use serde_json::{json, Value};
 
 /// The shipped subject job on a coarse wall, written into `dir` (paths made absolute), or
 /// `None` (saying why) without the data.
@@ -23,6 +23,7 @@ fn coarse_job(dir: &std::path::Path) -> Option<std::path::PathBuf> {
     job["import"] = json!("import.json");
     job["ventricle"] = lv;
     job.as_object_mut().unwrap().remove("diagnose");
+    job.as_object_mut().unwrap().remove("heldout");
     job["optimiser"]["max_iterations"] = json!(2);
     job["passive"]["optimiser"] = json!({"max_iterations": 6});
     let path = dir.join("subject.json");
@@ -75,7 +76,6 @@ fn a_subject_job_names_its_bad_fields() {
     let cases = [
         ("/beats/0", json!(40), "beats[0]"),
         ("/beats", json!([1, 1]), "beats[1]"),
-        ("/heldout", json!([1]), "heldout[0]"),
         ("/passive/parameters/2/upper", json!(0.5), "passive.parameters[2].upper"),
         ("/passive/parameters/1/upper", json!(0.5), "passive.parameters[1].lower"),
         ("/parameters/0/name", json!("t_max"), "parameters[0].name"),
@@ -87,12 +87,33 @@ fn a_subject_job_names_its_bad_fields() {
         let e = job::load(&path).unwrap_err().to_string();
         assert!(e.contains(&format!("field `{field}`")), "{pointer}: {e}");
     }
-    let mut j = base;
-    j["beats"] = json!([1, 3]);
-    j["diagnose"] = json!({});
-    std::fs::write(&path, j.to_string()).unwrap();
-    let e = job::load(&path).unwrap_err().to_string();
-    assert!(e.contains("field `beats`") && e.contains("one beat"), "{e}");
+    // Fields that take effect only together, or lists with a beat or cause twice.
+    let with = |edits: &[(&str, Value)]| {
+        let mut j = base.clone();
+        for (key, v) in edits {
+            j[*key] = v.clone();
+        }
+        std::fs::write(&path, j.to_string()).unwrap();
+        job::load(&path).unwrap_err().to_string()
+    };
+    let cases = [
+        (vec![("beats", json!([1, 3])), ("diagnose", json!({}))], "field `beats`", "one beat"),
+        (vec![("heldout", json!([2]))], "field `heldout`", "give `diagnose`"),
+        (vec![("heldout", json!([2, 2])), ("diagnose", json!({}))], "field `heldout[1]`", "twice"),
+        (vec![("diagnose", json!({"catalogue": []}))], "catalogue", "at least one cause"),
+        (vec![("diagnose", json!({"catalogue": ["time_lag", "time_lag"]}))], "catalogue[1]", "twice"),
+    ];
+    for (edits, field, why) in cases {
+        let e = with(&edits);
+        assert!(e.contains(field) && e.contains(why), "{edits:?}: {e}");
+    }
+    let mut passive = base["passive"].clone();
+    passive["beats"] = json!([3, 3]);
+    let e = with(&[("passive", passive.clone())]);
+    assert!(e.contains("field `passive.beats[1]`") && e.contains("twice"), "{e}");
+    passive["beats"] = json!([]);
+    let e = with(&[("passive", passive)]);
+    assert!(e.contains("field `passive.beats`") && e.contains("at least one"), "{e}");
 }
 
 /// Beats 1 and 5 fitted at once (θ shared, each at its own preload): one calibration whose

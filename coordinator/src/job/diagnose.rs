@@ -38,7 +38,18 @@ impl DiagnosisOptions {
     /// The causes to try, checked against the baseline's parameters: Err((field, reason)).
     pub fn causes(&self, baseline: &[ParameterSpec]) -> Result<Vec<Cause>, (String, String)> {
         let causes = match &self.catalogue {
-            Some(names) => catalogue::named(names).map_err(|e| (e.field, e.reason))?,
+            Some(names) => {
+                if names.is_empty() {
+                    return Err((
+                        "catalogue".into(),
+                        "at least one cause (leave it out for the whole catalogue)".into(),
+                    ));
+                }
+                if let Some((k, n)) = names.iter().enumerate().find(|(k, n)| names[..*k].contains(n)) {
+                    return Err((format!("catalogue[{k}]"), format!("`{n}` is listed twice")));
+                }
+                catalogue::named(names).map_err(|e| (e.field, e.reason))?
+            }
             None => catalogue::all(),
         };
         if !(self.significance > 0.0 && self.significance < 0.5) {

@@ -171,14 +171,27 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
     if f.diagnose.is_some() && f.beats.len() > 1 {
         return Err(invalid("beats", format!("{:?}: a diagnosis fits one beat", f.beats)));
     }
+    if !f.heldout.is_empty() && f.diagnose.is_none() {
+        return Err(invalid("heldout", "held-out beats are predicted by a diagnosis: give `diagnose` too".into()));
+    }
     for (i, &k) in f.heldout.iter().enumerate() {
         check(&format!("heldout[{i}]"), k)?;
+        if f.heldout[..i].contains(&k) {
+            return Err(invalid(&format!("heldout[{i}]"), format!("beat {k} is listed twice")));
+        }
         if f.beats.contains(&k) {
             return Err(invalid(&format!("heldout[{i}]"), format!("beat {k} is a fitted beat")));
         }
     }
-    for (i, &k) in passive.beats.iter().flatten().enumerate() {
+    let passive_beats = passive.beats.as_deref().unwrap_or_default();
+    if passive.beats.is_some() && passive_beats.is_empty() {
+        return Err(invalid("passive.beats", "at least one beat (leave it out for the trusted beats)".into()));
+    }
+    for (i, &k) in passive_beats.iter().enumerate() {
         check(&format!("passive.beats[{i}]"), k)?;
+        if passive_beats[..i].contains(&k) {
+            return Err(invalid(&format!("passive.beats[{i}]"), format!("beat {k} is listed twice")));
+        }
     }
     let noise = crate::import::recording_noise(&imported, &import.traces).map(|n| n.0);
     let job = SubjectJob {
