@@ -58,12 +58,18 @@ pub fn read(text: &str, wanted: &[(&str, Dimension)]) -> Result<Vec<Vec<f64>>, R
     let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(text.as_bytes());
     let header = reader.headers().map_err(|e| err(1, None, e.to_string()))?.clone();
     let mut slots = Vec::with_capacity(wanted.len());
-    for &(name, dimension) in wanted {
+    for (k, &(name, dimension)) in wanted.iter().enumerate() {
+        if wanted[..k].iter().any(|(n, _)| *n == name) {
+            return Err(err(1, Some(name), "named for two signals; each signal needs a column of its own".into()));
+        }
         let index = header.iter().position(|h| h == name).ok_or_else(|| {
             let have: Vec<&str> = header.iter().collect();
             err(1, Some(name), format!("not in the header; it has {have:?}"))
         })?;
-        slots.push((index, name, factor(name, dimension).map_err(|e| err(1, Some(name), e.reason))?));
+        if header.iter().filter(|h| *h == name).count() > 1 {
+            return Err(err(1, Some(name), "in the header twice: which one is meant?".into()));
+        }
+        slots.push((index, name, factor(name, dimension).map_err(|e| err(1, Some(name), e.reason))?, dimension));
     }
     let mut columns = vec![Vec::new(); wanted.len()];
     for row in reader.records() {
@@ -72,12 +78,15 @@ pub fn read(text: &str, wanted: &[(&str, Dimension)]) -> Result<Vec<Vec<f64>>, R
         if columns[0].len() == MAX_ROWS {
             return Err(err(line, None, format!("more than {MAX_ROWS} rows")));
         }
-        for (column, &(index, name, factor)) in columns.iter_mut().zip(&slots) {
+        for (column, &(index, name, factor, dimension)) in columns.iter_mut().zip(&slots) {
             let cell = row.get(index).unwrap_or("");
             let v = cell.parse::<f64>().map_err(|_| err(line, Some(name), format!("`{cell}` is not a number")))?;
             let v = v * factor;
             if !v.is_finite() {
                 return Err(err(line, Some(name), format!("`{cell}` is not finite (in lvcal's units)")));
+            }
+            if dimension == Dimension::Volume && v <= 0.0 {
+                return Err(err(line, Some(name), format!("`{cell}`: a volume must be positive")));
             }
             column.push(v);
         }
@@ -126,5 +135,23 @@ mod tests {
             read(&TEXT.replace("79.5", "inf"), &[("time_ms", Dimension::Time), ("lv_volume_ml", Dimension::Volume)])
                 .unwrap_err();
         assert_eq!((e.line, e.column.as_deref()), (3, Some("lv_volume_ml")), "{e}");
+    }
+
+    /// What the model cannot take is refused where it is: a volume ≤ 0, a column named for
+    /// two signals, a header naming a column twice.
+    #[test]
+    fn columns_the_model_cannot_take_are_refused() {
+        let volume = [("time_ms", Dimension::Time), ("lv_volume_ml", Dimension::Volume)];
+        for bad in ["0", "-79.5"] {
+            let e = read(&TEXT.replace("79.5", bad), &volume).unwrap_err();
+            assert_eq!((e.line, e.column.as_deref()), (3, Some("lv_volume_ml")), "{e}");
+            assert!(e.reason.contains("positive"), "{e}");
+        }
+        let p = "lv_pressure_mmHg";
+        let e = read(TEXT, &[("time_ms", Dimension::Time), (p, Dimension::Pressure), (p, Dimension::Pressure)]);
+        assert!(e.unwrap_err().reason.contains("two signals"));
+        let twice = TEXT.replace("ecg_counts", "lv_pressure_mmHg");
+        let e = read(&twice, &[("time_ms", Dimension::Time), (p, Dimension::Pressure)]).unwrap_err();
+        assert!(e.line == 1 && e.reason.contains("twice"), "{e}");
     }
 }
