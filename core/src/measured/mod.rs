@@ -94,7 +94,7 @@ impl Traces {
         wanted.extend(vc.epicardial_volume.as_deref().map(|c| (c, Dimension::Volume)));
         let mut v = columns::read(volume, &wanted).map_err(|e| ("volume", e))?.into_iter();
         let next = |it: &mut std::vec::IntoIter<Vec<f64>>| it.next().expect("a column asked for");
-        Ok(Traces {
+        let traces = Traces {
             time_s: next(&mut p),
             lv_pressure_kpa: next(&mut p),
             aortic_pressure_kpa: pc.aortic_pressure.as_ref().map(|_| next(&mut p)),
@@ -102,7 +102,18 @@ impl Traces {
             frame_time_s: next(&mut v),
             volume_mm3: next(&mut v),
             epicardial_volume_mm3: vc.epicardial_volume.as_ref().map(|_| next(&mut v)),
-        })
+        };
+        // The wall volume sizes the model: an epicardium inside the cavity has none.
+        if let (Some(epi), Some(name)) = (&traces.epicardial_volume_mm3, &vc.epicardial_volume) {
+            if let Some(k) = epi.iter().zip(&traces.volume_mm3).position(|(e, c)| e <= c) {
+                let reason = format!(
+                    "{} mm³ is not above the cavity's {} mm³: the wall volume must be positive",
+                    epi[k], traces.volume_mm3[k]
+                );
+                return Err(("volume", RecordingError { line: k + 2, column: Some(name.clone()), reason }));
+            }
+        }
+        Ok(traces)
     }
 }
 
@@ -191,4 +202,24 @@ pub fn import_with(
     }
     flag_outliers(&mut beats);
     Ok(Imported { shift_s, shift_estimated, end_diastole_from: from, beats, instruments, filtered })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An epicardial volume not above the cavity's leaves no wall to size the model by: refused
+    /// naming the volume file, its line and column (it was taken as a negative wall volume).
+    #[test]
+    fn an_epicardium_inside_the_cavity_is_refused() {
+        let pc = PressureColumns { time: "t_s".into(), lv_pressure: "p_kPa".into(), aortic_pressure: None, ecg: None };
+        let vc =
+            VolumeColumns { time: "t_s".into(), lv_volume: "v_ml".into(), epicardial_volume: Some("epi_ml".into()) };
+        let pressure = "t_s,p_kPa\n0,1\n0.001,1.1\n";
+        let good = "t_s,v_ml,epi_ml\n0,80,170\n0.1,70,160\n";
+        assert!(Traces::from_csv(pressure, &pc, good, &vc).is_ok());
+        let (file, e) = Traces::from_csv(pressure, &pc, &good.replace("160", "60"), &vc).unwrap_err();
+        assert_eq!((file, e.line, e.column.as_deref()), ("volume", 3, Some("epi_ml")), "{e}");
+        assert!(e.reason.contains("wall volume"), "{e}");
+    }
 }
