@@ -5,7 +5,7 @@
 # (`docs/performance.md`, "Land et al. 2015 at converged resolution").
 #
 # dolfinx has no wheel on PyPI: on first use this builds a Debian trixie root under
-# target/bench-fenicsx (debootstrap from Debian's registry, about 2 GB; needs root for
+# target/bench-fenicsx (debootstrap from the machine's configured Debian source, about 2 GB; needs root for
 # debootstrap, mount and chroot) with Debian's python3-dolfinx, and pip-installs fenicsx-pulse
 # and cardiac-geometriesx (the mesh) there.
 # Usage: bench/land2015.sh [PSIZE ...]   the peer's reference point sizes in mm (default: 3 2)
@@ -29,8 +29,11 @@ if [ ! -e "$root/.ready" ]; then
   command -v debootstrap >/dev/null || apt-get install -y debootstrap
   # debootstrap's resolver leaves packages that need a virtual package unconfigured; apt in
   # the new root finishes them.
+  # The machine's own configured Debian source (none named: debootstrap's default).
+  mirror=$(grep -rhE '^(deb|URIs:)' /etc/apt/sources.list /etc/apt/sources.list.d/ 2>/dev/null \
+    | grep -oE 'https?://[^ ]*/debian/?( |$)' | head -n 1 | tr -d ' ')
   debootstrap --variant=minbase --include=python3,python3-dolfinx,python3-pip trixie "$root" \
-    http://deb.debian.org/debian || true
+    ${mirror:+"$mirror"} || true
 fi
 mount_in proc proc "$root/proc"
 mount_in bind /sys "$root/sys"

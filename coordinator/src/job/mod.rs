@@ -559,6 +559,8 @@ mod tests {
         assert!(e.contains("fibres.endo_deg"), "{e}");
         let e = err(&GOOD.replace("]}}", r#"], "discretisation": {"particles": [1000, 1000, 1000]}}}"#));
         assert!(e.contains("discretisation") && e.contains("particles") && e.contains("more than"), "{e}");
+        let e = err(&GOOD.replace("]}}", r#"], "newton": {"rtol": -1}}}"#));
+        assert!(e.contains("beam.newton") && e.contains("rtol = -1"), "{e}");
         let synth = serde_json::json!({"kind": "synthesize", "model": model, "truth": {"t_max_kpa": 100.0},
             "interval_s": 1e-300, "noise": {"pressure_kPa": 0.1, "volume_mm3": 100.0, "seed": 1}});
         let e = err(&synth.to_string());

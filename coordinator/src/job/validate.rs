@@ -247,6 +247,7 @@ fn validate_beam(b: &BeamSpec, at: &str) -> Result<(), (String, String)> {
         return Err((field("tractions_pa"), format!("{:?}: must be finite and strictly ascending", b.tractions_pa)));
     }
     b.discretisation.validate().map_err(|e| (field("discretisation"), e.to_string()))?;
+    b.newton.validate().map_err(|e| (field("newton"), e.to_string()))?;
     if !(b.penalty.is_finite() && b.penalty > 0.0) {
         return Err((field("penalty"), format!("{}: must be positive", b.penalty)));
     }

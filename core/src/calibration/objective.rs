@@ -52,6 +52,7 @@ impl Objective {
                 beam.material.validate().map_err(|e| Invalid::from(e).within("beam.material"))?;
                 let discretisation = beam.discretisation.validate();
                 discretisation.map_err(|e| Invalid::new("beam.discretisation", e.to_string()))?;
+                beam.newton.validate().map_err(|e| e.within("beam.newton"))?;
                 (names, &BEAM_PARAMETERS)
             }
             Objective::Filling { ventricle, names, .. } => {

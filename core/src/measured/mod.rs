@@ -146,6 +146,9 @@ pub struct Imported {
 /// Errors of an import.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ImportError {
+    /// The pressure trace is shorter than the shortest beat accepted ([`MIN_RR_S`]).
+    #[error("the pressure trace lasts {0} s, shorter than one beat (at least {MIN_RR_S} s)")]
+    TooShort(f64),
     /// Fewer than two end-diastoles were found in the pressure trace.
     #[error("found {0} end-diastoles ({1}); at least two are needed for a beat")]
     NoBeats(usize, &'static str),
@@ -172,6 +175,10 @@ pub fn import_with(
     alignment: Alignment,
     instruments: Instruments,
 ) -> Result<Imported, ImportError> {
+    let span = traces.time_s.last().zip(traces.time_s.first()).map_or(0.0, |(b, a)| b - a);
+    if span < MIN_RR_S {
+        return Err(ImportError::TooShort(span));
+    }
     let dpdt = pressure_derivative(&traces);
     let (eds, from) = match &traces.ecg {
         Some(ecg) => (signal::r_peaks(&traces.time_s, ecg, MIN_RR_S), "ecg"),
@@ -221,5 +228,22 @@ mod tests {
         let (file, e) = Traces::from_csv(pressure, &pc, &good.replace("160", "60"), &vc).unwrap_err();
         assert_eq!((file, e.line, e.column.as_deref()), ("volume", 3, Some("epi_ml")), "{e}");
         assert!(e.reason.contains("wall volume"), "{e}");
+    }
+
+    /// A pressure trace shorter than a beat is refused before any work on its samples: 10⁶
+    /// samples at 10 MHz (0.1 s) took minutes of sliding fits before.
+    #[test]
+    fn a_trace_shorter_than_a_beat_is_refused_first() {
+        let n = 1_000_000;
+        let time_s: Vec<f64> = (0..n).map(|k| k as f64 * 1e-7).collect();
+        let traces = Traces {
+            lv_pressure_kpa: vec![1.0; n],
+            time_s,
+            frame_time_s: vec![0.0, 0.05],
+            volume_mm3: vec![80_000.0, 70_000.0],
+            ..Default::default()
+        };
+        let e = import(traces, Alignment::Given(0.0)).unwrap_err();
+        assert!(matches!(e, ImportError::TooShort(s) if (s - 0.1).abs() < 1e-6), "{e}");
     }
 }

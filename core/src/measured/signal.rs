@@ -18,16 +18,62 @@ pub fn slope(x: &[f64], y: &[f64]) -> f64 {
 /// dy/dt at every sample: the [`slope`] of the least-squares line through the samples within
 /// ±`half_width_s` (at least one on each side), which differentiates without amplifying the
 /// sample-to-sample noise a central difference would.
+///
+/// Linear in the samples: the window's sums slide (one sample in, one out) about a reference
+/// time renewed every window length, where they are summed afresh, so the sums never cancel
+/// over a long trace.
 pub fn derivative(t: &[f64], y: &[f64], half_width_s: f64) -> Vec<f64> {
     let n = t.len();
     let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
-    let h = ((half_width_s / dt).round() as usize).max(1);
+    let h = ((half_width_s / dt).round() as usize).max(1).min(n);
+    let mut sums = Sums::default();
+    let (mut lo, mut hi) = (0, 0);
     (0..n)
         .map(|k| {
             let (a, b) = (k.saturating_sub(h), (k + h).min(n - 1));
-            slope(&t[a..=b], &y[a..=b])
+            if k % (2 * h + 1) == 0 {
+                sums = Sums::over(&t[a..=b], &y[a..=b], t[a]);
+            } else {
+                (lo..a).for_each(|j| sums.add(t[j], y[j], -1.0));
+                (hi + 1..=b).for_each(|j| sums.add(t[j], y[j], 1.0));
+            }
+            (lo, hi) = (a, b);
+            sums.slope()
         })
         .collect()
+}
+
+/// The sums of a least-squares line's window, times taken from a reference `origin`.
+#[derive(Default)]
+struct Sums {
+    origin: f64,
+    m: f64,
+    x: f64,
+    y: f64,
+    xx: f64,
+    xy: f64,
+}
+
+impl Sums {
+    fn over(t: &[f64], y: &[f64], origin: f64) -> Self {
+        let mut s = Sums { origin, ..Default::default() };
+        t.iter().zip(y).for_each(|(&t, &y)| s.add(t, y, 1.0));
+        s
+    }
+
+    /// Adds (sign 1) or removes (sign −1) the sample (t, y).
+    fn add(&mut self, t: f64, y: f64, sign: f64) {
+        let x = t - self.origin;
+        self.m += sign;
+        self.x += sign * x;
+        self.y += sign * y;
+        self.xx += sign * x * x;
+        self.xy += sign * x * y;
+    }
+
+    fn slope(&self) -> f64 {
+        (self.m * self.xy - self.x * self.y) / (self.m * self.xx - self.x * self.x)
+    }
 }
 
 /// The q-quantile (0 ≤ q ≤ 1) of `values` (nearest rank).
@@ -158,6 +204,27 @@ mod tests {
         let d = derivative(&t, &sine, 3e-3);
         let worst = (50..150).map(|k| (d[k] - 10.0 * (10.0 * t[k]).cos()).abs()).fold(0.0, f64::max);
         assert!(worst < 10.0 * (10.0 * 1e-3f64).powi(2) * 7.0 / 6.0 * 1.05, "{worst}");
+    }
+
+    /// The sliding sums give each window's least-squares slope as a fit of that window alone
+    /// does, to rounding, on a long jittered trace far from t = 0 (2·10⁵ samples from t = 1000 s),
+    /// where sums of t² over the whole trace would have cancelled.
+    #[test]
+    fn sliding_sums_match_each_windows_own_fit() {
+        let n: usize = 200_000;
+        let t: Vec<f64> = (0..n).map(|k| 1000.0 + k as f64 * 1e-3 + 2e-5 * ((k * 7919) % 13) as f64).collect();
+        let y: Vec<f64> =
+            t.iter().enumerate().map(|(k, t)| (3.0 * t).sin() + 0.01 * ((k * 104_729) % 17) as f64).collect();
+        let d = derivative(&t, &y, 3e-3);
+        let worst = (0..n)
+            .step_by(97)
+            .map(|k| {
+                let (a, b) = (k.saturating_sub(3), (k + 3).min(n - 1));
+                let direct = slope(&t[a..=b], &y[a..=b]);
+                (d[k] - direct).abs() / direct.abs().max(1.0)
+            })
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-9, "{worst}");
     }
 
     /// A train of narrow Gaussian R-waves, inverted and with an artefact spike: the peaks come
