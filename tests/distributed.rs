@@ -235,6 +235,26 @@ fn workers_that_refuse_the_coordinator_say_why_and_stop_it_early() {
     }
 }
 
+/// A worker that refuses a job for good (a model over its `--max-particles`) ends the run at
+/// once with its reason, instead of the job being retried as a fault until "lost on 4 workers".
+#[test]
+fn a_permanent_refusal_ends_the_run_with_the_workers_reason() {
+    use lvcal_core::calibration::optim::Evaluator;
+    let workers = LocalWorkers::spawn(1, 1, None, &["--max-particles=10".to_string()]).unwrap();
+    let objective = lvcal_core::calibration::objective::Objective::TipDeflection {
+        beam: lvcal_core::benchmarks::cantilever::Cantilever::thesis(),
+        names: vec!["youngs_modulus_pa".into()],
+        tractions: vec![0.25],
+    };
+    let dispatch = remote(&workers.addresses);
+    let mut pool = lvcal_coordinator::remote::Pool::new(&objective, dispatch.sources, dispatch.settings).unwrap();
+    let out = pool.evaluate(&[vec![2100.0]]);
+    assert!(out[0].as_ref().is_err_and(|f| !f.is_model()), "{out:?}");
+    let why = pool.fatal.clone().unwrap_or_default();
+    assert!(why.contains("ResourceExhausted") && why.contains(&workers.addresses[0]), "{why}");
+    assert!(!why.contains("lost on"), "{why}");
+}
+
 /// Workers listed in a host file that joins later are used from the next batch on.
 #[test]
 fn a_worker_added_to_the_hostfile_joins_at_the_next_batch() {

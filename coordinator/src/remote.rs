@@ -5,8 +5,10 @@
 //! most `retries` times) and the worker is dropped until the next batch re-probes it; once the
 //! queue is empty an idle slot duplicates a job still running elsewhere and the first answer
 //! wins. With no worker left the pool re-probes every second and, after `wait_for_workers`,
-//! gives up: the remaining points fail and [`Pool::fatal`] says why. Since a simulation is a
-//! pure function of (objective, θ), none of this changes the answer.
+//! gives up: the remaining points fail and [`Pool::fatal`] says why. A worker that refuses a
+//! job for good (over its limits, an objective it cannot take) ends the run at once with its
+//! reason. Since a simulation is a pure function of (objective, θ), none of this changes the
+//! answer.
 
 use futures::stream::{FuturesUnordered, StreamExt};
 use lvcal_core::calibration::objective::{Objective, SCHEMA};
@@ -120,7 +122,20 @@ pub struct Pool {
 
 /// Why a job did not produce a result on a worker.
 enum Fault {
+    /// The worker erred, died or passed the deadline: another may answer.
     Worker(String),
+    /// The worker refused the job for good (`RESOURCE_EXHAUSTED` over its limits,
+    /// `INVALID_ARGUMENT`): retrying cannot help, so the run ends with its reason.
+    Refused(String),
+}
+
+/// The fault a worker's status means.
+fn fault(s: &tonic::Status) -> Fault {
+    let why = format!("{:?}: {}", s.code(), s.message());
+    match s.code() {
+        Code::ResourceExhausted | Code::InvalidArgument => Fault::Refused(why),
+        _ => Fault::Worker(why),
+    }
 }
 
 impl Pool {
@@ -267,6 +282,11 @@ impl Pool {
                 Ok(r) => {
                     jobs.answered(job, r);
                     free.push(slot);
+                }
+                Err(Fault::Refused(why)) => {
+                    let why = format!("worker {} refused the job for good (retrying cannot help): {why}", slot.1);
+                    self.fatal = Some(why.clone());
+                    return jobs.finish(|| EvalFailure::unavailable(why.clone()));
                 }
                 Err(Fault::Worker(why)) => {
                     tracing::warn!("{why}; its jobs go to other workers");
@@ -468,13 +488,10 @@ async fn simulate(
                         objective_json: objective_json.clone(),
                         model_schema: SCHEMA,
                     };
-                    client
-                        .put_objective(authorised(put, &token))
-                        .await
-                        .map_err(|s| Fault::Worker(s.message().to_string()))?;
+                    client.put_objective(authorised(put, &token)).await.map_err(|s| fault(&s))?;
                 }
             },
-            Err(s) => return Err(Fault::Worker(format!("{:?}: {}", s.code(), s.message()))),
+            Err(s) => return Err(fault(&s)),
         }
     }
     Err(Fault::Worker("objective not accepted".into()))
