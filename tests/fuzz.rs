@@ -1,6 +1,7 @@
 //! Property-based fuzzing (proptest) of every place outside input enters lvcal: job-file
-//! parsing and validation, the recording CSV reader, and a worker's decoding of an objective
-//! (what `PutObjective` does with its JSON: parse, validate, hash, size). Each property starts
+//! parsing and validation, the recording CSV reader, a worker's decoding of an objective
+//! (what `PutObjective` does with its JSON: parse, validate, hash, size), and a resumed
+//! evaluation log. Each property starts
 //! from a seed — the shipped examples and the hostile inputs of `tests/fuzz-corpus/` — applies
 //! random mutations (values replaced by extremes, other types, deleted, keys given twice,
 //! cells and lines garbled) and requires an answer: `Ok` or an error, never a panic or a hang.
@@ -214,6 +215,34 @@ proptest! {
         let text: String = lines.iter().map(|l| l.join(",") + "\n").collect();
         let _ = lvcal_core::measured::recording::Recording::from_csv(&text);
         traces_import_or_refuse(&text);
+    }
+
+    /// A resumed evaluation log, its lines garbled (values replaced, lines cut or swapped,
+    /// another objective's hash): loaded or refused naming the log and line, never a panic.
+    #[test]
+    fn resumed_logs_never_panic(
+        garbles in prop::collection::vec((any::<usize>(), prop_oneof![
+            Just("".to_string()), Just("{}".to_string()), Just("null".to_string()),
+            Just(r#"{"theta_bits":[1],"theta":[1.0],"values_bits":[],"failure":null}"#.to_string()),
+            Just(r#"{"theta_bits":[1,2],"theta":[1.0,2.0],"values_bits":[9218868437227405313,1],"failure":null}"#.to_string()),
+            Just(r#"{"objective_hash":"other"}"#.to_string()), ".{0,40}",
+        ]), 1..4),
+    ) {
+        use lvcal_coordinator::checkpoint::{Log, Shape};
+        let dir = std::env::temp_dir().join(format!("lvcal-fuzz-log-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("evaluations.jsonl");
+        let mut lines = vec![
+            r#"{"objective_hash":"h"}"#.to_string(),
+            r#"{"theta_bits":[4607182418800017408],"theta":[1.0],"values_bits":[4611686018427387904,4613937818241073152],"failure":null}"#.to_string(),
+            r#"{"theta_bits":[4611686018427387904],"theta":[2.0],"values_bits":null,"failure":"no end"}"#.to_string(),
+        ];
+        for (k, line) in &garbles {
+            let n = lines.len();
+            lines[k % n] = line.clone();
+        }
+        std::fs::write(&path, lines.join("\n")).unwrap();
+        let _ = Log::open(&path, "h", Shape { parameters: 1, outputs: 2 }, true);
     }
 
     /// What a worker does with a `PutObjective` body: parse, validate, hash, size.
