@@ -232,7 +232,7 @@ proptest! {
         let dir = std::env::temp_dir().join(format!("lvcal-fuzz-log-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("evaluations.jsonl");
-        let mut lines = vec![
+        let mut lines = [
             r#"{"objective_hash":"h"}"#.to_string(),
             r#"{"theta_bits":[4607182418800017408],"theta":[1.0],"values_bits":[4611686018427387904,4613937818241073152],"failure":null}"#.to_string(),
             r#"{"theta_bits":[4611686018427387904],"theta":[2.0],"values_bits":null,"failure":"no end"}"#.to_string(),

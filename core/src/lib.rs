@@ -1,5 +1,5 @@
 //! lvcal-core: the science of lvcal, free of I/O, in layers — each folder imports only the
-//! folders listed before it:
+//! folders listed before it (`core/tests/layers.rs` checks it):
 //!
 //! 1. [`numerics`] — the reference domain, MLS approximation, quadrature, the EFG
 //!    discretisation, assembly, sparse direct and Krylov solvers;
