@@ -61,7 +61,7 @@ fn a_calibration_that_cannot_run_is_an_error_with_its_result_written() {
     let mut newton = lvcal::read_json(&lvcal::passive_job(&dir));
     newton["ventricle"]["newton"] = serde_json::json!({"max_iterations": 1});
     let cases = [
-        ("beam", beam, "weight 0 = inf"),
+        ("beam", beam, "weights[0] = inf"),
         ("passive", passive, "every weight is 0"),
         ("newton", newton, "start point: Newton did not converge"),
     ];
