@@ -107,10 +107,20 @@ fn bad_traces_are_named() {
     job["volume"]["columns"]["lv_volume"] = json!("lv_volume_ml_typo");
     let e = job::load(&write(&dir, job)).unwrap_err().to_string();
     assert!(e.contains("volume.file") && e.contains("not in the header"), "{e}");
-    let mut job = example;
+    let mut job = example.clone();
     job["shift_s"] = json!(60.0);
     let job = job::load(&write(&dir, job)).unwrap();
     assert!(matches!(job, Job::Import(_)));
     let e = lvcal_coordinator::run(&job, &dir, 1, &Default::default()).unwrap_err().to_string();
-    assert!(e.contains("cover no complete beat"), "{e}");
+    assert!(e.contains("field `shift_s`") && e.contains("cover no complete beat"), "{e}");
+    // A flat pressure trace has no beat: said of the pressure file, by name.
+    let flat = dir.join("flat.csv");
+    let rows: String = (0..2000).map(|k| format!("{},1.0,0\n", k as f64 * 1e-3)).collect();
+    std::fs::write(&flat, format!("time_s,lvp_kPa,ecg_mV\n{rows}")).unwrap();
+    let mut job = example;
+    job["pressure"]["file"] = json!(flat.display().to_string());
+    job["pressure"]["columns"] = json!({"time": "time_s", "lv_pressure": "lvp_kPa"});
+    let job = job::load(&write(&dir, job)).unwrap();
+    let e = lvcal_coordinator::run(&job, &dir, 1, &Default::default()).unwrap_err().to_string();
+    assert!(e.contains("field `pressure.file`") && e.contains("flat.csv") && e.contains("end-diastoles"), "{e}");
 }

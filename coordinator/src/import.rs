@@ -14,7 +14,7 @@ use lvcal_core::measured::beats::Instruments;
 use lvcal_core::measured::beats::{BeatSummary, Flag};
 use lvcal_core::measured::instrument::{filter_sigma_s, filtered_ar1};
 use lvcal_core::measured::signal::{interpolate, median};
-use lvcal_core::measured::{import_with, Imported, Traces};
+use lvcal_core::measured::{import_with, ImportError, Imported, Traces};
 use lvcal_core::model::cycle::Phase;
 use serde_json::json;
 
@@ -48,10 +48,28 @@ fn markdown(beats: &[&BeatSummary]) -> String {
     s
 }
 
+/// An import that found no beat to give, as the job's field it is about and why: the pressure
+/// file (too short, no end-diastoles), the shift's search range, or the shift that moved the
+/// frames off every beat.
+pub fn failure(job: &ImportJob, e: &ImportError) -> (String, String) {
+    let [pressure, volume] = &job.files;
+    match e {
+        ImportError::TooShort(_) | ImportError::NoBeats(..) => ("pressure.file".into(), format!("{pressure}: {e}")),
+        ImportError::NoOverlap(_) => ("max_shift_s".into(), format!("{e} (volume.file {volume})")),
+        ImportError::NoCoveredBeat(..) => match job.alignment {
+            lvcal_core::measured::Alignment::Given(_) => ("shift_s".into(), e.to_string()),
+            lvcal_core::measured::Alignment::Estimate(_) => ("volume.file".into(), format!("{volume}: {e}")),
+        },
+    }
+}
+
 /// Imports the recording.
 pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
     let start = std::time::Instant::now();
-    let imported = import_with(job.traces.clone(), job.alignment, job.instruments)?;
+    let imported = import_with(job.traces.clone(), job.alignment, job.instruments).map_err(|e| {
+        let (field, why) = failure(job, &e);
+        anyhow::anyhow!("field `{field}`: {why}")
+    })?;
     let mut table = BeatSummary::COLUMNS.join(",") + "\n";
     let mut files = Vec::new();
     for b in &imported.beats {

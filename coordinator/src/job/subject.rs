@@ -135,8 +135,10 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
     }
     let import_origin = import_path.display().to_string();
     let import = import::parse(import_value, &import_origin, import_path.parent().unwrap_or(Path::new(".")))?;
-    let imported = measured::import_with(import.traces.clone(), import.alignment, import.instruments)
-        .map_err(|e| invalid("import", format!("{}: {e}", f.import)))?;
+    let imported = measured::import_with(import.traces.clone(), import.alignment, import.instruments).map_err(|e| {
+        let (field, why) = crate::import::failure(&import, &e);
+        invalid("import", format!("{}: field `{field}`: {why}", f.import))
+    })?;
     let mut model = ventricle(f.ventricle, origin, dir)?;
     model.cycle = f.cycle.unwrap_or(model.cycle);
     let sized_scale = match (f.size_to_wall, crate::import::wall_volume(&import.traces)) {
