@@ -103,6 +103,9 @@ pub enum Flag {
     StrokeVolumeOutlier,
     /// Fewer than 8 volume frames in the beat.
     FewFrames,
+    /// RR interval more than 1.5× from its neighbours' median (a pressure dropout or a missed
+    /// end-diastole: two beats, or none, read as one).
+    RrOutlier,
     /// The LV pressure rings after its fall (the catheter's resonance): its band-passed RMS
     /// more than three times the same band's in late diastole.
     Ringing,
@@ -122,7 +125,7 @@ impl Flag {
 }
 
 /// A beat's times (s, on the traces' clock) and indices, in lvcal's units.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize)]
 pub struct BeatSummary {
     /// 1-based beat number.
     pub beat: usize,
@@ -465,6 +468,9 @@ pub fn flag_outliers(beats: &mut [MeasuredBeat]) {
         if s.sv_mm3 < 0.5 * local(|s| s.sv_mm3) {
             s.flags.push(Flag::StrokeVolumeOutlier);
         }
+        if off(s.rr_s, local(|s| s.rr_s)) {
+            s.flags.push(Flag::RrOutlier);
+        }
     }
 }
 
@@ -489,6 +495,29 @@ mod tests {
         let dpdt: Vec<f64> = shifted.iter().map(|p| -(p + 1.0) / 0.04).collect();
         assert!((relaxation_time(&shifted, &dpdt).unwrap() - 0.04).abs() < 1e-9);
         assert!((weiss_time(&t, &shifted).unwrap() - 0.04).abs() > 5e-3);
+    }
+
+    /// A 3 s pressure dropout among 1 s beats is one beat as long as three: flagged (and so not
+    /// trusted), its neighbours not.
+    #[test]
+    fn a_beat_with_an_rr_far_from_its_neighbours_is_flagged() {
+        let beat = |k: usize, rr_s: f64| MeasuredBeat {
+            summary: BeatSummary {
+                beat: k,
+                rr_s,
+                sv_mm3: 30_000.0,
+                dpdt_max_kpa_s: 100.0,
+                dpdt_min_kpa_s: -100.0,
+                ..Default::default()
+            },
+            recording: Recording::default(),
+        };
+        let mut beats: Vec<MeasuredBeat> =
+            [1.0, 1.02, 3.1, 0.98, 1.0].iter().enumerate().map(|(k, &rr)| beat(k + 1, rr)).collect();
+        flag_outliers(&mut beats);
+        let flags: Vec<&[Flag]> = beats.iter().map(|b| b.summary.flags.as_slice()).collect();
+        assert_eq!(flags, [&[][..], &[], &[Flag::RrOutlier], &[], &[]]);
+        assert!(Flag::RrOutlier.distrusts());
     }
 
     /// The incisura is the first minimum after the aortic peak, not a shallow dip before it.
