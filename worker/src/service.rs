@@ -241,9 +241,9 @@ impl Worker for Handle {
         }
         if objective.memory_bytes() > self.limits.max_memory_bytes {
             return Err(Status::resource_exhausted(format!(
-                "objective needs ≈ {:.1} GiB for its discretisation; this worker takes at most {:.1} GiB",
-                objective.memory_bytes() as f64 / GIB,
-                self.limits.max_memory_bytes as f64 / GIB
+                "objective needs ≈ {} GiB for its discretisation; this worker takes at most {} GiB",
+                significant(objective.memory_bytes() as f64 / GIB),
+                significant(self.limits.max_memory_bytes as f64 / GIB)
             )));
         }
         if objective.steps() > self.limits.max_steps {
@@ -287,4 +287,12 @@ impl Worker for Handle {
         });
         Ok(Response::new(tokio_stream::wrappers::ReceiverStream::new(rx)))
     }
+}
+
+/// `x` to three significant digits (a limit of a few MiB is not "0.0 GiB").
+fn significant(x: f64) -> String {
+    // The decimal exponent after rounding to three digits (0.000999… is 1.00e-3).
+    let exponent = format!("{x:.2e}").split('e').nth(1).and_then(|e| e.parse::<i32>().ok()).unwrap_or(0);
+    let digits = if x > 0.0 && x.is_finite() { (2 - exponent).max(0) as usize } else { 1 };
+    format!("{x:.digits$}")
 }

@@ -186,7 +186,8 @@ async fn requests_beyond_any_machine_or_this_worker_are_refused_before_allocatin
     }
     let s = c.put_objective(put(&with(&|_| {}))).await.unwrap_err();
     assert_eq!(s.code(), Code::ResourceExhausted, "{}", s.message());
-    assert!(s.message().contains("GiB"), "{}", s.message());
+    // Both sizes to three significant digits: a 0.001 GiB limit is not "0.0 GiB".
+    assert!(s.message().contains("at most 0.00100 GiB"), "{}", s.message());
     assert!(c.info(InfoRequest {}).await.is_ok(), "still serving");
 }
 
