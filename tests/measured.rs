@@ -107,6 +107,13 @@ fn bad_traces_are_named() {
     job["volume"]["columns"]["lv_volume"] = json!("lv_volume_ml_typo");
     let e = job::load(&write(&dir, job)).unwrap_err().to_string();
     assert!(e.contains("volume.file") && e.contains("not in the header"), "{e}");
+    // A shift beyond the recording's duration (a 300-digit time before) is refused at load.
+    for (field, value) in [("shift_s", 1e300), ("max_shift_s", 1e6), ("max_shift_s", 0.0)] {
+        let mut job = example.clone();
+        job[field] = json!(value);
+        let e = job::load(&write(&dir, job)).unwrap_err().to_string();
+        assert!(e.contains(&format!("field `{field}`")) && e.len() < 300, "{e}");
+    }
     let mut job = example.clone();
     job["shift_s"] = json!(60.0);
     let job = job::load(&write(&dir, job)).unwrap();

@@ -87,11 +87,20 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Impor
             let file = if which == "pressure" { &f.pressure.file } else { &f.volume.file };
             invalid(&format!("{which}.file"), format!("{file}: {e}"))
         })?;
+    // A shift beyond the pressure trace's duration puts no frame on it.
+    let duration = traces.time_s[traces.time_s.len() - 1] - traces.time_s[0];
+    let within = |s: f64| s.is_finite() && s.abs() <= duration;
     let alignment = match f.shift_s {
-        Some(s) if s.is_finite() => Alignment::Given(s),
-        Some(s) => return Err(invalid("shift_s", format!("{s}: must be finite"))),
-        None if f.max_shift_s.is_finite() && f.max_shift_s > 0.0 => Alignment::Estimate(f.max_shift_s),
-        None => return Err(invalid("max_shift_s", format!("{}: must be finite and > 0", f.max_shift_s))),
+        Some(s) if within(s) => Alignment::Given(s),
+        Some(s) => {
+            let why = format!("{s:.4e} s: must be finite and within ± the pressure trace's {duration:.3} s");
+            return Err(invalid("shift_s", why));
+        }
+        None if within(f.max_shift_s) && f.max_shift_s > 0.0 => Alignment::Estimate(f.max_shift_s),
+        None => {
+            let why = format!("{:.4e} s: must be > 0 and at most the pressure trace's {duration:.3} s", f.max_shift_s);
+            return Err(invalid("max_shift_s", why));
+        }
     };
     // The pressures' Nyquist spacing must hold samples; a frame window under a second.
     if !(f.bandwidth_hz.is_finite() && f.bandwidth_hz > 0.0 && f.bandwidth_hz <= 1e4) {
