@@ -48,6 +48,23 @@ fn recording(dir: &Path, noise: (f64, f64, u64), duration_s: Option<f64>) -> Pat
     out.join("recording.csv")
 }
 
+/// Volume noise larger than the volume would write negative volumes the recording reader
+/// refuses: the synthesis is an error naming `noise.volume_mm3`, and writes no recording.
+#[test]
+fn noise_that_makes_a_volume_negative_is_refused() {
+    let dir = lvcal::scratch("synthesize-negative");
+    recording(&dir, (0.0, 0.0, 1), Some(0.05));
+    let path = dir.join("synthesize.json");
+    let mut syn = lvcal::read_json(&path);
+    syn["noise"]["volume_mm3"] = json!(1e7);
+    std::fs::write(&path, syn.to_string()).unwrap();
+    let job = job::load(&path).unwrap();
+    let out = dir.join("noisy");
+    let e = lvcal_coordinator::run(&job, &out, 1, &Default::default()).unwrap_err().to_string();
+    assert!(e.contains("noise.volume_mm3") && e.contains("> 0"), "{e}");
+    assert!(!out.join("recording.csv").exists());
+}
+
 /// Calibrates from `start`, comparing `compare`; returns result.json and the summary.
 fn calibrate(dir: &Path, name: &str, rec: &Path, start: [f64; 6], compare: &str) -> (Value, Vec<String>) {
     let parameters: Vec<Value> = (0..6)

@@ -42,6 +42,15 @@ pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
         p[k] += np.sample(&mut rng);
         v[k] += nv.sample(&mut rng);
     }
+    // A recording lvcal's own reader would refuse is not written.
+    if let Some(k) = v.iter().position(|v| *v <= 0.0) {
+        anyhow::bail!(
+            "noise.volume_mm3: {} mm³ of noise makes the volume {:.1} mm³ at t = {:.4} s; a recording needs volumes > 0",
+            job.noise.volume_mm3,
+            v[k],
+            times[k]
+        );
+    }
     let recording = Recording {
         phase: Some(phases(&beat.trace, &times)),
         time_s: times,
