@@ -50,6 +50,14 @@ pub fn factor(name: &str, dimension: Dimension) -> Result<f64, Invalid> {
 /// asked. Every cell must be a finite number; the first column asked must increase strictly
 /// when it is a time.
 pub fn read(text: &str, wanted: &[(&str, Dimension)]) -> Result<Vec<Vec<f64>>, RecordingError> {
+    read_with_lines(text, wanted).map(|(columns, _)| columns)
+}
+
+/// [`read`], with each row's line in the file (comment lines counted).
+pub fn read_with_lines(
+    text: &str,
+    wanted: &[(&str, Dimension)],
+) -> Result<(Vec<Vec<f64>>, Vec<usize>), RecordingError> {
     let err = |line: usize, column: Option<&str>, reason: String| RecordingError {
         line,
         column: column.map(str::to_string),
@@ -72,9 +80,10 @@ pub fn read(text: &str, wanted: &[(&str, Dimension)]) -> Result<Vec<Vec<f64>>, R
         slots.push((index, name, factor(name, dimension).map_err(|e| err(1, Some(name), e.reason))?, dimension));
     }
     let mut columns = vec![Vec::new(); wanted.len()];
+    let mut lines = Vec::new();
     for row in reader.records() {
         let row = row.map_err(|e| err(e.position().map_or(0, |p| p.line() as usize), None, e.to_string()))?;
-        let line = row.position().map_or(0, |p| p.line() as usize);
+        let line = row.position().map_or(0, |p| line_of(text, p.byte() as usize));
         if columns[0].len() == MAX_ROWS {
             return Err(err(line, None, format!("more than {MAX_ROWS} rows")));
         }
@@ -90,16 +99,30 @@ pub fn read(text: &str, wanted: &[(&str, Dimension)]) -> Result<Vec<Vec<f64>>, R
             }
             column.push(v);
         }
+        lines.push(line);
     }
     if columns[0].len() < 2 {
         return Err(err(1, None, format!("{} data rows; at least 2 are needed", columns[0].len())));
     }
     if wanted[0].1 == Dimension::Time {
         if let Some(k) = columns[0].windows(2).position(|w| w[1] <= w[0]) {
-            return Err(err(k + 3, Some(wanted[0].0), "times must increase strictly".into()));
+            return Err(err(lines[k + 1], Some(wanted[0].0), "times must increase strictly".into()));
         }
     }
-    Ok(columns)
+    Ok((columns, lines))
+}
+
+/// The file's line (1-based) of the record the CSV reader started at byte `start`: the reader
+/// starts a record where the comment lines before it begin, so those are skipped first.
+pub(crate) fn line_of(text: &str, start: usize) -> usize {
+    let mut at = start.min(text.len());
+    while text[at..].starts_with('#') {
+        match text[at..].find('\n') {
+            Some(n) => at += n + 1,
+            None => break,
+        }
+    }
+    text[..at].matches('\n').count() + 1
 }
 
 #[cfg(test)]
@@ -135,6 +158,16 @@ mod tests {
             read(&TEXT.replace("79.5", "inf"), &[("time_ms", Dimension::Time), ("lv_volume_ml", Dimension::Volume)])
                 .unwrap_err();
         assert_eq!((e.line, e.column.as_deref()), (3, Some("lv_volume_ml")), "{e}");
+    }
+
+    /// Line numbers are the file's own, comment lines counted.
+    #[test]
+    fn line_numbers_count_comment_lines() {
+        let text = "# exported by the scanner\ntime_ms,lv_volume_ml\n# frame 1\n0,80\n1,x\n";
+        let e = read(text, &[("time_ms", Dimension::Time), ("lv_volume_ml", Dimension::Volume)]).unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (5, Some("lv_volume_ml")), "{e}");
+        let e = read(&text.replace("1,x", "# a note\n0,79"), &[("time_ms", Dimension::Time)]).unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (6, Some("time_ms")), "{e}");
     }
 
     /// What the model cannot take is refused where it is: a volume ≤ 0, a column named for

@@ -92,7 +92,8 @@ impl Traces {
         let mut p = columns::read(pressure, &wanted).map_err(|e| ("pressure", e))?.into_iter();
         let mut wanted = vec![(vc.time.as_str(), Dimension::Time), (vc.lv_volume.as_str(), Dimension::Volume)];
         wanted.extend(vc.epicardial_volume.as_deref().map(|c| (c, Dimension::Volume)));
-        let mut v = columns::read(volume, &wanted).map_err(|e| ("volume", e))?.into_iter();
+        let (v, frame_lines) = columns::read_with_lines(volume, &wanted).map_err(|e| ("volume", e))?;
+        let mut v = v.into_iter();
         let next = |it: &mut std::vec::IntoIter<Vec<f64>>| it.next().expect("a column asked for");
         let traces = Traces {
             time_s: next(&mut p),
@@ -110,7 +111,7 @@ impl Traces {
                     "{} mm³ is not above the cavity's {} mm³: the wall volume must be positive",
                     epi[k], traces.volume_mm3[k]
                 );
-                return Err(("volume", RecordingError { line: k + 2, column: Some(name.clone()), reason }));
+                return Err(("volume", RecordingError { line: frame_lines[k], column: Some(name.clone()), reason }));
             }
         }
         Ok(traces)
