@@ -29,14 +29,14 @@ struct Args {
     #[arg(long)]
     token_file: Option<std::path::PathBuf>,
     /// Largest model (particles) accepted, at least 1.
-    #[arg(long, default_value_t = 100_000, value_parser = at_least_one)]
+    #[arg(long, default_value_t = 100_000, value_parser = at_least_one())]
     max_particles: usize,
     /// Most memory (GiB) one objective's discretisation may take, estimated before it is built;
     /// a finite number > 0.
     #[arg(long, default_value_t = 8.0, value_parser = positive_gib)]
     max_memory_gib: f64,
     /// Most load or pressure steps per evaluation accepted, at least 1.
-    #[arg(long, default_value_t = 10_000, value_parser = at_least_one)]
+    #[arg(long, default_value_t = 10_000, value_parser = at_least_one())]
     max_steps: usize,
     /// Largest request accepted (bytes).
     #[arg(long, default_value_t = 16 << 20)]
@@ -74,12 +74,8 @@ struct Args {
 }
 
 /// A count of at least 1: a limit of 0 would start a worker that refuses every job.
-fn at_least_one(s: &str) -> Result<usize, String> {
-    match s.parse::<usize>() {
-        Ok(n) if n >= 1 => Ok(n),
-        Ok(_) => Err("must be at least 1 (a limit of 0 refuses every job)".into()),
-        Err(e) => Err(e.to_string()),
-    }
+fn at_least_one() -> clap::builder::RangedU64ValueParser<usize> {
+    clap::builder::RangedU64ValueParser::<usize>::new().range(1..)
 }
 
 /// A memory limit in GiB: finite and > 0.

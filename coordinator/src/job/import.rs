@@ -88,7 +88,7 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Impor
             invalid(&format!("{which}.file"), format!("{file}: {e}"))
         })?;
     // A shift beyond the pressure trace's duration puts no frame on it.
-    let duration = traces.time_s[traces.time_s.len() - 1] - traces.time_s[0];
+    let duration = traces.duration_s();
     let within = |s: f64| s.is_finite() && s.abs() <= duration;
     let alignment = match f.shift_s {
         Some(s) if within(s) => Alignment::Given(s),

@@ -154,33 +154,33 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
         p.start = s.max(p.lower).min(p.upper);
     }
     let known: Vec<usize> = imported.beats.iter().map(|b| b.summary.beat).collect();
-    let check = |field: &str, k: usize| {
-        if known.contains(&k) {
-            Ok(())
-        } else {
-            Err(invalid(field, format!("beat {k} is not among the imported beats {known:?}")))
+    // A list of beats: each imported, none twice.
+    let check = |field: &str, beats: &[usize]| {
+        for (i, &k) in beats.iter().enumerate() {
+            if !known.contains(&k) {
+                return Err(invalid(
+                    &format!("{field}[{i}]"),
+                    format!("beat {k} is not among the imported beats {known:?}"),
+                ));
+            }
+            if beats[..i].contains(&k) {
+                return Err(invalid(&format!("{field}[{i}]"), format!("beat {k} is listed twice")));
+            }
         }
+        Ok(())
     };
     if f.beats.is_empty() {
         return Err(invalid("beats", "at least one beat is fitted".into()));
     }
-    for (i, &k) in f.beats.iter().enumerate() {
-        check(&format!("beats[{i}]"), k)?;
-        if f.beats[..i].contains(&k) {
-            return Err(invalid(&format!("beats[{i}]"), format!("beat {k} is listed twice")));
-        }
-    }
+    check("beats", &f.beats)?;
     if f.diagnose.is_some() && f.beats.len() > 1 {
         return Err(invalid("beats", format!("{:?}: a diagnosis fits one beat", f.beats)));
     }
     if !f.heldout.is_empty() && f.diagnose.is_none() {
         return Err(invalid("heldout", "held-out beats are predicted by a diagnosis: give `diagnose` too".into()));
     }
+    check("heldout", &f.heldout)?;
     for (i, &k) in f.heldout.iter().enumerate() {
-        check(&format!("heldout[{i}]"), k)?;
-        if f.heldout[..i].contains(&k) {
-            return Err(invalid(&format!("heldout[{i}]"), format!("beat {k} is listed twice")));
-        }
         if f.beats.contains(&k) {
             return Err(invalid(&format!("heldout[{i}]"), format!("beat {k} is a fitted beat")));
         }
@@ -189,12 +189,7 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
     if passive.beats.is_some() && passive_beats.is_empty() {
         return Err(invalid("passive.beats", "at least one beat (leave it out for the trusted beats)".into()));
     }
-    for (i, &k) in passive_beats.iter().enumerate() {
-        check(&format!("passive.beats[{i}]"), k)?;
-        if passive_beats[..i].contains(&k) {
-            return Err(invalid(&format!("passive.beats[{i}]"), format!("beat {k} is listed twice")));
-        }
-    }
+    check("passive.beats", passive_beats)?;
     let noise = crate::import::recording_noise(&imported, &import.traces).map(|n| n.0);
     let job = SubjectJob {
         noise,

@@ -83,7 +83,7 @@ pub fn read_with_lines(
     let mut lines = Vec::new();
     for row in reader.records() {
         let row = row.map_err(|e| err(e.position().map_or(0, |p| p.line() as usize), None, e.to_string()))?;
-        let line = row.position().map_or(0, |p| line_of(text, p.byte() as usize));
+        let line = row.position().map_or(0, |p| line_of(text, p));
         if columns[0].len() == MAX_ROWS {
             return Err(err(line, None, format!("more than {MAX_ROWS} rows")));
         }
@@ -112,17 +112,18 @@ pub fn read_with_lines(
     Ok((columns, lines))
 }
 
-/// The file's line (1-based) of the record the CSV reader started at byte `start`: the reader
-/// starts a record where the comment lines before it begin, so those are skipped first.
-pub(crate) fn line_of(text: &str, start: usize) -> usize {
-    let mut at = start.min(text.len());
-    while text[at..].starts_with('#') {
-        match text[at..].find('\n') {
-            Some(n) => at += n + 1,
+/// The file's line (1-based) of the record the CSV reader started at `at`: the reader starts a
+/// record where the comment lines before it begin, so those are counted past — only they are
+/// scanned, so reading stays linear in the file.
+pub(crate) fn line_of(text: &str, at: &csv::Position) -> usize {
+    let (mut byte, mut line) = ((at.byte() as usize).min(text.len()), at.line() as usize);
+    while text[byte..].starts_with('#') {
+        match text[byte..].find('\n') {
+            Some(n) => (byte, line) = (byte + n + 1, line + 1),
             None => break,
         }
     }
-    text[..at].matches('\n').count() + 1
+    line
 }
 
 #[cfg(test)]

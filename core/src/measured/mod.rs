@@ -78,6 +78,11 @@ pub struct Traces {
 }
 
 impl Traces {
+    /// How long the pressure trace lasts (s; 0 for fewer than two samples).
+    pub fn duration_s(&self) -> f64 {
+        self.time_s.last().zip(self.time_s.first()).map_or(0.0, |(b, a)| b - a)
+    }
+
     /// The traces of a pressure file and a volume file (CSV text), their columns named by
     /// `pc` and `vc`; errors name the file (`pressure` or `volume`), line and column.
     pub fn from_csv(
@@ -176,7 +181,7 @@ pub fn import_with(
     alignment: Alignment,
     instruments: Instruments,
 ) -> Result<Imported, ImportError> {
-    let span = traces.time_s.last().zip(traces.time_s.first()).map_or(0.0, |(b, a)| b - a);
+    let span = traces.duration_s();
     if span < MIN_RR_S {
         return Err(ImportError::TooShort(span));
     }

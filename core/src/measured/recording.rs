@@ -129,7 +129,7 @@ impl Recording {
         let mut rows: Vec<Row> = Vec::new();
         for row in reader.records() {
             let row = row.map_err(|e| err(e.position().map_or(0, |p| p.line() as usize), None, e.to_string()))?;
-            let line = row.position().map_or(0, |p| crate::measured::columns::line_of(text, p.byte() as usize));
+            let line = row.position().map_or(0, |p| crate::measured::columns::line_of(text, p));
             let mut r = Row::default();
             for ((name, q, factor), cell) in slots.iter().zip(row.iter()) {
                 let column = Some(name.as_str());

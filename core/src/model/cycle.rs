@@ -252,29 +252,24 @@ impl LandmarkKind {
 impl Landmarks {
     /// The landmark `kind`, if the beat reached it.
     pub fn get(&self, kind: LandmarkKind) -> Option<Landmark> {
-        *self.slot(kind)
-    }
-
-    fn slot(&self, kind: LandmarkKind) -> &Option<Landmark> {
-        match kind {
-            LandmarkKind::EndDiastole => &self.end_diastole,
-            LandmarkKind::EndIvc => &self.end_ivc,
-            LandmarkKind::PeakPressure => &self.peak_pressure,
-            LandmarkKind::EndEjection => &self.end_ejection,
-            LandmarkKind::EndIvr => &self.end_ivr,
-        }
+        // Landmarks are Copy: one match serves reading and writing.
+        let mut copy = *self;
+        *copy.slot(kind)
     }
 
     /// Records the landmark `kind`.
     pub fn set(&mut self, kind: LandmarkKind, at: Landmark) {
-        let slot = match kind {
+        *self.slot(kind) = Some(at);
+    }
+
+    fn slot(&mut self, kind: LandmarkKind) -> &mut Option<Landmark> {
+        match kind {
             LandmarkKind::EndDiastole => &mut self.end_diastole,
             LandmarkKind::EndIvc => &mut self.end_ivc,
             LandmarkKind::PeakPressure => &mut self.peak_pressure,
             LandmarkKind::EndEjection => &mut self.end_ejection,
             LandmarkKind::EndIvr => &mut self.end_ivr,
-        };
-        *slot = Some(at);
+        }
     }
 }
 
