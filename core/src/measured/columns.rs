@@ -4,7 +4,7 @@
 //! edge; columns it does not name are ignored, so the files are read as they are.
 
 use crate::error::Invalid;
-use crate::measured::recording::{RecordingError, KPA_PER_MMHG};
+use crate::measured::recording::{line_of, RecordingError, KPA_PER_MMHG};
 
 /// What a column measures; its unit is the suffix of its name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -110,20 +110,6 @@ pub fn read_with_lines(
         }
     }
     Ok((columns, lines))
-}
-
-/// The file's line (1-based) of the record the CSV reader started at `at`: the reader starts a
-/// record where the comment lines before it begin, so those are counted past — only they are
-/// scanned, so reading stays linear in the file.
-pub(crate) fn line_of(text: &str, at: &csv::Position) -> usize {
-    let (mut byte, mut line) = ((at.byte() as usize).min(text.len()), at.line() as usize);
-    while text[byte..].starts_with('#') {
-        match text[byte..].find('\n') {
-            Some(n) => (byte, line) = (byte + n + 1, line + 1),
-            None => break,
-        }
-    }
-    line
 }
 
 #[cfg(test)]

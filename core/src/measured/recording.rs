@@ -129,7 +129,7 @@ impl Recording {
         let mut rows: Vec<Row> = Vec::new();
         for row in reader.records() {
             let row = row.map_err(|e| err(e.position().map_or(0, |p| p.line() as usize), None, e.to_string()))?;
-            let line = row.position().map_or(0, |p| crate::measured::columns::line_of(text, p));
+            let line = row.position().map_or(0, |p| line_of(text, p));
             let mut r = Row::default();
             for ((name, q, factor), cell) in slots.iter().zip(row.iter()) {
                 let column = Some(name.as_str());
@@ -334,6 +334,20 @@ impl Recording {
         let peak = crate::model::cycle::peak(&samples).ok_or(Invalid::new("time_s", "no points"))?;
         Ok([last(Phase::Ivc)?, peak, last(Phase::Ejection)?])
     }
+}
+
+/// The file's line (1-based) of the record the CSV reader started at `at`: the reader starts a
+/// record where the comment lines before it begin, so those are counted past — only they are
+/// scanned, so reading stays linear in the file.
+pub(crate) fn line_of(text: &str, at: &csv::Position) -> usize {
+    let (mut byte, mut line) = ((at.byte() as usize).min(text.len()), at.line() as usize);
+    while text[byte..].starts_with('#') {
+        match text[byte..].find('\n') {
+            Some(n) => (byte, line) = (byte + n + 1, line + 1),
+            None => break,
+        }
+    }
+    line
 }
 
 /// y at `at` by linear interpolation of (t, y), t increasing; held at the ends.
