@@ -11,7 +11,7 @@ fn thesis_cantilever_data_are_fitted_and_reported() {
     let outcome = lvcal_coordinator::run(&job, &out, 2, &Default::default()).unwrap();
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
-    assert_eq!(r["parameters"][0]["value"], outcome.result["parameters"][0]["value"]);
+    assert_eq!(r["parameters"][0]["value"], outcome.result.to_json()["parameters"][0]["value"]);
     let params = r["parameters"].as_array().unwrap();
     assert_eq!(params.len(), 2);
     for p in params {

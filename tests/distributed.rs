@@ -140,7 +140,7 @@ fn workers_serve_tls_and_the_pool_verifies_them() {
     let workers = LocalWorkers::spawn(1, 1, None, &extra).unwrap();
     let objective = lvcal_core::calibration::objective::Objective::TipDeflection {
         beam: lvcal_core::benchmarks::cantilever::Cantilever::thesis(),
-        names: vec!["youngs_modulus_pa".into()],
+        names: vec![lvcal_core::calibration::tip_deflection::BeamParameter::YoungsModulus.into()],
         tractions: vec![0.25],
     };
     let sources = Sources { addresses: workers.addresses.clone(), ..Default::default() };
@@ -196,8 +196,8 @@ fn a_resume_refuses_the_log_of_another_objective() {
     let (old, new) = (job::load(&job_file).unwrap(), job::load(&changed_file).unwrap());
     let hash = |j: &job::Job| match j {
         job::Job::Calibrate(c) => {
-            let names: Vec<String> = c.parameters.iter().map(|p| p.name.clone()).collect();
-            lvcal_coordinator::calibrate::objective(c, &names).0.hash()
+            let ids = lvcal_core::calibration::parameter::Parameter::ids(&c.parameters);
+            lvcal_coordinator::calibrate::objective(c, &ids).0.hash()
         }
         _ => unreachable!("a calibration"),
     };
@@ -218,7 +218,7 @@ fn workers_that_refuse_the_coordinator_say_why_and_stop_it_early() {
     let workers = LocalWorkers::spawn(1, 1, Some(&token), &[]).unwrap();
     let objective = lvcal_core::calibration::objective::Objective::TipDeflection {
         beam: lvcal_core::benchmarks::cantilever::Cantilever::thesis(),
-        names: vec!["youngs_modulus_pa".into()],
+        names: vec![lvcal_core::calibration::tip_deflection::BeamParameter::YoungsModulus.into()],
         tractions: vec![0.25],
     };
     for given in [None, Some("wrong")] {
@@ -243,7 +243,7 @@ fn a_permanent_refusal_ends_the_run_with_the_workers_reason() {
     let workers = LocalWorkers::spawn(1, 1, None, &["--max-particles=10".to_string()]).unwrap();
     let objective = lvcal_core::calibration::objective::Objective::TipDeflection {
         beam: lvcal_core::benchmarks::cantilever::Cantilever::thesis(),
-        names: vec!["youngs_modulus_pa".into()],
+        names: vec![lvcal_core::calibration::tip_deflection::BeamParameter::YoungsModulus.into()],
         tractions: vec![0.25],
     };
     let dispatch = remote(&workers.addresses);
@@ -265,7 +265,7 @@ fn a_worker_added_to_the_hostfile_joins_at_the_next_batch() {
     std::fs::write(&hostfile, format!("# workers\n{}\n", first.addresses[0])).unwrap();
     let objective = lvcal_core::calibration::objective::Objective::TipDeflection {
         beam: lvcal_core::benchmarks::cantilever::Cantilever::thesis(),
-        names: vec!["youngs_modulus_pa".into()],
+        names: vec![lvcal_core::calibration::tip_deflection::BeamParameter::YoungsModulus.into()],
         tractions: vec![0.25],
     };
     let sources = Sources { hostfile: Some(hostfile.clone()), ..Default::default() };

@@ -154,24 +154,25 @@ fn an_occlusion_family_is_fitted_at_once() {
 /// the modified fit's standard errors. (Sizes fixed before the first run.)
 #[test]
 fn effects_added_to_the_measured_beat_are_found_on_top_of_its_misfit() {
-    use lvcal_coordinator::job::{Job, ParameterSpec};
+    use lvcal_coordinator::job::Job;
+    use lvcal_core::calibration::parameter::{Param, Parameter, PRESSURE_OFFSET};
     use lvcal_core::measured::signal::interpolate;
+    use lvcal_core::model::parameters::Named;
     let out = scratch("subject-hidden");
     let Some(path) = coarse_job(&out) else { return };
     let Job::Subject(subject) = job::load(&path).unwrap() else { panic!("a subject job") };
     // The passive stage, as the subject job runs it: its fitted law and offset.
     let passive_dir = out.join("passive");
     lvcal_coordinator::run(&Job::Calibrate(subject.passive_job()), &passive_dir, 2, &Default::default()).unwrap();
-    let fitted: Vec<(String, f64)> = read_json(&passive_dir.join("result.json"))["parameters"]
+    let fitted: Vec<(Param, f64)> = read_json(&passive_dir.join("result.json"))["parameters"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|p| (p["name"].as_str().unwrap().to_string(), p["value"].as_f64().unwrap()))
+        .map(|p| (Param::parse(p["name"].as_str().unwrap()).unwrap(), p["value"].as_f64().unwrap()))
         .collect();
-    let offset = fitted.iter().find(|(n, _)| n == "pressure_offset_kpa").unwrap().1;
-    let (names, values): (Vec<String>, Vec<f64>) =
-        fitted.into_iter().filter(|(n, _)| n != "pressure_offset_kpa").unzip();
-    let base = subject.beat_job(&subject.model.with_parameters(&names, &values).unwrap(), offset);
+    let offset = fitted.iter().find(|(p, _)| *p == PRESSURE_OFFSET).unwrap().1;
+    let (ids, values): (Vec<_>, Vec<f64>) = fitted.into_iter().filter_map(|(p, v)| Some((p.heart()?, v))).unzip();
+    let base = subject.beat_job(&subject.model.with_parameters(&ids, &values).unwrap(), offset);
     fn lag(rec: &mut lvcal_core::measured::recording::Recording, d: f64) {
         for s in [&mut rec.lv_pressure, &mut rec.aortic_pressure].into_iter().flatten() {
             let (t, v) = (s.time_s.clone(), s.values.clone());
@@ -188,7 +189,7 @@ fn effects_added_to_the_measured_beat_are_found_on_top_of_its_misfit() {
     for (k, (psi, size, [lower, upper], add)) in effects.into_iter().enumerate() {
         let fit = |modified: bool| {
             let mut job = base.clone();
-            job.parameters.push(ParameterSpec { name: psi.into(), start: 0.0, lower, upper });
+            job.parameters.push(Parameter { name: Param::parse(psi).unwrap(), start: 0.0, lower, upper });
             job.optimiser.max_iterations = 10;
             if modified {
                 add(job.recording.as_mut().unwrap(), size);

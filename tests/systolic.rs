@@ -78,7 +78,7 @@ fn calibrate(dir: &Path, name: &str, rec: &Path, start: [f64; 6], compare: &str)
     let path = dir.join(format!("{name}.json"));
     std::fs::write(&path, cal.to_string()).unwrap();
     let out = lvcal_coordinator::run(&job::load(&path).unwrap(), &dir.join(name), 1, &Default::default()).unwrap();
-    (out.result, out.summary)
+    (out.result.to_json(), out.summary)
 }
 
 /// Every parameter 30 % above (or below) the truth, projected onto the box.

@@ -9,12 +9,13 @@ use lvcal_coordinator::remote::{Pool, PoolSettings, Sources};
 use lvcal_core::calibration::objective::Objective;
 use lvcal_core::calibration::optim::Evaluator;
 use lvcal_core::model::heart::HeartModel;
+use lvcal_core::model::ventricle::PassiveParameter;
 use std::time::Instant;
 
 fn main() -> anyhow::Result<()> {
     let objective = Objective::Filling {
         ventricle: Box::new(HeartModel::thesis([3, 8, 6])),
-        names: vec!["a".into(), "a_comp".into()],
+        names: vec![PassiveParameter::A.into(), PassiveParameter::AComp.into()],
         pressures_kpa: vec![0.2, 0.4, 0.6, 0.8, 1.0],
     };
     let point = |k: usize| vec![0.301 * (1.0 + 1e-3 * k as f64), 98.8];

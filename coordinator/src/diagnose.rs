@@ -8,12 +8,12 @@ use crate::cantilever::parallelism;
 use crate::checkpoint::{Log, Shape};
 use crate::job::diagnose::DiagnoseJob;
 use crate::job::CalibrationModel;
-use crate::{Dispatch, Outcome};
+use crate::{Dispatch, JobResult, Outcome};
 use lvcal_core::calibration::objective::Objective;
 use lvcal_core::calibration::optim::{EvalFailure, Evaluator};
-use lvcal_core::diagnosis::report::{Diagnosis, Verdict};
+use lvcal_core::diagnosis::report::{Diagnosis, Rms, Verdict};
 use lvcal_core::diagnosis::{diagnose, DiagnosisError, Evaluators, Setup};
-use serde_json::json;
+use serde::Serialize;
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
@@ -64,6 +64,21 @@ impl Evaluator for Recorded<'_> {
     }
 }
 
+/// The diagnosis in brief (the whole of it is `diagnosis.json`): the verdict and its cause,
+/// the simulations it took, its time (s) and the baseline's RMS misfit.
+#[derive(Debug, Serialize)]
+pub struct Diagnosed {
+    /// `"diagnose"`.
+    pub kind: &'static str,
+    pub verdict: Verdict,
+    pub cause: Option<String>,
+    pub alternatives: Vec<String>,
+    pub closest: Option<String>,
+    pub simulations: usize,
+    pub elapsed_s: f64,
+    pub baseline_rms: Rms,
+}
+
 /// Runs the diagnosis.
 pub fn run(job: &DiagnoseJob, out_dir: &Path, threads: usize, dispatch: &Dispatch) -> anyhow::Result<Outcome> {
     let c = &job.calibrate;
@@ -71,10 +86,7 @@ pub fn run(job: &DiagnoseJob, out_dir: &Path, threads: usize, dispatch: &Dispatc
     let recording = c.recording.clone().expect("validated with the job");
     let setup = Setup {
         model: (**model).clone(),
-        names: c.parameters.iter().map(|p| p.name.clone()).collect(),
-        start: c.parameters.iter().map(|p| p.start).collect(),
-        lower: c.parameters.iter().map(|p| p.lower).collect(),
-        upper: c.parameters.iter().map(|p| p.upper).collect(),
+        parameters: c.parameters.clone(),
         recording,
         noise: c.data.noise,
         measurement: c.data.measurement.unwrap_or_default(),
@@ -101,22 +113,22 @@ pub fn run(job: &DiagnoseJob, out_dir: &Path, threads: usize, dispatch: &Dispatc
     })
     .map_err(anyhow::Error::msg)?;
     drop(local);
-    let mut result = json!({
-        "kind": "diagnose",
-        "verdict": d.verdict,
-        "cause": d.cause,
-        "alternatives": d.alternatives,
-        "closest": d.closest,
-        "simulations": d.simulations,
-        "elapsed_s": start.elapsed().as_secs_f64(),
-    });
-    result["baseline_rms"] = json!(d.baseline.rms);
+    let result = Diagnosed {
+        kind: "diagnose",
+        verdict: d.verdict,
+        cause: d.cause.clone(),
+        alternatives: d.alternatives.clone(),
+        closest: d.closest.clone(),
+        simulations: d.simulations,
+        elapsed_s: start.elapsed().as_secs_f64(),
+        baseline_rms: d.baseline.rms,
+    };
     let mut files = vec![
         ("diagnosis.json".to_string(), serde_json::to_string_pretty(&d)? + "\n"),
         ("report.md".to_string(), crate::diagnose_report::markdown(&d, &setup.heldout)),
     ];
     files.extend(crate::diagnose_report::plots(&d, &setup.recording)?);
-    Ok(Outcome { result, summary: summary(&d), files })
+    Ok(Outcome { result: JobResult::Diagnose(Box::new(result)), summary: summary(&d), files })
 }
 
 /// The terminal summary.

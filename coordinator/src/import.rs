@@ -7,8 +7,9 @@
 
 use crate::job::import::ImportJob;
 use crate::plot::{lines, Series};
-use crate::Outcome;
-use lvcal_core::calibration::beat::{Measurement, RecordingNoise, SignalNoise};
+use crate::{JobResult, Outcome};
+use lvcal_core::calibration::beat::{RecordingNoise, SignalNoise};
+use lvcal_core::calibration::measurement::Measurement;
 use lvcal_core::diagnosis::noise::{estimate, estimate_correlated, Correlated};
 use lvcal_core::measured::beats::Instruments;
 use lvcal_core::measured::beats::{BeatSummary, Flag};
@@ -16,7 +17,8 @@ use lvcal_core::measured::instrument::{filter_sigma_s, filtered_ar1};
 use lvcal_core::measured::signal::{interpolate, median};
 use lvcal_core::measured::{import_with, ImportError, Imported, Traces};
 use lvcal_core::model::cycle::Phase;
-use serde_json::json;
+use serde::Serialize;
+use std::collections::BTreeMap;
 
 /// The beat table as Markdown, in the units a reader of PV loops expects (ml, kPa, ms).
 fn markdown(beats: &[&BeatSummary]) -> String {
@@ -63,6 +65,39 @@ pub fn failure(job: &ImportJob, e: &ImportError) -> (String, String) {
     }
 }
 
+/// What an import found: the alignment (s), the wall volume (mm³), each signal's noise, the
+/// instruments' settings and the beat table.
+#[derive(Debug, Serialize)]
+pub struct ImportReport {
+    /// `"import"`.
+    pub kind: &'static str,
+    /// The pressure and volume files.
+    pub files: [String; 2],
+    pub shift_s: f64,
+    pub shift_estimated: bool,
+    pub end_diastole_from: &'static str,
+    pub wall_volume_mm3: Option<f64>,
+    pub noise: Option<NoiseOfRecording>,
+    pub bandwidth_hz: f64,
+    pub frame_window_s: f64,
+    pub beats: Vec<BeatSummary>,
+}
+
+/// Each signal's noise: raw (σ in its unit, AR(1) φ at the trace's own sampling) and as
+/// compared (after the import's low-pass and decimation).
+#[derive(Debug, Serialize)]
+pub struct NoiseOfRecording {
+    pub raw: BTreeMap<&'static str, RawNoise>,
+    pub compared: RecordingNoise,
+}
+
+/// A trace's noise at its own sampling.
+#[derive(Debug, Serialize)]
+pub struct RawNoise {
+    pub sd: f64,
+    pub phi: f64,
+}
+
 /// Imports the recording.
 pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
     let start = std::time::Instant::now();
@@ -87,22 +122,22 @@ pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
         .filter(|b| !b.summary.flags.is_empty())
         .map(|b| format!("{} ({})", b.summary.beat, serde_json::to_string(&b.summary.flags).unwrap_or_default()))
         .collect();
-    let result = json!({
-        "kind": "import",
-        "files": job.files,
-        "shift_s": imported.shift_s,
-        "shift_estimated": imported.shift_estimated,
-        "end_diastole_from": imported.end_diastole_from,
-        "wall_volume_mm3": wall,
-        "noise": recording_noise(&imported, &job.traces).map(|(compared, raw)| json!({
-            "raw": raw.iter().map(|(name, c)| (name.to_string(), json!({"sd": c.noise.sd, "phi": c.phi})))
-                .collect::<serde_json::Map<_, _>>(),
-            "compared": compared,
-        })),
-        "bandwidth_hz": job.instruments.bandwidth_hz,
-        "frame_window_s": job.instruments.frame_window_s,
-        "beats": beats,
+    let noise = recording_noise(&imported, &job.traces).map(|(compared, raw)| NoiseOfRecording {
+        raw: raw.iter().map(|(name, c)| (*name, RawNoise { sd: c.noise.sd, phi: c.phi })).collect(),
+        compared,
     });
+    let result = ImportReport {
+        kind: "import",
+        files: job.files.clone(),
+        shift_s: imported.shift_s,
+        shift_estimated: imported.shift_estimated,
+        end_diastole_from: imported.end_diastole_from,
+        wall_volume_mm3: wall,
+        noise,
+        bandwidth_hz: job.instruments.bandwidth_hz,
+        frame_window_s: job.instruments.frame_window_s,
+        beats: beats.iter().map(|b| (*b).clone()).collect(),
+    };
     let (first, last) = (&imported.beats[0].summary, &imported.beats[imported.beats.len() - 1].summary);
     let mut summary = vec![
         format!(
@@ -129,7 +164,7 @@ pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
         summary.push(format!("  flagged: {}", flagged.join(", ")));
     }
     summary.push("  wrote beats.csv, beats.md, beat-<k>.csv, pv-loops.svg".into());
-    Ok(Outcome { result, summary, files })
+    Ok(Outcome { result: JobResult::Import(Box::new(result)), summary, files })
 }
 
 /// The noise of each signal over the beats the import found (DESIGN §9.1), from differences

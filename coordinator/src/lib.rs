@@ -78,15 +78,49 @@ impl Dispatch {
     }
 }
 
-/// What a finished job reports: the JSON written to `result.json` and a short human summary.
+/// What a finished job reports: its typed result (written to `result.json`), a short human
+/// summary and further files.
 #[derive(Debug)]
 pub struct Outcome {
-    /// Content of `result.json`.
-    pub result: serde_json::Value,
+    /// What the job found.
+    pub result: JobResult,
     /// Lines printed to the terminal.
     pub summary: Vec<String>,
     /// Further files (name in the output directory, content): CSV, VTU.
-    pub files: Vec<(String, String)>,
+    pub files: Files,
+}
+
+/// Files a job writes beside `result.json`: (name in the output directory, content).
+pub type Files = Vec<(String, String)>;
+
+/// What a job of each kind found: a stage of a `subject` job reads the result of the stage
+/// before it as this value; JSON only when `result.json` is written.
+#[derive(Debug, serde::Serialize)]
+#[serde(untagged)]
+pub enum JobResult {
+    Cantilever(cantilever::Solved),
+    Calibrate(Box<calibrate::found::Calibration>),
+    Simulate(simulate::Simulated),
+    Land2015(land2015::Solved),
+    Synthesize(synthesize::Synthesized),
+    Diagnose(Box<diagnose::Diagnosed>),
+    Import(Box<import::ImportReport>),
+    Subject(Box<subject::Subject>),
+}
+
+impl JobResult {
+    /// Why a job that ran counts as failed (a calibration that could not start, say).
+    pub fn failed(&self) -> Option<&str> {
+        match self {
+            JobResult::Calibrate(c) => c.failed.as_deref(),
+            _ => None,
+        }
+    }
+
+    /// The `result.json` value.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("results serialise")
+    }
 }
 
 /// Runs a validated job and writes `out_dir/result.json` (created first: an unwritable
@@ -110,9 +144,9 @@ pub fn run(job: &job::Job, out_dir: &Path, threads: usize, dispatch: &Dispatch) 
         std::fs::write(&path, content).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
     }
     let path = out_dir.join("result.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&outcome.result)? + "\n")
+    std::fs::write(&path, serde_json::to_string_pretty(&outcome.result.to_json())? + "\n")
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
-    if let Some(why) = outcome.result.get("failed").and_then(|v| v.as_str()) {
+    if let Some(why) = outcome.result.failed() {
         anyhow::bail!("{why}; what it has is in {}", out_dir.display());
     }
     Ok(outcome)

@@ -1,13 +1,14 @@
 //! A calibration against a recorded beat: the objective (its data and weights come from
 //! [`lvcal_core::calibration::beat::BeatData`]), and the fit's tables and plots.
 
+use crate::calibrate::found::{BeatFit, LandmarkFit};
 use crate::job::DataSpec;
 use lvcal_core::calibration::beat::{BeatCase, BeatData, Comparison, COMPARED_LANDMARKS};
 use lvcal_core::calibration::objective::Objective;
+use lvcal_core::calibration::parameter::Param;
 use lvcal_core::measured::recording::{Recording, Signal};
 use lvcal_core::model::cycle::CycleSettings;
 use lvcal_core::model::heart::HeartModel;
-use serde_json::{json, Value};
 
 /// The data of `rec` as `spec` compares them: weighted by the signals' noise where it is given,
 /// else by `spec.weights`; measured by `spec.measurement`.
@@ -26,7 +27,7 @@ fn beat_data(rec: &Recording, compare: Comparison, spec: &DataSpec) -> BeatData 
 /// The beat objective, the data vector, the weights and the data's effective number.
 pub fn objective(
     lv: &HeartModel,
-    names: &[String],
+    names: &[Param],
     rec: &Recording,
     compare: Comparison,
     spec: &DataSpec,
@@ -41,7 +42,7 @@ pub fn objective(
 /// every beat counts alike.
 pub fn family_objective(
     lv: &HeartModel,
-    names: &[String],
+    names: &[Param],
     rec: &Recording,
     family: &[(Recording, CycleSettings)],
     spec: &DataSpec,
@@ -58,17 +59,18 @@ pub fn family_objective(
     (objective, data, weights, effective)
 }
 
-/// The fit as JSON rows, `fit.csv`, and the SVG plots (PV loop, P(t), V(t)) of data and model.
+/// The fit (each signal's RMS, the landmarks), `fit.csv`, and the SVG plots (PV loop, P(t),
+/// V(t)) of data and model.
 pub fn fit_files(
     rec: &Recording,
     compare: Comparison,
     fitted: Option<&[f64]>,
-) -> anyhow::Result<(Value, Vec<(String, String)>)> {
+) -> anyhow::Result<(BeatFit, Vec<(String, String)>)> {
     use crate::plot::{lines, Series};
     let n = rec.len();
     let model = |k: usize| fitted.map(|f| f[k]);
     let mut files = Vec::new();
-    let mut fit = json!({});
+    let mut fit = BeatFit::default();
     if compare != Comparison::Landmarks && rec.is_multirate() {
         files.extend(multirate_files(rec, fitted, &mut fit)?);
     } else if compare != Comparison::Landmarks {
@@ -89,7 +91,8 @@ pub fn fit_files(
                 (data.iter().enumerate().map(|(k, d)| (f[off + k] - d).powi(2)).sum::<f64>() / n as f64).sqrt()
             })
         };
-        fit["series_rms"] = json!({"pressure_kPa": rms(0, &rec.pressure_kpa), "volume_mm3": rms(n, &rec.volume_mm3)});
+        fit.series_rms =
+            Some([("pressure_kPa", rms(0, &rec.pressure_kpa)), ("volume_mm3", rms(n, &rec.volume_mm3))].into());
         files.push(("fit.csv".to_string(), csv));
         let data_pts = |ys: &[f64], xs: &[f64]| xs.iter().zip(ys).map(|(x, y)| (*x, *y)).collect::<Vec<_>>();
         let model_pts = |off: usize, xs: &[f64]| {
@@ -130,18 +133,18 @@ pub fn fit_files(
     if compare != Comparison::Series {
         let off = if compare == Comparison::Both { 2 * n } else { 0 };
         let marks = rec.landmarks().map_err(anyhow::Error::msg)?;
-        let rows: Vec<Value> = COMPARED_LANDMARKS
+        let rows = COMPARED_LANDMARKS
             .iter()
             .enumerate()
-            .map(|(k, kind)| {
-                json!({
-                    "landmark": kind.name(),
-                    "pressure_kPa_data": marks[k].pressure_kpa, "pressure_kPa_model": model(off + k),
-                    "volume_mm3_data": marks[k].volume_mm3, "volume_mm3_model": model(off + 3 + k),
-                })
+            .map(|(k, kind)| LandmarkFit {
+                landmark: kind.name(),
+                pressure_kpa_data: marks[k].pressure_kpa,
+                pressure_kpa_model: model(off + k),
+                volume_mm3_data: marks[k].volume_mm3,
+                volume_mm3_model: model(off + 3 + k),
             })
             .collect();
-        fit["landmarks"] = json!(rows);
+        fit.landmarks = Some(rows);
     }
     Ok((fit, files))
 }
@@ -149,7 +152,11 @@ pub fn fit_files(
 /// A recording whose signals keep their own times: `fit.csv` in long form (one row per signal
 /// and time), each signal's RMS, and the plots — the LV and aortic pressures in one, the volume
 /// frames, the loop at the frames (the model's pressure interpolated to them).
-fn multirate_files(rec: &Recording, fitted: Option<&[f64]>, fit: &mut Value) -> anyhow::Result<Vec<(String, String)>> {
+fn multirate_files(
+    rec: &Recording,
+    fitted: Option<&[f64]>,
+    fit: &mut BeatFit,
+) -> anyhow::Result<Vec<(String, String)>> {
     use crate::plot::{lines, Series};
     use lvcal_core::measured::signal::interpolate;
     let unit = |name: &str| match name {
@@ -159,7 +166,7 @@ fn multirate_files(rec: &Recording, fitted: Option<&[f64]>, fit: &mut Value) -> 
     };
     let signals: Vec<(&str, Signal)> = rec.signals().into_iter().map(|(n, s)| (unit(n), s)).collect();
     let mut csv = String::from("signal,time_s,data,model\n");
-    let (mut offset, mut rms, mut model_of) = (0, serde_json::Map::new(), Vec::new());
+    let (mut offset, mut rms, mut model_of) = (0, std::collections::BTreeMap::new(), Vec::new());
     for (name, s) in &signals {
         let m: Option<Vec<f64>> = fitted.map(|f| f[offset..offset + s.values.len()].to_vec());
         for (k, (t, d)) in s.time_s.iter().zip(&s.values).enumerate() {
@@ -169,11 +176,11 @@ fn multirate_files(rec: &Recording, fitted: Option<&[f64]>, fit: &mut Value) -> 
         let r = m.as_ref().map(|m| {
             (m.iter().zip(&s.values).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / s.values.len() as f64).sqrt()
         });
-        rms.insert(name.to_string(), json!(r));
+        rms.insert(*name, r);
         offset += s.values.len();
         model_of.push(m);
     }
-    fit["series_rms"] = Value::Object(rms);
+    fit.series_rms = Some(rms);
     let points = |t: &[f64], y: &[f64]| t.iter().zip(y).map(|(a, b)| (*a, *b)).collect::<Vec<_>>();
     let modelled = |i: usize| model_of[i].as_ref().map_or(Vec::new(), |m| points(&signals[i].1.time_s, m));
     let mut pressure = vec![

@@ -5,10 +5,59 @@
 
 use crate::cantilever::parallelism;
 use crate::job::SimulateJob;
-use crate::{vtu, Outcome};
-use serde_json::json;
+use crate::{vtu, JobResult, Outcome};
+use lvcal_core::mechanics::cavity::PvPoint;
+use lvcal_core::model::cycle::{BeatFailure, BeatStats, Landmarks};
+use serde::Serialize;
 use std::fmt::Write;
 use std::time::Instant;
+
+/// What a simulation found: the filling's P–V curve, or the whole beat (pressures kPa, volumes
+/// mm³, times s).
+#[derive(Debug, Serialize)]
+#[serde(untagged)]
+pub enum Simulated {
+    Filling(Filled),
+    Beat(Box<Beaten>),
+}
+
+/// A filling's P–V curve.
+#[derive(Debug, Serialize)]
+pub struct Filled {
+    /// `"simulate"`.
+    pub kind: &'static str,
+    pub particles: usize,
+    pub dofs: usize,
+    pub filling: Vec<PvPoint>,
+    pub unloaded_volume_mm3: f64,
+    pub end_diastolic_volume_mm3: f64,
+    pub elapsed_s: f64,
+}
+
+/// A whole beat.
+#[derive(Debug, Serialize)]
+pub struct Beaten {
+    /// `"simulate"`.
+    pub kind: &'static str,
+    pub particles: usize,
+    pub dofs: usize,
+    pub filling: Vec<PvPoint>,
+    pub landmarks: Landmarks,
+    pub durations_s: Durations,
+    pub stroke_volume_mm3: Option<f64>,
+    pub ejection_fraction: Option<f64>,
+    pub failure: Option<BeatFailure>,
+    pub stats: BeatStats,
+    pub elapsed_s: f64,
+}
+
+/// The phases' durations (s), where the beat reached them.
+#[derive(Debug, Serialize)]
+pub struct Durations {
+    pub ivc: Option<f64>,
+    pub ejection: Option<f64>,
+    pub ivr: Option<f64>,
+}
 
 /// Simulates and builds `result.json`, the CSV and the VTU files.
 pub fn run(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
@@ -39,16 +88,16 @@ pub fn run(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
         ved / 1e3,
         job.filling.end_diastolic_pressure_kpa
     )];
-    let result = json!({
-        "kind": "simulate",
-        "particles": disc.particles.len(),
-        "dofs": disc.dofs(),
-        "filling": curve,
-        "unloaded_volume_mm3": v0,
-        "end_diastolic_volume_mm3": ved,
-        "elapsed_s": elapsed,
+    let result = Simulated::Filling(Filled {
+        kind: "simulate",
+        particles: disc.particles.len(),
+        dofs: disc.dofs(),
+        filling: curve,
+        unloaded_volume_mm3: v0,
+        end_diastolic_volume_mm3: ved,
+        elapsed_s: elapsed,
     });
-    Ok(Outcome { result, summary, files })
+    Ok(Outcome { result: JobResult::Simulate(result), summary, files })
 }
 
 /// One beat of the model.
@@ -135,18 +184,18 @@ fn beat(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
     if let Some(f) = &b.failure {
         summary.push(format!("  the beat failed: {f}"));
     }
-    let result = json!({
-        "kind": "simulate",
-        "particles": disc.particles.len(),
-        "dofs": disc.dofs(),
-        "filling": b.filling,
-        "landmarks": b.landmarks,
-        "durations_s": {"ivc": ivc, "ejection": ejection, "ivr": ivr},
-        "stroke_volume_mm3": b.stroke_volume_mm3(),
-        "ejection_fraction": b.ejection_fraction(),
-        "failure": b.failure,
-        "stats": b.stats,
-        "elapsed_s": elapsed,
-    });
-    Ok(Outcome { result, summary, files })
+    let result = Simulated::Beat(Box::new(Beaten {
+        kind: "simulate",
+        particles: disc.particles.len(),
+        dofs: disc.dofs(),
+        stroke_volume_mm3: b.stroke_volume_mm3(),
+        ejection_fraction: b.ejection_fraction(),
+        filling: b.filling,
+        landmarks: b.landmarks,
+        durations_s: Durations { ivc, ejection, ivr },
+        failure: b.failure,
+        stats: b.stats,
+        elapsed_s: elapsed,
+    }));
+    Ok(Outcome { result: JobResult::Simulate(result), summary, files })
 }

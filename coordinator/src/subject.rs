@@ -7,32 +7,31 @@
 
 use crate::job::subject::SubjectJob;
 use crate::job::{diagnose::DiagnoseJob, Job};
-use crate::{Dispatch, Outcome};
-use lvcal_core::calibration::filling::FILLING_OFFSET;
+use crate::{Dispatch, JobResult, Outcome};
+use lvcal_core::calibration::parameter::{Param, PRESSURE_OFFSET};
 use lvcal_core::diagnosis::Heldout;
-use serde_json::{json, Value};
+use lvcal_core::model::cycle::CycleSettings;
+use serde::Serialize;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Runs the stages in order.
 pub fn run(job: &SubjectJob, out_dir: &Path, threads: usize, dispatch: &Dispatch) -> anyhow::Result<Outcome> {
     let mut summary = Vec::new();
-    let mut stage = |name: &str, stage_job: Job| -> anyhow::Result<Value> {
+    let mut stage = |name: &str, stage_job: Job| -> anyhow::Result<JobResult> {
         eprintln!("lvcal: subject: {name}");
         let outcome = crate::run(&stage_job, &out_dir.join(name), threads, dispatch)?;
         summary.extend(outcome.summary.iter().map(|l| format!("[{name}] {l}")));
         Ok(outcome.result)
     };
     stage("import", Job::Import(job.import.clone()))?;
-    let passive = stage("passive", Job::Calibrate(job.passive_job()))?;
-    let fitted: Vec<(String, f64)> = passive["parameters"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .filter_map(|p| Some((p["name"].as_str()?.to_string(), p["value"].as_f64()?)))
-        .collect();
-    let offset = fitted.iter().find(|(n, _)| n == FILLING_OFFSET).map_or(0.0, |(_, v)| *v);
-    let (names, values): (Vec<String>, Vec<f64>) = fitted.iter().filter(|(n, _)| n != FILLING_OFFSET).cloned().unzip();
-    let model = job.model.with_parameters(&names, &values)?;
+    let JobResult::Calibrate(passive) = stage("passive", Job::Calibrate(job.passive_job()))? else {
+        unreachable!("a calibration's result")
+    };
+    let fitted: Vec<(Param, f64)> = passive.parameters.iter().map(|e| (e.name, e.value)).collect();
+    let offset = fitted.iter().find(|(p, _)| *p == PRESSURE_OFFSET).map_or(0.0, |(_, v)| *v);
+    let (ids, values): (Vec<_>, Vec<f64>) = fitted.iter().filter_map(|(p, v)| Some((p.heart()?, *v))).unzip();
+    let model = job.model.with_parameters(&ids, &values)?;
     let calibrate = job.beat_job(&model, offset);
     let (folder, stage_result) = match &job.diagnose {
         Some(options) => {
@@ -62,25 +61,51 @@ pub fn run(job: &SubjectJob, out_dir: &Path, threads: usize, dispatch: &Dispatch
             (folder, result)
         }
     };
-    let mut result = json!({
-        "kind": "subject",
-        "beats": job.beats,
-        "heldout": job.heldout,
-        "shift_s": job.imported.shift_s,
-        "wall_volume_mm3": crate::import::wall_volume(&job.import.traces),
-        "sized_reference_scale": job.sized_scale,
-        "model_wall_volume_mm3": model.ventricle.reference().wall_volume(),
-        "passive_beats": job.passive_beats(),
-        "passive": fitted.iter().map(|(n, v)| json!({"name": n, "value": v})).collect::<Vec<_>>(),
-        "pressure_offset_kpa": offset,
-        "cycle": model_cycle(job, &model, offset),
-        "stages": ["import", "passive", folder.as_str()],
-    });
-    result[folder.as_str()] = stage_result;
-    Ok(Outcome { result, summary, files: Vec::new() })
+    let result = Subject {
+        kind: "subject",
+        beats: job.beats.clone(),
+        heldout: job.heldout.clone(),
+        shift_s: job.imported.shift_s,
+        wall_volume_mm3: crate::import::wall_volume(&job.import.traces),
+        sized_reference_scale: job.sized_scale,
+        model_wall_volume_mm3: model.ventricle.reference().wall_volume(),
+        passive_beats: job.passive_beats(),
+        passive: fitted.iter().map(|&(name, value)| Fitted { name, value }).collect(),
+        pressure_offset_kpa: offset,
+        cycle: job.beat_data(job.beats[0], &model, offset).1,
+        stages: ["import".into(), "passive".into(), folder.clone()],
+        last: [(folder, stage_result)].into(),
+    };
+    Ok(Outcome { result: JobResult::Subject(Box::new(result)), summary, files: Vec::new() })
 }
 
-/// The (first) fitted beat's cycle settings, as the beats' stage used them.
-fn model_cycle(job: &SubjectJob, model: &lvcal_core::model::heart::HeartModel, offset: f64) -> Value {
-    serde_json::to_value(job.beat_data(job.beats[0], model, offset).1).unwrap_or(Value::Null)
+/// What a subject's stages found: the sizing, the passive fit, the beats' cycle and the last
+/// stage's result under its folder's name (volumes mm³, pressures kPa, times s).
+#[derive(Debug, Serialize)]
+pub struct Subject {
+    /// `"subject"`.
+    pub kind: &'static str,
+    pub beats: Vec<usize>,
+    pub heldout: Vec<usize>,
+    pub shift_s: f64,
+    pub wall_volume_mm3: Option<f64>,
+    pub sized_reference_scale: Option<f64>,
+    pub model_wall_volume_mm3: f64,
+    pub passive_beats: Vec<usize>,
+    /// The passive stage's fitted values.
+    pub passive: Vec<Fitted>,
+    pub pressure_offset_kpa: f64,
+    /// The (first) fitted beat's cycle settings, as the beats' stage used them.
+    pub cycle: CycleSettings,
+    pub stages: [String; 3],
+    /// The last stage's result, keyed by its folder.
+    #[serde(flatten)]
+    pub last: BTreeMap<String, JobResult>,
+}
+
+/// A fitted parameter's value (its unit).
+#[derive(Debug, Serialize)]
+pub struct Fitted {
+    pub name: Param,
+    pub value: f64,
 }

@@ -8,22 +8,49 @@
 
 use crate::cantilever::parallelism;
 use crate::job::SynthesizeJob;
-use crate::Outcome;
+use crate::{JobResult, Outcome};
 use lvcal_core::measured::recording::{phases, Recording};
+use lvcal_core::model::cycle::Landmarks;
+use lvcal_core::model::parameters::Named;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
-use serde_json::json;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// The recording made: the truth and effects {name: value, each its unit}, its sampling and
+/// noise, and the simulated beat's landmarks and phase durations (s).
+#[derive(Debug, Serialize)]
+pub struct Synthesized {
+    /// `"synthesize"`.
+    pub kind: &'static str,
+    pub truth: BTreeMap<&'static str, f64>,
+    pub effects: BTreeMap<&'static str, f64>,
+    pub points: usize,
+    pub interval_s: f64,
+    pub noise: NoiseReport,
+    pub landmarks: Landmarks,
+    pub durations_s: [Option<f64>; 3],
+}
+
+/// The noise added: standard deviations (kPa, mm³) and the generator's seed.
+#[derive(Debug, Serialize)]
+pub struct NoiseReport {
+    #[serde(rename = "pressure_kPa")]
+    pub pressure_kpa: f64,
+    pub volume_mm3: f64,
+    pub seed: u64,
+}
 
 /// Simulates, samples and adds the noise.
 pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
-    use lvcal_core::calibration::beat::{BeatOutputs, Measurement};
+    use lvcal_core::calibration::beat::BeatOutputs;
+    use lvcal_core::calibration::measurement::Measurement;
     use lvcal_core::model::parameters::Parameters;
-    let heart = job.truth.iter().chain(job.effects.iter().filter(|(k, _)| !Measurement::owns(k)));
-    let (names, values): (Vec<String>, Vec<f64>) = heart.map(|(k, v)| (k.clone(), *v)).unzip();
-    let lv = job.model.with_parameters(&names, &values)?;
+    let effects = job.effects.iter().filter_map(|(p, v)| Some((p.heart()?, *v)));
+    let (ids, values): (Vec<_>, Vec<f64>) = job.truth.iter().copied().chain(effects).unzip();
+    let lv = job.model.with_parameters(&ids, &values)?;
     let mut measurement = Measurement::default();
-    let measured: Vec<(&str, f64)> =
-        job.effects.iter().filter(|(k, _)| Measurement::owns(k)).map(|(k, v)| (k.as_str(), *v)).collect();
+    let measured: Vec<_> = job.effects.iter().filter_map(|(p, v)| Some((p.measurement()?, *v))).collect();
     measurement.set(&measured)?;
     let mut heart = lvcal_core::model::heart::Heart::new(lv.clone(), lv.discretise()?, parallelism(threads))?;
     let beat = heart.beat();
@@ -59,16 +86,20 @@ pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
         ..Recording::default()
     };
     let l = &beat.landmarks;
-    let result = json!({
-        "kind": "synthesize",
-        "truth": job.truth,
-        "effects": job.effects,
-        "points": recording.len(),
-        "interval_s": job.interval_s,
-        "noise": {"pressure_kPa": job.noise.pressure_kpa, "volume_mm3": job.noise.volume_mm3, "seed": job.noise.seed},
-        "landmarks": l,
-        "durations_s": beat.durations_s(),
-    });
+    let result = Synthesized {
+        kind: "synthesize",
+        truth: by_name(&job.truth),
+        effects: by_name(&job.effects),
+        points: recording.len(),
+        interval_s: job.interval_s,
+        noise: NoiseReport {
+            pressure_kpa: job.noise.pressure_kpa,
+            volume_mm3: job.noise.volume_mm3,
+            seed: job.noise.seed,
+        },
+        landmarks: *l,
+        durations_s: beat.durations_s(),
+    };
     let summary = vec![format!(
         "synthesized {} points every {} s to t = {:.3} s (noise sd {} kPa, {} mm³, seed {}): recording.csv, truth.json",
         recording.len(),
@@ -80,8 +111,13 @@ pub fn run(job: &SynthesizeJob, threads: usize) -> anyhow::Result<Outcome> {
     )];
     let files = vec![
         ("recording.csv".to_string(), recording.to_csv()),
-        ("truth.json".to_string(), serde_json::to_string_pretty(&job.truth)? + "\n"),
-        ("effects.json".to_string(), serde_json::to_string_pretty(&job.effects)? + "\n"),
+        ("truth.json".to_string(), serde_json::to_string_pretty(&by_name(&job.truth))? + "\n"),
+        ("effects.json".to_string(), serde_json::to_string_pretty(&by_name(&job.effects))? + "\n"),
     ];
-    Ok(Outcome { result, summary, files })
+    Ok(Outcome { result: JobResult::Synthesize(result), summary, files })
+}
+
+/// {name: value} of parameter values, as the job file gave them.
+fn by_name<P: Named>(values: &[(P, f64)]) -> BTreeMap<&'static str, f64> {
+    values.iter().map(|(p, v)| (p.name(), *v)).collect()
 }

@@ -187,7 +187,9 @@ fn a_beat_is_independent_of_earlier_beats() {
     let disc = lv.discretise().unwrap();
     let mut heart = Heart::new(lv.clone(), disc.clone(), faer::Par::Seq).unwrap();
     let first = heart.beat();
-    let other = lv.with_parameters(&["resistance_kpa_s_per_mm3".into()], &[1.8e-4]).unwrap();
+    let other = lv
+        .with_parameters(&[lvcal_core::model::windkessel::WindkesselParameter::Resistance.into()], &[1.8e-4])
+        .unwrap();
     heart.with_model(other).unwrap();
     heart.beat();
     let mut late = lv.clone();

@@ -8,11 +8,13 @@ use faer::Par;
 use lvcal_core::calibration::beat::{BeatModel, BeatOutputs};
 use lvcal_core::calibration::objective::Objective;
 use lvcal_core::calibration::optim::{Evaluator, Options};
+use lvcal_core::calibration::parameter::{Param, Parameter};
 use lvcal_core::diagnosis::report::Verdict;
 use lvcal_core::diagnosis::{catalogue, diagnose, Diagnosis, DiagnosisError, Evaluators, Setup};
 use lvcal_core::measured::recording::{phases, Recording};
 use lvcal_core::model::cycle::StepControl;
-use lvcal_core::model::heart::HeartModel;
+use lvcal_core::model::heart::{HeartModel, HeartParameter};
+use lvcal_core::model::parameters::Named;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
@@ -61,7 +63,7 @@ type Disturbance<'a> = &'a dyn Fn(f64, &mut f64);
 
 fn recording(effect: &[(&str, f64)], outside: Option<Disturbance>, seed: u64) -> Recording {
     let m = model();
-    let names: Vec<String> = effect.iter().map(|(n, _)| n.to_string()).collect();
+    let names: Vec<Param> = effect.iter().map(|(n, _)| id(n)).collect();
     let values: Vec<f64> = effect.iter().map(|(_, v)| *v).collect();
     let probe = BeatOutputs::series(vec![0.0], Default::default());
     let mut bm = BeatModel::new(m.clone(), names.clone(), probe, Par::Seq).unwrap();
@@ -90,17 +92,29 @@ fn recording(effect: &[(&str, f64)], outside: Option<Disturbance>, seed: u64) ->
     }
 }
 
+/// The handle a name stands for.
+fn id(name: &str) -> Param {
+    Param::parse(name).unwrap()
+}
+
+/// The heart model's value of `name`.
+fn value(m: &HeartModel, name: &str) -> f64 {
+    m.parameter(HeartParameter::parse(name).unwrap()).unwrap()
+}
+
 fn run(rec: Recording) -> Diagnosis {
     let m = model();
-    let start: Vec<f64> = BASELINE.iter().map(|n| m.parameter(n).unwrap()).collect();
     let setup = Setup {
         noise: None,
         measurement: Default::default(),
-        names: BASELINE.map(String::from).to_vec(),
-        lower: start.iter().map(|v| 0.5 * v).collect(),
-        upper: start.iter().map(|v| 2.0 * v).collect(),
-        // A start a little off the truth, as a calibration would have.
-        start: start.iter().map(|v| 1.03 * v).collect(),
+        // Bounds at half and twice the truth; a start a little off it, as a calibration would have.
+        parameters: BASELINE
+            .iter()
+            .map(|n| {
+                let v = value(&m, n);
+                Parameter { name: id(n), start: 1.03 * v, lower: 0.5 * v, upper: 2.0 * v }
+            })
+            .collect(),
         model: m,
         recording: rec,
         optimiser: Options { evaluation_precision: 1e-8, eps_reduction: 1e-6, trial_batch: 2, ..Options::default() },
@@ -152,8 +166,8 @@ fn hidden(cause: &str, seed: u64) {
         "time_lag" => vec![("pressure_lag_s", rng.random_range(0.006..0.015))],
         "asynchronous_activation" => vec![("activation_longitudinal_s", rng.random_range(0.015..0.035))],
         "arterial_inertance" => vec![("inertance_kpa_s2_per_mm3", rng.random_range(5e-8..1.5e-7))],
-        "relaxation_timing" => vec![("t0_s", m.parameter("t0_s").unwrap() * rng.random_range(1.1..1.3))],
-        "passive_stiffness" => vec![("a", m.parameter("a").unwrap() * rng.random_range(1.3..1.8))],
+        "relaxation_timing" => vec![("t0_s", value(&m, "t0_s") * rng.random_range(1.1..1.3))],
+        "passive_stiffness" => vec![("a", value(&m, "a") * rng.random_range(1.3..1.8))],
         "pericardial_restraint" => vec![("pericardial_stiffness_kpa_per_mm", rng.random_range(0.05..0.15))],
         "reference_geometry" => vec![("reference_scale", rng.random_range(1.04..1.1))],
         _ => unreachable!("{cause}"),
@@ -224,14 +238,14 @@ fn every_cause_at_its_neutral_value_is_the_baseline() {
     let m = model();
     let times: Vec<f64> = (0..40).map(|k| k as f64 * 0.008).collect();
     let outputs = BeatOutputs::series(times, Default::default());
-    let theta: Vec<f64> = BASELINE.iter().map(|n| m.parameter(n).unwrap()).collect();
-    let names: Vec<String> = BASELINE.map(String::from).to_vec();
+    let theta: Vec<f64> = BASELINE.iter().map(|n| value(&m, n)).collect();
+    let names: Vec<Param> = BASELINE.map(id).to_vec();
     let base = BeatModel::new(m.clone(), names.clone(), outputs.clone(), Par::Seq).unwrap().outputs(&theta).unwrap();
     for cause in catalogue::all() {
         let mut n = names.clone();
         let mut t = theta.clone();
         for x in &cause.parameters {
-            n.push(x.name.to_string());
+            n.push(x.parameter);
             t.push(x.neutral_value(&m).unwrap());
         }
         let y = BeatModel::new(m.clone(), n, outputs.clone(), Par::Seq).unwrap().outputs(&t).unwrap();

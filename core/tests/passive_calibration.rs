@@ -17,10 +17,15 @@ fn options() -> Options {
     Options { eps_cost: 1e-16, eps_gradient: 1e-10, eps_step: 1e-9, evaluation_precision: 1e-11, ..Options::default() }
 }
 
+/// The handles of `names`.
+fn ids(names: &[String]) -> Vec<lvcal_core::calibration::parameter::Param> {
+    names.iter().map(|n| lvcal_core::model::parameters::Named::parse(n).unwrap()).collect()
+}
+
 #[test]
 fn recovers_a_and_a_comp_from_all_four_thesis_starts() {
     let names = vec!["a".to_string(), "a_comp".to_string()];
-    let mut model = FillingModel::new(coarse(), names.clone(), PRESSURES.to_vec(), Par::Seq).unwrap();
+    let mut model = FillingModel::new(coarse(), ids(&names), PRESSURES.to_vec(), Par::Seq).unwrap();
     let truth = [0.301, 98.8];
     let data = model.volumes(&truth).unwrap();
     let problem = Problem {
@@ -45,7 +50,7 @@ fn recovers_a_and_a_comp_from_all_four_thesis_starts() {
 #[test]
 fn freeing_a1_to_a6_ends_cleanly_and_names_what_the_filling_curve_cannot_identify() {
     let names: Vec<String> = ["a", "a_comp", "a1", "a2", "a3", "a4", "a5", "a6"].map(String::from).to_vec();
-    let mut model = FillingModel::new(coarse(), names.clone(), PRESSURES.to_vec(), Par::Seq).unwrap();
+    let mut model = FillingModel::new(coarse(), ids(&names), PRESSURES.to_vec(), Par::Seq).unwrap();
     let truth = [0.301, 98.8, -6.21, -5.11, 9.07, 12.0, 12.0, -5.33];
     // Measured-like data: 0.5 % noise on the generated volumes.
     let noise = [0.004, -0.005, 0.003, -0.002, 0.005];
@@ -79,9 +84,9 @@ fn freeing_a1_to_a6_ends_cleanly_and_names_what_the_filling_curve_cannot_identif
 fn the_pressure_offset_shifts_the_filling_pressures() {
     let names = vec!["a".to_string(), "pressure_offset_kpa".to_string()];
     let recorded = [-0.3, 0.0, 0.3];
-    let mut offset = FillingModel::new(coarse(), names, recorded.to_vec(), Par::Seq).unwrap();
+    let mut offset = FillingModel::new(coarse(), ids(&names), recorded.to_vec(), Par::Seq).unwrap();
     let shifted: Vec<f64> = recorded.iter().map(|p| p + 0.5).collect();
-    let mut plain = FillingModel::new(coarse(), vec!["a".into()], shifted, Par::Seq).unwrap();
+    let mut plain = FillingModel::new(coarse(), ids(&["a".into()]), shifted, Par::Seq).unwrap();
     assert_eq!(offset.volumes(&[0.301, -0.5]).unwrap(), plain.volumes(&[0.301]).unwrap());
     let e = offset.volumes(&[0.301, -0.2]).unwrap_err().to_string();
     assert!(e.contains("pressure_offset_kpa") && e.contains("> 0"), "{e}");
@@ -91,7 +96,8 @@ fn the_pressure_offset_shifts_the_filling_pressures() {
 /// of a model built at that scale (the discretisation was once built only for the start's).
 #[test]
 fn a_reference_scale_in_theta_rebuilds_the_wall() {
-    let mut fitted = FillingModel::new(coarse(), vec!["reference_scale".into()], PRESSURES.to_vec(), Par::Seq).unwrap();
+    let mut fitted =
+        FillingModel::new(coarse(), ids(&["reference_scale".into()]), PRESSURES.to_vec(), Par::Seq).unwrap();
     let at_one = fitted.volumes(&[1.0]).unwrap();
     let scaled = PassiveVentricle { reference_scale: 0.9, ..coarse() };
     let mut direct = FillingModel::new(scaled, vec![], PRESSURES.to_vec(), Par::Seq).unwrap();

@@ -3,9 +3,11 @@
 use faer::Par;
 use lvcal_core::calibration::beat::{BeatModel, BeatOutputs, Comparison};
 use lvcal_core::calibration::optim::Evaluator;
+use lvcal_core::calibration::parameter::Param;
 use lvcal_core::model::active::{ActiveLaw, Guccione};
 use lvcal_core::model::cycle::StepControl;
 use lvcal_core::model::heart::HeartModel;
+use lvcal_core::model::parameters::Named;
 use lvcal_core::model::windkessel::Windkessel;
 
 /// The coarse model with the thesis's active and Windkessel values (Tables 7.11–7.12).
@@ -28,7 +30,7 @@ fn outputs() -> BeatOutputs {
 }
 
 fn beat_model(names: &[&str]) -> BeatModel {
-    BeatModel::new(model(), names.iter().map(|n| n.to_string()).collect(), outputs(), Par::Seq).unwrap()
+    BeatModel::new(model(), names.iter().map(|n| Param::parse(n).unwrap()).collect(), outputs(), Par::Seq).unwrap()
 }
 
 #[test]
@@ -77,10 +79,14 @@ fn difference_quotients_agree_across_step_sizes() {
 fn a_calibration_refuses_adaptive_steps_and_unknown_parameters() {
     let mut lv = model();
     lv.cycle.step_control = StepControl::Adaptive;
-    let e = BeatModel::new(lv, vec!["t_max_kpa".into()], outputs(), Par::Seq).err().unwrap().to_string();
+    let e =
+        BeatModel::new(lv, vec![Param::parse("t_max_kpa").unwrap()], outputs(), Par::Seq).err().unwrap().to_string();
     assert!(e.contains("cycle.step_control"), "{e}");
-    let e = BeatModel::new(model(), vec!["heart_rate".into()], outputs(), Par::Seq).err().unwrap().to_string();
-    assert!(e.contains("heart_rate"), "{e}");
+    let e = Param::parse("heart_rate").unwrap_err().to_string();
+    assert!(e.contains("heart_rate") && e.contains("t_max_kpa"), "{e}");
+    let beam = vec![Param::parse("poisson_ratio").unwrap()];
+    let e = BeatModel::new(model(), beam, outputs(), Par::Seq).err().unwrap().to_string();
+    assert!(e.contains("poisson_ratio"), "{e}");
 }
 
 /// The data vector of a recording and the model outputs of a beat come in one order: a
@@ -148,7 +154,7 @@ fn a_multirate_recording_is_compared_signal_by_signal() {
 #[test]
 fn a_family_is_its_beats_in_order() {
     use lvcal_core::calibration::beat::{BeatCase, BeatFamily};
-    let names = vec!["t_max_kpa".to_string()];
+    let names = vec![Param::parse("t_max_kpa").unwrap()];
     let series = BeatOutputs { comparison: Comparison::Series, ..outputs() };
     let cycles: Vec<_> = [1.0, 0.6]
         .iter()

@@ -94,7 +94,7 @@ fn beam() -> Objective {
             },
             ..lvcal_core::benchmarks::cantilever::Cantilever::thesis()
         },
-        names: vec!["youngs_modulus_pa".into()],
+        names: vec![lvcal_core::calibration::tip_deflection::BeamParameter::YoungsModulus.into()],
         tractions: vec![0.25],
     }
 }

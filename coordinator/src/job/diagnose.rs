@@ -1,7 +1,7 @@
 //! The `diagnose` job: everything a beat `calibrate` job takes, plus the catalogue of causes to
 //! try, held-out beats and the family-wise significance.
 
-use super::{calibrate_job, recording, typed, CalibrateJob, CalibrationModel, JobError, ParameterSpec};
+use super::{calibrate_job, recording, typed, CalibrateJob, CalibrationModel, JobError, Parameter};
 use lvcal_core::diagnosis::catalogue::{self, Cause};
 use lvcal_core::diagnosis::Heldout;
 use lvcal_core::model::cycle::CycleSettings;
@@ -36,7 +36,7 @@ pub struct DiagnosisOptions {
 
 impl DiagnosisOptions {
     /// The causes to try, checked against the baseline's parameters: Err((field, reason)).
-    pub fn causes(&self, baseline: &[ParameterSpec]) -> Result<Vec<Cause>, (String, String)> {
+    pub fn causes(&self, baseline: &[Parameter]) -> Result<Vec<Cause>, (String, String)> {
         let causes = match &self.catalogue {
             Some(names) => {
                 if names.is_empty() {
@@ -59,10 +59,10 @@ impl DiagnosisOptions {
             return Err(("fit_best".into(), "at least one candidate is fitted".into()));
         }
         for c in &causes {
-            if let Some(x) = c.parameters.iter().find(|x| baseline.iter().any(|p| p.name == x.name)) {
+            if let Some(x) = c.parameters.iter().find(|x| baseline.iter().any(|p| p.name == x.parameter)) {
                 return Err((
                     "catalogue".into(),
-                    format!("cause `{}` adds `{}`, which the baseline already fits (parameters)", c.name, x.name),
+                    format!("cause `{}` adds `{}`, which the baseline already fits (parameters)", c.name, x.parameter),
                 ));
             }
         }

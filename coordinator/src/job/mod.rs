@@ -3,10 +3,12 @@
 
 use lvcal_core::calibration::beat::Comparison;
 use lvcal_core::calibration::optim::Options;
+use lvcal_core::calibration::parameter::{Param, Parameter};
 use lvcal_core::measured::recording::Recording;
 use lvcal_core::mechanics::solver::NewtonSettings;
 use lvcal_core::model::cycle::CycleSettings;
-use lvcal_core::model::heart::HeartModel;
+use lvcal_core::model::heart::{HeartModel, HeartParameter};
+use lvcal_core::model::parameters::Named;
 use lvcal_core::numerics::discretisation::Settings;
 use serde::Deserialize;
 use std::path::Path;
@@ -61,15 +63,15 @@ pub struct SynthesizeJob {
     /// The model (a model file's path relative to the job file, or inline); a job's `cycle`
     /// replaces the model's.
     pub model: HeartModel,
-    /// The true parameters {name: value}, each in its own unit (model field names, as in a
-    /// calibration's `parameters`).
-    pub truth: std::collections::BTreeMap<String, f64>,
+    /// The true parameters {name: value} of the heart model, each in its own unit (as in a
+    /// calibration's `parameters`), in the order of their names.
+    pub truth: Vec<(HeartParameter, f64)>,
     /// Effects switched on {name: value}: any parameter of a diagnosis cause
     /// (`lvcal_core::diagnosis::catalogue`), each in its own unit — heart parameters
     /// (`activation_longitudinal_s`, …) change the beat, measurement ones
     /// (`pressure_offset_kpa`, `volume_offset_mm3`, `pressure_lag_s`) the sampled signals
-    /// before the noise is added.
-    pub effects: std::collections::BTreeMap<String, f64>,
+    /// before the noise is added; in the order of their names.
+    pub effects: Vec<(Param, f64)>,
     /// Sampling interval (s) from end-diastole.
     pub interval_s: f64,
     /// Last sampled time (s); default: the end of the simulated beat.
@@ -207,21 +209,6 @@ pub struct CantileverJob {
     pub reference_tip_deflection_m: Vec<f64>,
 }
 
-/// One calibrated parameter: its name in the model spec, start value and bounds (the
-/// parameter's own unit).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ParameterSpec {
-    /// Model field name (`youngs_modulus_pa`, `poisson_ratio`).
-    pub name: String,
-    /// Start value.
-    pub start: f64,
-    /// Lower bound.
-    pub lower: f64,
-    /// Upper bound.
-    pub upper: f64,
-}
-
 /// Measured data of a calibration: beam tip deflections, a filling curve, or a recorded beat.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -254,7 +241,7 @@ pub struct DataSpec {
     /// pressures' low-pass (`pressure_filter_s`, the Gaussian's σ in s), fixed offsets (kPa, mm³)
     /// and lag (s). Default: the recording is the beat itself.
     #[serde(default)]
-    pub measurement: Option<lvcal_core::calibration::beat::Measurement>,
+    pub measurement: Option<lvcal_core::calibration::measurement::Measurement>,
 }
 
 /// The job-file form of a calibration: the model is a `beam`, or a `ventricle` (inline or a
@@ -266,7 +253,7 @@ struct CalibrateFile {
     beam: Option<BeamSpec>,
     #[serde(default)]
     ventricle: Option<serde_json::Value>,
-    parameters: Vec<ParameterSpec>,
+    parameters: Vec<Parameter>,
     data: DataSpec,
     #[serde(default)]
     cycle: Option<CycleSettings>,
@@ -290,7 +277,7 @@ pub struct CalibrateJob {
     /// The model, with the values of parameters that are not calibrated.
     pub model: CalibrationModel,
     /// The calibrated parameters.
-    pub parameters: Vec<ParameterSpec>,
+    pub parameters: Vec<Parameter>,
     /// The data.
     pub data: DataSpec,
     /// The recorded beat `data.recording` names, read.
@@ -364,10 +351,15 @@ fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
             let f: SynthesizeFile = typed(value, origin)?;
             let mut model = ventricle(f.model, origin, dir)?;
             model.cycle = f.cycle.unwrap_or(model.cycle);
+            let effects = resolve(&f.effects, "effects", origin, Param::parse)?;
+            if let Some((p, _)) = effects.iter().find(|(p, _)| !p.in_beat()) {
+                let reason = format!("`{p}` is a beam's parameter; an effect is the heart's or the measurement's");
+                return Err(JobError::Invalid { path: origin.to_string(), field: format!("effects.{p}"), reason });
+            }
             Job::Synthesize(SynthesizeJob {
                 model,
-                truth: f.truth,
-                effects: f.effects,
+                truth: resolve(&f.truth, "truth", origin, HeartParameter::parse)?,
+                effects,
                 interval_s: f.interval_s,
                 duration_s: f.duration_s,
                 noise: f.noise,
@@ -375,9 +367,9 @@ fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
         }
         "simulate" => {
             let f: SimulateFile = typed(value, origin)?;
-            let names: Vec<String> = f.parameters.keys().cloned().collect();
-            let values: Vec<f64> = f.parameters.values().copied().collect();
-            let model = ventricle(f.model, origin, dir)?.with_parameters(&names, &values).map_err(|e| {
+            let (ids, values): (Vec<_>, Vec<f64>) =
+                resolve(&f.parameters, "parameters", origin, HeartParameter::parse)?.into_iter().unzip();
+            let model = ventricle(f.model, origin, dir)?.with_parameters(&ids, &values).map_err(|e| {
                 JobError::Invalid { path: origin.to_string(), field: "parameters".into(), reason: e.to_string() }
             })?;
             Job::Simulate(SimulateJob { model, filling: f.filling, vtu_steps: f.vtu_steps, beat: f.beat })
@@ -419,6 +411,26 @@ fn calibrate_job(value: serde_json::Value, origin: &str, dir: &Path) -> Result<C
         family: Vec::new(),
         optimiser: f.optimiser,
     })
+}
+
+/// The parameters of a {name: value} map, each resolved to its handle by `parse` (in the order
+/// of their names); an unknown name is an error naming `field.name`.
+fn resolve<P>(
+    map: &std::collections::BTreeMap<String, f64>,
+    field: &str,
+    origin: &str,
+    parse: fn(&str) -> Result<P, lvcal_core::error::ParameterError>,
+) -> Result<Vec<(P, f64)>, JobError> {
+    map.iter()
+        .map(|(name, &v)| {
+            let p = parse(name).map_err(|e| JobError::Invalid {
+                path: origin.to_string(),
+                field: format!("{field}.{name}"),
+                reason: e.to_string(),
+            })?;
+            Ok((p, v))
+        })
+        .collect()
 }
 
 /// Reads and validates a recorded beat, naming the job field, the file, line and column.

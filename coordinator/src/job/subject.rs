@@ -8,15 +8,17 @@
 
 use super::diagnose::DiagnosisOptions;
 use super::import::{self, ImportJob};
-use super::{typed, ventricle, CalibrateJob, CalibrationModel, DataSpec, JobError, ParameterSpec};
+use super::{typed, ventricle, CalibrateJob, CalibrationModel, DataSpec, JobError, Parameter};
 use lvcal_core::calibration::beat::Comparison;
 use lvcal_core::calibration::optim::Options;
+use lvcal_core::calibration::parameter::Param;
 use lvcal_core::measured::beats::MeasuredBeat;
 use lvcal_core::measured::recording::Recording;
 use lvcal_core::measured::{self, Imported};
 use lvcal_core::mechanics::cavity::PvPoint;
 use lvcal_core::model::cycle::CycleSettings;
 use lvcal_core::model::heart::HeartModel;
+use lvcal_core::model::ventricle::PassiveParameter;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -31,7 +33,7 @@ struct SubjectFile {
     size_to_wall: bool,
     passive: PassiveSpec,
     beats: Vec<usize>,
-    parameters: Vec<ParameterSpec>,
+    parameters: Vec<Parameter>,
     #[serde(default)]
     heldout: Vec<usize>,
     #[serde(default)]
@@ -68,7 +70,7 @@ fn yes() -> bool {
 pub struct PassiveSpec {
     /// Passive parameters (`a`, `a1`…`a6`, `reference_scale`, …) and `pressure_offset_kpa`;
     /// a `reference_scale` starts at the wall-sized scale where the wall was sized.
-    pub parameters: Vec<ParameterSpec>,
+    pub parameters: Vec<Parameter>,
     /// Beats whose (EDP, EDV) are fitted (default: the occlusion's unflagged beats,
     /// [`SubjectJob::passive_beats`]).
     #[serde(default)]
@@ -95,7 +97,7 @@ pub struct SubjectJob {
     /// The fitted beats (1-based, as in `beats.csv`): one, or several fitted at once.
     pub beats: Vec<usize>,
     /// The fitted beats' parameters.
-    pub parameters: Vec<ParameterSpec>,
+    pub parameters: Vec<Parameter>,
     /// Beats predicted, never fitted.
     pub heldout: Vec<usize>,
     /// The diagnosis, if asked.
@@ -150,7 +152,9 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
         _ => None,
     };
     let mut passive = f.passive;
-    if let (Some(s), Some(p)) = (sized_scale, passive.parameters.iter_mut().find(|p| p.name == "reference_scale")) {
+    if let (Some(s), Some(p)) =
+        (sized_scale, passive.parameters.iter_mut().find(|p| p.name == Param::from(PassiveParameter::ReferenceScale)))
+    {
         p.start = s.max(p.lower).min(p.upper);
     }
     let known: Vec<usize> = imported.beats.iter().map(|b| b.summary.beat).collect();

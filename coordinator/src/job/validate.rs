@@ -2,7 +2,8 @@
 //! may fit; every error is (field, reason).
 
 use super::*;
-use lvcal_core::calibration::filling::FILLING_OFFSET;
+use lvcal_core::calibration::parameter::{Param, PRESSURE_OFFSET};
+use lvcal_core::model::parameters::Named;
 
 /// The most samples a synthesised recording may have.
 const MAX_SAMPLES: f64 = 1e6;
@@ -27,13 +28,7 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
             Ok(())
         }
         Job::Calibrate(c) => {
-            let beat_parameters = lvcal_core::calibration::beat::beat_parameter_names();
-            let filling_parameters = [
-                <lvcal_core::model::ventricle::PassiveVentricle as lvcal_core::model::parameters::Parameters>::NAMES,
-                &[FILLING_OFFSET],
-            ]
-            .concat();
-            let allowed: &[&str] = match (&c.model, &c.data) {
+            let allowed: fn(Param) -> bool = match (&c.model, &c.data) {
                 (
                     CalibrationModel::Beam(b),
                     DataSpec { tip_deflection_m: Some(d), filling: None, recording: None, .. },
@@ -51,7 +46,7 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
                             "values must be finite and non-zero (weights are 1/d²)".into(),
                         ));
                     }
-                    &lvcal_core::calibration::objective::BEAM_PARAMETERS
+                    |p| p.beam().is_some()
                 }
                 (
                     CalibrationModel::Ventricle(lv),
@@ -71,7 +66,7 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
                         return Err(("data.filling".into(), "pressures must be strictly ascending".into()));
                     }
                     validate_filling_offset(c, f[0].pressure_kpa)?;
-                    &filling_parameters
+                    Param::in_filling
                 }
                 (
                     CalibrationModel::Ventricle(lv),
@@ -79,7 +74,7 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
                 ) => {
                     lv.validate().map_err(|e| ("ventricle".to_string(), e.to_string()))?;
                     validate_beat_data(c)?;
-                    &beat_parameters
+                    Param::in_beat
                 }
                 (CalibrationModel::Beam(_), _) => {
                     return Err(("data".into(), "a beam is fitted to `tip_deflection_m` only".into()))
@@ -93,10 +88,11 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
             }
             for (k, p) in c.parameters.iter().enumerate() {
                 let field = |f: &str| format!("parameters[{k}].{f}");
-                if !allowed.contains(&p.name.as_str()) {
+                if !allowed(p.name) {
+                    let known: Vec<&str> = Param::all().into_iter().filter(|p| allowed(*p)).map(Param::name).collect();
                     return Err((
                         field("name"),
-                        format!("`{}` is not a parameter of this model; one of {allowed:?}", p.name),
+                        format!("`{}` is not a parameter of this model; one of {known:?}", p.name),
                     ));
                 }
                 if c.parameters[..k].iter().any(|q| q.name == p.name) {
@@ -129,15 +125,10 @@ pub(super) fn validate(job: &Job) -> Result<(), (String, String)> {
             Ok(())
         }
         Job::Synthesize(s) => {
-            let names: Vec<String> = s.truth.keys().cloned().collect();
-            let values: Vec<f64> = s.truth.values().copied().collect();
-            s.model.with_parameters(&names, &values).map_err(|e| ("truth".to_string(), e.to_string()))?;
-            let known = lvcal_core::calibration::beat::beat_parameter_names();
-            if let Some(bad) = s.effects.keys().find(|k| !known.contains(&k.as_str()) || s.truth.contains_key(*k)) {
-                return Err((
-                    "effects".into(),
-                    format!("`{bad}`: an effect is a model or measurement parameter not in `truth`; one of {known:?}"),
-                ));
+            let (ids, values): (Vec<_>, Vec<f64>) = s.truth.iter().copied().unzip();
+            s.model.with_parameters(&ids, &values).map_err(|e| ("truth".to_string(), e.to_string()))?;
+            if let Some((bad, _)) = s.effects.iter().find(|(p, _)| p.heart().is_some_and(|h| ids.contains(&h))) {
+                return Err(("effects".into(), format!("`{bad}`: an effect is a parameter not in `truth`")));
             }
             if !(s.interval_s.is_finite() && s.interval_s > 0.0) {
                 return Err(("interval_s".into(), format!("{}: must be positive", s.interval_s)));
@@ -257,7 +248,7 @@ fn validate_beam(b: &BeamSpec, at: &str) -> Result<(), (String, String)> {
 /// The filling is simulated from 0 kPa up: a recorded pressure p is filled to p − δ, so every
 /// p − δ must be positive — the lowest pressure needs an offset bounded below it.
 fn validate_filling_offset(c: &CalibrateJob, lowest_kpa: f64) -> Result<(), (String, String)> {
-    match c.parameters.iter().position(|p| p.name == FILLING_OFFSET) {
+    match c.parameters.iter().position(|p| p.name == PRESSURE_OFFSET) {
         Some(k) if c.parameters[k].upper >= lowest_kpa => Err((
             format!("parameters[{k}].upper"),
             format!(
@@ -267,7 +258,7 @@ fn validate_filling_offset(c: &CalibrateJob, lowest_kpa: f64) -> Result<(), (Str
         )),
         None if lowest_kpa <= 0.0 => Err((
             "data.filling".into(),
-            format!("a pressure of {lowest_kpa} kPa needs the `{FILLING_OFFSET}` parameter (the model fills from 0 kPa up)"),
+            format!("a pressure of {lowest_kpa} kPa needs the `{PRESSURE_OFFSET}` parameter (the model fills from 0 kPa up)"),
         )),
         _ => Ok(()),
     }

@@ -21,14 +21,17 @@
 //! is reused while θ leaves the passive problem alone (a systolic θ), and the beat restarts
 //! from a fresh factorisation either way, so an evaluation is a pure function of θ.
 
+use crate::calibration::measurement::{Measurement, MeasurementParameter};
 use crate::calibration::optim::{EvalFailure, Evaluator};
+use crate::calibration::parameter::Param;
 use crate::error::Invalid;
-use crate::measured::instrument::{aortic_pressure, filtered_pressure, volume_means, Stamp};
+use crate::measured::instrument::{aortic_pressure, filtered_pressure, volume_means};
 use crate::measured::recording::Recording;
 use crate::model::afterload::Afterload;
 use crate::model::cycle::{Beat, BeatFailure, Landmark, LandmarkKind};
+use crate::model::heart::HeartParameter;
 use crate::model::heart::{Heart, HeartModel};
-use crate::model::parameters::{owned_by, unknown, ParameterError, Parameters};
+use crate::model::parameters::{Named, ParameterError, Parameters};
 use crate::model::ventricle::VentricleError;
 use faer::Par;
 use serde::{Deserialize, Serialize};
@@ -65,69 +68,6 @@ pub struct BeatOutputs {
     /// The aortic pressure's times (s), where it is compared.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub aortic_times_s: Option<Vec<f64>>,
-}
-
-/// How a recording relates to the simulated beat: additive offsets of the recorded signals
-/// (a pressure transducer's zero, a volume calibration's intercept), a delay of the
-/// recorded pressures behind the volume (sensor or filter lag), and the instruments' own
-/// operators ([`crate::measured::instrument`]): each volume frame the mean over its acquisition
-/// window, the catheter pressures low-passed. All zero: the recording is the beat plus noise.
-/// These are parameters of the objective, not of the heart: the diagnosis's measurement causes
-/// fit them. The LV and aortic catheters share the offset and the lag (one pressure system,
-/// zeroed together: at the aortic valve's opening the two read alike).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Measurement {
-    /// Added to every simulated pressure (kPa).
-    pub pressure_offset_kpa: f64,
-    /// Added to every simulated volume (mm³).
-    pub volume_offset_mm3: f64,
-    /// The recorded pressure at t is the beat's at t − lag (s); the volume is not delayed.
-    pub pressure_lag_s: f64,
-    /// Each volume frame's acquisition window W (s): the frame is the mean volume over it. 0:
-    /// a point sample.
-    #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
-    pub volume_window_s: f64,
-    /// Where a frame's stamp lies in its window (default: the centre).
-    #[serde(skip_serializing_if = "is_centre")]
-    pub volume_stamp: Stamp,
-    /// The catheter pressures' low-pass: the standard deviation (s) of the Gaussian the data
-    /// were filtered with ([`crate::measured::instrument::filter_sigma_s`]); the model's
-    /// pressures pass through the same filter. 0: unfiltered.
-    #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
-    pub pressure_filter_s: f64,
-}
-
-fn is_centre(s: &Stamp) -> bool {
-    *s == Stamp::Centre
-}
-
-impl Measurement {
-    /// True when the recording is the beat itself.
-    pub fn is_neutral(&self) -> bool {
-        *self == Measurement::default()
-    }
-}
-
-impl Parameters for Measurement {
-    const NAMES: &'static [&'static str] =
-        &["pressure_offset_kpa", "volume_offset_mm3", "pressure_lag_s", "volume_window_s"];
-
-    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
-        self.field(name)
-    }
-}
-
-impl Measurement {
-    fn field(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
-        Ok(match name {
-            "pressure_offset_kpa" => &mut self.pressure_offset_kpa,
-            "volume_offset_mm3" => &mut self.volume_offset_mm3,
-            "pressure_lag_s" => &mut self.pressure_lag_s,
-            "volume_window_s" => &mut self.volume_window_s,
-            _ => return Err(unknown::<Measurement>(name)),
-        })
-    }
 }
 
 impl BeatOutputs {
@@ -390,43 +330,37 @@ impl BeatData {
     }
 }
 
-/// Every parameter a beat objective may fit: the heart model's
-/// ([`HeartModel::parameter_names`]), then the measurement's.
-pub fn beat_parameter_names() -> Vec<&'static str> {
-    [HeartModel::parameter_names(), Measurement::NAMES.to_vec()].concat()
-}
-
 /// The beat with θ mapped onto the model's parameters and the measurement's.
 pub struct BeatModel {
     heart: Heart,
     base: HeartModel,
-    names: Vec<String>,
+    ids: Vec<Param>,
     outputs: BeatOutputs,
 }
 
 impl BeatModel {
-    /// Prepares `lv` for repeated beats setting the parameters `names` (of
-    /// [`beat_parameter_names`]). Calibrations need a fixed step schedule
+    /// Prepares `lv` for repeated beats setting the parameters `ids` (the heart's and the
+    /// measurement's, [`Param::in_beat`]). Calibrations need a fixed step schedule
     /// ([`crate::model::cycle::StepControl::Geometric`]): adaptive steps make the outputs jump with θ by
     /// up to the step tolerance, which a difference Jacobian cannot tell from signal.
-    pub fn new(lv: HeartModel, names: Vec<String>, outputs: BeatOutputs, par: Par) -> Result<Self, VentricleError> {
+    pub fn new(lv: HeartModel, ids: Vec<Param>, outputs: BeatOutputs, par: Par) -> Result<Self, VentricleError> {
         lv.cycle.calibration_ready()?;
         outputs.validate()?;
-        let known = beat_parameter_names();
-        if let Some(bad) = names.iter().find(|n| !known.contains(&n.as_str())) {
-            return Err(ParameterError::Unknown { name: bad.clone(), known }.into());
+        if let Some(bad) = ids.iter().find(|p| !p.in_beat()) {
+            let why = "a beam's parameter; a beat sets the heart's and the measurement's".into();
+            return Err(ParameterError::Inapplicable { name: bad.name().into(), why }.into());
         }
         let disc = lv.discretise()?;
         let heart = Heart::new(lv.clone(), disc, par)?;
-        Ok(Self { heart, base: lv, names, outputs })
+        Ok(Self { heart, base: lv, ids, outputs })
     }
 
     /// The beat at θ (its heart parameters); an error when θ gives no valid model (a parameter
     /// out of its range).
     pub fn beat(&mut self, theta: &[f64]) -> Result<Beat, VentricleError> {
-        let (names, values): (Vec<String>, Vec<f64>) =
-            self.names.iter().zip(theta).filter(|(n, _)| !Measurement::owns(n)).map(|(n, v)| (n.clone(), *v)).unzip();
-        let lv = self.base.with_parameters(&names, &values)?;
+        let (ids, values): (Vec<HeartParameter>, Vec<f64>) =
+            self.ids.iter().zip(theta).filter_map(|(p, v)| Some((p.heart()?, *v))).unzip();
+        let lv = self.base.with_parameters(&ids, &values)?;
         self.heart.with_model(lv)?;
         Ok(self.heart.beat())
     }
@@ -434,10 +368,9 @@ impl BeatModel {
     /// The outputs at θ: the beat, measured with θ's measurement parameters.
     pub fn outputs(&mut self, theta: &[f64]) -> Result<Vec<f64>, EvalFailure> {
         let mut outputs = self.outputs.clone();
-        outputs
-            .measurement
-            .set(&owned_by::<Measurement>(&self.names, theta))
-            .map_err(|e| EvalFailure::model(e.to_string()))?;
+        let measured: Vec<(MeasurementParameter, f64)> =
+            self.ids.iter().zip(theta).filter_map(|(p, v)| Some((p.measurement()?, *v))).collect();
+        outputs.measurement.set(&measured).map_err(|e| EvalFailure::model(e.to_string()))?;
         let beat = self.beat(theta).map_err(|e| EvalFailure::model(e.to_string()))?;
         outputs.of(&beat, &self.heart.model().afterload).map_err(|e| EvalFailure::model(e.to_string()))
     }
@@ -469,12 +402,12 @@ pub struct BeatFamily {
 
 impl BeatFamily {
     /// Prepares every beat of `cases` on `lv` (its cycle replaced by each case's).
-    pub fn new(lv: &HeartModel, names: &[String], cases: &[BeatCase], par: Par) -> Result<Self, VentricleError> {
+    pub fn new(lv: &HeartModel, ids: &[Param], cases: &[BeatCase], par: Par) -> Result<Self, VentricleError> {
         let beats = cases
             .iter()
             .map(|c| {
                 let lv = HeartModel { cycle: c.cycle.clone(), ..lv.clone() };
-                BeatModel::new(lv, names.to_vec(), c.outputs.clone(), par)
+                BeatModel::new(lv, ids.to_vec(), c.outputs.clone(), par)
             })
             .collect::<Result<_, _>>()?;
         Ok(Self { beats })

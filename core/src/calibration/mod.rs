@@ -8,6 +8,8 @@
 
 pub mod beat;
 pub mod filling;
+pub mod measurement;
 pub mod objective;
 pub mod optim;
+pub mod parameter;
 pub mod tip_deflection;

@@ -7,62 +7,58 @@
 
 use crate::benchmarks::cantilever::{Cantilever, CantileverError};
 use crate::calibration::beat::{BeatCase, BeatFamily, BeatModel, BeatOutputs};
-use crate::calibration::filling::{FillingModel, FILLING_OFFSET};
+use crate::calibration::filling::FillingModel;
 use crate::calibration::optim::{EvalFailure, Evaluator};
-use crate::calibration::tip_deflection::TipDeflectionModel;
+use crate::calibration::parameter::Param;
+use crate::calibration::tip_deflection::{BeamParameter, TipDeflectionModel};
 use crate::error::Invalid;
 use crate::model::heart::HeartModel;
-use crate::model::parameters::Parameters;
-use crate::model::ventricle::{PassiveVentricle, VentricleError};
+use crate::model::parameters::Named;
+use crate::model::ventricle::VentricleError;
 use faer::Par;
 use serde::{Deserialize, Serialize};
 
 /// Version of the objective schema; workers refuse objectives of another version.
 pub const SCHEMA: u32 = 1;
 
-/// Parameters a cantilever calibration may fit.
-pub const BEAM_PARAMETERS: [&str; 2] = ["youngs_modulus_pa", "poisson_ratio"];
-
 /// A calibration's forward model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Objective {
     /// Tip deflections (model units, downward) of the cantilever at `tractions`; θ sets the
-    /// parameters `names` (of [`BEAM_PARAMETERS`]), the others keep the beam's values.
-    TipDeflection { beam: Cantilever, names: Vec<String>, tractions: Vec<f64> },
-    /// Cavity volumes (mm³) of the LV at `pressures_kpa`; θ sets `names` (of the passive
-    /// ventricle's parameters, and the recorded pressure's offset
-    /// [`FILLING_OFFSET`]). The model's other parts play no part in a filling.
-    Filling { ventricle: Box<HeartModel>, names: Vec<String>, pressures_kpa: Vec<f64> },
-    /// A whole beat of the LV compared with a recording ([`BeatOutputs`]); θ sets `names` (of
-    /// [`crate::calibration::beat::beat_parameter_names`]).
-    Beat { ventricle: Box<HeartModel>, names: Vec<String>, outputs: BeatOutputs },
+    /// parameters `names` (the beam's, [`BeamParameter`]), the others keep the beam's values.
+    TipDeflection { beam: Cantilever, names: Vec<Param>, tractions: Vec<f64> },
+    /// Cavity volumes (mm³) of the LV at `pressures_kpa`; θ sets `names` (the passive
+    /// ventricle's parameters and the recorded pressure's offset, [`Param::in_filling`]). The
+    /// model's other parts play no part in a filling.
+    Filling { ventricle: Box<HeartModel>, names: Vec<Param>, pressures_kpa: Vec<f64> },
+    /// A whole beat of the LV compared with a recording ([`BeatOutputs`]); θ sets `names` (the
+    /// heart's and the measurement's, [`Param::in_beat`]).
+    Beat { ventricle: Box<HeartModel>, names: Vec<Param>, outputs: BeatOutputs },
     /// Several beats of the LV, each at its own cycle (an occlusion's preloads), θ shared:
     /// their outputs in order ([`BeatFamily`]).
-    Beats { ventricle: Box<HeartModel>, names: Vec<String>, beats: Vec<BeatCase> },
+    Beats { ventricle: Box<HeartModel>, names: Vec<Param>, beats: Vec<BeatCase> },
 }
 
 impl Objective {
     /// Checks the model and the parameter names, naming the bad field.
     pub fn validate(&self) -> Result<(), Invalid> {
-        let beat = crate::calibration::beat::beat_parameter_names();
-        let filling = [PassiveVentricle::NAMES, &[FILLING_OFFSET]].concat();
-        let (names, allowed): (&[String], &[&str]) = match self {
+        let (names, allowed): (&[Param], fn(Param) -> bool) = match self {
             Objective::TipDeflection { beam, names, .. } => {
                 beam.material.validate().map_err(|e| Invalid::from(e).within("beam.material"))?;
                 let discretisation = beam.discretisation.validate();
                 discretisation.map_err(|e| Invalid::new("beam.discretisation", e.to_string()))?;
                 beam.newton.validate().map_err(|e| e.within("beam.newton"))?;
-                (names, &BEAM_PARAMETERS)
+                (names, |p| p.beam().is_some())
             }
             Objective::Filling { ventricle, names, .. } => {
                 ventricle.validate().map_err(|e| ventricle_invalid(&e))?;
-                (names, &filling)
+                (names, Param::in_filling)
             }
             Objective::Beat { ventricle, names, outputs } => {
                 ventricle.validate().map_err(|e| ventricle_invalid(&e))?;
                 outputs.validate().map_err(|e| e.within("outputs"))?;
-                (names, &beat)
+                (names, Param::in_beat)
             }
             Objective::Beats { ventricle, names, beats: cases } => {
                 ventricle.validate().map_err(|e| ventricle_invalid(&e))?;
@@ -73,17 +69,20 @@ impl Objective {
                     c.cycle.validate().map_err(|e| e.within(&format!("beats[{k}]")))?;
                     c.outputs.validate().map_err(|e| e.within(&format!("beats[{k}].outputs")))?;
                 }
-                (names, &beat)
+                (names, Param::in_beat)
             }
         };
-        match names.iter().find(|n| !allowed.contains(&n.as_str())) {
-            Some(bad) => Err(Invalid::new("names", format!("unknown parameter `{bad}`; one of {allowed:?}"))),
+        match names.iter().find(|p| !allowed(**p)) {
+            Some(bad) => {
+                let known: Vec<&str> = Param::all().into_iter().filter(|p| allowed(*p)).map(Param::name).collect();
+                Err(Invalid::new("names", format!("`{bad}` is not a parameter of this objective; one of {known:?}")))
+            }
             None => Ok(()),
         }
     }
 
-    /// The names of the parameters θ sets.
-    pub fn names(&self) -> &[String] {
+    /// The parameters θ sets.
+    pub fn names(&self) -> &[Param] {
         match self {
             Objective::TipDeflection { names, .. }
             | Objective::Filling { names, .. }
@@ -195,7 +194,7 @@ fn beat_steps(c: &crate::model::cycle::CycleSettings) -> usize {
 /// The cantilever with θ mapped onto (E, ν).
 struct Beam {
     model: TipDeflectionModel,
-    names: Vec<String>,
+    names: Vec<Param>,
     fixed: [f64; 2],
 }
 
@@ -205,8 +204,12 @@ impl Evaluator for Beam {
             .iter()
             .map(|theta| {
                 let mut ev = self.fixed;
-                for (name, v) in self.names.iter().zip(theta) {
-                    ev[if name == BEAM_PARAMETERS[0] { 0 } else { 1 }] = *v;
+                for (p, v) in self.names.iter().zip(theta) {
+                    match p.beam() {
+                        Some(BeamParameter::YoungsModulus) => ev[0] = *v,
+                        Some(BeamParameter::PoissonRatio) => ev[1] = *v,
+                        None => unreachable!("validated: a beam's parameters"),
+                    }
                 }
                 self.model.deflections(ev[0], ev[1]).map_err(|e| EvalFailure::model(e.to_string()))
             })
@@ -221,7 +224,7 @@ mod tests {
     fn beam() -> Objective {
         Objective::TipDeflection {
             beam: Cantilever::thesis(),
-            names: vec!["youngs_modulus_pa".into()],
+            names: vec![Param::Beam(BeamParameter::YoungsModulus)],
             tractions: vec![0.25, 0.5],
         }
     }
@@ -239,10 +242,13 @@ mod tests {
     }
 
     #[test]
-    fn unknown_parameters_are_named() {
+    fn parameters_of_another_objective_are_named() {
         let Objective::TipDeflection { beam, tractions, .. } = beam() else { unreachable!() };
-        let bad = Objective::TipDeflection { beam, names: vec!["density".into()], tractions };
-        assert!(bad.validate().unwrap_err().to_string().contains("density"));
+        let bad = Objective::TipDeflection { beam, names: vec![Param::parse("t_max_kpa").unwrap()], tractions };
+        let e = bad.validate().unwrap_err().to_string();
+        assert!(e.contains("names") && e.contains("t_max_kpa") && e.contains("poisson_ratio"), "{e}");
+        let json = serde_json::to_string(&bad).unwrap().replace("t_max_kpa", "density");
+        assert!(serde_json::from_str::<Objective>(&json).unwrap_err().to_string().contains("density"));
     }
 
     #[test]

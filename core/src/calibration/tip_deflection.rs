@@ -6,9 +6,20 @@ use crate::calibration::optim::{EvalFailure, Evaluator};
 use crate::mechanics::material::StVenantKirchhoff;
 use crate::mechanics::solver::Solver;
 use crate::mechanics::statics::field_at;
+use crate::model::parameters::parameter_table;
 use crate::numerics::discretisation::{Discretisation, Point};
 use faer::Par;
 use std::sync::Arc;
+
+parameter_table! {
+    /// The beam's fittable material parameters.
+    pub enum BeamParameter {
+        /// Young's modulus E (the beam's stress unit).
+        YoungsModulus = "youngs_modulus_pa",
+        /// Poisson's ratio ν (dimensionless).
+        PoissonRatio = "poisson_ratio",
+    }
+}
 
 /// The cantilever as a calibration model: θ = [E, ν] ↦ vertical tip deflections (positive
 /// downwards) at the given tractions. The discretisation, pattern and symbolic factorisation

@@ -10,13 +10,16 @@ use super::sensitivity::columns;
 use super::signals::Signals;
 use super::start::one_step_points;
 use super::statistics::{f_sf, holm};
-use crate::calibration::beat::{BeatOutputs, Comparison, Measurement, RecordingNoise};
+use crate::calibration::beat::{BeatOutputs, Comparison, RecordingNoise};
+use crate::calibration::measurement::Measurement;
 use crate::calibration::objective::{Objective, ObjectiveError};
 use crate::calibration::optim::{minimise, EvalFailure, Evaluator, Options, Problem, Report};
+use crate::calibration::parameter::{Param, Parameter};
 use crate::error::Invalid;
 use crate::measured::recording::Recording;
 use crate::model::cycle::CycleSettings;
 use crate::model::heart::HeartModel;
+use crate::model::parameters::Named;
 use nalgebra::{DMatrix, DVector};
 
 /// Where the diagnosis gets evaluators: one per objective (in-process, or a pool of workers).
@@ -70,11 +73,8 @@ pub struct Heldout {
 pub struct Setup {
     /// The baseline model (its cycle: the recorded beat's).
     pub model: HeartModel,
-    /// The baseline θ: names, start, bounds.
-    pub names: Vec<String>,
-    pub start: Vec<f64>,
-    pub lower: Vec<f64>,
-    pub upper: Vec<f64>,
+    /// The baseline θ: each parameter with its start and bounds.
+    pub parameters: Vec<Parameter>,
     /// The recorded beat (with its phase column).
     pub recording: Recording,
     /// Each signal's noise, where it is known from more than this beat (a whole recording's);
@@ -113,59 +113,34 @@ pub fn diagnose(
     let mut simulations = 0;
 
     progress("baseline fit");
-    let objective = |names: &[String], model: &HeartModel, outputs: &BeatOutputs| Objective::Beat {
+    let objective = |ids: &[Param], model: &HeartModel, outputs: &BeatOutputs| Objective::Beat {
         ventricle: Box::new(model.clone()),
-        names: names.to_vec(),
+        names: ids.to_vec(),
         outputs: outputs.clone(),
     };
-    let problem = Problem {
-        names: setup.names.clone(),
-        lower: setup.lower.clone(),
-        upper: setup.upper.clone(),
-        data,
-        weights,
-        effective_size: signals.effective_size(),
-    };
-    let base = fit(ev, &objective(&setup.names, &setup.model, &outputs), &problem, &setup.start, &setup.optimiser)?;
+    let theta_ids = Parameter::ids(&setup.parameters);
+    let problem =
+        Problem { effective_size: signals.effective_size(), ..Parameter::problem(&setup.parameters, data, weights) };
+    let start = Parameter::starts(&setup.parameters);
+    let base = fit(ev, &objective(&theta_ids, &setup.model, &outputs), &problem, &start, &setup.optimiser)?;
     simulations += base.report.evaluations + 1;
-    let (n, p) = (problem.data.len(), setup.names.len());
+    let (n, p) = (problem.data.len(), setup.parameters.len());
 
     // Every ψ of every candidate, after θ, in one objective: one batch gives all the columns.
-    let mut psi_names = Vec::new();
-    let mut psi0 = Vec::new();
-    let mut psi_bounds = Vec::new();
-    let mut psi_scale = Vec::new();
-    for c in &setup.causes {
-        for x in &c.parameters {
-            if setup.names.iter().any(|n| n == x.name) {
-                let why = format!("`{}` of cause `{}` is a baseline parameter", x.name, c.name);
-                return Err(Invalid::new("catalogue", why).into());
-            }
-            if !psi_names.contains(&x.name.to_string()) {
-                let v = x.neutral_value(&setup.model).map_err(|e| Invalid::from(e).within("catalogue"))?;
-                psi_names.push(x.name.to_string());
-                psi0.push(v);
-                psi_bounds.push(x.bounds(v));
-                psi_scale.push(x.step_scale(v));
-            }
-        }
-    }
-    let psi_index = |name: &str| psi_names.iter().position(|n| n == name).expect("listed");
-    progress(&format!("score tests: {} sensitivity columns in one batch", p + psi_names.len()));
-    let all_names: Vec<String> = setup.names.iter().cloned().chain(psi_names.iter().cloned()).collect();
-    let centre: Vec<f64> = base.report.theta.iter().chain(&psi0).copied().collect();
-    let upper: Vec<f64> = setup.upper.iter().copied().chain(psi_bounds.iter().map(|b| b.1)).collect();
+    let psi = PsiTable::of(setup)?;
+    progress(&format!("score tests: {} sensitivity columns in one batch", p + psi.rows.len()));
+    let all_ids: Vec<Param> = theta_ids.iter().copied().chain(psi.rows.iter().map(|x| x.parameter)).collect();
+    let centre: Vec<f64> = base.report.theta.iter().copied().chain(psi.rows.iter().map(|x| x.neutral)).collect();
+    let upper: Vec<f64> = problem.upper.iter().copied().chain(psi.rows.iter().map(|x| x.bounds.1)).collect();
     let scale: Vec<f64> =
-        (0..p).map(|i| base.report.theta[i].abs().max(1e-300)).chain(psi_scale.iter().copied()).collect();
+        (0..p).map(|i| base.report.theta[i].abs().max(1e-300)).chain(psi.rows.iter().map(|x| x.scale)).collect();
     let sensitivity = {
-        let full = objective(&all_names, &setup.model, &outputs);
+        let full = objective(&all_ids, &setup.model, &outputs);
         let mut e = ev.evaluator(&full)?;
         columns(e.as_mut(), &centre, &upper, &scale, setup.optimiser.evaluation_precision)?
     };
-    if let Some((name, why)) =
-        all_names.iter().zip(&sensitivity.failed).take(p).find_map(|(n, f)| Some((n, f.as_ref()?)))
-    {
-        return Err(DiagnosisError::Sensitivity { name: name.clone(), why: why.clone() });
+    if let Some((id, why)) = all_ids.iter().zip(&sensitivity.failed).take(p).find_map(|(n, f)| Some((n, f.as_ref()?))) {
+        return Err(DiagnosisError::Sensitivity { name: id.name().into(), why: why.clone() });
     }
     let (jac, centre_model) = (sensitivity.jac, sensitivity.centre);
     // A candidate whose sensitivity could not be formed is untestable (and not fitted).
@@ -174,12 +149,12 @@ pub fn diagnose(
         .iter()
         .map(|c| {
             c.parameters.iter().find_map(|x| {
-                let why = sensitivity.failed[p + psi_index(x.name)].as_ref()?;
-                Some(format!("`{}`'s sensitivity: {why}", x.name))
+                let why = sensitivity.failed[p + psi.index(x.parameter)].as_ref()?;
+                Some(format!("`{}`'s sensitivity: {why}", x.parameter))
             })
         })
         .collect();
-    simulations += all_names.len() + 1;
+    simulations += all_ids.len() + 1;
     let sw: Vec<f64> = problem.weights.iter().map(|w| w.sqrt()).collect();
     let resid: Vec<f64> = problem.data.iter().zip(&centre_model).map(|(d, m)| d - m).collect();
     let e = DVector::from_iterator(n, resid.iter().zip(&sw).map(|(r, s)| r * s));
@@ -202,7 +177,7 @@ pub fn diagnose(
     let mut scores = Vec::new();
     let mut projected: Vec<DVector<f64>> = Vec::new();
     for (c, untestable) in setup.causes.iter().zip(&untestable) {
-        let cols: Vec<usize> = c.parameters.iter().map(|x| p + psi_index(x.name)).collect();
+        let cols: Vec<usize> = c.parameters.iter().map(|x| p + psi.index(x.parameter)).collect();
         let b = weighted(&cols);
         scores.push(match untestable {
             Some(_) => Score { statistic: 0.0, dof: 0, p_value: 1.0 },
@@ -236,7 +211,7 @@ pub fn diagnose(
             let mut m = setup.model.clone();
             m.cycle = h.cycle.clone();
             let out = BeatOutputs::of_recording(&h.recording, Comparison::Series, setup.measurement);
-            (objective(&all_names, &m, &out), h.recording.clone())
+            (objective(&all_ids, &m, &out), h.recording.clone())
         })
         .collect();
     let heldout_rms = |ev: &mut dyn Evaluators, point: &[f64]| -> Result<Vec<Prediction>, DiagnosisError> {
@@ -255,19 +230,20 @@ pub fn diagnose(
     simulations += heldout_objectives.len();
 
     // Extended fits, each from the best of the baseline and its one-step points (one batch).
-    let lower: Vec<f64> = setup.lower.iter().copied().chain(psi_bounds.iter().map(|b| b.0)).collect();
-    let every = weighted(&(0..all_names.len()).collect::<Vec<_>>());
+    let lower: Vec<f64> = problem.lower.iter().copied().chain(psi.rows.iter().map(|x| x.bounds.0)).collect();
+    let every = weighted(&(0..all_ids.len()).collect::<Vec<_>>());
     let mut starts = std::collections::BTreeMap::new();
     let mut tries = Vec::new();
     for &k in &to_fit {
-        let cols: Vec<usize> = (0..p).chain(setup.causes[k].parameters.iter().map(|x| p + psi_index(x.name))).collect();
+        let cols: Vec<usize> =
+            (0..p).chain(setup.causes[k].parameters.iter().map(|x| p + psi.index(x.parameter))).collect();
         for point in one_step_points(&every, &cols, &e, &centre, &lower, &upper) {
             tries.push((k, point));
         }
     }
     if !tries.is_empty() {
         progress(&format!("one-step starts: {} points in one batch", tries.len()));
-        let full = objective(&all_names, &setup.model, &outputs);
+        let full = objective(&all_ids, &setup.model, &outputs);
         let points: Vec<Vec<f64>> = tries.iter().map(|t| t.1.clone()).collect();
         let results = ev.evaluator(&full)?.evaluate(&points);
         simulations += points.len();
@@ -282,8 +258,8 @@ pub fn diagnose(
     }
     let mut candidates = Vec::new();
     for (k, c) in setup.causes.iter().enumerate() {
-        let psi_idx: Vec<usize> = c.parameters.iter().map(|x| psi_index(x.name)).collect();
-        let neutral: Vec<f64> = psi_idx.iter().map(|&j| psi0[j]).collect();
+        let psi_idx: Vec<usize> = c.parameters.iter().map(|x| psi.index(x.parameter)).collect();
+        let neutral: Vec<f64> = psi_idx.iter().map(|&j| psi.rows[j].neutral).collect();
         let mut cand = Candidate {
             cause: c.name.to_string(),
             meaning: c.meaning.to_string(),
@@ -292,7 +268,7 @@ pub fn diagnose(
                 .iter()
                 .zip(&neutral)
                 .map(|(x, v)| Estimate {
-                    name: x.name.into(),
+                    name: x.parameter.name().into(),
                     value: *v,
                     std_error: None,
                     ci95: None,
@@ -323,17 +299,16 @@ pub fn diagnose(
                 candidates.iter().filter(|c: &&Candidate| c.fitted).count() + 1,
                 to_fit.len()
             ));
-            let names: Vec<String> =
-                setup.names.iter().cloned().chain(c.parameters.iter().map(|x| x.name.to_string())).collect();
+            let ids: Vec<Param> = theta_ids.iter().copied().chain(c.parameters.iter().map(|x| x.parameter)).collect();
             let from = starts.get(&k).map_or(&centre, |s| &s.1);
             let start: Vec<f64> = from[..p].iter().chain(psi_idx.iter().map(|&j| &from[p + j])).copied().collect();
             let ext = Problem {
-                names: names.clone(),
-                lower: setup.lower.iter().copied().chain(psi_idx.iter().map(|&j| psi_bounds[j].0)).collect(),
-                upper: setup.upper.iter().copied().chain(psi_idx.iter().map(|&j| psi_bounds[j].1)).collect(),
+                names: ids.iter().map(|x| x.name().to_string()).collect(),
+                lower: problem.lower.iter().copied().chain(psi_idx.iter().map(|&j| psi.rows[j].bounds.0)).collect(),
+                upper: problem.upper.iter().copied().chain(psi_idx.iter().map(|&j| psi.rows[j].bounds.1)).collect(),
                 ..problem.clone()
             };
-            let f = fit(ev, &objective(&names, &setup.model, &outputs), &ext, &start, &setup.optimiser)?;
+            let f = fit(ev, &objective(&ids, &setup.model, &outputs), &ext, &start, &setup.optimiser)?;
             simulations += f.report.evaluations + 1;
             let kk = c.parameters.len();
             let rss1 = weighted_rss(&problem, &f.model);
@@ -341,7 +316,7 @@ pub fn diagnose(
             let fstat = ((rss0 - rss1) / kk as f64) / (rss1 / dof1);
             // ψ₀ on a bound (an inertance of zero): the null lies on the boundary of the
             // range, and the statistic's law is the mixture ½χ²₀ + ½χ²₁.
-            let (lo, hi) = psi_bounds[psi_idx[0]];
+            let (lo, hi) = psi.rows[psi_idx[0]].bounds;
             let mut p_lr = f_sf(fstat, kk as f64, dof1);
             if kk == 1 && (neutral[0] == lo || neutral[0] == hi) {
                 p_lr *= 0.5;
@@ -359,10 +334,10 @@ pub fn diagnose(
             cand.delta_bic = Some(ln + kk as f64 * (n as f64).ln());
             cand.rms = Some(rms(&f.model));
             cand.lack_of_fit = Some(lack_of_fit(&signals.quantities(&f.model), p + kk));
-            let point: Vec<f64> = all_names
+            let point: Vec<f64> = all_ids
                 .iter()
                 .enumerate()
-                .map(|(i, nm)| match names.iter().position(|x| x == nm) {
+                .map(|(i, id)| match ids.iter().position(|x| x == id) {
                     Some(j) => f.report.theta[j],
                     None => centre[i],
                 })
@@ -389,7 +364,7 @@ pub fn diagnose(
             phi: signals.effective_size().map(|_| signals.signals.iter().map(|s| s.noise.phi).collect()),
         },
         baseline: Baseline {
-            parameters: estimates(&setup.names, &base),
+            parameters: estimates(&theta_ids, &base),
             lack_of_fit: baseline_lof,
             rms: rms(&centre_model),
             structure: phases_misfit,
@@ -402,6 +377,46 @@ pub fn diagnose(
         significance: alpha,
         simulations,
     })
+}
+
+/// One ψ of the candidates, each listed once (two causes may share one): its parameter, its
+/// neutral value ψ₀, its bounds and the size that sets its difference step.
+struct Psi {
+    parameter: Param,
+    neutral: f64,
+    bounds: (f64, f64),
+    scale: f64,
+}
+
+/// The ψ of every candidate, in the order they are first named: their columns follow θ's in
+/// the sensitivity batch.
+struct PsiTable {
+    rows: Vec<Psi>,
+}
+
+impl PsiTable {
+    /// The table of `setup`'s causes; an error names a ψ that is also a baseline parameter.
+    fn of(setup: &Setup) -> Result<Self, DiagnosisError> {
+        let mut rows: Vec<Psi> = Vec::new();
+        for c in &setup.causes {
+            for x in &c.parameters {
+                if setup.parameters.iter().any(|b| b.name == x.parameter) {
+                    let why = format!("`{}` of cause `{}` is a baseline parameter", x.parameter, c.name);
+                    return Err(Invalid::new("catalogue", why).into());
+                }
+                if !rows.iter().any(|r| r.parameter == x.parameter) {
+                    let v = x.neutral_value(&setup.model).map_err(|e| Invalid::from(e).within("catalogue"))?;
+                    rows.push(Psi { parameter: x.parameter, neutral: v, bounds: x.bounds(v), scale: x.step_scale(v) });
+                }
+            }
+        }
+        Ok(Self { rows })
+    }
+
+    /// The row of `parameter` (one of the causes').
+    fn index(&self, parameter: Param) -> usize {
+        self.rows.iter().position(|r| r.parameter == parameter).expect("listed")
+    }
 }
 
 fn weighted_rss(problem: &Problem, model: &[f64]) -> f64 {
@@ -428,13 +443,12 @@ fn fit(
 }
 
 /// The baseline's parameters with their uncertainty.
-fn estimates(names: &[String], f: &Fitted) -> Vec<Estimate> {
+fn estimates(ids: &[Param], f: &Fitted) -> Vec<Estimate> {
     let unc = f.report.uncertainty.as_ref();
-    names
-        .iter()
+    ids.iter()
         .enumerate()
         .map(|(i, n)| Estimate {
-            name: n.clone(),
+            name: n.name().into(),
             value: f.report.theta[i],
             std_error: unc.map(|u| u.std_errors[i]).filter(|s| s.is_finite()),
             ci95: unc.map(|u| [u.ci95[i].0, u.ci95[i].1]).filter(|c| c[0].is_finite()),

@@ -5,7 +5,7 @@
 
 use crate::error::Invalid;
 use crate::model::parameters::{ParameterError, Parameters};
-use crate::model::windkessel::{History, StepRelation, Windkessel};
+use crate::model::windkessel::{History, StepRelation, Windkessel, WindkesselParameter};
 use serde::{Deserialize, Serialize};
 
 /// An arterial model.
@@ -67,11 +67,11 @@ impl Afterload {
 }
 
 impl Parameters for Afterload {
-    const NAMES: &'static [&'static str] = Windkessel::NAMES;
+    type Id = WindkesselParameter;
 
-    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
+    fn slot(&mut self, id: WindkesselParameter) -> Result<&mut f64, ParameterError> {
         match self {
-            Afterload::Windkessel(w) => w.slot(name),
+            Afterload::Windkessel(w) => w.slot(id),
         }
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::error::Invalid;
 use crate::model::active::{Activation, ActiveLaw, Guccione};
-use crate::model::parameters::{unknown, ParameterError, Parameters};
+use crate::model::parameters::{parameter_table, Named, ParameterError, Parameters};
 use serde::{Deserialize, Serialize};
 
 /// Active law, activation times and sarcomere rest lengths.
@@ -64,55 +64,71 @@ impl Contraction {
     }
 }
 
-/// The activation delays across the wall (s per unit of the normalised coordinate): how much
-/// later the epicardium activates than the endocardium, and the base than the apex. Zero:
-/// synchronous activation, the thesis's assumption.
-const DELAYS: [&str; 2] = ["activation_transmural_s", "activation_longitudinal_s"];
-
-impl Parameters for Contraction {
-    /// The Guccione parameters (field names of [`Guccione`]) — the thesis's systolic θ (7.16)
-    /// holds `t_max_kpa`, `b_per_um` and `m_s_per_um` — and the activation delays.
-    const NAMES: &'static [&'static str] =
-        &["t_max_kpa", "ca0_um", "ca0_max_um", "b_per_um", "l0_um", "t0_s", "m_s_per_um", "b_s", DELAYS[0], DELAYS[1]];
-
-    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
-        self.field(name)
+parameter_table! {
+    /// The contraction's parameters: the Guccione law's (its fields, [`Guccione`]) — the
+    /// thesis's systolic θ (7.16) holds `t_max_kpa`, `b_per_um` and `m_s_per_um` — and the
+    /// activation delays across the wall (s per unit of the normalised coordinate: how much
+    /// later the epicardium activates than the endocardium, and the base than the apex; zero:
+    /// synchronous activation, the thesis's assumption).
+    pub enum ContractionParameter {
+        /// T_max (kPa).
+        TMax = "t_max_kpa",
+        /// The peak intracellular calcium Ca₀ (µM).
+        Ca0 = "ca0_um",
+        /// (Ca₀)max (µM).
+        Ca0Max = "ca0_max_um",
+        /// B (1/µm).
+        B = "b_per_um",
+        /// l₀ (µm).
+        L0 = "l0_um",
+        /// t₀ (s).
+        T0 = "t0_s",
+        /// m (s/µm).
+        M = "m_s_per_um",
+        /// b (s).
+        Bs = "b_s",
+        /// The transmural activation delay (s).
+        TransmuralDelay = "activation_transmural_s",
+        /// The longitudinal (apex → base) activation delay (s).
+        LongitudinalDelay = "activation_longitudinal_s",
     }
 }
 
-impl Contraction {
-    /// The field a parameter names; an activation delay turns a uniform activation into the
-    /// linear one with the same start and zero delays (the same activation times exactly).
-    fn field(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
-        if DELAYS.contains(&name) {
+impl Parameters for Contraction {
+    type Id = ContractionParameter;
+
+    /// An activation delay turns a uniform activation into the linear one with the same start
+    /// and zero delays (the same activation times exactly).
+    fn slot(&mut self, id: ContractionParameter) -> Result<&mut f64, ParameterError> {
+        use ContractionParameter as P;
+        if let P::TransmuralDelay | P::LongitudinalDelay = id {
             if let Activation::Uniform { time_s } = self.activation {
                 self.activation = Activation::Linear { time_s, per_transmural_s: 0.0, per_longitudinal_s: 0.0 };
             }
             let Activation::Linear { per_transmural_s, per_longitudinal_s, .. } = &mut self.activation else {
                 unreachable!("made linear above")
             };
-            return Ok(if name == DELAYS[0] { per_transmural_s } else { per_longitudinal_s });
+            return Ok(if id == P::TransmuralDelay { per_transmural_s } else { per_longitudinal_s });
         }
-        guccione_slot(self, name)
+        let ActiveLaw::Guccione(g) = &mut self.law else {
+            return Err(ParameterError::Inapplicable {
+                name: id.name().into(),
+                why: "needs the Guccione active law".into(),
+            });
+        };
+        let g: &mut Guccione = g;
+        Ok(match id {
+            P::TMax => &mut g.t_max_kpa,
+            P::Ca0 => &mut g.ca0_um,
+            P::Ca0Max => &mut g.ca0_max_um,
+            P::B => &mut g.b_per_um,
+            P::L0 => &mut g.l0_um,
+            P::T0 => &mut g.t0_s,
+            P::M => &mut g.m_s_per_um,
+            P::Bs => &mut g.b_s,
+            P::TransmuralDelay | P::LongitudinalDelay => unreachable!("set above"),
+        })
     }
-}
-
-fn guccione_slot<'a>(c: &'a mut Contraction, name: &str) -> Result<&'a mut f64, ParameterError> {
-    let ActiveLaw::Guccione(g) = &mut c.law else {
-        return Err(ParameterError::Inapplicable { name: name.into(), why: "needs the Guccione active law".into() });
-    };
-    let g: &mut Guccione = g;
-    Ok(match name {
-        "t_max_kpa" => &mut g.t_max_kpa,
-        "ca0_um" => &mut g.ca0_um,
-        "ca0_max_um" => &mut g.ca0_max_um,
-        "b_per_um" => &mut g.b_per_um,
-        "l0_um" => &mut g.l0_um,
-        "t0_s" => &mut g.t0_s,
-        "m_s_per_um" => &mut g.m_s_per_um,
-        "b_s" => &mut g.b_s,
-        _ => return Err(unknown::<Contraction>(name)),
-    })
 }
 
 #[cfg(test)]
@@ -122,13 +138,14 @@ mod tests {
     #[test]
     fn every_name_reads_back_what_was_set() {
         let mut c = Contraction::default();
-        for (k, name) in Contraction::NAMES.iter().enumerate() {
-            c.set(&[(name, 10.0 + k as f64)]).unwrap();
-            assert_eq!(c.value(name).unwrap(), 10.0 + k as f64, "{name}");
+        for (k, id) in ContractionParameter::all().into_iter().enumerate() {
+            c.set(&[(id, 10.0 + k as f64)]).unwrap();
+            assert_eq!(c.value(id).unwrap(), 10.0 + k as f64, "{id}");
+            assert_eq!(ContractionParameter::from_name(id.name()), Some(id));
         }
-        assert!(matches!(c.value("a"), Err(ParameterError::Unknown { .. })));
+        assert!(matches!(ContractionParameter::parse("a"), Err(ParameterError::Unknown { .. })));
         let passive = Contraction { law: ActiveLaw::None, ..c };
-        assert!(matches!(passive.value("t_max_kpa"), Err(ParameterError::Inapplicable { .. })));
+        assert!(matches!(passive.value(ContractionParameter::TMax), Err(ParameterError::Inapplicable { .. })));
     }
 
     #[test]

@@ -11,7 +11,7 @@ use crate::mechanics::solver::{NewtonSettings, SolveError, Solver};
 use crate::mechanics::statics::{default_penalty, field_at, Constraint, Load, Problem, Spring};
 use crate::model::fibres::FibreField;
 use crate::model::geometry::TruncatedEllipsoid;
-use crate::model::parameters::{unknown, ParameterError, Parameters};
+use crate::model::parameters::{parameter_table, Named, ParameterError, Parameters};
 use crate::numerics::discretisation::{Discretisation, DiscretisationError, PointKind, Settings, Support};
 use faer::Par;
 use nalgebra::Matrix3;
@@ -239,58 +239,77 @@ impl PassiveVentricle {
     }
 }
 
-impl Parameters for PassiveVentricle {
-    /// A, A_comp and the invariant coefficients a1…a6 of the Usyk law (3.7), the pericardial
-    /// stiffness and the reference geometry's scale.
-    const NAMES: &'static [&'static str] =
-        &["a", "a_comp", "a1", "a2", "a3", "a4", "a5", "a6", "pericardial_stiffness_kpa_per_mm", "reference_scale"];
+parameter_table! {
+    /// The passive wall's parameters: A, A_comp and the invariant coefficients a1…a6 of the
+    /// Usyk law (3.7), the pericardial stiffness and the reference geometry's scale.
+    pub enum PassiveParameter {
+        /// A (kPa).
+        A = "a",
+        /// A_comp (kPa).
+        AComp = "a_comp",
+        /// a1 (dimensionless; with a2…a6 through the law's b's).
+        A1 = "a1",
+        A2 = "a2",
+        A3 = "a3",
+        A4 = "a4",
+        A5 = "a5",
+        A6 = "a6",
+        /// The pericardium's spring stiffness (kPa/mm).
+        Pericardium = "pericardial_stiffness_kpa_per_mm",
+        /// The reference geometry's scale (dimensionless).
+        ReferenceScale = "reference_scale",
+    }
+}
 
-    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
-        match name {
-            "a" => Ok(&mut self.material.a),
-            "a_comp" => Ok(&mut self.material.a_comp),
-            "pericardial_stiffness_kpa_per_mm" => Ok(&mut self.pericardial_stiffness_kpa_per_mm),
-            "reference_scale" => Ok(&mut self.reference_scale),
-            _ if invariant_index(name).is_some() => Err(ParameterError::Inapplicable {
-                name: name.into(),
+impl PassiveParameter {
+    /// 0…5 for `a1`…`a6`: an invariant coefficient of the Usyk law.
+    fn invariant_index(self) -> Option<usize> {
+        use PassiveParameter as P;
+        [P::A1, P::A2, P::A3, P::A4, P::A5, P::A6].iter().position(|&p| p == self)
+    }
+}
+
+impl Parameters for PassiveVentricle {
+    type Id = PassiveParameter;
+
+    fn slot(&mut self, id: PassiveParameter) -> Result<&mut f64, ParameterError> {
+        use PassiveParameter as P;
+        match id {
+            P::A => Ok(&mut self.material.a),
+            P::AComp => Ok(&mut self.material.a_comp),
+            P::Pericardium => Ok(&mut self.pericardial_stiffness_kpa_per_mm),
+            P::ReferenceScale => Ok(&mut self.reference_scale),
+            P::A1 | P::A2 | P::A3 | P::A4 | P::A5 | P::A6 => Err(ParameterError::Inapplicable {
+                name: id.name().into(),
                 why: "an invariant coefficient is set through the Usyk b's (`set`)".into(),
             }),
-            _ => Err(unknown::<PassiveVentricle>(name)),
         }
     }
 
     /// The invariant coefficients through the law's b's; every other parameter is its field.
-    fn value(&self, name: &str) -> Result<f64, ParameterError> {
-        match invariant_index(name) {
+    fn value(&self, id: PassiveParameter) -> Result<f64, ParameterError> {
+        match id.invariant_index() {
             Some(k) => Ok(self.material.invariant()[k]),
-            None => Ok(*self.clone().slot(name)?),
+            None => Ok(*self.clone().slot(id)?),
         }
     }
 
     /// The invariant coefficients are converted to the law's b's once, after all are set.
-    fn set(&mut self, values: &[(&str, f64)]) -> Result<(), ParameterError> {
+    fn set(&mut self, values: &[(PassiveParameter, f64)]) -> Result<(), ParameterError> {
         let mut inv = self.material.invariant();
         let mut invariants = false;
-        for &(name, v) in values {
-            match invariant_index(name) {
+        for &(id, v) in values {
+            match id.invariant_index() {
                 Some(k) => {
                     inv[k] = v;
                     invariants = true;
                 }
-                None => *self.slot(name)? = v,
+                None => *self.slot(id)? = v,
             }
         }
         if invariants {
             self.material = UsykParams::from_invariant(self.material.a, self.material.a_comp, inv);
         }
         Ok(())
-    }
-}
-
-/// 0…5 for `a1`…`a6`.
-fn invariant_index(name: &str) -> Option<usize> {
-    match name.strip_prefix('a').and_then(|k| k.parse::<usize>().ok()) {
-        Some(k @ 1..=6) => Some(k - 1),
-        _ => None,
     }
 }

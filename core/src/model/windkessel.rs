@@ -9,7 +9,7 @@
 //! hence the LV pressure follow, and P_lv is an affine function of V. The cycle solves that
 //! relation together with the mechanics every step ([`crate::model::cycle`]), so nothing is lagged.
 
-use crate::model::parameters::{unknown, ParameterError, Parameters};
+use crate::model::parameters::{parameter_table, ParameterError, Parameters};
 use serde::{Deserialize, Serialize};
 
 /// Windkessel parameters (Table 7.12, with a higher peripheral resistance by default).
@@ -46,27 +46,30 @@ impl Default for Windkessel {
     }
 }
 
-impl Parameters for Windkessel {
-    const NAMES: &'static [&'static str] = &[
-        "compliance_mm3_per_kpa",
-        "resistance_kpa_s_per_mm3",
-        "characteristic_resistance_kpa_s_per_mm3",
-        "inertance_kpa_s2_per_mm3",
-    ];
-
-    fn slot(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
-        self.field(name)
+parameter_table! {
+    /// The Windkessel's parameters (its fields).
+    pub enum WindkesselParameter {
+        /// C (mm³/kPa).
+        Compliance = "compliance_mm3_per_kpa",
+        /// R (kPa·s/mm³).
+        Resistance = "resistance_kpa_s_per_mm3",
+        /// R₀ (kPa·s/mm³).
+        CharacteristicResistance = "characteristic_resistance_kpa_s_per_mm3",
+        /// L (kPa·s²/mm³).
+        Inertance = "inertance_kpa_s2_per_mm3",
     }
 }
 
-impl Windkessel {
-    fn field(&mut self, name: &str) -> Result<&mut f64, ParameterError> {
-        Ok(match name {
-            "compliance_mm3_per_kpa" => &mut self.compliance_mm3_per_kpa,
-            "resistance_kpa_s_per_mm3" => &mut self.resistance_kpa_s_per_mm3,
-            "characteristic_resistance_kpa_s_per_mm3" => &mut self.characteristic_resistance_kpa_s_per_mm3,
-            "inertance_kpa_s2_per_mm3" => &mut self.inertance_kpa_s2_per_mm3,
-            _ => return Err(unknown::<Windkessel>(name)),
+impl Parameters for Windkessel {
+    type Id = WindkesselParameter;
+
+    fn slot(&mut self, id: WindkesselParameter) -> Result<&mut f64, ParameterError> {
+        use WindkesselParameter as P;
+        Ok(match id {
+            P::Compliance => &mut self.compliance_mm3_per_kpa,
+            P::Resistance => &mut self.resistance_kpa_s_per_mm3,
+            P::CharacteristicResistance => &mut self.characteristic_resistance_kpa_s_per_mm3,
+            P::Inertance => &mut self.inertance_kpa_s2_per_mm3,
         })
     }
 }

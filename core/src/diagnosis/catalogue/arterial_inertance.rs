@@ -6,13 +6,14 @@
 //! early in ejection.
 
 use super::{Cause, Extension, Neutral, Range};
+use crate::model::windkessel::WindkesselParameter;
 
 pub fn cause() -> Cause {
     Cause {
         name: "arterial_inertance",
         meaning: "the arterial load has inertia (a four-element Windkessel), which the three-element model lacks",
         parameters: vec![Extension {
-            name: "inertance_kpa_s2_per_mm3",
+            parameter: WindkesselParameter::Inertance.into(),
             unit: "kPa·s²/mm³",
             neutral: Neutral::Zero,
             range: Range::Absolute(0.0, 2e-6),

@@ -9,13 +9,14 @@
 //! the two directions trade off along a valley the linearised errors do not see).
 
 use super::{Cause, Extension, Neutral, Range};
+use crate::model::contraction::ContractionParameter;
 
 pub fn cause() -> Cause {
     Cause {
         name: "asynchronous_activation",
         meaning: "the wall activates later towards the base than at the apex",
         parameters: vec![Extension {
-            name: "activation_longitudinal_s",
+            parameter: ContractionParameter::LongitudinalDelay.into(),
             unit: "s",
             neutral: Neutral::Zero,
             range: Range::Absolute(-0.05, 0.05),

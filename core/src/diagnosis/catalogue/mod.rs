@@ -1,6 +1,6 @@
 //! The catalogue of candidate causes: nested extensions of the baseline model, one file per
-//! cause. Each names the parameters ψ it adds (job-file names of the heart model or of the
-//! measurement, [`crate::calibration::beat::beat_parameter_names`]), the value ψ₀ at which the
+//! cause. Each names the parameters ψ it adds (the heart model's or the measurement's,
+//! [`crate::calibration::parameter::Param::in_beat`]), the value ψ₀ at which the
 //! extended model gives back the baseline exactly, and the range a fit may move ψ in. Adding a
 //! cause is adding a file and a line in [`all`].
 
@@ -14,8 +14,10 @@ mod relaxation_timing;
 mod time_lag;
 mod volume_offset;
 
+use crate::calibration::parameter::Param;
 use crate::error::{Invalid, ParameterError};
 use crate::model::heart::HeartModel;
+use crate::model::parameters::Named;
 
 /// A candidate cause of misfit.
 #[derive(Clone, Debug, PartialEq)]
@@ -31,8 +33,8 @@ pub struct Cause {
 /// One parameter a cause adds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Extension {
-    /// Job-file name.
-    pub name: &'static str,
+    /// The parameter.
+    pub parameter: Param,
     /// Unit, for reports.
     pub unit: &'static str,
     /// Where the baseline has it.
@@ -68,7 +70,13 @@ impl Extension {
     pub fn neutral_value(&self, model: &HeartModel) -> Result<f64, ParameterError> {
         match self.neutral {
             Neutral::Zero => Ok(0.0),
-            Neutral::Model => model.parameter(self.name),
+            Neutral::Model => match self.parameter.heart() {
+                Some(p) => model.parameter(p),
+                None => Err(ParameterError::Inapplicable {
+                    name: self.parameter.name().into(),
+                    why: "a measurement's parameter has no value in the heart model".into(),
+                }),
+            },
         }
     }
 

@@ -2,13 +2,14 @@
 //! end-diastolic state (and every filling) depends on θ.
 
 use super::{Cause, Extension, Neutral, Range};
+use crate::model::ventricle::PassiveParameter;
 
 pub fn cause() -> Cause {
     Cause {
         name: "passive_stiffness",
         meaning: "the wall is stiffer or softer than the model's, which moves the whole loop along the volume axis",
         parameters: vec![Extension {
-            name: "a",
+            parameter: PassiveParameter::A.into(),
             unit: "kPa",
             neutral: Neutral::Model,
             range: Range::Relative(0.25, 4.0),

@@ -6,13 +6,14 @@
 //! end-diastolic pressure.
 
 use super::{Cause, Extension, Neutral, Range};
+use crate::model::ventricle::PassiveParameter;
 
 pub fn cause() -> Cause {
     Cause {
         name: "pericardial_restraint",
         meaning: "the pericardium restrains the epicardium (a normal spring), which the free-wall model lacks",
         parameters: vec![Extension {
-            name: "pericardial_stiffness_kpa_per_mm",
+            parameter: PassiveParameter::Pericardium.into(),
             unit: "kPa/mm",
             neutral: Neutral::Zero,
             range: Range::Absolute(0.0, 2.0),

@@ -2,13 +2,14 @@
 //! wrong height, a drifting zero).
 
 use super::{Cause, Extension, Neutral, Range};
+use crate::calibration::measurement::MeasurementParameter;
 
 pub fn cause() -> Cause {
     Cause {
         name: "pressure_offset",
         meaning: "the recorded pressure is off by a constant",
         parameters: vec![Extension {
-            name: "pressure_offset_kpa",
+            parameter: MeasurementParameter::PressureOffset.into(),
             unit: "kPa",
             neutral: Neutral::Zero,
             range: Range::Absolute(-5.0, 5.0),

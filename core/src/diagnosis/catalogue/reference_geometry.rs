@@ -5,13 +5,14 @@
 //! volume offset which moves both alike.
 
 use super::{Cause, Extension, Neutral, Range};
+use crate::model::ventricle::PassiveParameter;
 
 pub fn cause() -> Cause {
     Cause {
         name: "reference_geometry",
         meaning: "the unloaded cavity is larger or smaller than the model's reference geometry",
         parameters: vec![Extension {
-            name: "reference_scale",
+            parameter: PassiveParameter::ReferenceScale.into(),
             unit: "",
             neutral: Neutral::Model,
             range: Range::Relative(0.8, 1.25),

@@ -3,6 +3,7 @@
 //! freed (the thesis never fitted IVR).
 
 use super::{Cause, Extension, Neutral, Range};
+use crate::model::contraction::ContractionParameter;
 
 pub fn cause() -> Cause {
     Cause {
@@ -10,13 +11,19 @@ pub fn cause() -> Cause {
         meaning: "the active tension peaks or relaxes at other times than the model's",
         parameters: vec![
             Extension {
-                name: "t0_s",
+                parameter: ContractionParameter::T0.into(),
                 unit: "s",
                 neutral: Neutral::Model,
                 range: Range::Relative(0.5, 2.0),
                 scale: 0.1,
             },
-            Extension { name: "b_s", unit: "s", neutral: Neutral::Model, range: Range::Around(0.5), scale: 1.0 },
+            Extension {
+                parameter: ContractionParameter::Bs.into(),
+                unit: "s",
+                neutral: Neutral::Model,
+                range: Range::Around(0.5),
+                scale: 1.0,
+            },
         ],
     }
 }

@@ -2,13 +2,14 @@
 //! the conductance catheter's parallel conductance).
 
 use super::{Cause, Extension, Neutral, Range};
+use crate::calibration::measurement::MeasurementParameter;
 
 pub fn cause() -> Cause {
     Cause {
         name: "volume_offset",
         meaning: "the recorded volume is off by a constant",
         parameters: vec![Extension {
-            name: "volume_offset_mm3",
+            parameter: MeasurementParameter::VolumeOffset.into(),
             unit: "mm³",
             neutral: Neutral::Zero,
             range: Range::Absolute(-30_000.0, 30_000.0),

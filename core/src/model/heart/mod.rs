@@ -17,9 +17,11 @@
 //! // The thesis's model on a coarse lattice; a calibration sets parameters by name, each in the
 //! // part that owns it.
 //! let model = HeartModel::thesis([2, 6, 4]);
-//! let names = ["t_max_kpa".to_string(), "resistance_kpa_s_per_mm3".to_string()];
-//! let stiffer = model.with_parameters(&names, &[100.0, 2e-4]).unwrap();
-//! assert_eq!(stiffer.parameter("t_max_kpa").unwrap(), 100.0);
+//! use lvcal_core::model::parameters::Named;
+//! use lvcal_core::model::heart::HeartParameter;
+//! let ids = [HeartParameter::parse("t_max_kpa").unwrap(), HeartParameter::parse("resistance_kpa_s_per_mm3").unwrap()];
+//! let stiffer = model.with_parameters(&ids, &[100.0, 2e-4]).unwrap();
+//! assert_eq!(stiffer.parameter(ids[0]).unwrap(), 100.0);
 //! // A systolic parameter leaves the end-diastolic state alone.
 //! assert_eq!(stiffer.filling_key(), model.filling_key());
 //! // Job files keep their flat shape.
@@ -37,13 +39,13 @@ use crate::mechanics::solver::NewtonSettings;
 use crate::mechanics::statics::default_penalty;
 use crate::model::active::{Activation, ActiveLaw};
 use crate::model::afterload::Afterload;
-use crate::model::contraction::Contraction;
+use crate::model::contraction::{Contraction, ContractionParameter};
 use crate::model::cycle::CycleSettings;
 use crate::model::fibres::FibreField;
 use crate::model::geometry::TruncatedEllipsoid;
-use crate::model::parameters::{owned_by, ParameterError, Parameters};
-use crate::model::ventricle::{PassiveVentricle, VentricleError};
-use crate::model::windkessel::Windkessel;
+use crate::model::parameters::{named_serde, Named, ParameterError, Parameters};
+use crate::model::ventricle::{PassiveParameter, PassiveVentricle, VentricleError};
+use crate::model::windkessel::{Windkessel, WindkesselParameter};
 use crate::numerics::discretisation::{Discretisation, Settings};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -110,36 +112,25 @@ impl HeartModel {
         self.ventricle.particle_fields(disc, u, |xi0| self.contraction.sarcomere_rest_length(xi0))
     }
 
-    /// Every parameter a beat calibration may fit: the contraction's, the afterload's, then the
-    /// passive ventricle's.
-    pub fn parameter_names() -> Vec<&'static str> {
-        [Contraction::NAMES, Afterload::NAMES, PassiveVentricle::NAMES].concat()
-    }
-
-    /// The current value of the parameter `name`.
-    pub fn parameter(&self, name: &str) -> Result<f64, ParameterError> {
-        if Contraction::owns(name) {
-            self.contraction.value(name)
-        } else if Afterload::owns(name) {
-            self.afterload.value(name)
-        } else if PassiveVentricle::owns(name) {
-            self.ventricle.value(name)
-        } else {
-            Err(ParameterError::Unknown { name: name.to_string(), known: Self::parameter_names() })
+    /// The current value of the parameter `id`.
+    pub fn parameter(&self, id: HeartParameter) -> Result<f64, ParameterError> {
+        match id {
+            HeartParameter::Contraction(p) => self.contraction.value(p),
+            HeartParameter::Afterload(p) => self.afterload.value(p),
+            HeartParameter::Passive(p) => self.ventricle.value(p),
         }
     }
 
-    /// The model with the parameters `names` set to θ, each by the part that owns it,
-    /// validated.
-    pub fn with_parameters(&self, names: &[String], theta: &[f64]) -> Result<HeartModel, VentricleError> {
-        let known = Self::parameter_names();
-        if let Some(bad) = names.iter().find(|n| !known.contains(&n.as_str())) {
-            return Err(ParameterError::Unknown { name: bad.clone(), known }.into());
-        }
+    /// The model with the parameters `ids` set to θ, each by the part that owns it, validated.
+    pub fn with_parameters(&self, ids: &[HeartParameter], theta: &[f64]) -> Result<HeartModel, VentricleError> {
+        use HeartParameter as H;
         let mut model = self.clone();
-        model.contraction.set(&owned_by::<Contraction>(names, theta))?;
-        model.afterload.set(&owned_by::<Afterload>(names, theta))?;
-        model.ventricle.set(&owned_by::<PassiveVentricle>(names, theta))?;
+        let contraction = owned(ids, theta, |id| if let H::Contraction(p) = id { Some(p) } else { None });
+        let afterload = owned(ids, theta, |id| if let H::Afterload(p) = id { Some(p) } else { None });
+        let passive = owned(ids, theta, |id| if let H::Passive(p) = id { Some(p) } else { None });
+        model.contraction.set(&contraction)?;
+        model.afterload.set(&afterload)?;
+        model.ventricle.set(&passive)?;
         model.validate()?;
         Ok(model)
     }
@@ -155,6 +146,59 @@ impl HeartModel {
             newton_rtol: c.newton_rtol,
         }
     }
+}
+
+/// A parameter of the heart model: the handle of the part that owns it. The model's list is
+/// its parts' in order: contraction, afterload, passive ventricle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum HeartParameter {
+    /// The active law's or the activation's.
+    Contraction(ContractionParameter),
+    /// The afterload's.
+    Afterload(WindkesselParameter),
+    /// The passive wall's.
+    Passive(PassiveParameter),
+}
+
+impl Named for HeartParameter {
+    fn all() -> Vec<Self> {
+        let contraction = ContractionParameter::all().into_iter().map(HeartParameter::Contraction);
+        let afterload = WindkesselParameter::all().into_iter().map(HeartParameter::Afterload);
+        contraction.chain(afterload).chain(PassiveParameter::all().into_iter().map(HeartParameter::Passive)).collect()
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            HeartParameter::Contraction(p) => p.name(),
+            HeartParameter::Afterload(p) => p.name(),
+            HeartParameter::Passive(p) => p.name(),
+        }
+    }
+}
+
+named_serde!(HeartParameter);
+
+impl From<ContractionParameter> for HeartParameter {
+    fn from(p: ContractionParameter) -> Self {
+        HeartParameter::Contraction(p)
+    }
+}
+
+impl From<WindkesselParameter> for HeartParameter {
+    fn from(p: WindkesselParameter) -> Self {
+        HeartParameter::Afterload(p)
+    }
+}
+
+impl From<PassiveParameter> for HeartParameter {
+    fn from(p: PassiveParameter) -> Self {
+        HeartParameter::Passive(p)
+    }
+}
+
+/// The pairs of `ids`/`theta` that one part owns (`part` gives its handle), in their order.
+fn owned<P>(ids: &[HeartParameter], theta: &[f64], part: impl Fn(HeartParameter) -> Option<P>) -> Vec<(P, f64)> {
+    ids.iter().zip(theta).filter_map(|(&id, &v)| Some((part(id)?, v))).collect()
 }
 
 /// What the end-diastolic state of a [`HeartModel`] depends on: equal keys mean bit-identical
@@ -308,22 +352,24 @@ mod tests {
     #[test]
     fn each_parameter_goes_to_its_part() {
         let m = HeartModel::thesis([2, 6, 4]);
-        let names: Vec<String> = ["t_max_kpa", "resistance_kpa_s_per_mm3", "a", "a3"].map(String::from).into();
+        let ids = ["t_max_kpa", "resistance_kpa_s_per_mm3", "a", "a3"].map(|n| HeartParameter::parse(n).unwrap());
         let theta = [100.0, 2e-4, 0.5, 7.0];
-        let set = m.with_parameters(&names, &theta).unwrap();
-        for (n, v) in names.iter().zip(theta) {
-            assert!((set.parameter(n).unwrap() - v).abs() < 1e-12 * v.abs(), "{n}");
+        let set = m.with_parameters(&ids, &theta).unwrap();
+        for (id, v) in ids.iter().zip(theta) {
+            assert!((set.parameter(*id).unwrap() - v).abs() < 1e-12 * v.abs(), "{id}");
         }
         assert_eq!(set.cycle, m.cycle);
-        let e = m.with_parameters(&["stiffness".into()], &[1.0]).unwrap_err().to_string();
+        let e = HeartParameter::parse("stiffness").unwrap_err().to_string();
         assert!(e.contains("stiffness") && e.contains("t_max_kpa") && e.contains("a_comp"), "{e}");
-        assert_eq!(HeartModel::parameter_names().len(), 24);
+        assert_eq!(HeartParameter::all().len(), 24);
+        assert!(HeartParameter::all().iter().all(|&p| HeartParameter::from_name(p.name()) == Some(p)));
     }
 
     #[test]
     fn the_filling_key_follows_the_passive_part_and_nothing_systolic() {
         let m = HeartModel::thesis([2, 6, 4]);
-        let systolic = m.with_parameters(&["t_max_kpa".into(), "compliance_mm3_per_kpa".into()], &[70.0, 3000.0]);
+        let ids = ["t_max_kpa", "compliance_mm3_per_kpa"].map(|n| HeartParameter::parse(n).unwrap());
+        let systolic = m.with_parameters(&ids, &[70.0, 3000.0]);
         assert_eq!(systolic.unwrap().filling_key(), m.filling_key());
         let mut stiffer = m.clone();
         stiffer.ventricle.penalty *= 2.0;

@@ -6,55 +6,16 @@
 use crate::cantilever::{beam, parallelism};
 use crate::checkpoint::Logged;
 use crate::job::{CalibrateJob, CalibrationModel};
-use crate::{Dispatch, Outcome};
+use crate::{Dispatch, Files, JobResult, Outcome};
 use lvcal_core::calibration::beat::Comparison;
 use lvcal_core::calibration::objective::Objective;
 use lvcal_core::calibration::optim::{minimise, Evaluator, Problem, Report, Termination};
-use serde_json::{json, Value};
+use lvcal_core::calibration::parameter::{Param, Parameter};
 use std::path::Path;
 
-/// A number for JSON: non-finite values (an undetermined standard error) become null.
-fn num(v: f64) -> Value {
-    if v.is_finite() {
-        json!(v)
-    } else {
-        Value::Null
-    }
-}
+pub mod found;
 
-/// The `parameters`, `cost`, `stop_reason`, ... part of `result.json`, shared by calibrations.
-pub fn report_json(problem: &Problem, report: &Report) -> Value {
-    let unc = report.uncertainty.as_ref();
-    let parameters: Vec<Value> = (0..report.theta.len())
-        .map(|i| {
-            json!({
-                "name": problem.names[i],
-                "value": report.theta[i],
-                "std_error": unc.map_or(Value::Null, |u| num(u.std_errors[i])),
-                "ci95": unc.map_or(Value::Null, |u| json!([num(u.ci95[i].0), num(u.ci95[i].1)])),
-                "lower": problem.lower[i],
-                "upper": problem.upper[i],
-                "at_bound": report.active_bounds.iter().any(|(k, _)| *k == i),
-            })
-        })
-        .collect();
-    json!({
-        "parameters": parameters,
-        "cost": report.cost,
-        "initial_cost": report.initial_cost,
-        "stop_reason": report.termination.brief(),
-        "converged": report.termination.is_converged(),
-        "iterations": report.iterations,
-        "evaluations": report.evaluations,
-        "failed_evaluations": report.failed_evaluations,
-        "correlation": unc.map(|u| u.correlation.iter().map(|r| r.iter().map(|v| num(*v)).collect::<Vec<_>>()).collect::<Vec<_>>()),
-        "unidentifiable": unc.map(|u| &u.unidentifiable),
-        "poorly_determined": unc.map(|u| &u.poorly_determined),
-        "history": report.history.iter().map(|h| json!({
-            "iteration": h.k, "theta": h.theta, "cost": h.cost, "mu": h.mu, "step": h.step, "evaluations": h.evaluations,
-        })).collect::<Vec<_>>(),
-    })
-}
+use found::{BeatFit, Calibration, Curve, Fit};
 
 /// Human summary lines of a calibration.
 pub fn summary_lines(problem: &Problem, report: &Report) -> Vec<String> {
@@ -90,7 +51,7 @@ pub fn summary_lines(problem: &Problem, report: &Report) -> Vec<String> {
 }
 
 /// The job's objective, data and weights.
-pub fn objective(job: &CalibrateJob, names: &[String]) -> (Objective, Vec<f64>, Vec<f64>, Option<f64>) {
+pub fn objective(job: &CalibrateJob, names: &[Param]) -> (Objective, Vec<f64>, Vec<f64>, Option<f64>) {
     let (objective, data) = match &job.model {
         CalibrationModel::Beam(spec) => (
             Objective::TipDeflection {
@@ -127,17 +88,9 @@ pub fn objective(job: &CalibrateJob, names: &[String]) -> (Objective, Vec<f64>, 
 
 /// Runs the calibration, logging into `out_dir`, and builds `result.json` and the summary.
 pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispatch) -> anyhow::Result<Outcome> {
-    let names: Vec<String> = job.parameters.iter().map(|p| p.name.clone()).collect();
-    let start: Vec<f64> = job.parameters.iter().map(|p| p.start).collect();
-    let (objective, data, weights, effective_size) = objective(job, &names);
-    let problem = Problem {
-        names: names.clone(),
-        lower: job.parameters.iter().map(|p| p.lower).collect(),
-        upper: job.parameters.iter().map(|p| p.upper).collect(),
-        weights,
-        data,
-        effective_size,
-    };
+    let start = Parameter::starts(&job.parameters);
+    let (objective, data, weights, effective_size) = objective(job, &Parameter::ids(&job.parameters));
+    let problem = Problem { effective_size, ..Parameter::problem(&job.parameters, data, weights) };
     let (mut in_process, mut pool, mut local) = (None, None, None);
     if dispatch.in_process() {
         in_process = Some(objective.evaluator(parallelism(threads)).map_err(anyhow::Error::msg)?);
@@ -168,51 +121,55 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
         anyhow::bail!("the calibration stopped: {reason}; `--resume` continues from the evaluation log");
     }
     drop(local);
-    let mut result = report_json(&problem, &report);
-    result["kind"] = json!("calibrate");
-    if let Termination::DidNotRun { .. } | Termination::EvaluationFailed { .. } = report.termination {
-        result["failed"] = json!(format!("the calibration {}", report.termination.brief()));
-    }
-    result["evaluations_from_log"] = json!(reused);
-    if let Some(rec) = &job.recording {
-        let compare = job.data.compare.unwrap_or(Comparison::Series);
-        let (fit, mut files) = if job.family.is_empty() {
-            crate::recorded::fit_files(rec, compare, fitted.as_deref())?
-        } else {
-            family_fit_files(rec, &job.family, fitted.as_deref())?
-        };
-        result["model"] = json!(if job.family.is_empty() { "beat" } else { "beats" });
-        result["fit"] = fit;
-        files.push(("history.svg".into(), history_svg(&problem, &report)?));
-        return Ok(Outcome { result, summary: summary_lines(&problem, &report), files });
-    }
-    let (inputs, unit, model) = match &objective {
-        Objective::TipDeflection { tractions, .. } => {
-            (tractions.clone(), ("traction_pa", "data_m", "model_m"), "cantilever")
+    let ids = Parameter::ids(&job.parameters);
+    let summary = summary_lines(&problem, &report);
+    let (model, fit, mut files) = match (&job.recording, &objective) {
+        (Some(rec), _) if job.family.is_empty() => {
+            let compare = job.data.compare.unwrap_or(Comparison::Series);
+            let (fit, files) = crate::recorded::fit_files(rec, compare, fitted.as_deref())?;
+            ("beat", Fit::Beat(fit), files)
         }
-        Objective::Filling { pressures_kpa, .. } => {
-            (pressures_kpa.clone(), ("pressure_kPa", "data_mm3", "model_mm3"), "ventricle")
+        (Some(rec), _) => {
+            let (fits, files) = family_fit_files(rec, &job.family, fitted.as_deref())?;
+            ("beats", Fit::Beats(fits), files)
         }
-        Objective::Beat { .. } | Objective::Beats { .. } => unreachable!("a beat calibration has a recording"),
+        (None, Objective::TipDeflection { tractions, .. }) => curve_files(
+            tractions,
+            ["traction_pa", "data_m", "model_m"],
+            &problem.data,
+            fitted.as_deref(),
+            "cantilever",
+        )?,
+        (None, Objective::Filling { pressures_kpa, .. }) => curve_files(
+            pressures_kpa,
+            ["pressure_kPa", "data_mm3", "model_mm3"],
+            &problem.data,
+            fitted.as_deref(),
+            "ventricle",
+        )?,
+        (None, Objective::Beat { .. } | Objective::Beats { .. }) => unreachable!("a beat calibration has a recording"),
     };
-    let fit: Vec<Value> = inputs
-        .iter()
-        .enumerate()
-        .map(|(k, x)| json!({unit.0: x, unit.1: problem.data[k], unit.2: fitted.as_ref().map(|f| f[k])}))
-        .collect();
-    result["model"] = json!(model);
-    result["fit"] = json!(fit);
-    let mut csv = format!("{},{},{}\n", unit.0, unit.1, unit.2);
-    for f in &fit {
-        let cell = |k: &str| f[k].as_f64().map_or(String::new(), |v| v.to_string());
-        csv.push_str(&format!("{},{},{}\n", cell(unit.0), cell(unit.1), cell(unit.2)));
+    files.push(("history.svg".into(), history_svg(&problem, &report)?));
+    let mut result = Calibration::new(&ids, &problem, &report, model, fit);
+    if let Termination::DidNotRun { .. } | Termination::EvaluationFailed { .. } = report.termination {
+        result.failed = Some(format!("the calibration {}", report.termination.brief()));
     }
-    let files = vec![
-        ("fit.csv".into(), csv),
-        ("fit.svg".into(), fit_svg(&fit, unit)?),
-        ("history.svg".into(), history_svg(&problem, &report)?),
-    ];
-    Ok(Outcome { result, summary: summary_lines(&problem, &report), files })
+    result.evaluations_from_log = reused;
+    Ok(Outcome { result: JobResult::Calibrate(Box::new(result)), summary, files })
+}
+
+/// A curve's fit (`fit.csv`, `fit.svg`): the data and the model against the fixed inputs.
+fn curve_files(
+    inputs: &[f64],
+    columns: [&'static str; 3],
+    data: &[f64],
+    fitted: Option<&[f64]>,
+    model: &'static str,
+) -> anyhow::Result<(&'static str, Fit, Files)> {
+    let rows = inputs.iter().enumerate().map(|(k, x)| (*x, data[k], fitted.map(|f| f[k]))).collect();
+    let curve = Curve { columns, rows };
+    let files = vec![("fit.csv".into(), curve.csv()), ("fit.svg".into(), fit_svg(&curve)?)];
+    Ok((model, Fit::Curve(curve), files))
 }
 
 /// Each beat's fit of a family (`fit` a list, one per beat in order; files `beat<i>-fit.csv`,
@@ -221,7 +178,7 @@ fn family_fit_files(
     first: &lvcal_core::measured::recording::Recording,
     family: &[(lvcal_core::measured::recording::Recording, lvcal_core::model::cycle::CycleSettings)],
     fitted: Option<&[f64]>,
-) -> anyhow::Result<(Value, Vec<(String, String)>)> {
+) -> anyhow::Result<(Vec<BeatFit>, Files)> {
     let (mut fits, mut files, mut offset) = (Vec::new(), Vec::new(), 0);
     for (i, rec) in std::iter::once(first).chain(family.iter().map(|(r, _)| r)).enumerate() {
         let n = rec.series_len();
@@ -231,18 +188,19 @@ fn family_fit_files(
         files.extend(beat_files.into_iter().map(|(name, text)| (format!("beat{}-{name}", i + 1), text)));
         offset += n;
     }
-    Ok((json!(fits), files))
+    Ok((fits, files))
 }
 
 /// Data and fitted model against the fixed inputs.
-fn fit_svg(fit: &[Value], unit: (&str, &str, &str)) -> anyhow::Result<String> {
+fn fit_svg(curve: &Curve) -> anyhow::Result<String> {
     use crate::plot::{lines, Series};
-    let curve = |k: &str| fit.iter().filter_map(|f| Some((f[unit.0].as_f64()?, f[k].as_f64()?))).collect();
+    let data = curve.rows.iter().map(|r| (r.0, r.1)).filter(|p| p.1.is_finite()).collect();
+    let model = curve.rows.iter().filter_map(|r| Some((r.0, r.2?))).filter(|p| p.1.is_finite()).collect();
     lines(
         "Fit",
-        unit.0,
+        curve.columns[0],
         "prediction",
-        &[Series { label: "data", points: curve(unit.1) }, Series { label: "model", points: curve(unit.2) }],
+        &[Series { label: "data", points: data }, Series { label: "model", points: model }],
     )
 }
 
