@@ -1,14 +1,103 @@
 //! Runs the cantilever job: load-stepped tip deflections at the job's resolution and at any
 //! refinements, beside the thesis's values and Timoshenko's small-load deflection.
 
-use crate::job::{BeamSpec, CantileverJob};
-use crate::{JobResult, Outcome};
+use crate::form::{typed, JobError};
+use crate::outcome::{Finding, Outcome};
 use faer::Par;
 use lvcal_core::benchmarks::cantilever::Cantilever;
 use lvcal_core::mechanics::material::StVenantKirchhoff;
+use lvcal_core::mechanics::solver::NewtonSettings;
 use lvcal_core::numerics::discretisation::Settings;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
+
+/// The thesis's cantilever beam (section 7.2). Specified in SI units as in the thesis
+/// (m, N/m² = Pa); the solver is unit-consistent, and every field names its unit.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeamSpec {
+    /// Beam edge lengths [L, W, H] (m).
+    pub size_m: [f64; 3],
+    /// Young's modulus E (Pa).
+    pub youngs_modulus_pa: f64,
+    /// Poisson's ratio ν (dimensionless).
+    pub poisson_ratio: f64,
+    /// Downward (−z) dead tractions on the end face x = L, one load step each, ascending (Pa).
+    pub tractions_pa: Vec<f64>,
+    /// Particles, supports and quadrature.
+    #[serde(default = "default_beam_discretisation")]
+    pub discretisation: Settings,
+    /// Dimensionless clamp penalty γ (β = γ E / h).
+    #[serde(default = "lvcal_core::mechanics::statics::default_penalty")]
+    pub penalty: f64,
+    /// Newton settings.
+    #[serde(default)]
+    pub newton: NewtonSettings,
+}
+
+/// The cantilever job: solve the beam and report its tip displacement per load step.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CantileverJob {
+    /// The beam.
+    pub beam: BeamSpec,
+    /// Further particle lattices to solve the same loads on, to show convergence.
+    #[serde(default)]
+    pub refinements: Vec<[usize; 3]>,
+    /// Reference vertical tip deflections to report beside ours, one per traction (m).
+    #[serde(default)]
+    pub reference_tip_deflection_m: Vec<f64>,
+}
+
+fn default_beam_discretisation() -> Settings {
+    Settings { particles: [21, 3, 3], ..Settings::default() }
+}
+
+/// Parses and validates a `cantilever` job's body (the `kind` removed).
+pub fn parse(value: serde_json::Value, origin: &str) -> Result<CantileverJob, JobError> {
+    let job: CantileverJob = typed(value, origin)?;
+    validate(&job).map_err(|(field, reason)| JobError::invalid(origin, &field, reason))?;
+    Ok(job)
+}
+
+fn validate(c: &CantileverJob) -> Result<(), (String, String)> {
+    validate_beam(&c.beam, "beam")?;
+    for (k, r) in c.refinements.iter().enumerate() {
+        if r.iter().any(|&n| n < 2) {
+            return Err((format!("refinements[{k}]"), format!("{r:?}: need at least 2 particles per direction")));
+        }
+    }
+    if !c.reference_tip_deflection_m.is_empty() && c.reference_tip_deflection_m.len() != c.beam.tractions_pa.len() {
+        return Err(("reference_tip_deflection_m".into(), "needs one value per traction".into()));
+    }
+    Ok(())
+}
+
+pub(crate) fn validate_beam(b: &BeamSpec, at: &str) -> Result<(), (String, String)> {
+    let field = |f: &str| format!("{at}.{f}");
+    if b.size_m.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
+        return Err((field("size_m"), format!("{:?}: every edge must be positive", b.size_m)));
+    }
+    let m = lvcal_core::mechanics::material::StVenantKirchhoff {
+        youngs_modulus: b.youngs_modulus_pa,
+        poisson_ratio: b.poisson_ratio,
+    };
+    m.validate().map_err(|e| {
+        (field(if e.name() == "youngs_modulus" { "youngs_modulus_pa" } else { "poisson_ratio" }), e.to_string())
+    })?;
+    if b.tractions_pa.is_empty() {
+        return Err((field("tractions_pa"), "at least one load step is needed".into()));
+    }
+    if b.tractions_pa.iter().any(|t| !t.is_finite()) || b.tractions_pa.windows(2).any(|w| w[1] <= w[0]) {
+        return Err((field("tractions_pa"), format!("{:?}: must be finite and strictly ascending", b.tractions_pa)));
+    }
+    b.discretisation.validate().map_err(|e| (field("discretisation"), e.to_string()))?;
+    b.newton.validate().map_err(|e| (field("newton"), e.to_string()))?;
+    if !(b.penalty.is_finite() && b.penalty > 0.0) {
+        return Err((field("penalty"), format!("{}: must be positive", b.penalty)));
+    }
+    Ok(())
+}
 
 /// The core beam for a spec, on the given particle lattice.
 pub fn beam(spec: &BeamSpec, particles: [usize; 3]) -> Cantilever {
@@ -77,7 +166,7 @@ pub struct Step {
 }
 
 /// Solves the job and builds `result.json` and the summary.
-pub fn run(job: &CantileverJob, threads: usize) -> anyhow::Result<Outcome> {
+pub fn run(job: &CantileverJob, threads: usize) -> anyhow::Result<Outcome<Solved>> {
     let par = parallelism(threads);
     let spec = &job.beam;
     let mut lattices = vec![spec.discretisation.particles];
@@ -126,7 +215,7 @@ pub fn run(job: &CantileverJob, threads: usize) -> anyhow::Result<Outcome> {
         refinements: runs,
         timoshenko_small_load_compliance_m_per_pa: beam(spec, spec.discretisation.particles).timoshenko_deflection(1.0),
     };
-    Ok(Outcome { result: JobResult::Cantilever(result), summary, files: Vec::new() })
+    Ok(Outcome { result, summary, files: Vec::new() })
 }
 
 /// A deflection in metres to four places, or four significant digits when it is below a millimetre
@@ -138,3 +227,5 @@ fn metres(v: f64) -> String {
         format!("{v:.3e}")
     }
 }
+
+impl Finding for Solved {}

@@ -2,9 +2,57 @@
 //! that the convergence in A_comp is visible.
 
 use crate::cantilever::parallelism;
-use crate::job::Land2015Job;
-use crate::{JobResult, Outcome};
-use serde::Serialize;
+use crate::form::{typed, JobError};
+use crate::outcome::{Finding, Outcome};
+use lvcal_core::numerics::discretisation::Settings;
+use serde::{Deserialize, Serialize};
+
+/// A Land et al. (2015) benchmark without active tension: 1 (beam under pressure) or 2
+/// (ellipsoid inflation).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Land2015Job {
+    /// 1 or 2.
+    pub problem: u8,
+    /// Particles, supports and quadrature; set `bulk_order` (1) against locking.
+    pub discretisation: Settings,
+    /// Bulk penalties A_comp (kPa), ascending: each is solved, the last is reported.
+    pub bulk_kpa: Vec<f64>,
+    /// Load steps to the full pressure.
+    #[serde(default = "default_load_steps")]
+    pub load_steps: usize,
+}
+
+fn default_load_steps() -> usize {
+    10
+}
+
+/// Parses and validates a `land2015` job's body (the `kind` removed).
+pub fn parse(value: serde_json::Value, origin: &str) -> Result<Land2015Job, JobError> {
+    let job: Land2015Job = typed(value, origin)?;
+    validate(&job).map_err(|(field, reason)| JobError::invalid(origin, &field, reason))?;
+    Ok(job)
+}
+
+fn validate(l: &Land2015Job) -> Result<(), (String, String)> {
+    if !(1..=3).contains(&l.problem) {
+        return Err((
+            "problem".into(),
+            format!("{}: 1 (beam), 2 (ellipsoid inflation) or 3 (inflation and contraction)", l.problem),
+        ));
+    }
+    l.discretisation.validate().map_err(|e| ("discretisation".into(), e.to_string()))?;
+    if l.bulk_kpa.is_empty() || l.bulk_kpa.iter().any(|k| !(k.is_finite() && *k > 0.0)) {
+        return Err(("bulk_kpa".into(), "needs positive values".into()));
+    }
+    if l.bulk_kpa.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(("bulk_kpa".into(), format!("{:?}: the bulk moduli must increase", l.bulk_kpa)));
+    }
+    if l.load_steps == 0 {
+        return Err(("load_steps".into(), "at least one step".into()));
+    }
+    Ok(())
+}
 
 /// The benchmark's reported points (mm) at the last bulk penalty, and at each.
 #[derive(Debug, Serialize)]
@@ -43,7 +91,7 @@ pub enum Points {
 }
 
 /// Solves the problem for each bulk penalty and builds `result.json` and the summary.
-pub fn run(job: &Land2015Job, threads: usize) -> anyhow::Result<Outcome> {
+pub fn run(job: &Land2015Job, threads: usize) -> anyhow::Result<Outcome<Solved>> {
     let par = parallelism(threads);
     let mut runs = Vec::new();
     let mut summary = Vec::new();
@@ -70,5 +118,7 @@ pub fn run(job: &Land2015Job, threads: usize) -> anyhow::Result<Outcome> {
     }
     let points_mm = runs.last().map(|r| r.points_mm.clone());
     let result = Solved { kind: "land2015", problem: job.problem, points_mm, bulk_convergence: runs };
-    Ok(Outcome { result: JobResult::Land2015(result), summary, files: Vec::new() })
+    Ok(Outcome { result, summary, files: Vec::new() })
 }
+
+impl Finding for Solved {}

@@ -4,13 +4,115 @@
 //! plots of the PV loop and of P(t), V(t), and VTU snapshots at the landmarks.
 
 use crate::cantilever::parallelism;
-use crate::job::SimulateJob;
-use crate::{vtu, JobResult, Outcome};
+use crate::form::{resolve, typed, ventricle, JobError};
+use crate::outcome::{Finding, Outcome};
+use crate::vtu;
 use lvcal_core::mechanics::cavity::PvPoint;
+use lvcal_core::model::cycle::CycleSettings;
 use lvcal_core::model::cycle::{BeatFailure, BeatStats, Landmarks};
-use serde::Serialize;
+use lvcal_core::model::heart::{HeartModel, HeartParameter};
+use lvcal_core::model::parameters::Named;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write;
+use std::path::Path;
 use std::time::Instant;
+
+/// The job-file form of a `simulate` job; `model` is an inline model or a model file's path
+/// (relative to the job file); `parameters` {name: value} (names and units as in a
+/// calibration's `parameters`) replace the model's values.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SimulateFile {
+    model: serde_json::Value,
+    #[serde(default)]
+    filling: FillingSpec,
+    #[serde(default)]
+    vtu_steps: Vec<usize>,
+    #[serde(default)]
+    beat: bool,
+    #[serde(default)]
+    parameters: std::collections::BTreeMap<String, f64>,
+}
+
+/// A simulation of an LV model.
+#[derive(Debug, Clone)]
+pub struct SimulateJob {
+    /// The model.
+    pub model: HeartModel,
+    /// The filling phase.
+    pub filling: FillingSpec,
+    /// Filling steps (0 = unloaded, k = k-th pressure) to write as VTU files; for a beat,
+    /// any non-empty list writes VTU snapshots at the landmarks.
+    pub vtu_steps: Vec<usize>,
+    /// Simulate the whole beat (model fields `active`, `activation`, `windkessel`, `cycle`)
+    /// instead of the filling alone.
+    pub beat: bool,
+}
+
+/// Diastolic filling: pressure from 0 to the end-diastolic pressure in equal steps.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FillingSpec {
+    /// End-diastolic pressure (kPa).
+    pub end_diastolic_pressure_kpa: f64,
+    /// Number of pressure steps.
+    pub steps: usize,
+}
+
+/// The beat's filling defaults ([`CycleSettings`]): one end-diastolic pressure and one step
+/// count whether a filling is simulated alone or as the start of a beat.
+impl Default for FillingSpec {
+    fn default() -> Self {
+        let c = CycleSettings::default();
+        Self { end_diastolic_pressure_kpa: c.end_diastolic_pressure_kpa, steps: c.filling_steps }
+    }
+}
+
+impl FillingSpec {
+    /// The pressures of the steps (kPa).
+    pub fn pressures(&self) -> Vec<f64> {
+        (1..=self.steps).map(|k| self.end_diastolic_pressure_kpa * k as f64 / self.steps as f64).collect()
+    }
+}
+
+/// Parses and validates a `simulate` job's body (the `kind` removed), the model read and its
+/// `parameters` set.
+pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<SimulateJob, JobError> {
+    let f: SimulateFile = typed(value, origin)?;
+    let (ids, values): (Vec<_>, Vec<f64>) =
+        resolve(&f.parameters, "parameters", origin, HeartParameter::parse)?.into_iter().unzip();
+    let model = ventricle(f.model, origin, dir)?
+        .with_parameters(&ids, &values)
+        .map_err(|e| JobError::invalid(origin, "parameters", e.to_string()))?;
+    let job = SimulateJob { model, filling: f.filling, vtu_steps: f.vtu_steps, beat: f.beat };
+    validate(&job).map_err(|(field, reason)| JobError::invalid(origin, &field, reason))?;
+    Ok(job)
+}
+
+fn validate(s: &SimulateJob) -> Result<(), (String, String)> {
+    s.model.validate().map_err(|e| ("model".to_string(), e.to_string()))?;
+    let [nt, nl, nc] = s.model.ventricle.discretisation.particles;
+    if nt < 2 || nl < 2 || nc < 3 {
+        return Err((
+            "model.discretisation.particles".into(),
+            format!("[{nt}, {nl}, {nc}]: need ≥ 2 transmural, ≥ 2 rings, ≥ 3 around"),
+        ));
+    }
+    let f = &s.filling;
+    if !(f.end_diastolic_pressure_kpa.is_finite() && f.end_diastolic_pressure_kpa > 0.0) {
+        return Err((
+            "filling.end_diastolic_pressure_kpa".into(),
+            format!("{}: must be positive", f.end_diastolic_pressure_kpa),
+        ));
+    }
+    if f.steps == 0 {
+        return Err(("filling.steps".into(), "at least one step".into()));
+    }
+    if let Some(k) = s.vtu_steps.iter().find(|&&k| k > f.steps) {
+        return Err(("vtu_steps".into(), format!("step {k} beyond the {} filling steps", f.steps)));
+    }
+    Ok(())
+}
 
 /// What a simulation found: the filling's P–V curve, or the whole beat (pressures kPa, volumes
 /// mm³, times s).
@@ -60,7 +162,7 @@ pub struct Durations {
 }
 
 /// Simulates and builds `result.json`, the CSV and the VTU files.
-pub fn run(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
+pub fn run(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome<Simulated>> {
     if job.beat {
         return beat(job, threads);
     }
@@ -97,11 +199,11 @@ pub fn run(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
         end_diastolic_volume_mm3: ved,
         elapsed_s: elapsed,
     });
-    Ok(Outcome { result: JobResult::Simulate(result), summary, files })
+    Ok(Outcome { result, summary, files })
 }
 
 /// One beat of the model.
-fn beat(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
+fn beat(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome<Simulated>> {
     use crate::plot::{lines, Series};
     let lv = &job.model;
     let start = Instant::now();
@@ -197,5 +299,7 @@ fn beat(job: &SimulateJob, threads: usize) -> anyhow::Result<Outcome> {
         stats: b.stats,
         elapsed_s: elapsed,
     }));
-    Ok(Outcome { result: JobResult::Simulate(result), summary, files })
+    Ok(Outcome { result, summary, files })
 }
+
+impl Finding for Simulated {}

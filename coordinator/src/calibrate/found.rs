@@ -2,6 +2,7 @@
 //! optimiser's record, and the fit against the data — the value the subject's stages read and
 //! `result.json` is written from.
 
+use crate::outcome::Finding;
 use lvcal_core::calibration::optim::{Combination, Problem, Report};
 use lvcal_core::calibration::parameter::Param;
 use serde::ser::{SerializeMap, SerializeSeq};
@@ -194,5 +195,11 @@ impl Serialize for Curve {
             seq.serialize_element(&Row(&self.columns, r))?;
         }
         seq.end()
+    }
+}
+
+impl Finding for Calibration {
+    fn failed(&self) -> Option<&str> {
+        self.failed.as_deref()
     }
 }

@@ -5,8 +5,9 @@
 
 use crate::cantilever::{beam, parallelism};
 use crate::checkpoint::Logged;
-use crate::job::{CalibrateJob, CalibrationModel};
-use crate::{Dispatch, Files, JobResult, Outcome};
+use crate::dispatch::Dispatch;
+use crate::outcome::{Files, Outcome};
+use job::{CalibrateJob, CalibrationModel};
 use lvcal_core::calibration::beat::Comparison;
 use lvcal_core::calibration::objective::Objective;
 use lvcal_core::calibration::optim::{minimise, Evaluator, Problem, Report, Termination};
@@ -14,6 +15,8 @@ use lvcal_core::calibration::parameter::{Param, Parameter};
 use std::path::Path;
 
 pub mod found;
+pub mod job;
+pub mod recorded;
 
 use found::{BeatFit, Calibration, Curve, Fit};
 
@@ -63,12 +66,12 @@ pub fn objective(job: &CalibrateJob, names: &[Param]) -> (Objective, Vec<f64>, V
         ),
         CalibrationModel::Ventricle(lv) if job.recording.is_some() && !job.family.is_empty() => {
             let rec = job.recording.as_ref().expect("checked by the guard");
-            return crate::recorded::family_objective(lv, names, rec, &job.family, &job.data);
+            return recorded::family_objective(lv, names, rec, &job.family, &job.data);
         }
         CalibrationModel::Ventricle(lv) if job.recording.is_some() => {
             let rec = job.recording.as_ref().expect("checked by the guard");
             let compare = job.data.compare.unwrap_or(Comparison::Series);
-            return crate::recorded::objective(lv, names, rec, compare, &job.data);
+            return recorded::objective(lv, names, rec, compare, &job.data);
         }
         CalibrationModel::Ventricle(lv) => {
             let curve = job.data.filling.clone().unwrap_or_default();
@@ -87,7 +90,12 @@ pub fn objective(job: &CalibrateJob, names: &[Param]) -> (Objective, Vec<f64>, V
 }
 
 /// Runs the calibration, logging into `out_dir`, and builds `result.json` and the summary.
-pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispatch) -> anyhow::Result<Outcome> {
+pub fn run(
+    job: &CalibrateJob,
+    out_dir: &Path,
+    threads: usize,
+    dispatch: &Dispatch,
+) -> anyhow::Result<Outcome<Calibration>> {
     let start = Parameter::starts(&job.parameters);
     let (objective, data, weights, effective_size) = objective(job, &Parameter::ids(&job.parameters));
     let problem = Problem { effective_size, ..Parameter::problem(&job.parameters, data, weights) };
@@ -126,7 +134,7 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
     let (model, fit, mut files) = match (&job.recording, &objective) {
         (Some(rec), _) if job.family.is_empty() => {
             let compare = job.data.compare.unwrap_or(Comparison::Series);
-            let (fit, files) = crate::recorded::fit_files(rec, compare, fitted.as_deref())?;
+            let (fit, files) = recorded::fit_files(rec, compare, fitted.as_deref())?;
             ("beat", Fit::Beat(fit), files)
         }
         (Some(rec), _) => {
@@ -155,7 +163,7 @@ pub fn run(job: &CalibrateJob, out_dir: &Path, threads: usize, dispatch: &Dispat
         result.failed = Some(format!("the calibration {}", report.termination.brief()));
     }
     result.evaluations_from_log = reused;
-    Ok(Outcome { result: JobResult::Calibrate(Box::new(result)), summary, files })
+    Ok(Outcome { result, summary, files })
 }
 
 /// A curve's fit (`fit.csv`, `fit.svg`): the data and the model against the fixed inputs.
@@ -183,7 +191,7 @@ fn family_fit_files(
     for (i, rec) in std::iter::once(first).chain(family.iter().map(|(r, _)| r)).enumerate() {
         let n = rec.series_len();
         let own = fitted.map(|f| &f[offset..offset + n]);
-        let (fit, beat_files) = crate::recorded::fit_files(rec, Comparison::Series, own)?;
+        let (fit, beat_files) = recorded::fit_files(rec, Comparison::Series, own)?;
         fits.push(fit);
         files.extend(beat_files.into_iter().map(|(name, text)| (format!("beat{}-{name}", i + 1), text)));
         offset += n;

@@ -4,11 +4,12 @@
 //! Progress goes to stderr as plain lines, so a log file under Slurm shows each step. Every
 //! simulation is logged per objective (`evaluations/`), so `--resume` redoes none.
 
+use crate::calibrate::job::CalibrationModel;
 use crate::cantilever::parallelism;
 use crate::checkpoint::{Log, Shape};
-use crate::job::diagnose::DiagnoseJob;
-use crate::job::CalibrationModel;
-use crate::{Dispatch, JobResult, Outcome};
+use crate::dispatch::Dispatch;
+use crate::outcome::{Finding, Outcome};
+use job::DiagnoseJob;
 use lvcal_core::calibration::objective::Objective;
 use lvcal_core::calibration::optim::{EvalFailure, Evaluator};
 use lvcal_core::diagnosis::report::{Diagnosis, Rms, Verdict};
@@ -16,6 +17,9 @@ use lvcal_core::diagnosis::{diagnose, DiagnosisError, Evaluators, Setup};
 use serde::Serialize;
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
+
+pub mod job;
+pub mod report;
 
 /// Evaluators for every objective of a diagnosis, each logging to
 /// `evaluations/<objective hash>.jsonl` under the output directory: the diagnosis is
@@ -80,7 +84,12 @@ pub struct Diagnosed {
 }
 
 /// Runs the diagnosis.
-pub fn run(job: &DiagnoseJob, out_dir: &Path, threads: usize, dispatch: &Dispatch) -> anyhow::Result<Outcome> {
+pub fn run(
+    job: &DiagnoseJob,
+    out_dir: &Path,
+    threads: usize,
+    dispatch: &Dispatch,
+) -> anyhow::Result<Outcome<Diagnosed>> {
     let c = &job.calibrate;
     let CalibrationModel::Ventricle(model) = &c.model else { anyhow::bail!("a diagnosis needs a ventricle") };
     let recording = c.recording.clone().expect("validated with the job");
@@ -125,10 +134,10 @@ pub fn run(job: &DiagnoseJob, out_dir: &Path, threads: usize, dispatch: &Dispatc
     };
     let mut files = vec![
         ("diagnosis.json".to_string(), serde_json::to_string_pretty(&d)? + "\n"),
-        ("report.md".to_string(), crate::diagnose_report::markdown(&d, &setup.heldout)),
+        ("report.md".to_string(), report::markdown(&d, &setup.heldout)),
     ];
-    files.extend(crate::diagnose_report::plots(&d, &setup.recording)?);
-    Ok(Outcome { result: JobResult::Diagnose(Box::new(result)), summary: summary(&d), files })
+    files.extend(report::plots(&d, &setup.recording)?);
+    Ok(Outcome { result, summary: summary(&d), files })
 }
 
 /// The terminal summary.
@@ -179,3 +188,5 @@ fn summary(d: &Diagnosis) -> Vec<String> {
     }
     out
 }
+
+impl Finding for Diagnosed {}

@@ -1,7 +1,10 @@
 //! The `diagnose` job: everything a beat `calibrate` job takes, plus the catalogue of causes to
 //! try, held-out beats and the family-wise significance.
 
-use super::{calibrate_job, recording, typed, CalibrateJob, CalibrationModel, JobError, Parameter};
+use crate::calibrate::job::{CalibrateJob, CalibrationModel};
+use crate::form::{recording, typed, JobError};
+use lvcal_core::calibration::beat::Comparison;
+use lvcal_core::calibration::parameter::Parameter;
 use lvcal_core::diagnosis::catalogue::{self, Cause};
 use lvcal_core::diagnosis::Heldout;
 use lvcal_core::model::cycle::CycleSettings;
@@ -104,7 +107,7 @@ pub struct DiagnoseJob {
 }
 
 /// Parses a diagnose job's body (the `kind` removed).
-pub(super) fn parse(mut value: serde_json::Value, origin: &str, dir: &Path) -> Result<DiagnoseJob, JobError> {
+pub fn parse(mut value: serde_json::Value, origin: &str, dir: &Path) -> Result<DiagnoseJob, JobError> {
     let invalid =
         |field: &str, reason: String| JobError::Invalid { path: origin.to_string(), field: field.into(), reason };
     let object = value.as_object_mut().expect("checked by the caller");
@@ -115,7 +118,7 @@ pub(super) fn parse(mut value: serde_json::Value, origin: &str, dir: &Path) -> R
         }
     }
     let extras: Extras = typed(serde_json::Value::Object(extras), origin)?;
-    let calibrate = calibrate_job(value, origin, dir)?;
+    let calibrate = crate::calibrate::job::read(value, origin, dir)?;
     let causes = extras.options.causes(&calibrate.parameters).map_err(|(f, why)| invalid(&f, why))?;
     let CalibrationModel::Ventricle(model) = &calibrate.model else {
         return Err(invalid("ventricle", "a diagnosis needs a ventricle and a recorded beat".into()));
@@ -132,11 +135,34 @@ pub(super) fn parse(mut value: serde_json::Value, origin: &str, dir: &Path) -> R
         cycle.validate().map_err(|e| invalid(&format!("{field}.{}", e.field), e.reason))?;
         heldout.push(Heldout { label: h.recording.clone(), recording, cycle });
     }
-    Ok(DiagnoseJob {
+    let job = DiagnoseJob {
         calibrate,
         causes,
         heldout,
         significance: extras.options.significance,
         fit_best: extras.options.fit_best,
-    })
+    };
+    validate(&job).map_err(|(field, reason)| invalid(&field, reason))?;
+    Ok(job)
+}
+
+/// Checks the calibration and that it is of a recorded beat with its phases, compared as a
+/// series.
+fn validate(d: &DiagnoseJob) -> Result<(), (String, String)> {
+    crate::calibrate::job::validate(&d.calibrate)?;
+    let rec = d
+        .calibrate
+        .recording
+        .as_ref()
+        .ok_or_else(|| ("data.recording".to_string(), "a diagnosis needs a recorded beat".to_string()))?;
+    if rec.phase.is_none() {
+        return Err((
+            "data.recording".into(),
+            "a diagnosis needs the recording's `phase` column (the noise is estimated within phases)".into(),
+        ));
+    }
+    if d.calibrate.data.compare.is_some_and(|c| c != Comparison::Series) {
+        return Err(("data.compare".into(), "a diagnosis compares the series".into()));
+    }
+    Ok(())
 }

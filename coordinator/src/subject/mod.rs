@@ -1,13 +1,16 @@
-//! Runs a `subject` job ([`crate::job::subject`]): each stage is a job of its own kind run into
+//! Runs a `subject` job ([`job`]): each stage is a job of its own kind run into
 //! its own folder — `import/`, `passive/` (the end-diastolic fit), then `beat-<k>/` (the
 //! beat's fit), `beats-<k1>-<k2>…/` (several beats fitted at once) or `diagnosis/` (one beat's
 //! diagnosis, the baseline fit included) — so each writes the
 //! files, plots and evaluation log it writes alone, and `--resume` resumes each. The top
 //! `result.json` gathers what the stages found.
 
-use crate::job::subject::SubjectJob;
-use crate::job::{diagnose::DiagnoseJob, Job};
-use crate::{Dispatch, JobResult, Outcome};
+use crate::calibrate::found::Calibration;
+use crate::diagnose::job::DiagnoseJob;
+use crate::diagnose::Diagnosed;
+use crate::dispatch::Dispatch;
+use crate::outcome::{create, Finding, Outcome};
+use job::SubjectJob;
 use lvcal_core::calibration::parameter::{Param, PRESSURE_OFFSET};
 use lvcal_core::diagnosis::Heldout;
 use lvcal_core::model::cycle::CycleSettings;
@@ -15,19 +18,16 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+pub mod job;
+pub mod plan;
+
 /// Runs the stages in order.
-pub fn run(job: &SubjectJob, out_dir: &Path, threads: usize, dispatch: &Dispatch) -> anyhow::Result<Outcome> {
+pub fn run(job: &SubjectJob, out_dir: &Path, threads: usize, dispatch: &Dispatch) -> anyhow::Result<Outcome<Subject>> {
     let mut summary = Vec::new();
-    let mut stage = |name: &str, stage_job: Job| -> anyhow::Result<JobResult> {
-        eprintln!("lvcal: subject: {name}");
-        let outcome = crate::run(&stage_job, &out_dir.join(name), threads, dispatch)?;
-        summary.extend(outcome.summary.iter().map(|l| format!("[{name}] {l}")));
-        Ok(outcome.result)
-    };
-    stage("import", Job::Import(job.import.clone()))?;
-    let JobResult::Calibrate(passive) = stage("passive", Job::Calibrate(job.passive_job()))? else {
-        unreachable!("a calibration's result")
-    };
+    stage("import", out_dir, &mut summary, |_| crate::import::run(&job.import))?;
+    let passive = stage("passive", out_dir, &mut summary, |dir| {
+        crate::calibrate::run(&job.passive_job(), dir, threads, dispatch)
+    })?;
     let fitted: Vec<(Param, f64)> = passive.parameters.iter().map(|e| (e.name, e.value)).collect();
     let offset = fitted.iter().find(|(p, _)| *p == PRESSURE_OFFSET).map_or(0.0, |(_, v)| *v);
     let (ids, values): (Vec<_>, Vec<f64>) = fitted.iter().filter_map(|(p, v)| Some((p.heart()?, *v))).unzip();
@@ -53,11 +53,13 @@ pub fn run(job: &SubjectJob, out_dir: &Path, threads: usize, dispatch: &Dispatch
                 significance: options.significance,
                 fit_best: options.fit_best,
             };
-            ("diagnosis".to_string(), stage("diagnosis", Job::Diagnose(diagnose))?)
+            let run = |dir: &Path| crate::diagnose::run(&diagnose, dir, threads, dispatch);
+            ("diagnosis".to_string(), Last::Diagnosis(Box::new(stage("diagnosis", out_dir, &mut summary, run)?)))
         }
         None => {
             let folder = job.beats_folder();
-            let result = stage(&folder, Job::Calibrate(calibrate))?;
+            let run = |dir: &Path| crate::calibrate::run(&calibrate, dir, threads, dispatch);
+            let result = Last::Beats(Box::new(stage(&folder, out_dir, &mut summary, run)?));
             (folder, result)
         }
     };
@@ -76,7 +78,24 @@ pub fn run(job: &SubjectJob, out_dir: &Path, threads: usize, dispatch: &Dispatch
         stages: ["import".into(), "passive".into(), folder.clone()],
         last: [(folder, stage_result)].into(),
     };
-    Ok(Outcome { result: JobResult::Subject(Box::new(result)), summary, files: Vec::new() })
+    Ok(Outcome { result, summary, files: Vec::new() })
+}
+
+/// Runs one stage into `out_dir/name`, writes its files, and gives its typed result; its
+/// summary lines join `summary` under its name.
+fn stage<R: Finding>(
+    name: &str,
+    out_dir: &Path,
+    summary: &mut Vec<String>,
+    run: impl FnOnce(&Path) -> anyhow::Result<Outcome<R>>,
+) -> anyhow::Result<R> {
+    eprintln!("lvcal: subject: {name}");
+    let dir = out_dir.join(name);
+    create(&dir)?;
+    let outcome = run(&dir)?;
+    outcome.write(&dir)?;
+    summary.extend(outcome.summary.iter().map(|l| format!("[{name}] {l}")));
+    Ok(outcome.result)
 }
 
 /// What a subject's stages found: the sizing, the passive fit, the beats' cycle and the last
@@ -100,7 +119,15 @@ pub struct Subject {
     pub stages: [String; 3],
     /// The last stage's result, keyed by its folder.
     #[serde(flatten)]
-    pub last: BTreeMap<String, JobResult>,
+    pub last: BTreeMap<String, Last>,
+}
+
+/// The last stage's result: the beats' fit, or the diagnosis.
+#[derive(Debug, Serialize)]
+#[serde(untagged)]
+pub enum Last {
+    Beats(Box<Calibration>),
+    Diagnosis(Box<Diagnosed>),
 }
 
 /// A fitted parameter's value (its unit).
@@ -109,3 +136,5 @@ pub struct Fitted {
     pub name: Param,
     pub value: f64,
 }
+
+impl Finding for Subject {}

@@ -5,9 +5,9 @@
 //! `pv-loops.svg` (every beat's loop, the volume interpolated between frames for the drawing
 //! only) and `result.json` (the alignment, the wall volume, the table as JSON).
 
-use crate::job::import::ImportJob;
+use crate::outcome::{Finding, Outcome};
 use crate::plot::{lines, Series};
-use crate::{JobResult, Outcome};
+use job::ImportJob;
 use lvcal_core::calibration::beat::{RecordingNoise, SignalNoise};
 use lvcal_core::calibration::measurement::Measurement;
 use lvcal_core::diagnosis::noise::{estimate, estimate_correlated, Correlated};
@@ -19,6 +19,8 @@ use lvcal_core::measured::{import_with, ImportError, Imported, Traces};
 use lvcal_core::model::cycle::Phase;
 use serde::Serialize;
 use std::collections::BTreeMap;
+
+pub mod job;
 
 /// The beat table as Markdown, in the units a reader of PV loops expects (ml, kPa, ms).
 fn markdown(beats: &[&BeatSummary]) -> String {
@@ -99,7 +101,7 @@ pub struct RawNoise {
 }
 
 /// Imports the recording.
-pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
+pub fn run(job: &ImportJob) -> anyhow::Result<Outcome<ImportReport>> {
     let start = std::time::Instant::now();
     let imported = import_with(job.traces.clone(), job.alignment, job.instruments).map_err(|e| {
         let (field, why) = failure(job, &e);
@@ -164,7 +166,7 @@ pub fn run(job: &ImportJob) -> anyhow::Result<Outcome> {
         summary.push(format!("  flagged: {}", flagged.join(", ")));
     }
     summary.push("  wrote beats.csv, beats.md, beat-<k>.csv, pv-loops.svg".into());
-    Ok(Outcome { result: JobResult::Import(Box::new(result)), summary, files })
+    Ok(Outcome { result, summary, files })
 }
 
 /// The noise of each signal over the beats the import found (DESIGN §9.1), from differences
@@ -262,3 +264,5 @@ fn loops(traces: &Traces, shift_s: f64, beats: &[lvcal_core::measured::beats::Me
         .collect();
     lines("Measured PV loops", "volume (ml)", "pressure (kPa)", &series)
 }
+
+impl Finding for ImportReport {}

@@ -2,7 +2,7 @@
 //! calibration can fit ([`lvcal_core::measured`]). The files are read and checked here, so a
 //! missing column or a bad cell is a job error naming the field, the file, line and column.
 
-use super::{typed, JobError};
+use crate::form::{typed, JobError};
 use lvcal_core::measured::beats::Instruments;
 use lvcal_core::measured::instrument::Stamp;
 use lvcal_core::measured::{Alignment, PressureColumns, Traces, VolumeColumns};

@@ -3,19 +3,18 @@
 //! end-diastolic pressure–volume pairs of all trusted beats (with the catheter's pressure
 //! offset), then the active and afterload parameters fitted to one beat — or to several at
 //! once, an occlusion family — each with its own preload, valve pressures and timing, and, if
-//! asked, the diagnosis of the one beat with other beats held out. Everything the later stages need from the data is derived here, so a bad
-//! beat number or parameter is a job error before any simulation.
+//! asked, the diagnosis of the one beat with other beats held out. Everything the later stages
+//! need from the data is checked here, so a bad beat number or parameter is a job error before
+//! any simulation; [`super::plan`] builds the stages from it.
 
-use super::diagnose::DiagnosisOptions;
-use super::import::{self, ImportJob};
-use super::{typed, ventricle, CalibrateJob, CalibrationModel, DataSpec, JobError, Parameter};
-use lvcal_core::calibration::beat::Comparison;
+use crate::calibrate::job::{CalibrateJob, CalibrationModel};
+use crate::diagnose::job::DiagnosisOptions;
+use crate::form::{typed, ventricle, JobError};
+use crate::import::job::{self as import, ImportJob};
 use lvcal_core::calibration::optim::Options;
 use lvcal_core::calibration::parameter::Param;
-use lvcal_core::measured::beats::MeasuredBeat;
-use lvcal_core::measured::recording::Recording;
+use lvcal_core::calibration::parameter::Parameter;
 use lvcal_core::measured::{self, Imported};
-use lvcal_core::mechanics::cavity::PvPoint;
 use lvcal_core::model::cycle::CycleSettings;
 use lvcal_core::model::heart::HeartModel;
 use lvcal_core::model::ventricle::PassiveParameter;
@@ -111,13 +110,6 @@ pub struct SubjectJob {
     pub optimiser: Options,
 }
 
-impl SubjectJob {
-    /// The imported beat numbered `k`.
-    pub fn beat(&self, k: usize) -> &MeasuredBeat {
-        self.imported.beats.iter().find(|b| b.summary.beat == k).expect("checked with the job")
-    }
-}
-
 /// Parses a `subject` job, importing its recording.
 pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<SubjectJob, JobError> {
     let f: SubjectFile = typed(value, origin)?;
@@ -129,7 +121,7 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
         path: import_path.display().to_string(),
         source,
     })?;
-    let mut import_value = super::strict::parse(&import_text).map_err(|e| invalid("import", e.to_string()))?;
+    let mut import_value = crate::form::strict::parse(&import_text).map_err(|e| invalid("import", e.to_string()))?;
     if let Some(o) = import_value.as_object_mut() {
         if o.remove("kind").is_some_and(|k| k != "import") {
             return Err(invalid("import", format!("{}: not an `import` job", f.import)));
@@ -210,7 +202,7 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
         optimiser: f.optimiser,
     };
     let stage = |prefix: &str, calibration: CalibrateJob| {
-        super::validate::validate(&super::Job::Calibrate(calibration))
+        crate::calibrate::job::validate(&calibration)
             .map_err(|(field, reason)| invalid(&format!("{prefix}{field}"), reason))
     };
     stage("passive.", job.passive_job())?;
@@ -226,119 +218,4 @@ pub fn parse(value: serde_json::Value, origin: &str, dir: &Path) -> Result<Subje
         d.causes(&job.parameters).map_err(|(field, reason)| invalid(&format!("diagnose.{field}"), reason))?;
     }
     Ok(job)
-}
-
-impl SubjectJob {
-    /// The beats whose end-diastolic pairs the passive stage fits: those named, or the
-    /// occlusion's — every beat up to the one with the smallest end-diastolic volume that the
-    /// import did not flag. The beats after it are the release, where the pressure recovers
-    /// before the volume does: not points of the wall's filling curve.
-    pub fn passive_beats(&self) -> Vec<usize> {
-        if let Some(b) = &self.passive.beats {
-            return b.clone();
-        }
-        let beats = &self.imported.beats;
-        let smallest =
-            beats.iter().min_by(|a, b| a.summary.edv_mm3.total_cmp(&b.summary.edv_mm3)).map_or(0, |b| b.summary.beat);
-        beats
-            .iter()
-            .filter(|b| b.summary.beat <= smallest && !b.summary.flags.iter().any(|f| f.distrusts()))
-            .map(|b| b.summary.beat)
-            .collect()
-    }
-
-    /// The passive stage as a calibration: the wall's filling curve against the (EDP, EDV) of
-    /// [`Self::passive_beats`], ascending in pressure (of beats with the same EDP to the
-    /// printed digit, the first).
-    pub fn passive_job(&self) -> CalibrateJob {
-        let mut points: Vec<PvPoint> = self
-            .passive_beats()
-            .iter()
-            .map(|&k| {
-                let s = &self.beat(k).summary;
-                PvPoint { pressure_kpa: s.edp_kpa, volume_mm3: s.edv_mm3 }
-            })
-            .collect();
-        points.sort_by(|a, b| a.pressure_kpa.total_cmp(&b.pressure_kpa));
-        points.dedup_by(|b, a| b.pressure_kpa <= a.pressure_kpa);
-        CalibrateJob {
-            model: CalibrationModel::Ventricle(Box::new(self.model.clone())),
-            parameters: self.passive.parameters.clone(),
-            data: DataSpec {
-                recording: None,
-                compare: None,
-                weights: Default::default(),
-                tip_deflection_m: None,
-                filling: Some(points),
-                noise: None,
-                measurement: None,
-            },
-            recording: None,
-            family: Vec::new(),
-            optimiser: self.passive.optimiser.clone().unwrap_or_else(|| self.optimiser.clone()),
-        }
-    }
-
-    /// Beat `k` on the true pressure scale (recorded − `offset_kpa`): its recording, and the
-    /// cycle of `model` with the beat's preload, valve pressures and refill time (to its next
-    /// end-diastole). The refilling follows the measured LV pressure from the beat's mitral
-    /// opening (its compared samples), started at the model's own opening
-    /// ([`CycleSettings::refill_pressure`]), where the recording has the pressure at its own rate.
-    pub fn beat_data(&self, k: usize, model: &HeartModel, offset_kpa: f64) -> (Recording, CycleSettings) {
-        let b = self.beat(k);
-        let s = &b.summary;
-        let mut recording = b.recording.clone();
-        recording.pressure_kpa.iter_mut().for_each(|p| *p -= offset_kpa);
-        for signal in [&mut recording.lv_pressure, &mut recording.aortic_pressure].into_iter().flatten() {
-            signal.values.iter_mut().for_each(|p| *p -= offset_kpa);
-        }
-        let refill_pressure = recording.lv_pressure.as_ref().map(|lv| {
-            let opening = s.filling_start_s;
-            let mut table = vec![[0.0, s.p_filling_start_kpa - offset_kpa]];
-            let after = lv.time_s.iter().zip(&lv.values).filter(|(t, _)| **t > opening);
-            table.extend(after.map(|(t, p)| [t - opening, *p]));
-            table
-        });
-        let cycle = CycleSettings {
-            refill_pressure,
-            end_diastolic_pressure_kpa: s.edp_kpa - offset_kpa,
-            aortic_opening_kpa: s.p_ejection_start_kpa - offset_kpa,
-            mitral_opening_kpa: s.p_filling_start_kpa - offset_kpa,
-            refill_s: Some(s.rr_s - s.filling_start_s),
-            max_time_s: model.cycle.max_time_s.max(s.rr_s + 0.5),
-            ..model.cycle.clone()
-        };
-        (recording, cycle)
-    }
-
-    /// The fitted beats as one calibration of `model` (its passive part fitted) on the true
-    /// pressure scale: the first beat's recording and cycle, the others as its family.
-    pub fn beat_job(&self, model: &HeartModel, offset_kpa: f64) -> CalibrateJob {
-        let (recording, cycle) = self.beat_data(self.beats[0], model, offset_kpa);
-        let family = self.beats[1..].iter().map(|&k| self.beat_data(k, model, offset_kpa)).collect();
-        let mut model = model.clone();
-        model.cycle = cycle;
-        CalibrateJob {
-            model: CalibrationModel::Ventricle(Box::new(model)),
-            parameters: self.parameters.clone(),
-            data: DataSpec {
-                recording: Some(format!("beat-{}.csv", self.beats[0])),
-                compare: Some(Comparison::Series),
-                weights: Default::default(),
-                tip_deflection_m: None,
-                filling: None,
-                noise: self.noise.filter(|_| self.weights == Weighting::Noise),
-                measurement: Some(crate::import::measurement(&self.imported.instruments)),
-            },
-            recording: Some(recording),
-            family,
-            optimiser: self.optimiser.clone(),
-        }
-    }
-
-    /// The folder of the beats' stage: `beat-<k>`, or `beats-<k1>-<k2>…` for a family.
-    pub fn beats_folder(&self) -> String {
-        let names: Vec<String> = self.beats.iter().map(|k| k.to_string()).collect();
-        format!("beat{}-{}", if self.beats.len() > 1 { "s" } else { "" }, names.join("-"))
-    }
 }

@@ -1,8 +1,8 @@
 //! A calibration against a recorded beat: the objective (its data and weights come from
 //! [`lvcal_core::calibration::beat::BeatData`]), and the fit's tables and plots.
 
+use super::job::DataSpec;
 use crate::calibrate::found::{BeatFit, LandmarkFit};
-use crate::job::DataSpec;
 use lvcal_core::calibration::beat::{BeatCase, BeatData, Comparison, COMPARED_LANDMARKS};
 use lvcal_core::calibration::objective::Objective;
 use lvcal_core::calibration::parameter::Param;
