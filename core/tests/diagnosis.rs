@@ -103,8 +103,13 @@ fn value(m: &HeartModel, name: &str) -> f64 {
 }
 
 fn run(rec: Recording) -> Diagnosis {
+    diagnose(&setup(rec), &mut InProcess, &mut |_| {}).unwrap()
+}
+
+/// The diagnosis's setup for `rec`: the baseline θ, the whole catalogue, α = 0.01.
+fn setup(rec: Recording) -> Setup {
     let m = model();
-    let setup = Setup {
+    Setup {
         noise: None,
         measurement: Default::default(),
         // Bounds at half and twice the truth; a start a little off it, as a calibration would have.
@@ -122,8 +127,7 @@ fn run(rec: Recording) -> Diagnosis {
         heldout: Vec::new(),
         significance: 0.01,
         fit_best: 3,
-    };
-    diagnose(&setup, &mut InProcess, &mut |_| {}).unwrap()
+    }
 }
 
 fn summary(d: &Diagnosis) -> String {
@@ -282,4 +286,26 @@ fn an_effect_outside_the_catalogue_is_unexplained() {
     eprintln!("ringing: {}", summary(&d));
     assert_eq!(d.verdict, Verdict::Unexplained, "{}", summary(&d));
     assert!(d.closest.is_some(), "names the candidate that came closest");
+}
+
+/// A baseline stopped short of its optimum (two iterations from a start 50 % off) on a
+/// recording with no effect: the extended fits improve θ, not ψ, and that gain is not blamed
+/// on a cause — the baseline is refitted from the better θ̂ (each refit recorded, each from a
+/// point that beat it), and the verdict names no cause. (Seed and settings fixed before the
+/// first run.)
+#[test]
+fn a_stalled_baseline_is_refitted_and_names_no_cause() {
+    let mut s = setup(recording(&[], None, 900));
+    for (p, f) in s.parameters.iter_mut().zip([1.5, 0.6, 1.5]) {
+        p.start *= f / 1.03;
+    }
+    s.optimiser.max_iterations = 2;
+    let d = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
+    eprintln!("stalled baseline: {} simulations, refits {:?}\n{}", d.simulations, d.baseline_refits, summary(&d));
+    assert!(!d.baseline_refits.is_empty(), "the stalled baseline was not refitted: {}", summary(&d));
+    assert!(d.baseline_refits.iter().all(|r| r.rss_at_neutral < r.rss_baseline));
+    for r in &d.baseline_refits {
+        eprintln!("before the refit from `{}`: {:?} {:?}", r.from, r.verdict_before, r.cause_before);
+    }
+    assert_ne!(d.verdict, Verdict::Explained, "{}", summary(&d));
 }

@@ -65,11 +65,12 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
     s += &format!(
         "\n## Candidate causes\n\nScore tests at the baseline fit (Holm-adjusted over {} candidates, family-wise α = {}); \
          the best fitted in full, each from the best of the baseline's solution and its Gauss–Newton one-step points.\n\n\
-         | cause | score p (adjusted) | fitted ψ ± se | LR p | ΔAIC | ΔBIC | RMS after (kPa, mm³) | lack of fit after |\n\
-         |---|---:|---|---:|---:|---:|---|---:|\n",
+         | cause | score p (adjusted) | fitted ψ ± se | LR p | ΔAIC | ΔBIC | RMS after (kPa, mm³) | lack of fit after | fit's stop | RSS at ψ₀ / baseline |\n\
+         |---|---:|---|---:|---:|---:|---|---:|---|---:|\n",
         d.candidates.len(),
         d.significance
     );
+    let baseline_rss = d.baseline.rss;
     for c in &d.candidates {
         let psi: Vec<String> = c
             .parameters
@@ -82,7 +83,7 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
             .collect();
         let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("–".to_string(), f);
         s += &format!(
-            "| `{}` | {:.1e} ({:.1e}) | {} | {} | {} | {} | {} | {} |\n",
+            "| `{}` | {:.1e} ({:.1e}) | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             c.cause,
             c.score.p_value,
             c.score.p_adjusted,
@@ -92,6 +93,24 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
             opt(c.delta_bic, &|v| format!("{v:.1}")),
             c.rms.map_or("–".into(), |r| format!("{:.3}, {:.0}", r.pressure_kpa, r.volume_mm3)),
             opt(c.lack_of_fit.map(|l| l.statistic), &|v| format!("{v:.2}")),
+            c.stop_reason.as_deref().unwrap_or("–"),
+            opt(c.rss_at_neutral.map(|r| r / baseline_rss), &|v| format!("{v:.4}")),
+        );
+    }
+    if d.baseline_unsettled {
+        s += "\nThe baseline stayed unsettled: after its refits an extended fit's θ̂ at ψ₀ still fitted better, so no \
+              cause is named for what θ alone gives.\n";
+    }
+    for r in &d.baseline_refits {
+        s += &format!(
+            "\nThe baseline was refitted: `{}`'s θ̂ with ψ at its neutral value gave RSS {:.6e}, below the baseline's {:.6e} — \
+             the baseline had not reached its optimum (from it the verdict was `{:?}`{}), and the diagnosis above is the one \
+             made from the refit.\n",
+            r.from,
+            r.rss_at_neutral,
+            r.rss_baseline,
+            r.verdict_before,
+            r.cause_before.as_ref().map_or(String::new(), |c| format!(", `{c}`"))
         );
     }
     if !d.baseline.heldout_rms.is_empty() {

@@ -2,8 +2,8 @@
 
 use super::catalogue::Cause;
 use super::report::{
-    in_words, lack_of_fit, structure, Baseline, Candidate, Diagnosis, Estimate, NoiseLevels, Prediction, ScoreReport,
-    Test, Verdict,
+    in_words, lack_of_fit, structure, Baseline, Candidate, Diagnosis, Estimate, NoiseLevels, Prediction, Refit,
+    ScoreReport, Test, Verdict,
 };
 use super::score::{alignment, project_off, score, Score};
 use super::sensitivity::columns;
@@ -99,12 +99,64 @@ struct Fitted {
     model: Vec<f64>,
 }
 
-/// Runs the diagnosis; `progress` hears each step.
+/// The most times the baseline is refitted from an extended fit's θ̂.
+const MAX_REFITS: usize = 2;
+
+/// Runs the diagnosis; `progress` hears each step. The baseline must be as good as it can be
+/// before anything is blamed on the model: when an extended fit's θ̂, with ψ at its neutral
+/// value, fits better than the baseline did (by more than a tenth of the baseline's residual
+/// variance s², which would move an F statistic by less than 0.1), the baseline was not at
+/// its optimum; it is refitted from that θ̂ and the diagnosis made again, up to
+/// [`MAX_REFITS`] times, each refit recorded. A baseline still beaten after those is
+/// reported unsettled, and its verdict names no cause.
 pub fn diagnose(
     setup: &Setup,
     ev: &mut dyn Evaluators,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Diagnosis, DiagnosisError> {
+    let mut setup = setup.clone();
+    let (mut refits, mut simulations) = (Vec::new(), 0);
+    loop {
+        let (mut d, better) = attempt(&setup, ev, progress)?;
+        simulations += d.simulations;
+        match better {
+            Some((mut refit, theta)) if refits.len() < MAX_REFITS => {
+                (refit.verdict_before, refit.cause_before) = (d.verdict, d.cause.clone());
+                progress(&format!(
+                    "baseline refit: `{}`'s θ̂ at ψ₀ gives RSS {:.6e} against the baseline's {:.6e}",
+                    refit.from, refit.rss_at_neutral, refit.rss_baseline
+                ));
+                for (p, t) in setup.parameters.iter_mut().zip(theta) {
+                    p.start = t.clamp(p.lower, p.upper);
+                }
+                refits.push(refit);
+            }
+            unsettled => {
+                // Refits used up with the baseline still beaten: no cause is named for what
+                // θ alone would give.
+                if unsettled.is_some() {
+                    d.baseline_unsettled = true;
+                    if d.verdict == Verdict::Explained {
+                        d.verdict = Verdict::Unexplained;
+                        d.closest = d.cause.take();
+                        d.alternatives.clear();
+                    }
+                }
+                d.simulations = simulations;
+                d.baseline_refits = refits;
+                return Ok(d);
+            }
+        }
+    }
+}
+
+/// One diagnosis from the setup's start, and the refit it calls for: the candidate whose θ̂
+/// at ψ₀ beats the baseline most, with that θ̂.
+fn attempt(
+    setup: &Setup,
+    ev: &mut dyn Evaluators,
+    progress: &mut dyn FnMut(&str),
+) -> Result<(Diagnosis, Option<(Refit, Vec<f64>)>), DiagnosisError> {
     let rec = &setup.recording;
     let signals = Signals::of(rec, setup.noise.as_ref())?;
     let data = signals.data();
@@ -256,7 +308,7 @@ pub fn diagnose(
             }
         }
     }
-    let mut candidates = Vec::new();
+    let (mut candidates, mut at_neutral) = (Vec::new(), Vec::new());
     for (k, c) in setup.causes.iter().enumerate() {
         let psi_idx: Vec<usize> = c.parameters.iter().map(|x| psi.index(x.parameter)).collect();
         let neutral: Vec<f64> = psi_idx.iter().map(|&j| psi.rows[j].neutral).collect();
@@ -291,6 +343,8 @@ pub fn diagnose(
             model: None,
             confounded_with: most_aligned(k, &projected, &setup.causes),
             untestable: untestable[k].clone(),
+            stop_reason: None,
+            rss_at_neutral: None,
         };
         if to_fit.contains(&k) {
             progress(&format!(
@@ -327,8 +381,13 @@ pub fn diagnose(
                 est.std_error = unc.map(|u| u.std_errors[p + j]).filter(|s| s.is_finite());
                 est.ci95 = unc.map(|u| [u.ci95[p + j].0, u.ci95[p + j].1]).filter(|c| c[0].is_finite());
             }
+            // A fit no better than the baseline has no gain to test (p = 1, at a bound or not).
+            if fstat <= 0.0 {
+                p_lr = 1.0;
+            }
             let ln = (rss1 / rss0).ln() * n as f64;
             cand.fitted = true;
+            cand.stop_reason = Some(f.report.termination.brief());
             cand.lr = Some(Test { statistic: (rss0 - rss1) / (rss1 / dof1), p_value: p_lr });
             cand.delta_aic = Some(ln + 2.0 * kk as f64);
             cand.delta_bic = Some(ln + kk as f64 * (n as f64).ln());
@@ -345,13 +404,42 @@ pub fn diagnose(
             cand.heldout_rms = heldout_rms(ev, &point)?;
             cand.model = Some(f.model);
             simulations += heldout_objectives.len();
+            at_neutral.push((candidates.len(), f.report.theta[..p].to_vec()));
         }
         candidates.push(cand);
     }
 
+    // Each extended fit's θ̂ with ψ at ψ₀ (one batch): what its θ alone gives.
+    let mut better: Option<(Refit, Vec<f64>)> = None;
+    if !at_neutral.is_empty() {
+        progress(&format!("extended fits' θ̂ at ψ₀: {} points in one batch", at_neutral.len()));
+        let full = objective(&all_ids, &setup.model, &outputs);
+        let points: Vec<Vec<f64>> = at_neutral
+            .iter()
+            .map(|(_, t)| t.iter().copied().chain(psi.rows.iter().map(|x| x.neutral)).collect())
+            .collect();
+        let results = ev.evaluator(&full)?.evaluate(&points);
+        simulations += points.len();
+        for ((k, theta), r) in at_neutral.into_iter().zip(results) {
+            let Ok(y) = r else { continue };
+            let rss = weighted_rss(&problem, &y);
+            candidates[k].rss_at_neutral = Some(rss);
+            if rss < rss0 - 0.1 * s0 && better.as_ref().is_none_or(|b| rss < b.0.rss_at_neutral) {
+                let refit = Refit {
+                    from: candidates[k].cause.clone(),
+                    rss_baseline: rss0,
+                    rss_at_neutral: rss,
+                    verdict_before: Verdict::Unexplained,
+                    cause_before: None,
+                };
+                better = Some((refit, theta));
+            }
+        }
+    }
+
     let (verdict, cause, alternatives, closest) =
         verdict(&mut candidates, setup.causes.len(), alpha, misfit, any_significant);
-    Ok(Diagnosis {
+    let diagnosis = Diagnosis {
         verdict,
         cause,
         alternatives,
@@ -370,13 +458,17 @@ pub fn diagnose(
             structure: phases_misfit,
             misfits: words,
             stop_reason: base.report.termination.brief(),
+            rss: rss0,
             heldout_rms: baseline_heldout,
             model: centre_model,
         },
         candidates,
         significance: alpha,
         simulations,
-    })
+        baseline_refits: Vec::new(),
+        baseline_unsettled: false,
+    };
+    Ok((diagnosis, better))
 }
 
 /// One ψ of the candidates, each listed once (two causes may share one): its parameter, its

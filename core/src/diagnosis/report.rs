@@ -25,6 +25,28 @@ pub struct Diagnosis {
     pub significance: f64,
     /// Simulations run.
     pub simulations: usize,
+    /// The baseline's refits: each time an extended fit's θ̂ with ψ at its neutral value fitted
+    /// better than the baseline did, the baseline was refitted from there and the diagnosis
+    /// made again (the last is the one reported).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub baseline_refits: Vec<Refit>,
+    /// True when the refits were used up and an extended fit's θ̂ still beat the baseline: the
+    /// verdict then names no cause (`unexplained` at most).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub baseline_unsettled: bool,
+}
+
+/// One refit of the baseline: the candidate whose θ̂ (at ψ₀) beat the baseline, the weighted
+/// RSS of the baseline fit and at that point, and the verdict the unrefitted baseline gave.
+#[derive(Clone, Debug, Serialize)]
+pub struct Refit {
+    pub from: String,
+    pub rss_baseline: f64,
+    pub rss_at_neutral: f64,
+    /// What the diagnosis from the unrefitted baseline said (and its cause, if it named one).
+    pub verdict_before: Verdict,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cause_before: Option<String>,
 }
 
 /// The three verdicts.
@@ -113,6 +135,8 @@ pub struct Baseline {
     pub misfits: Vec<String>,
     /// The optimiser's stop.
     pub stop_reason: String,
+    /// The weighted RSS of the fit (its own weights): the reference of every candidate's gain.
+    pub rss: f64,
     /// RMS on each held-out beat.
     pub heldout_rms: Vec<Prediction>,
     /// The fitted outputs (pressures, then volumes, at the recording's times), for plots.
@@ -162,6 +186,14 @@ pub struct Candidate {
     /// Why the candidate could not be tested (its sensitivity column failed both ways).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub untestable: Option<String>,
+    /// The extended fit's stop.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stop_reason: Option<String>,
+    /// The weighted RSS at the extended fit's θ̂ with ψ at its neutral value: the part of the
+    /// fit's gain that θ alone gives (above the baseline's RSS, or the baseline was not at its
+    /// optimum and is refitted).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rss_at_neutral: Option<f64>,
 }
 
 /// The score test of a candidate, with its Holm-adjusted p-value.
