@@ -120,7 +120,7 @@ pub fn diagnose(
         let (mut d, better) = attempt(&setup, ev, progress)?;
         simulations += d.simulations;
         match better {
-            Some((mut refit, theta)) if refits.len() < MAX_REFITS => {
+            Some(Better { mut refit, theta }) if refits.len() < MAX_REFITS => {
                 (refit.verdict_before, refit.cause_before) = (d.verdict, d.cause.clone());
                 progress(&format!(
                     "baseline refit: `{}`'s θ̂ at ψ₀ gives RSS {:.6e} against the baseline's {:.6e}",
@@ -150,13 +150,20 @@ pub fn diagnose(
     }
 }
 
+/// A refit an attempt calls for: its note, and the θ̂ (of the baseline's parameters) to refit
+/// the baseline from.
+struct Better {
+    refit: Refit,
+    theta: Vec<f64>,
+}
+
 /// One diagnosis from the setup's start, and the refit it calls for: the candidate whose θ̂
 /// at ψ₀ beats the baseline most, with that θ̂.
 fn attempt(
     setup: &Setup,
     ev: &mut dyn Evaluators,
     progress: &mut dyn FnMut(&str),
-) -> Result<(Diagnosis, Option<(Refit, Vec<f64>)>), DiagnosisError> {
+) -> Result<(Diagnosis, Option<Better>), DiagnosisError> {
     let rec = &setup.recording;
     let signals = Signals::of(rec, setup.noise.as_ref())?;
     let data = signals.data();
@@ -410,7 +417,7 @@ fn attempt(
     }
 
     // Each extended fit's θ̂ with ψ at ψ₀ (one batch): what its θ alone gives.
-    let mut better: Option<(Refit, Vec<f64>)> = None;
+    let mut better: Option<Better> = None;
     if !at_neutral.is_empty() {
         progress(&format!("extended fits' θ̂ at ψ₀: {} points in one batch", at_neutral.len()));
         let full = objective(&all_ids, &setup.model, &outputs);
@@ -424,7 +431,7 @@ fn attempt(
             let Ok(y) = r else { continue };
             let rss = weighted_rss(&problem, &y);
             candidates[k].rss_at_neutral = Some(rss);
-            if rss < rss0 - 0.1 * s0 && better.as_ref().is_none_or(|b| rss < b.0.rss_at_neutral) {
+            if rss < rss0 - 0.1 * s0 && better.as_ref().is_none_or(|b| rss < b.refit.rss_at_neutral) {
                 let refit = Refit {
                     from: candidates[k].cause.clone(),
                     rss_baseline: rss0,
@@ -432,7 +439,7 @@ fn attempt(
                     verdict_before: Verdict::Unexplained,
                     cause_before: None,
                 };
-                better = Some((refit, theta));
+                better = Some(Better { refit, theta });
             }
         }
     }
