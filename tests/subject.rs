@@ -163,16 +163,11 @@ fn effects_added_to_the_measured_beat_are_found_on_top_of_its_misfit() {
     let Job::Subject(subject) = job::load(&path).unwrap() else { panic!("a subject job") };
     // The passive stage, as the subject job runs it: its fitted law and offset.
     let passive_dir = out.join("passive");
-    lvcal_coordinator::run(&Job::Calibrate(subject.passive_job()), &passive_dir, 2, &Default::default()).unwrap();
-    let fitted: Vec<(Param, f64)> = read_json(&passive_dir.join("result.json"))["parameters"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| (Param::parse(p["name"].as_str().unwrap()).unwrap(), p["value"].as_f64().unwrap()))
-        .collect();
-    let offset = fitted.iter().find(|(p, _)| *p == PRESSURE_OFFSET).unwrap().1;
-    let (ids, values): (Vec<_>, Vec<f64>) = fitted.into_iter().filter_map(|(p, v)| Some((p.heart()?, v))).unzip();
-    let base = subject.beat_job(&subject.model.with_parameters(&ids, &values).unwrap(), offset);
+    let passive = lvcal_coordinator::run(&Job::Calibrate(subject.passive_job()), &passive_dir, 2, &Default::default());
+    let lvcal_coordinator::JobResult::Calibrate(passive) = passive.unwrap().result else { panic!("a calibration") };
+    assert!(passive.value(PRESSURE_OFFSET).is_some(), "the passive stage fits the catheter's offset");
+    let (model, offset) = subject.passive_fit(&passive).unwrap();
+    let base = subject.beat_job(&model, offset);
     fn lag(rec: &mut lvcal_core::measured::recording::Recording, d: f64) {
         for s in [&mut rec.lv_pressure, &mut rec.aortic_pressure].into_iter().flatten() {
             let (t, v) = (s.time_s.clone(), s.values.clone());

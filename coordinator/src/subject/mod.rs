@@ -11,7 +11,7 @@ use crate::diagnose::Diagnosed;
 use crate::dispatch::Dispatch;
 use crate::outcome::{create, Finding, Outcome};
 use job::SubjectJob;
-use lvcal_core::calibration::parameter::{Param, PRESSURE_OFFSET};
+use lvcal_core::calibration::parameter::Param;
 use lvcal_core::diagnosis::Heldout;
 use lvcal_core::model::cycle::CycleSettings;
 use serde::Serialize;
@@ -28,10 +28,7 @@ pub fn run(job: &SubjectJob, out_dir: &Path, threads: usize, dispatch: &Dispatch
     let passive = stage("passive", out_dir, &mut summary, |dir| {
         crate::calibrate::run(&job.passive_job(), dir, threads, dispatch)
     })?;
-    let fitted: Vec<(Param, f64)> = passive.parameters.iter().map(|e| (e.name, e.value)).collect();
-    let offset = fitted.iter().find(|(p, _)| *p == PRESSURE_OFFSET).map_or(0.0, |(_, v)| *v);
-    let (ids, values): (Vec<_>, Vec<f64>) = fitted.iter().filter_map(|(p, v)| Some((p.heart()?, *v))).unzip();
-    let model = job.model.with_parameters(&ids, &values)?;
+    let (model, offset) = job.passive_fit(&passive)?;
     let calibrate = job.beat_job(&model, offset);
     let (folder, stage_result) = match &job.diagnose {
         Some(options) => {
@@ -72,7 +69,7 @@ pub fn run(job: &SubjectJob, out_dir: &Path, threads: usize, dispatch: &Dispatch
         sized_reference_scale: job.sized_scale,
         model_wall_volume_mm3: model.ventricle.reference().wall_volume(),
         passive_beats: job.passive_beats(),
-        passive: fitted.iter().map(|&(name, value)| Fitted { name, value }).collect(),
+        passive: passive.parameters.iter().map(|e| Fitted { name: e.name, value: e.value }).collect(),
         pressure_offset_kpa: offset,
         cycle: job.beat_data(job.beats[0], &model, offset).1,
         stages: ["import".into(), "passive".into(), folder.clone()],

@@ -3,13 +3,16 @@
 //! refilling), and the calibration of the beats on the passive stage's fit.
 
 use super::job::{SubjectJob, Weighting};
+use crate::calibrate::found::Calibration;
 use crate::calibrate::job::{CalibrateJob, CalibrationModel, DataSpec};
 use lvcal_core::calibration::beat::Comparison;
+use lvcal_core::calibration::parameter::PRESSURE_OFFSET;
 use lvcal_core::measured::beats::MeasuredBeat;
 use lvcal_core::measured::recording::Recording;
 use lvcal_core::mechanics::cavity::PvPoint;
 use lvcal_core::model::cycle::CycleSettings;
 use lvcal_core::model::heart::HeartModel;
+use lvcal_core::model::ventricle::VentricleError;
 
 impl SubjectJob {
     /// The imported beat numbered `k`.
@@ -19,6 +22,16 @@ impl SubjectJob {
 }
 
 impl SubjectJob {
+    /// The heart the passive stage fitted — the job's model with the fitted passive parameters —
+    /// and the catheter's pressure offset it found (kPa; 0 where not fitted): what the beats'
+    /// stage starts from.
+    pub fn passive_fit(&self, passive: &Calibration) -> Result<(HeartModel, f64), VentricleError> {
+        let offset = passive.value(PRESSURE_OFFSET).unwrap_or(0.0);
+        let (ids, values): (Vec<_>, Vec<f64>) =
+            passive.parameters.iter().filter_map(|e| Some((e.name.heart()?, e.value))).unzip();
+        Ok((self.model.with_parameters(&ids, &values)?, offset))
+    }
+
     /// The beats whose end-diastolic pairs the passive stage fits: those named, or the
     /// occlusion's — every beat up to the one with the smallest end-diastolic volume that the
     /// import did not flag. The beats after it are the release, where the pressure recovers
