@@ -2,9 +2,9 @@
 //! cause of a catalogue of nested extensions explains it, and what fitting that cause gains.
 //!
 //! 1. **Baseline fit** of θ by the projected LM method, weighted by the noise.
-//! 2. **Noise from the data** ([`noise`]): each signal's σ̂ from its second differences, so
-//!    "the fit is at the noise" is a test: the lack-of-fit ratio RSS_q/(n_q − p_q) of each
-//!    quantity against F(n_q − p_q, ν_q), ν_q the estimate's own degrees of freedom.
+//! 2. **Noise from the data** ([`noise`]): each signal's σ̂ from its third differences, so
+//!    "the fit is at the noise" is a test ([`lack_of_fit`]): the ratio RSS_q/σ̂_q²/(n_q − p_q)
+//!    of each signal against its null distribution simulated for the fit's own design.
 //! 3. **Where** ([`report`]): per quantity and phase, the mean misfit, a timing shift and a
 //!    runs test of the residual signs, the largest in words.
 //! 4. **Ranking** by the score test ([`score`]) of every candidate at the baseline fit, from
@@ -27,6 +27,7 @@
 //! the layers below them.
 
 pub mod catalogue;
+pub mod lack_of_fit;
 pub mod noise;
 mod procedure;
 pub mod report;

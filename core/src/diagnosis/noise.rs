@@ -67,15 +67,34 @@ pub fn estimate_with(y: &[f64], phase: Option<&[Phase]>, k: usize) -> Option<Noi
 }
 
 /// The differences with stencil `c` over samples `lag` apart, leaving out windows across a
-/// change of `phase`, non-finite ones and those beyond four robust standard deviations;
-/// `None` with fewer than 8.
-fn differences(y: &[f64], phase: Option<&[Phase]>, c: &[f64], lag: usize) -> Option<Vec<f64>> {
+/// change of `phase` and non-finite ones.
+fn windows(y: &[f64], phase: Option<&[Phase]>, c: &[f64], lag: usize) -> Vec<f64> {
     let span = (c.len() - 1) * lag + 1;
-    let d: Vec<f64> = (0..y.len().saturating_sub(span - 1))
+    (0..y.len().saturating_sub(span - 1))
         .filter(|&i| phase.is_none_or(|p| p[i..i + span].iter().all(|q| *q == p[i])))
         .map(|i| c.iter().enumerate().map(|(j, a)| a * y[i + j * lag]).sum::<f64>())
         .filter(|d| d.is_finite())
-        .collect();
+        .collect()
+}
+
+/// What [`estimate`]'s σ̂² reads of a noise-free signal `y` (its curvature seen as noise):
+/// the mean square of its third differences over the same windows, each up to `limit` (the
+/// size beyond which the robust rule would leave a difference of the noisy signal out), in
+/// units of σ². Zero for a signal that is locally quadratic everywhere.
+pub fn curvature_leakage(y: &[f64], phase: Option<&[Phase]>, limit: f64) -> f64 {
+    let c = stencil(ORDER);
+    let norm: f64 = c.iter().map(|v| v * v).sum();
+    let kept: Vec<f64> = windows(y, phase, &c, 1).into_iter().filter(|d| d.abs() <= limit).collect();
+    if kept.is_empty() {
+        return 0.0;
+    }
+    kept.iter().map(|d| d * d).sum::<f64>() / (norm * kept.len() as f64)
+}
+
+/// The differences of [`windows`], leaving out those beyond four robust standard deviations;
+/// `None` with fewer than 8.
+fn differences(y: &[f64], phase: Option<&[Phase]>, c: &[f64], lag: usize) -> Option<Vec<f64>> {
+    let d = windows(y, phase, c, lag);
     if d.len() < 8 {
         return None;
     }

@@ -1,9 +1,10 @@
 //! The diagnosis, step by step (module docs of [`super`]).
 
 use super::catalogue::Cause;
+use super::lack_of_fit::lack_of_fit;
 use super::report::{
-    in_words, lack_of_fit, structure, Baseline, Candidate, Diagnosis, Estimate, NoiseLevels, Prediction, Refit,
-    ScoreReport, Test, Verdict,
+    in_words, structure, Baseline, Candidate, Diagnosis, Estimate, NoiseLevels, Prediction, Refit, ScoreReport, Test,
+    Verdict,
 };
 use super::score::{alignment, project_off, score, Score};
 use super::sensitivity::columns;
@@ -224,7 +225,7 @@ fn attempt(
 
     let rms = |model: &[f64]| signals.rms(model);
     let q = signals.quantities(&centre_model);
-    let baseline_lof = lack_of_fit(&q, p);
+    let baseline_lof = lack_of_fit(&signals, &centre_model, &a);
     let mut phases_misfit = Vec::new();
     for (q, s) in q.iter().zip(&signals.signals) {
         phases_misfit.extend(structure(q, &s.signal.time_s, s.signal.phase.as_deref().expect("phases checked")));
@@ -399,7 +400,8 @@ fn attempt(
             cand.delta_aic = Some(ln + 2.0 * kk as f64);
             cand.delta_bic = Some(ln + kk as f64 * (n as f64).ln());
             cand.rms = Some(rms(&f.model));
-            cand.lack_of_fit = Some(lack_of_fit(&signals.quantities(&f.model), p + kk));
+            let design: Vec<usize> = (0..p).chain(psi_idx.iter().map(|&j| p + j)).collect();
+            cand.lack_of_fit = Some(lack_of_fit(&signals, &f.model, &weighted(&design)));
             let point: Vec<f64> = all_ids
                 .iter()
                 .enumerate()

@@ -2,7 +2,7 @@
 //! and phase the mean misfit, the timing shift that best explains it and the runs test of the
 //! residual signs; the largest of them, and the landmark differences, in words.
 
-use super::statistics::{f_sf, runs_test, Runs};
+use super::statistics::{runs_test, Runs};
 use crate::model::cycle::Phase;
 use serde::Serialize;
 
@@ -218,9 +218,6 @@ pub struct Quantity<'a> {
     pub data: &'a [f64],
     pub model: &'a [f64],
     pub sd: f64,
-    pub noise_dof: f64,
-    /// The noise's serial correlation φ (0: white).
-    pub phi: f64,
 }
 
 impl Quantity<'_> {
@@ -230,34 +227,9 @@ impl Quantity<'_> {
         (self.data.iter().zip(self.model).map(|(d, m)| (d - m).powi(2)).sum::<f64>() / n).sqrt()
     }
 
-    /// (RSS/σ̂²/(n − p), p-value against F(ν, ν_σ̂)) with `p` parameters' share of the dofs:
-    /// ν = n − p for white noise, (n − p)(1 − φ²)/(1 + φ²) for AR(1) noise
-    /// ([`super::noise::lack_of_fit`]).
-    pub fn lack_of_fit(&self, p: f64) -> [f64; 2] {
-        let dof = (self.data.len() as f64 - p).max(1.0);
-        let sum = self.data.iter().zip(self.model).map(|(d, m)| ((d - m) / self.sd).powi(2)).sum::<f64>();
-        let ratio = sum / dof;
-        let fraction = (1.0 - self.phi * self.phi) / (1.0 + self.phi * self.phi);
-        [ratio, f_sf(ratio, dof * fraction, self.noise_dof)]
-    }
-}
-
-/// The quantities' lack of fit, `p` parameters fitted in all (shared by their data), Bonferroni
-/// over the quantities.
-pub fn lack_of_fit(q: &[Quantity], p: usize) -> LackOfFit {
-    let n: f64 = q.iter().map(|q| q.data.len() as f64).sum();
-    let share = |q: &Quantity| p as f64 * q.data.len() as f64 / n;
-    let each: Vec<[f64; 2]> = q.iter().map(|x| x.lack_of_fit(share(x))).collect();
-    let total = q.iter().zip(&each).map(|(x, l)| l[0] * (x.data.len() as f64 - share(x))).sum::<f64>()
-        / (n - p as f64).max(1.0);
-    let smallest = each.iter().fold(f64::INFINITY, |m, l| m.min(l[1]));
-    let of = |name: &str| q.iter().position(|x| x.name == name).map(|k| each[k]);
-    LackOfFit {
-        statistic: total,
-        p_value: (q.len() as f64 * smallest).min(1.0),
-        pressure: of("pressure").unwrap_or([f64::NAN; 2]),
-        volume: of("volume").unwrap_or([f64::NAN; 2]),
-        aortic: of("aortic"),
+    /// Σ ((data − model)/σ̂)².
+    pub fn sum_of_squares(&self) -> f64 {
+        self.data.iter().zip(self.model).map(|(d, m)| ((d - m) / self.sd).powi(2)).sum()
     }
 }
 

@@ -17,6 +17,9 @@ pub struct Compared {
     pub name: &'static str,
     pub signal: Signal,
     pub noise: Correlated,
+    /// True when the noise was estimated from this beat's own samples (not given from a whole
+    /// recording): the lack-of-fit test's null then repeats the estimate on every draw.
+    pub within_beat: bool,
 }
 
 /// A recording's compared signals, in the outputs' order.
@@ -35,15 +38,15 @@ impl Signals {
             .signals()
             .into_iter()
             .map(|(name, signal)| {
-                let noise = match given.and_then(|g| g.of(name)) {
-                    Some(g) => correlated(g),
+                let (noise, within_beat) = match given.and_then(|g| g.of(name)) {
+                    Some(g) => (correlated(g), false),
                     None => {
                         let estimate = noise::estimate(&signal.values, signal.phase.as_deref());
                         let why = || Invalid::new(name, "too few samples within phases to estimate its noise");
-                        Correlated::white(estimate.ok_or_else(why)?)
+                        (Correlated::white(estimate.ok_or_else(why)?), true)
                     }
                 };
-                Ok(Compared { name, signal, noise })
+                Ok(Compared { name, signal, noise, within_beat })
             })
             .collect::<Result<_, Invalid>>()?;
         Ok(Self { signals })
@@ -86,8 +89,6 @@ impl Signals {
                     data: &s.signal.values,
                     model: &model[offset - n..offset],
                     sd: s.noise.noise.sd,
-                    noise_dof: s.noise.noise.dof,
-                    phi: s.noise.phi,
                 }
             })
             .collect()
