@@ -30,11 +30,34 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
             d.closest.as_ref().map_or(String::new(), |c| format!("; `{c}` comes closest"))
         ),
     };
+    if let Some(best) = d.candidates.first().filter(|_| d.verdict == Verdict::Explained) {
+        for c in &best.confounded_with {
+            s += &format!(
+                "These data cannot tell `{}` from `{}`: of the gain the first explains, the second leaves a part at the \
+                 noise (χ² = {:.1}, p = {:.2}; principal cosine {:.3}). They differ most in the {}: data there, or a \
+                 held-out beat at another load, would separate them.\n\n",
+                best.cause, c.with, c.separation, c.p_value, c.cosine, c.differ_most
+            );
+        }
+    }
+    let bounded: Vec<String> = d
+        .baseline
+        .parameters
+        .iter()
+        .filter_map(|p| p.at_bound.map(|b| format!("`{}` ({:?} bound)", p.name, b).to_lowercase()))
+        .collect();
+    if !bounded.is_empty() {
+        s += &format!(
+            "The baseline ended with {} on a bound: there its value is the constraint's, not the data's, and its column \
+             takes no part in the score tests.\n\n",
+            bounded.join(", ")
+        );
+    }
     let lof = &d.baseline.lack_of_fit;
     s += &format!(
         "## What the model gets wrong\n\nNoise estimated from the data alone (third differences within phases): \
          {:.3} kPa, {:.0} mm³. The baseline fit ({}) leaves a weighted residual {:.2} times the noise variance \
-         (pressure {:.2}, volume {:.2}; 1 is the noise), lack-of-fit p = {:.2e}. RMS misfit {:.3} kPa, {:.0} mm³.\n\n",
+         (pressure {:.2}, volume {:.2}; 1 is the noise), lack-of-fit p = {:.2e} (against its null simulated for this fit). RMS misfit {:.3} kPa, {:.0} mm³.\n\n",
         d.noise.pressure_kpa,
         d.noise.volume_mm3,
         d.baseline.stop_reason,
@@ -95,6 +118,12 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
             opt(c.lack_of_fit.map(|l| l.statistic), &|v| format!("{v:.2}")),
             c.stop_reason.as_deref().unwrap_or("–"),
             opt(c.rss_at_neutral.map(|r| r / baseline_rss), &|v| format!("{v:.4}")),
+        );
+    }
+    for c in d.candidates.iter().filter(|c| c.heldout_worse) {
+        s += &format!(
+            "\n`{}` fits the recorded beat better but predicts the held-out beats worse than the baseline: it is not named.\n",
+            c.cause
         );
     }
     if d.baseline_unsettled {

@@ -27,6 +27,7 @@
 //! the layers below them.
 
 pub mod catalogue;
+pub mod confounding;
 pub mod lack_of_fit;
 pub mod noise;
 mod procedure;
@@ -36,6 +37,7 @@ mod sensitivity;
 pub mod signals;
 mod start;
 pub mod statistics;
+pub mod verdict;
 
 pub use procedure::{diagnose, DiagnosisError, Evaluators, Heldout, Setup};
 pub use report::Diagnosis;

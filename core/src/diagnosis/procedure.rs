@@ -1,16 +1,18 @@
 //! The diagnosis, step by step (module docs of [`super`]).
 
 use super::catalogue::Cause;
+use super::confounding::{confounded, Projected};
 use super::lack_of_fit::lack_of_fit;
 use super::report::{
-    in_words, structure, Baseline, Candidate, Diagnosis, Estimate, NoiseLevels, Prediction, Refit, ScoreReport, Test,
-    Verdict,
+    in_words, structure, Baseline, Bound, Candidate, Diagnosis, Estimate, NoiseLevels, Prediction, Refit, ScoreReport,
+    Test, Verdict,
 };
-use super::score::{alignment, project_off, score, Score};
+use super::score::{score, Score, Side};
 use super::sensitivity::columns;
 use super::signals::Signals;
 use super::start::one_step_points;
 use super::statistics::{f_sf, holm};
+use super::verdict::{decide, Decided, Grounds};
 use crate::calibration::beat::{BeatOutputs, Comparison, RecordingNoise};
 use crate::calibration::measurement::Measurement;
 use crate::calibration::objective::{Objective, ObjectiveError};
@@ -18,7 +20,7 @@ use crate::calibration::optim::{minimise, EvalFailure, Evaluator, Options, Probl
 use crate::calibration::parameter::{Param, Parameter};
 use crate::error::Invalid;
 use crate::measured::recording::Recording;
-use crate::model::cycle::CycleSettings;
+use crate::model::cycle::{CycleSettings, Phase};
 use crate::model::heart::HeartModel;
 use crate::model::parameters::Named;
 use nalgebra::{DMatrix, DVector};
@@ -219,9 +221,12 @@ fn attempt(
     let resid: Vec<f64> = problem.data.iter().zip(&centre_model).map(|(d, m)| d - m).collect();
     let e = DVector::from_iterator(n, resid.iter().zip(&sw).map(|(r, s)| r * s));
     let weighted = |cols: &[usize]| DMatrix::from_fn(n, cols.len(), |i, j| sw[i] * jac[(i, cols[j])]);
-    let a = weighted(&(0..p).collect::<Vec<_>>());
+    // θ on a bound is held there by the constraint, not by the data: its column is no direction
+    // refitting θ could take, so neither the score test nor the lack of fit counts it.
+    let free: Vec<usize> = (0..p).filter(|i| !base.report.active_bounds.iter().any(|(k, _)| k == i)).collect();
+    let a = weighted(&free);
     let rss0 = e.norm_squared();
-    let s0 = rss0 / (n - p).max(1) as f64;
+    let s0 = rss0 / (n - free.len()).max(1) as f64;
 
     let rms = |model: &[f64]| signals.rms(model);
     let q = signals.quantities(&centre_model);
@@ -233,18 +238,31 @@ fn attempt(
     let times = |k: usize| signals.signals[k].signal.time_s.as_slice();
     let words = in_words(&phases_misfit, (&q[0], times(0)), (&q[1], times(1)), 4);
 
+    // Each datum's signal and phase, for what would separate two candidates.
+    let labels: Vec<(&str, Phase)> = signals
+        .signals
+        .iter()
+        .flat_map(|s| s.signal.phase.as_deref().expect("phases checked").iter().map(move |ph| (s.name, *ph)))
+        .collect();
+
     // Score tests of every candidate.
     let mut scores = Vec::new();
-    let mut projected: Vec<DVector<f64>> = Vec::new();
+    let mut projected = Vec::new();
     for (c, untestable) in setup.causes.iter().zip(&untestable) {
         let cols: Vec<usize> = c.parameters.iter().map(|x| p + psi.index(x.parameter)).collect();
         let b = weighted(&cols);
+        let side = match c.parameters.as_slice() {
+            [x] => {
+                let row = &psi.rows[psi.index(x.parameter)];
+                Side::of(row.neutral, row.bounds)
+            }
+            _ => Side::Inside,
+        };
         scores.push(match untestable {
             Some(_) => Score { statistic: 0.0, dof: 0, p_value: 1.0 },
-            None => score(&a, &b, &e, s0),
+            None => score(&a, &b, &e, s0, side),
         });
-        let bt = project_off(&a, &b);
-        projected.push(bt.column_sum());
+        projected.push(Projected::of(&a, &b));
     }
     let adjusted = holm(&scores.iter().map(|s| s.p_value).collect::<Vec<_>>());
     let alpha = setup.significance;
@@ -333,6 +351,7 @@ fn attempt(
                     std_error: None,
                     ci95: None,
                     neutral: Some(*v),
+                    at_bound: None,
                 })
                 .collect(),
             score: ScoreReport {
@@ -349,7 +368,13 @@ fn attempt(
             lack_of_fit: None,
             heldout_rms: Vec::new(),
             model: None,
-            confounded_with: most_aligned(k, &projected, &setup.causes),
+            confounded_with: (0..setup.causes.len())
+                .filter(|&j| j != k && untestable[j].is_none() && untestable[k].is_none())
+                .filter_map(|j| {
+                    confounded((&projected[k], &projected[j]), setup.causes[j].name, &e, s0, alpha, &labels)
+                })
+                .collect(),
+            heldout_worse: false,
             untestable: untestable[k].clone(),
             stop_reason: None,
             rss_at_neutral: None,
@@ -386,6 +411,7 @@ fn attempt(
             let unc = f.report.uncertainty.as_ref();
             for (j, est) in cand.parameters.iter_mut().enumerate() {
                 est.value = f.report.theta[p + j];
+                est.at_bound = at_bound(&f.report, p + j);
                 est.std_error = unc.map(|u| u.std_errors[p + j]).filter(|s| s.is_finite());
                 est.ci95 = unc.map(|u| [u.ci95[p + j].0, u.ci95[p + j].1]).filter(|c| c[0].is_finite());
             }
@@ -400,7 +426,12 @@ fn attempt(
             cand.delta_aic = Some(ln + 2.0 * kk as f64);
             cand.delta_bic = Some(ln + kk as f64 * (n as f64).ln());
             cand.rms = Some(rms(&f.model));
-            let design: Vec<usize> = (0..p).chain(psi_idx.iter().map(|&j| p + j)).collect();
+            let design: Vec<usize> = (0..p)
+                .chain(psi_idx.iter().map(|&j| p + j))
+                .enumerate()
+                .filter(|(i, _)| !f.report.active_bounds.iter().any(|(k, _)| k == i))
+                .map(|(_, col)| col)
+                .collect();
             cand.lack_of_fit = Some(lack_of_fit(&signals, &f.model, &weighted(&design)));
             let point: Vec<f64> = all_ids
                 .iter()
@@ -446,20 +477,28 @@ fn attempt(
         }
     }
 
-    let (verdict, cause, alternatives, closest) =
-        verdict(&mut candidates, setup.causes.len(), alpha, misfit, any_significant);
+    let noise = NoiseLevels {
+        pressure_kpa: signals.signals[0].noise.noise.sd,
+        volume_mm3: signals.signals[1].noise.noise.sd,
+        aortic_kpa: signals.signals.get(2).map(|s| s.noise.noise.sd),
+        dof: signals.signals.iter().map(|s| s.noise.noise.dof).collect(),
+        phi: signals.effective_size().map(|_| signals.signals.iter().map(|s| s.noise.phi).collect()),
+    };
+    let grounds = Grounds {
+        tried: setup.causes.len(),
+        alpha,
+        misfit,
+        any_significant,
+        baseline_heldout: &baseline_heldout,
+        noise: &noise,
+    };
+    let Decided { verdict, cause, alternatives, closest } = decide(&mut candidates, &grounds);
     let diagnosis = Diagnosis {
         verdict,
         cause,
         alternatives,
         closest,
-        noise: NoiseLevels {
-            pressure_kpa: signals.signals[0].noise.noise.sd,
-            volume_mm3: signals.signals[1].noise.noise.sd,
-            aortic_kpa: signals.signals.get(2).map(|s| s.noise.noise.sd),
-            dof: signals.signals.iter().map(|s| s.noise.noise.dof).collect(),
-            phi: signals.effective_size().map(|_| signals.signals.iter().map(|s| s.noise.phi).collect()),
-        },
+        noise,
         baseline: Baseline {
             parameters: estimates(&theta_ids, &base),
             lack_of_fit: baseline_lof,
@@ -554,62 +593,13 @@ fn estimates(ids: &[Param], f: &Fitted) -> Vec<Estimate> {
             std_error: unc.map(|u| u.std_errors[i]).filter(|s| s.is_finite()),
             ci95: unc.map(|u| [u.ci95[i].0, u.ci95[i].1]).filter(|c| c[0].is_finite()),
             neutral: None,
+            at_bound: at_bound(&f.report, i),
         })
         .collect()
 }
 
-/// The other candidate whose projected (summed) column is most aligned with candidate `k`'s,
-/// where |cos| ≥ 0.95.
-fn most_aligned(k: usize, projected: &[DVector<f64>], causes: &[Cause]) -> Option<(String, f64)> {
-    (0..projected.len())
-        .filter(|&j| j != k)
-        .map(|j| (j, alignment(&projected[k], &projected[j])))
-        .filter(|(_, c)| *c >= 0.95)
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(j, c)| (causes[j].name.to_string(), c))
-}
-
-/// Orders the candidates (fitted by BIC, then the rest by score) and decides the verdict.
-fn verdict(
-    candidates: &mut [Candidate],
-    tried: usize,
-    alpha: f64,
-    misfit: bool,
-    any_significant: bool,
-) -> (Verdict, Option<String>, Vec<String>, Option<String>) {
-    candidates.sort_by(|a, b| match (a.delta_bic, b.delta_bic) {
-        (Some(x), Some(y)) => x.total_cmp(&y),
-        (Some(_), None) => std::cmp::Ordering::Less,
-        (None, Some(_)) => std::cmp::Ordering::Greater,
-        (None, None) => a.score.p_value.total_cmp(&b.score.p_value),
-    });
-    // The LR test of each fitted candidate, Holm-corrected over every candidate tried.
-    let significant =
-        |c: &Candidate, rank: usize| c.lr.is_some_and(|t| t.p_value * (tried - rank.min(tried - 1)) as f64 <= alpha);
-    let fitted: Vec<&Candidate> = candidates.iter().filter(|c| c.fitted).collect();
-    let Some(best) = fitted.first() else {
-        return if misfit || any_significant {
-            (Verdict::Unexplained, None, Vec::new(), None)
-        } else {
-            (Verdict::NoMisfit, None, Vec::new(), None)
-        };
-    };
-    let best_ok = significant(best, 0)
-        && best.delta_bic.is_some_and(|d| d < 0.0)
-        && best.lack_of_fit.is_some_and(|l| l.p_value > alpha);
-    if !best_ok {
-        if !misfit && !fitted.iter().enumerate().any(|(r, c)| significant(c, r)) {
-            return (Verdict::NoMisfit, None, Vec::new(), None);
-        }
-        return (Verdict::Unexplained, None, Vec::new(), Some(best.cause.clone()));
-    }
-    let bic = best.delta_bic.expect("fitted");
-    let alternatives = fitted
-        .iter()
-        .enumerate()
-        .skip(1)
-        .filter(|(r, c)| significant(c, *r) && c.delta_bic.is_some_and(|d| d - bic < 2.0))
-        .map(|(_, c)| c.cause.clone())
-        .collect();
-    (Verdict::Explained, Some(best.cause.clone()), alternatives, None)
+/// The bound parameter `i` of a fit ended on, if any.
+fn at_bound(report: &Report, i: usize) -> Option<Bound> {
+    let upper = report.active_bounds.iter().find(|(k, _)| *k == i)?.1;
+    Some(if upper { Bound::Upper } else { Bound::Lower })
 }

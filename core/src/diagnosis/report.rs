@@ -2,6 +2,7 @@
 //! and phase the mean misfit, the timing shift that best explains it and the runs test of the
 //! residual signs; the largest of them, and the landmark differences, in words.
 
+use super::confounding::Confounding;
 use super::statistics::{runs_test, Runs};
 use crate::model::cycle::Phase;
 use serde::Serialize;
@@ -84,6 +85,17 @@ pub struct Estimate {
     /// ψ₀, for an extension.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub neutral: Option<f64>,
+    /// The bound the fit ended on, if any: the value is the constraint's, not the data's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub at_bound: Option<Bound>,
+}
+
+/// A bound of a parameter's range.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Bound {
+    Lower,
+    Upper,
 }
 
 /// RMS misfit per quantity.
@@ -180,9 +192,13 @@ pub struct Candidate {
     /// The fitted outputs, for plots.
     #[serde(skip)]
     pub model: Option<Vec<f64>>,
-    /// The most aligned other candidate's projected column (|cos| ≥ 0.95: not separable).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub confounded_with: Option<(String, f64)>,
+    /// The candidates these data cannot tell from this one ([`super::confounding`]), with what
+    /// would separate them.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub confounded_with: Vec<Confounding>,
+    /// The extended fit predicts the held-out beats worse than the baseline: not a cause to name.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub heldout_worse: bool,
     /// Why the candidate could not be tested (its sensitivity column failed both ways).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub untestable: Option<String>,

@@ -5,7 +5,7 @@
 //! S = (B̃ᵀ e)ᵀ (B̃ᵀ B̃)⁺ (B̃ᵀ e) / s² ≈ χ²(rank B̃) under the baseline. One Jacobian's extra
 //! columns rank every candidate; no extended model is fitted.
 
-use super::statistics::chi2_sf;
+use super::statistics::{chi2_at_bound_sf, chi2_sf};
 use nalgebra::{DMatrix, DVector};
 
 /// A score test's outcome.
@@ -30,9 +30,48 @@ pub fn project_off(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
     b - &u * (u.transpose() * b)
 }
 
+/// Where ψ₀ lies in ψ's range: inside, or on a bound — an inertance or a stiffness of zero,
+/// which ψ can only leave upward.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    Inside,
+    AtLower,
+    AtUpper,
+}
+
+impl Side {
+    /// Where `neutral` lies in `(lower, upper)`.
+    pub fn of(neutral: f64, (lower, upper): (f64, f64)) -> Self {
+        if neutral <= lower {
+            Side::AtLower
+        } else if neutral >= upper {
+            Side::AtUpper
+        } else {
+            Side::Inside
+        }
+    }
+}
+
 /// The score test of the (weighted) extension columns `b` against the baseline columns `a`,
-/// weighted residual `e` and residual variance `s2`.
-pub fn score(a: &DMatrix<f64>, b: &DMatrix<f64>, e: &DVector<f64>, s2: f64) -> Score {
+/// weighted residual `e` and residual variance `s2`, for ψ₀ at `side`. One column at a bound is
+/// tested one-sided, in the cone ψ can move in: a score that points out of the range (the
+/// residual asks for a negative inertance) has statistic 0 and p = 1; one that points in has
+/// the boundary law ½χ²₀ + ½χ²₁ (Self & Liang 1987). Several columns with one at a bound are
+/// tested two-sided, which is conservative (no cause of the catalogue has them).
+pub fn score(a: &DMatrix<f64>, b: &DMatrix<f64>, e: &DVector<f64>, s2: f64, side: Side) -> Score {
+    let two_sided = score_two_sided(a, b, e, s2);
+    if b.ncols() != 1 || side == Side::Inside || two_sided.dof == 0 {
+        return two_sided;
+    }
+    // The least-squares step of ψ from ψ₀ has the sign of b̃ᵀe.
+    let inward = project_off(a, b).column(0).dot(e);
+    let inward = if side == Side::AtLower { inward > 0.0 } else { inward < 0.0 };
+    let statistic = if inward { two_sided.statistic } else { 0.0 };
+    Score { statistic, dof: 1, p_value: chi2_at_bound_sf(statistic) }
+}
+
+/// The two-sided score test: χ²(rank B̃).
+fn score_two_sided(a: &DMatrix<f64>, b: &DMatrix<f64>, e: &DVector<f64>, s2: f64) -> Score {
     let bt = project_off(a, b);
     let g = bt.transpose() * &bt;
     let q = bt.transpose() * e;
@@ -46,17 +85,6 @@ pub fn score(a: &DMatrix<f64>, b: &DMatrix<f64>, e: &DVector<f64>, s2: f64) -> S
         _ => 0.0,
     };
     Score { statistic, dof, p_value: if dof > 0 { chi2_sf(statistic, dof as f64) } else { 1.0 } }
-}
-
-/// |cos| of the angle between two projected columns: near 1, the data cannot tell the two
-/// extensions apart.
-pub fn alignment(x: &DVector<f64>, y: &DVector<f64>) -> f64 {
-    let d = x.norm() * y.norm();
-    if d > 0.0 {
-        (x.dot(y) / d).abs()
-    } else {
-        0.0
-    }
 }
 
 #[cfg(test)]
@@ -95,18 +123,49 @@ mod tests {
         let (mut sum, runs) = (0.0, 400);
         for _ in 0..runs {
             let y = DVector::from_fn(n, |i, _| 1.0 + 2.0 * t[i] + draw());
-            sum += score(&a, &b, &fit(&y), 1.0).statistic;
+            sum += score(&a, &b, &fit(&y), 1.0, Side::Inside).statistic;
         }
         assert!((sum / runs as f64 - 2.0).abs() < 0.3, "mean {}", sum / runs as f64);
         let y = DVector::from_fn(n, |i, _| 1.0 + 2.0 * t[i] + 30.0 * t[i] * t[i] + draw());
-        let s = score(&a, &b, &fit(&y), 1.0);
+        let s = score(&a, &b, &fit(&y), 1.0, Side::Inside);
         assert!(s.dof == 2 && s.p_value < 1e-6, "{s:?}");
         let one = b.columns(0, 1).into_owned();
         let e = fit(&y);
         let bt = project_off(&a, &one);
         let closed = bt.column(0).dot(&e).powi(2) / bt.column(0).norm_squared();
-        assert!((score(&a, &one, &e, 1.0).statistic - closed).abs() < 1e-9 * closed);
+        assert!((score(&a, &one, &e, 1.0, Side::Inside).statistic - closed).abs() < 1e-9 * closed);
         // A column inside A's span has nothing left to test.
-        assert_eq!(score(&a, &a.columns(1, 1).into_owned(), &e, 1.0).dof, 0);
+        assert_eq!(score(&a, &a.columns(1, 1).into_owned(), &e, 1.0, Side::Inside).dof, 0);
+    }
+
+    /// ψ₀ on its lower bound (y = Aθ + bψ + ε, ψ ≥ 0): under ψ = 0 about half the draws point
+    /// out of the range and give p = 1, and the test rejects at its size (400 draws, the
+    /// binomial 99.9 % range of 5 %: [6, 34]); an effect inside the range gets half the
+    /// two-sided p-value, one outside it p = 1. Seed and sizes fixed before the first run.
+    #[test]
+    fn a_neutral_value_on_a_bound_is_tested_one_sided() {
+        let n = 80;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 / n as f64).collect();
+        let a = DMatrix::from_fn(n, 2, |i, j| if j == 0 { 1.0 } else { t[i] });
+        let b = DMatrix::from_fn(n, 1, |i, _| t[i] * t[i]);
+        let fit = |y: &DVector<f64>| y - &a * a.clone().svd(true, true).solve(y, 1e-12).unwrap();
+        let mut draw = lcg(13);
+        let (mut outward, mut rejected) = (0, 0);
+        for _ in 0..400 {
+            let y = DVector::from_fn(n, |i, _| 1.0 + 2.0 * t[i] + draw());
+            let s = score(&a, &b, &fit(&y), 1.0, Side::AtLower);
+            outward += usize::from(s.statistic == 0.0 && s.p_value == 1.0);
+            rejected += usize::from(s.p_value <= 0.05);
+        }
+        assert!((160..=240).contains(&outward), "{outward} of 400 pointed out of the range");
+        assert!((6..=34).contains(&rejected), "{rejected} of 400 rejected at 0.05");
+        let noise: Vec<f64> = (0..n).map(|_| draw()).collect();
+        for (effect, side) in [(4.0, Side::AtLower), (-4.0, Side::AtUpper)] {
+            let y = DVector::from_fn(n, |i, _| 1.0 + 2.0 * t[i] + effect * t[i] * t[i] + noise[i]);
+            let (one, two) = (score(&a, &b, &fit(&y), 1.0, side), score(&a, &b, &fit(&y), 1.0, Side::Inside));
+            assert!((one.p_value - 0.5 * two.p_value).abs() < 1e-15 && two.p_value < 0.1, "{one:?} {two:?}");
+            let away = if side == Side::AtLower { Side::AtUpper } else { Side::AtLower };
+            assert_eq!(score(&a, &b, &fit(&y), 1.0, away).p_value, 1.0);
+        }
     }
 }

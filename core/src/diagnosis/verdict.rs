@@ -1,0 +1,98 @@
+//! The verdict (DESIGN §9): `explained` — the best candidate by BIC has a significant LR test
+//! (Holm over every candidate tried), ΔBIC < 0, no lack of fit left and, where beats were held
+//! out, predicts them no worse than the baseline; `no_misfit` — no lack of fit and no
+//! significant candidate; `unexplained` otherwise, with the candidate that came closest.
+//! Alternatives to a named cause: candidates as significant within 2 of its BIC, and those the
+//! data cannot tell from it ([`super::confounding`]).
+
+use super::report::{Candidate, NoiseLevels, Prediction, Verdict};
+
+/// What the verdict rests on besides the candidates.
+pub struct Grounds<'a> {
+    /// Candidates tried (the Holm family's size).
+    pub tried: usize,
+    pub alpha: f64,
+    /// The baseline misfits (lack of fit at α).
+    pub misfit: bool,
+    /// A candidate's score test is significant.
+    pub any_significant: bool,
+    /// The baseline's predictions of the held-out beats, and the noise that scales them.
+    pub baseline_heldout: &'a [Prediction],
+    pub noise: &'a NoiseLevels,
+}
+
+/// The verdict with its cause, alternatives, or the closest candidate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Decided {
+    pub verdict: Verdict,
+    pub cause: Option<String>,
+    pub alternatives: Vec<String>,
+    pub closest: Option<String>,
+}
+
+/// The held-out beats' misfit Σ_beats Σ_signals (RMS/σ̂)², σ̂ the fitted beat's noise; ∞ where a
+/// beat failed; `None` without held-out beats.
+pub fn heldout_misfit(predictions: &[Prediction], noise: &NoiseLevels) -> Option<f64> {
+    if predictions.is_empty() {
+        return None;
+    }
+    let mut sum = 0.0;
+    for p in predictions {
+        let Prediction::Rms(r) = p else { return Some(f64::INFINITY) };
+        sum += (r.pressure_kpa / noise.pressure_kpa).powi(2) + (r.volume_mm3 / noise.volume_mm3).powi(2);
+        if let (Some(a), Some(s)) = (r.aortic_kpa, noise.aortic_kpa) {
+            sum += (a / s).powi(2);
+        }
+    }
+    Some(sum)
+}
+
+/// Orders the candidates (fitted by BIC, then the rest by score), marks those that predict the
+/// held-out beats worse than the baseline, and decides.
+pub fn decide(candidates: &mut [Candidate], g: &Grounds) -> Decided {
+    candidates.sort_by(|a, b| match (a.delta_bic, b.delta_bic) {
+        (Some(x), Some(y)) => x.total_cmp(&y),
+        (Some(_), None) => std::cmp::Ordering::Less,
+        (None, Some(_)) => std::cmp::Ordering::Greater,
+        (None, None) => a.score.p_value.total_cmp(&b.score.p_value),
+    });
+    if let Some(before) = heldout_misfit(g.baseline_heldout, g.noise) {
+        for c in candidates.iter_mut().filter(|c| c.fitted) {
+            c.heldout_worse = heldout_misfit(&c.heldout_rms, g.noise).is_some_and(|after| after > before);
+        }
+    }
+    let decided = |verdict, cause, alternatives, closest| Decided { verdict, cause, alternatives, closest };
+    // The LR test of each fitted candidate, Holm-corrected over every candidate tried.
+    let tried = g.tried;
+    let significant =
+        |c: &Candidate, rank: usize| c.lr.is_some_and(|t| t.p_value * (tried - rank.min(tried - 1)) as f64 <= g.alpha);
+    let fitted: Vec<&Candidate> = candidates.iter().filter(|c| c.fitted).collect();
+    let Some(best) = fitted.first() else {
+        let verdict = if g.misfit || g.any_significant { Verdict::Unexplained } else { Verdict::NoMisfit };
+        return decided(verdict, None, Vec::new(), None);
+    };
+    let best_ok = significant(best, 0)
+        && best.delta_bic.is_some_and(|d| d < 0.0)
+        && best.lack_of_fit.is_some_and(|l| l.p_value > g.alpha)
+        && !best.heldout_worse;
+    if !best_ok {
+        if !g.misfit && !fitted.iter().enumerate().any(|(r, c)| significant(c, r)) {
+            return decided(Verdict::NoMisfit, None, Vec::new(), None);
+        }
+        return decided(Verdict::Unexplained, None, Vec::new(), Some(best.cause.clone()));
+    }
+    let bic = best.delta_bic.expect("fitted");
+    let mut alternatives: Vec<String> = fitted
+        .iter()
+        .enumerate()
+        .skip(1)
+        .filter(|(r, c)| significant(c, *r) && !c.heldout_worse && c.delta_bic.is_some_and(|d| d - bic < 2.0))
+        .map(|(_, c)| c.cause.clone())
+        .collect();
+    for c in &best.confounded_with {
+        if !alternatives.contains(&c.with) {
+            alternatives.push(c.with.clone());
+        }
+    }
+    decided(Verdict::Explained, Some(best.cause.clone()), alternatives, None)
+}
