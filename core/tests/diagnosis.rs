@@ -309,3 +309,31 @@ fn a_stalled_baseline_is_refitted_and_names_no_cause() {
     }
     assert_ne!(d.verdict, Verdict::Explained, "{}", summary(&d));
 }
+
+/// Two causes hidden at once — an apex → base activation delay of 20 ms and a volume offset of
+/// 600 mm³ (≈ 20 of its standard errors) — are both named: one by the single-cause verdict, the
+/// other by the forward step on top of it. (Sizes and seed fixed before the first run; before
+/// the forward step this recording's class ended `unexplained`, the offset left in the residual.)
+#[test]
+fn two_causes_hidden_at_once_are_both_named() {
+    let effect = [("activation_longitudinal_s", 0.02), ("volume_offset_mm3", 600.0)];
+    let d = run(recording(&effect, None, 950));
+    let steps: Vec<String> = d
+        .forward
+        .iter()
+        .map(|s| {
+            format!("{} on {:?}: kept {} lr {:?} {:?}", s.added.cause, s.to, s.kept, s.added.lr, s.added.parameters)
+        })
+        .collect();
+    eprintln!(
+        "two causes: {} simulations, also {:?}\n{}\n  {}",
+        d.simulations,
+        d.also,
+        summary(&d),
+        steps.join("\n  ")
+    );
+    assert_eq!(d.verdict, Verdict::Explained, "{}", summary(&d));
+    let mut named: Vec<&str> = d.cause.iter().chain(&d.also).map(|s| s.as_str()).collect();
+    named.sort();
+    assert_eq!(named, ["asynchronous_activation", "volume_offset"], "{}\n{}", summary(&d), steps.join("\n"));
+}

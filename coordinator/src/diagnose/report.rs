@@ -13,8 +13,9 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
     let mut s = String::from("# Diagnosis of a recorded beat\n\n");
     s += &match d.verdict {
         Verdict::Explained => format!(
-            "**Verdict: explained** by `{}` — {}.{}\n\n",
+            "**Verdict: explained** by `{}`{} — {}.{}\n\n",
             d.cause.as_deref().unwrap_or("?"),
+            d.also.iter().map(|c| format!(" and `{c}`")).collect::<String>(),
             d.candidates.first().map_or("", |c| c.meaning.as_str()),
             if d.alternatives.is_empty() {
                 String::new()
@@ -118,6 +119,20 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
             opt(c.lack_of_fit.map(|l| l.statistic), &|v| format!("{v:.2}")),
             c.stop_reason.as_deref().unwrap_or("–"),
             opt(c.rss_at_neutral.map(|r| r / baseline_rss), &|v| format!("{v:.4}")),
+        );
+    }
+    for step in &d.forward {
+        let c = &step.added;
+        s += &format!(
+            "\nForward step: `{}` fitted on top of {} (score p {:.1e}, adjusted {:.1e}; LR p {}; ΔBIC {}; lack of fit after {}): {}.\n",
+            c.cause,
+            step.to.iter().map(|t| format!("`{t}`")).collect::<Vec<_>>().join(" + "),
+            c.score.p_value,
+            c.score.p_adjusted,
+            c.lr.map_or("–".into(), |t| format!("{:.1e}", t.p_value)),
+            c.delta_bic.map_or("–".into(), |v| format!("{v:.1}")),
+            c.lack_of_fit.map_or("–".into(), |l| format!("{:.2} (p {:.1e})", l.statistic, l.p_value)),
+            if step.kept { "kept" } else { "not kept" }
         );
     }
     for c in d.candidates.iter().filter(|c| c.heldout_worse) {

@@ -28,13 +28,16 @@
 
 pub mod catalogue;
 pub mod confounding;
+pub mod forward;
 pub mod lack_of_fit;
+mod linear;
 pub mod noise;
 mod procedure;
 pub mod report;
 pub mod score;
 mod sensitivity;
 pub mod signals;
+mod space;
 mod start;
 pub mod statistics;
 pub mod verdict;

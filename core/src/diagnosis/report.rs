@@ -3,6 +3,8 @@
 //! residual signs; the largest of them, and the landmark differences, in words.
 
 use super::confounding::Confounding;
+use super::forward::Step;
+use super::signals::Signals;
 use super::statistics::{runs_test, Runs};
 use crate::model::cycle::Phase;
 use serde::Serialize;
@@ -13,6 +15,9 @@ pub struct Diagnosis {
     pub verdict: Verdict,
     /// The cause named, with `explained`.
     pub cause: Option<String>,
+    /// Causes named beside it: the forward steps kept (`forward`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub also: Vec<String>,
     /// Causes that fit as well as the one named (ΔBIC < 2), which these data cannot separate.
     pub alternatives: Vec<String>,
     /// With `unexplained`: the candidate that came closest.
@@ -22,6 +27,9 @@ pub struct Diagnosis {
     pub baseline: Baseline,
     /// Every candidate, best first (by BIC among the fitted, then by score p-value).
     pub candidates: Vec<Candidate>,
+    /// The forward steps tried from the cause named: each candidate fitted on top of it.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub forward: Vec<Step>,
     /// Family-wise α.
     pub significance: f64,
     /// Simulations run.
@@ -73,6 +81,20 @@ pub struct NoiseLevels {
     /// Each signal's serial correlation φ, where any is correlated.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub phi: Option<Vec<f64>>,
+}
+
+impl NoiseLevels {
+    /// Each signal's σ̂, its degrees of freedom and, where any is correlated, φ.
+    pub fn of(signals: &Signals) -> Self {
+        let s = &signals.signals;
+        NoiseLevels {
+            pressure_kpa: s[0].noise.noise.sd,
+            volume_mm3: s[1].noise.noise.sd,
+            aortic_kpa: s.get(2).map(|s| s.noise.noise.sd),
+            dof: s.iter().map(|s| s.noise.noise.dof).collect(),
+            phi: signals.effective_size().map(|_| s.iter().map(|s| s.noise.phi).collect()),
+        }
+    }
 }
 
 /// A fitted parameter in the job's units.

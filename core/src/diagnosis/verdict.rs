@@ -26,6 +26,8 @@ pub struct Grounds<'a> {
 pub struct Decided {
     pub verdict: Verdict,
     pub cause: Option<String>,
+    /// Causes named beside `cause` ([`super::forward`]).
+    pub also: Vec<String>,
     pub alternatives: Vec<String>,
     pub closest: Option<String>,
 }
@@ -61,7 +63,8 @@ pub fn decide(candidates: &mut [Candidate], g: &Grounds) -> Decided {
             c.heldout_worse = heldout_misfit(&c.heldout_rms, g.noise).is_some_and(|after| after > before);
         }
     }
-    let decided = |verdict, cause, alternatives, closest| Decided { verdict, cause, alternatives, closest };
+    let decided =
+        |verdict, cause, alternatives, closest| Decided { verdict, cause, also: Vec::new(), alternatives, closest };
     // The LR test of each fitted candidate, Holm-corrected over every candidate tried.
     let tried = g.tried;
     let significant =

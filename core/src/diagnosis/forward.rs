@@ -1,0 +1,146 @@
+//! More than one cause (DESIGN §9): a forward step from the cause the single-cause verdict
+//! named (or came closest with a significant gain). At its extended fit, every other testable
+//! candidate is score-tested against the fit's own columns and residual (the baseline's
+//! sensitivity columns, linearised), Holm over them; the best significant one is fitted on top
+//! — from the best of the fit and its one-step points — and added while its gain over the
+//! fit before it is significant (Bonferroni over the candidates left), ΔBIC < 0, and the
+//! held-out beats get no worse. At most [`MOST`] causes; a step that adds nothing costs no
+//! simulation.
+
+use super::linear::Linear;
+use super::procedure::{extend, DiagnosisError, Evaluators, Extended, Tests};
+use super::report::{Candidate, Verdict};
+use super::score::{score, Side};
+use super::space::Space;
+use super::start::one_step_points;
+use super::statistics::holm;
+use super::verdict::{heldout_misfit, Decided, Grounds};
+use serde::Serialize;
+
+/// The most causes a verdict names.
+pub const MOST: usize = 3;
+
+/// One forward step: the candidate added (its score at the fit before, its fit on top of it)
+/// to the causes named so far, and whether it was kept.
+#[derive(Clone, Debug, Serialize)]
+pub struct Step {
+    /// The causes before this step.
+    pub to: Vec<String>,
+    pub added: Candidate,
+    pub kept: bool,
+}
+
+/// The forward steps from the single-cause verdict `first`; the verdict they lead to and the
+/// steps tried.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn forward(
+    space: &mut Space,
+    ev: &mut dyn Evaluators,
+    lin: &Linear,
+    tests: &Tests,
+    fits: &[(usize, Extended)],
+    candidates: &[Candidate],
+    first: Decided,
+    g: &Grounds,
+    progress: &mut dyn FnMut(&str),
+) -> Result<(Decided, Vec<Step>), DiagnosisError> {
+    let causes = &space.setup.causes;
+    let named = first.cause.clone().or_else(|| first.closest.clone());
+    let Some(c1) = named.and_then(|n| candidates.iter().find(|c| c.fitted && c.cause == n)) else {
+        return Ok((first, Vec::new()));
+    };
+    let significant =
+        c1.lr.is_some_and(|t| t.p_value * g.tried as f64 <= g.alpha) && c1.delta_bic.is_some_and(|d| d < 0.0);
+    let Some((k1, fit1)) = fits.iter().find(|(k, _)| causes[*k].name == c1.cause).filter(|_| significant) else {
+        return Ok((first, Vec::new()));
+    };
+    let (mut named, mut at, mut last) = (vec![*k1], fit1.clone(), c1.clone());
+    let mut steps = Vec::new();
+    let (data, weights) = (space.problem.data.clone(), space.problem.weights.clone());
+    while named.len() < MOST {
+        let model = last.model.as_ref().expect("fitted");
+        let e = Linear::residual(&data, &weights, model);
+        let n = data.len();
+        let a = lin.weighted(&at.columns);
+        let s2 = at.rss / (n - at.columns.len()).max(1) as f64;
+        let shares = |j: usize| causes[j].parameters.iter().any(|x| at.columns.contains(&space.column(x.parameter)));
+        let left: Vec<usize> = (0..causes.len()).filter(|&j| tests.untestable[j].is_none() && !shares(j)).collect();
+        if left.is_empty() {
+            break;
+        }
+        let scores: Vec<_> = left
+            .iter()
+            .map(|&j| {
+                let cols: Vec<usize> = causes[j].parameters.iter().map(|x| space.column(x.parameter)).collect();
+                let side = match cols.as_slice() {
+                    [col] => Side::of(space.psi[col - space.p()].neutral, space.psi[col - space.p()].bounds),
+                    _ => Side::Inside,
+                };
+                score(&a, &lin.weighted(&cols), &e, s2, side)
+            })
+            .collect();
+        let adjusted = holm(&scores.iter().map(|s| s.p_value).collect::<Vec<_>>());
+        let Some(best) = (0..left.len())
+            .filter(|&i| adjusted[i] <= g.alpha)
+            .min_by(|&x, &y| scores[x].p_value.total_cmp(&scores[y].p_value))
+        else {
+            break;
+        };
+        let k2 = left[best];
+        let to: Vec<String> = named.iter().map(|&k| causes[k].name.to_string()).collect();
+        progress(&format!("forward step: `{}` on top of {to:?}", causes[k2].name));
+        let mut cand = tests.candidate(space, lin, k2);
+        cand.score = super::report::ScoreReport {
+            statistic: scores[best].statistic,
+            dof: scores[best].dof,
+            p_value: scores[best].p_value,
+            p_adjusted: adjusted[best],
+        };
+        let psi: Vec<usize> = causes[k2].parameters.iter().map(|x| space.column(x.parameter)).collect();
+        let cols: Vec<usize> = at.columns.iter().copied().chain(psi).collect();
+        let tries = one_step_points(&lin.every, &cols, &e, &at.point, &space.lower, &space.upper);
+        let results = space.evaluate(ev, &tries)?;
+        let mut from = (at.rss, at.point.clone());
+        for (point, r) in tries.into_iter().zip(results) {
+            if let Ok(y) = r {
+                let cost = space.rss(&y);
+                if cost < from.0 {
+                    from = (cost, point);
+                }
+            }
+        }
+        let f = extend(space, ev, lin, (&at.point, &at.columns, at.rss), &causes[k2], &from.1, &mut cand)?;
+        let better_heldout =
+            match (heldout_misfit(&last.heldout_rms, g.noise), heldout_misfit(&cand.heldout_rms, g.noise)) {
+                (Some(before), Some(after)) => after <= before,
+                _ => true,
+            };
+        cand.heldout_worse = !better_heldout;
+        let kept = cand.lr.is_some_and(|t| t.p_value * left.len() as f64 <= g.alpha)
+            && cand.delta_bic.is_some_and(|d| d < 0.0)
+            && better_heldout;
+        steps.push(Step { to, added: cand.clone(), kept });
+        if !kept {
+            break;
+        }
+        named.push(k2);
+        (at, last) = (f, cand);
+    }
+    if named.len() == 1 {
+        return Ok((first, steps));
+    }
+    let names: Vec<String> = named.iter().map(|&k| causes[k].name.to_string()).collect();
+    let at_noise = last.lack_of_fit.is_some_and(|l| l.p_value > g.alpha);
+    let decided = if at_noise {
+        Decided { verdict: Verdict::Explained, cause: Some(names[0].clone()), also: names[1..].to_vec(), ..first }
+    } else {
+        Decided {
+            verdict: Verdict::Unexplained,
+            cause: None,
+            also: Vec::new(),
+            alternatives: Vec::new(),
+            closest: Some(names.join(" + ")),
+        }
+    };
+    Ok((decided, steps))
+}

@@ -1,0 +1,174 @@
+//! The space a diagnosis works in: the baseline's θ followed by every ψ of every candidate, one
+//! objective for all of them, so any point — the baseline, a one-step start, an extended fit
+//! with the other ψ at ψ₀ — is evaluated in one batch, and every simulation is counted.
+
+use super::procedure::{DiagnosisError, Evaluators, Setup};
+use super::report::Prediction;
+use super::signals::{recording_rms, Signals};
+use crate::calibration::beat::{BeatOutputs, Comparison};
+use crate::calibration::objective::Objective;
+use crate::calibration::optim::{minimise, EvalFailure, Problem, Report};
+use crate::calibration::parameter::{Param, Parameter};
+use crate::error::Invalid;
+use crate::measured::recording::Recording;
+use crate::model::parameters::Named;
+
+/// One ψ of the candidates, each listed once (two causes may share one): its parameter, its
+/// neutral value ψ₀, its bounds and the size that sets its difference step.
+pub struct Psi {
+    pub parameter: Param,
+    pub neutral: f64,
+    pub bounds: (f64, f64),
+    pub scale: f64,
+}
+
+/// A fit's report and its outputs at the fitted θ (`report.theta`).
+pub struct Fitted {
+    pub report: Report,
+    pub model: Vec<f64>,
+}
+
+/// (θ, every ψ): the baseline problem, the ψ table, the held-out beats, and the simulations run.
+pub struct Space<'a> {
+    pub setup: &'a Setup,
+    pub signals: Signals,
+    outputs: BeatOutputs,
+    /// The baseline's problem (θ only), weighted by the noise.
+    pub problem: Problem,
+    /// The baseline's parameters, then every ψ, in the order of the columns.
+    pub ids: Vec<Param>,
+    /// The ψ in the order they follow θ.
+    pub psi: Vec<Psi>,
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    heldout: Vec<(Objective, Recording)>,
+    pub simulations: usize,
+}
+
+impl<'a> Space<'a> {
+    /// The space of `setup`; an error names a ψ that is also a baseline parameter.
+    pub fn of(setup: &'a Setup) -> Result<Self, DiagnosisError> {
+        let rec = &setup.recording;
+        let signals = Signals::of(rec, setup.noise.as_ref())?;
+        let (data, weights) = (signals.data(), signals.weights());
+        let problem = Problem {
+            effective_size: signals.effective_size(),
+            ..Parameter::problem(&setup.parameters, data, weights)
+        };
+        let mut psi: Vec<Psi> = Vec::new();
+        for c in &setup.causes {
+            for x in &c.parameters {
+                if setup.parameters.iter().any(|b| b.name == x.parameter) {
+                    let why = format!("`{}` of cause `{}` is a baseline parameter", x.parameter, c.name);
+                    return Err(Invalid::new("catalogue", why).into());
+                }
+                if !psi.iter().any(|r| r.parameter == x.parameter) {
+                    let v = x.neutral_value(&setup.model).map_err(|e| Invalid::from(e).within("catalogue"))?;
+                    psi.push(Psi { parameter: x.parameter, neutral: v, bounds: x.bounds(v), scale: x.step_scale(v) });
+                }
+            }
+        }
+        let ids: Vec<Param> =
+            Parameter::ids(&setup.parameters).into_iter().chain(psi.iter().map(|x| x.parameter)).collect();
+        let lower = problem.lower.iter().copied().chain(psi.iter().map(|x| x.bounds.0)).collect();
+        let upper = problem.upper.iter().copied().chain(psi.iter().map(|x| x.bounds.1)).collect();
+        let heldout = setup
+            .heldout
+            .iter()
+            .map(|h| {
+                let mut m = setup.model.clone();
+                m.cycle = h.cycle.clone();
+                let out = BeatOutputs::of_recording(&h.recording, Comparison::Series, setup.measurement);
+                (Objective::Beat { ventricle: Box::new(m), names: ids.clone(), outputs: out }, h.recording.clone())
+            })
+            .collect();
+        let outputs = BeatOutputs::of_recording(rec, Comparison::Series, setup.measurement);
+        Ok(Self { setup, signals, outputs, problem, ids, psi, lower, upper, heldout, simulations: 0 })
+    }
+
+    /// The number of baseline parameters.
+    pub fn p(&self) -> usize {
+        self.setup.parameters.len()
+    }
+
+    /// The column of `parameter` (a θ or a ψ).
+    pub fn column(&self, parameter: Param) -> usize {
+        self.ids.iter().position(|x| *x == parameter).expect("listed")
+    }
+
+    /// The columns of θ and then of `psi`.
+    pub fn columns(&self, psi: &[Param]) -> Vec<usize> {
+        (0..self.p()).chain(psi.iter().map(|x| self.column(*x))).collect()
+    }
+
+    /// The recorded beat's objective of the parameters `ids`.
+    pub fn objective(&self, ids: &[Param]) -> Objective {
+        Objective::Beat {
+            ventricle: Box::new(self.setup.model.clone()),
+            names: ids.to_vec(),
+            outputs: self.outputs.clone(),
+        }
+    }
+
+    /// Fits the parameters at `columns` from `start` (their values) within their bounds, and
+    /// evaluates the fit once more for its outputs.
+    pub fn fit(&mut self, ev: &mut dyn Evaluators, columns: &[usize], start: &[f64]) -> Result<Fitted, DiagnosisError> {
+        let ids: Vec<Param> = columns.iter().map(|&c| self.ids[c]).collect();
+        let problem = Problem {
+            names: ids.iter().map(|x| x.name().to_string()).collect(),
+            lower: columns.iter().map(|&c| self.lower[c]).collect(),
+            upper: columns.iter().map(|&c| self.upper[c]).collect(),
+            ..self.problem.clone()
+        };
+        let mut e = ev.evaluator(&self.objective(&ids))?;
+        let report = minimise(&problem, start, &self.setup.optimiser, e.as_mut());
+        if !report.cost.is_finite() {
+            return Err(DiagnosisError::DidNotRun { names: problem.names.clone(), why: report.termination.brief() });
+        }
+        let model = e.evaluate(std::slice::from_ref(&report.theta)).pop().expect("one");
+        let model = model.map_err(|failure| DiagnosisError::AtFit { names: problem.names.clone(), failure })?;
+        self.simulations += report.evaluations + 1;
+        Ok(Fitted { report, model })
+    }
+
+    /// The outputs at each of `points` (every column's value), in one batch.
+    pub fn evaluate(
+        &mut self,
+        ev: &mut dyn Evaluators,
+        points: &[Vec<f64>],
+    ) -> Result<Vec<Result<Vec<f64>, EvalFailure>>, DiagnosisError> {
+        let results = ev.evaluator(&self.objective(&self.ids))?.evaluate(points);
+        self.simulations += points.len();
+        Ok(results)
+    }
+
+    /// Every held-out beat predicted at `point` (every column's value).
+    pub fn predict(&mut self, ev: &mut dyn Evaluators, point: &[f64]) -> Result<Vec<Prediction>, DiagnosisError> {
+        self.simulations += self.heldout.len();
+        self.heldout
+            .iter()
+            .map(|(o, rec)| {
+                let y = match ev.evaluator(o)?.evaluate(&[point.to_vec()]).pop().expect("one") {
+                    Ok(y) => y,
+                    Err(f) => return Ok(Prediction::Failed { failed: f.to_string() }),
+                };
+                Ok(Prediction::Rms(recording_rms(rec, &y)))
+            })
+            .collect()
+    }
+
+    /// `centre` (every column's value) with the fitted values `theta` at `columns`.
+    pub fn point(&self, centre: &[f64], columns: &[usize], theta: &[f64]) -> Vec<f64> {
+        let mut x = centre.to_vec();
+        for (&c, t) in columns.iter().zip(theta) {
+            x[c] = *t;
+        }
+        x
+    }
+
+    /// The weighted RSS of `model` against the recording.
+    pub fn rss(&self, model: &[f64]) -> f64 {
+        let p = &self.problem;
+        p.data.iter().zip(model).zip(&p.weights).map(|((d, m), w)| w * (d - m).powi(2)).sum()
+    }
+}
