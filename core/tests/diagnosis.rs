@@ -321,9 +321,7 @@ fn two_causes_hidden_at_once_are_both_named() {
     let steps: Vec<String> = d
         .forward
         .iter()
-        .map(|s| {
-            format!("{} on {:?}: kept {} lr {:?} {:?}", s.added.cause, s.to, s.kept, s.added.lr, s.added.parameters)
-        })
+        .map(|s| format!("{} on {:?}: kept {} lr {:?} {:?}", s.added.cause, s.to, s.kept, s.added.lr, s.parameters))
         .collect();
     eprintln!(
         "two causes: {} simulations, also {:?}\n{}\n  {}",

@@ -9,7 +9,7 @@
 
 use super::linear::Linear;
 use super::procedure::{extend, DiagnosisError, Evaluators, Extended, Tests};
-use super::report::{Candidate, Verdict};
+use super::report::{Candidate, Estimate, Verdict};
 use super::score::{score, Side};
 use super::space::Space;
 use super::start::one_step_points;
@@ -27,6 +27,8 @@ pub struct Step {
     /// The causes before this step.
     pub to: Vec<String>,
     pub added: Candidate,
+    /// Every ψ of the fit with it: the earlier causes' refitted beside the added one's.
+    pub parameters: Vec<Estimate>,
     pub kept: bool,
 }
 
@@ -119,7 +121,7 @@ pub(super) fn forward(
         let kept = cand.lr.is_some_and(|t| t.p_value * left.len() as f64 <= g.alpha)
             && cand.delta_bic.is_some_and(|d| d < 0.0)
             && better_heldout;
-        steps.push(Step { to, added: cand.clone(), kept });
+        steps.push(Step { to, added: cand.clone(), parameters: f.psi.clone(), kept });
         if !kept {
             break;
         }

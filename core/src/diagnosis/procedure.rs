@@ -382,15 +382,14 @@ pub(super) fn extend(
     let first = &space.psi[space.column(psi[0]) - space.p()];
     let at_bound = first.neutral == first.bounds.0 || first.neutral == first.bounds.1;
     let gain = Gain::of(reference, space.rss(&f.model), n, fitted.len(), k, at_bound);
-    let unc = f.report.uncertainty.as_ref();
-    let own = fitted.len();
-    for (j, est) in cand.parameters.iter_mut().enumerate() {
-        let i = own + j;
-        est.value = f.report.theta[i];
-        est.at_bound = at_bound_of(&f.report, i);
-        est.std_error = unc.map(|u| u.std_errors[i]).filter(|s| s.is_finite());
-        est.ci95 = unc.map(|u| [u.ci95[i].0, u.ci95[i].1]).filter(|c| c[0].is_finite());
-    }
+    let p = space.p();
+    let estimated: Vec<Estimate> = columns
+        .iter()
+        .enumerate()
+        .filter(|(_, &c)| c >= p)
+        .map(|(i, &c)| estimate(&f.report, i, space.ids[c], Some(space.psi[c - p].neutral)))
+        .collect();
+    cand.parameters = estimated[estimated.len() - k..].to_vec();
     cand.fitted = true;
     cand.stop_reason = Some(f.report.termination.brief());
     cand.lr = Some(Test { statistic: gain.statistic, p_value: gain.p_value });
@@ -408,15 +407,17 @@ pub(super) fn extend(
     cand.heldout_rms = space.predict(ev, &point)?;
     let rss = space.rss(&f.model);
     cand.model = Some(f.model);
-    Ok(Extended { point, columns, rss })
+    Ok(Extended { point, columns, rss, psi: estimated })
 }
 
-/// An extended fit: every column's value at it, the columns it fitted, its weighted RSS.
+/// An extended fit: every column's value at it, the columns it fitted, its weighted RSS and
+/// the estimates of every ψ it fitted.
 #[derive(Clone)]
 pub(super) struct Extended {
     pub point: Vec<f64>,
     pub columns: Vec<usize>,
     pub rss: f64,
+    pub psi: Vec<Estimate>,
 }
 
 /// Each extended fit's θ̂ with ψ at ψ₀ (one batch): what its θ alone gives, and the refit of
@@ -456,10 +457,20 @@ fn neutral_check(
     Ok(better)
 }
 
-/// The bound parameter `i` of a fit ended on, if any.
-fn at_bound_of(report: &Report, i: usize) -> Option<Bound> {
-    let upper = report.active_bounds.iter().find(|(k, _)| *k == i)?.1;
-    Some(if upper { Bound::Upper } else { Bound::Lower })
+/// The fit's estimate of its parameter `i` (`id`, with ψ₀ `neutral` for an extension): value,
+/// standard error, interval, and the bound it ended on, if any.
+fn estimate(report: &Report, i: usize, id: Param, neutral: Option<f64>) -> Estimate {
+    let unc = report.uncertainty.as_ref();
+    let at_bound =
+        report.active_bounds.iter().find(|(k, _)| *k == i).map(|b| if b.1 { Bound::Upper } else { Bound::Lower });
+    Estimate {
+        name: id.name().into(),
+        value: report.theta[i],
+        std_error: unc.map(|u| u.std_errors[i]).filter(|s| s.is_finite()),
+        ci95: unc.map(|u| [u.ci95[i].0, u.ci95[i].1]).filter(|c| c[0].is_finite()),
+        neutral,
+        at_bound,
+    }
 }
 
 /// The baseline's part of the report: its parameters, lack of fit, misfit by phase and in
@@ -479,19 +490,8 @@ fn baseline(
     }
     let times = |k: usize| signals.signals[k].signal.time_s.as_slice();
     let misfits = in_words(&phases, (&q[0], times(0)), (&q[1], times(1)), 4);
-    let unc = base.report.uncertainty.as_ref();
-    let parameters = space.ids[..space.p()]
-        .iter()
-        .enumerate()
-        .map(|(i, n)| Estimate {
-            name: n.name().into(),
-            value: base.report.theta[i],
-            std_error: unc.map(|u| u.std_errors[i]).filter(|s| s.is_finite()),
-            ci95: unc.map(|u| [u.ci95[i].0, u.ci95[i].1]).filter(|c| c[0].is_finite()),
-            neutral: None,
-            at_bound: at_bound_of(&base.report, i),
-        })
-        .collect();
+    let parameters =
+        space.ids[..space.p()].iter().enumerate().map(|(i, n)| estimate(&base.report, i, *n, None)).collect();
     Baseline {
         parameters,
         lack_of_fit,
