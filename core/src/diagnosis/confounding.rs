@@ -1,7 +1,8 @@
 //! Confounding (DESIGN §9): can these data tell two candidates apart? Each candidate's weighted
 //! columns are projected off the baseline's (B̃, what refitting θ cannot absorb). The part of
-//! the residual candidate j explains is P_j e (P_j the projector onto B̃_j); of it, candidate k
-//! cannot mimic ‖(I − P_k) P_j e‖². Divided by s², that is a χ²(rank B̃_j) statistic of "k is
+//! the residual candidate j explains is P_j e (P_j the projector onto B̃_j) before it is fitted,
+//! its fit's change of the outputs after; of it, candidate k cannot mimic ‖(I − P_k) d_j‖².
+//! Divided by s², that is a χ²(rank B̃_j) statistic of "k is
 //! as good as j here": where it is not significant the data cannot separate them — at the
 //! data's own signal-to-noise, which a fixed threshold on the angle between the columns
 //! ignores. The smallest principal angle between the two column spaces is reported beside it,
@@ -48,6 +49,11 @@ impl Projected {
         Self { basis: u.select_columns(&keep) }
     }
 
+    /// P e: the part of the residual `e` these columns explain, linearised.
+    pub fn explained(&self, e: &DVector<f64>) -> DVector<f64> {
+        self.project(e)
+    }
+
     fn rank(&self) -> usize {
         self.basis.ncols()
     }
@@ -57,13 +63,15 @@ impl Projected {
     }
 }
 
-/// Whether candidate `j` (its projection `pj`) is confounded with `k` at level `alpha` on the
-/// weighted residual `e` with residual variance `s2`; `labels` name each datum's signal and
-/// phase.
+/// Whether candidate `j` (its projection `pj`), whose gain is `effect` (weighted outputs, off
+/// the baseline's columns), is confounded with `k` at level `alpha`, the residual variance `s2`;
+/// `labels` name each datum's signal and phase. Before a fit the effect is the linearised one,
+/// P_j e ([`Projected::explained`]); after it, the fit's own change of the outputs, which is
+/// what the linearisation misses where the baseline is far from the extended optimum.
 pub fn confounded(
+    effect: &DVector<f64>,
     (pj, pk): (&Projected, &Projected),
     other: &str,
-    e: &DVector<f64>,
     s2: f64,
     alpha: f64,
     labels: &[(&str, Phase)],
@@ -71,8 +79,7 @@ pub fn confounded(
     if pj.rank() == 0 || pk.rank() == 0 {
         return None;
     }
-    let explained = pj.project(e);
-    let left = &explained - pk.project(&explained);
+    let left = effect - pk.project(effect);
     let separation = left.norm_squared() / s2;
     let p_value = chi2_sf(separation, pj.rank() as f64);
     if p_value <= alpha {
@@ -131,12 +138,20 @@ mod tests {
             let y = bump(0.50).column(0) * size;
             &y - DVector::from_element(n, y.mean())
         };
-        let small = confounded((&bj, &bk), "k", &effect(1.0), 1.0, 0.05, &labels);
+        let small = confounded(&bj.explained(&effect(1.0)), (&bj, &bk), "k", 1.0, 0.05, &labels);
         let c = small.expect("confounded at a small effect");
         assert!(c.cosine > 0.9 && c.p_value > 0.05, "{c:?}");
-        assert!(confounded((&bj, &bk), "k", &effect(30.0), 1.0, 0.05, &labels).is_none());
+        assert!(confounded(&bj.explained(&effect(30.0)), (&bj, &bk), "k", 1.0, 0.05, &labels).is_none());
         // A bump far away is never confounded with this one.
-        assert!(confounded((&bj, &Projected::of(&a, &bump(0.1))), "far", &effect(3.0), 1.0, 0.05, &labels).is_none());
+        assert!(confounded(
+            &bj.explained(&effect(3.0)),
+            (&bj, &Projected::of(&a, &bump(0.1))),
+            "far",
+            1.0,
+            0.05,
+            &labels
+        )
+        .is_none());
         assert!(c.differ_most.starts_with("pressure in"), "{}", c.differ_most);
     }
 }

@@ -1,7 +1,7 @@
 //! The diagnosis, step by step (module docs of [`super`]).
 
 use super::catalogue::Cause;
-use super::confounding::{confounded, Projected};
+use super::confounding::{confounded, Confounding, Projected};
 use super::forward::forward;
 use super::lack_of_fit::lack_of_fit;
 use super::linear::Linear;
@@ -9,7 +9,7 @@ use super::report::{
     in_words, structure, Baseline, Bound, Candidate, Diagnosis, Estimate, LackOfFit, NoiseLevels, Prediction, Refit,
     ScoreReport, Test, Verdict,
 };
-use super::score::{score, Score, Side};
+use super::score::{project_off, score, Score, Side};
 use super::space::{Fitted, Space};
 use super::start::one_step_points;
 use super::statistics::{holm, Gain};
@@ -24,6 +24,7 @@ use crate::measured::recording::Recording;
 use crate::model::cycle::CycleSettings;
 use crate::model::heart::HeartModel;
 use crate::model::parameters::Named;
+use nalgebra::DMatrix;
 use std::collections::BTreeMap;
 
 /// Where the diagnosis gets evaluators: one per objective (in-process, or a pool of workers).
@@ -188,6 +189,9 @@ fn attempt(
         let f = extend(&mut space, ev, &lin, reference, &setup.causes[k], from, &mut candidates[k])?;
         fits.push((k, f));
     }
+    for (k, f) in &fits {
+        candidates[*k].confounded_with = tests.confounding_after(&space, &lin, *k, f);
+    }
     let better = neutral_check(&mut space, ev, &lin, &fits, &mut candidates, progress)?;
 
     let noise = NoiseLevels::of(&space.signals);
@@ -277,6 +281,24 @@ impl Tests {
             .collect()
     }
 
+    /// Candidate `k`'s confounding with the others once fitted (`fit`): its fit's change of the
+    /// weighted outputs, off the baseline's columns, against each other candidate's columns.
+    fn confounding_after(&self, space: &Space, lin: &Linear, k: usize, fit: &Extended) -> Vec<Confounding> {
+        let (data, weights) = (&space.problem.data, &space.problem.weights);
+        let change = &lin.e - Linear::residual(data, weights, &fit.model);
+        let effect =
+            project_off(&lin.weighted(&lin.free), &DMatrix::from_column_slice(change.len(), 1, change.as_slice()));
+        let effect = effect.column(0).into_owned();
+        (0..space.setup.causes.len())
+            .filter(|&j| j != k && self.untestable[j].is_none())
+            .filter_map(|j| {
+                let other = space.setup.causes[j].name;
+                let alpha = space.setup.significance;
+                confounded(&effect, (&self.projected[k], &self.projected[j]), other, lin.s2, alpha, &lin.labels)
+            })
+            .collect()
+    }
+
     /// Candidate `k` as tested, not yet fitted.
     pub fn candidate(&self, space: &Space, lin: &Linear, k: usize) -> Candidate {
         let c = &space.setup.causes[k];
@@ -317,7 +339,8 @@ impl Tests {
                 .filter(|&j| j != k && self.untestable[j].is_none() && self.untestable[k].is_none())
                 .filter_map(|j| {
                     let other = space.setup.causes[j].name;
-                    confounded((&self.projected[k], &self.projected[j]), other, &lin.e, lin.s2, alpha, &lin.labels)
+                    let effect = self.projected[k].explained(&lin.e);
+                    confounded(&effect, (&self.projected[k], &self.projected[j]), other, lin.s2, alpha, &lin.labels)
                 })
                 .collect(),
             heldout_worse: false,
@@ -406,8 +429,8 @@ pub(super) fn extend(
     let point = space.point(at, &columns, &f.report.theta);
     cand.heldout_rms = space.predict(ev, &point)?;
     let rss = space.rss(&f.model);
-    cand.model = Some(f.model);
-    Ok(Extended { point, columns, rss, psi: estimated })
+    cand.model = Some(f.model.clone());
+    Ok(Extended { point, columns, rss, psi: estimated, model: f.model })
 }
 
 /// An extended fit: every column's value at it, the columns it fitted, its weighted RSS and
@@ -418,6 +441,8 @@ pub(super) struct Extended {
     pub columns: Vec<usize>,
     pub rss: f64,
     pub psi: Vec<Estimate>,
+    /// Its outputs.
+    pub model: Vec<f64>,
 }
 
 /// Each extended fit's θ̂ with ψ at ψ₀ (one batch): what its θ alone gives, and the refit of
