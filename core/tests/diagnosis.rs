@@ -147,10 +147,13 @@ fn summary(d: &Diagnosis) -> String {
             )
         })
         .collect();
+    let steps: Vec<String> =
+        d.forward.iter().map(|s| format!("{} on {:?} kept {}", s.added.cause, s.to, s.kept)).collect();
     format!(
-        "{:?} cause {:?} alt {:?}; lack of fit {:?}; noise {:?}\n  {}\n  {}",
+        "{:?} cause {:?} also {:?} (forward steps {steps:?}) alt {:?}; lack of fit {:?}; noise {:?}\n  {}\n  {}",
         d.verdict,
         d.cause,
+        d.also,
         d.alternatives,
         d.baseline.lack_of_fit,
         d.noise,
