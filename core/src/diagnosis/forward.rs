@@ -7,30 +7,19 @@
 //! held-out beats get no worse. At most [`MOST`] causes; a step that adds nothing costs no
 //! simulation.
 
+use super::extension::{extend, Extended};
 use super::linear::Linear;
-use super::procedure::{extend, DiagnosisError, Evaluators, Extended, Tests};
-use super::report::{Candidate, Estimate, Verdict};
+use super::ranking::Tests;
+use super::report::{Candidate, Step, Verdict};
 use super::score::{score, Side};
+use super::setup::{DiagnosisError, Evaluators};
 use super::space::Space;
 use super::start::one_step_points;
 use super::statistics::holm;
 use super::verdict::{heldout_misfit, Decided, Grounds};
-use serde::Serialize;
 
 /// The most causes a verdict names.
 pub const MOST: usize = 3;
-
-/// One forward step: the candidate added (its score at the fit before, its fit on top of it)
-/// to the causes named so far, and whether it was kept.
-#[derive(Clone, Debug, Serialize)]
-pub struct Step {
-    /// The causes before this step.
-    pub to: Vec<String>,
-    pub added: Candidate,
-    /// Every ψ of the fit with it: the earlier causes' refitted beside the added one's.
-    pub parameters: Vec<Estimate>,
-    pub kept: bool,
-}
 
 /// The forward steps from the single-cause verdict `first`; the verdict they lead to and the
 /// steps tried.

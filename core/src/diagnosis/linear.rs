@@ -2,8 +2,8 @@
 //! ψ at (θ̂, ψ₀), weighted by √W, with the weighted residual there. The score tests, the
 //! confounding, the one-step starts, the lack of fit's null and the forward step all read it.
 
-use super::procedure::{DiagnosisError, Evaluators};
 use super::sensitivity::columns;
+use super::setup::{DiagnosisError, Evaluators};
 use super::space::{Fitted, Space};
 use crate::model::cycle::Phase;
 use crate::model::parameters::Named;

@@ -28,19 +28,23 @@
 
 pub mod catalogue;
 pub mod confounding;
+mod extension;
 pub mod forward;
 pub mod lack_of_fit;
 mod linear;
 pub mod noise;
 mod procedure;
+mod ranking;
 pub mod report;
 pub mod score;
 mod sensitivity;
+mod setup;
 pub mod signals;
 mod space;
 mod start;
 pub mod statistics;
 pub mod verdict;
 
-pub use procedure::{diagnose, DiagnosisError, Evaluators, Heldout, Setup};
+pub use procedure::diagnose;
 pub use report::Diagnosis;
+pub use setup::{DiagnosisError, Evaluators, Heldout, Setup};

@@ -1,102 +1,17 @@
 //! The diagnosis, step by step (module docs of [`super`]).
 
-use super::catalogue::Cause;
-use super::confounding::{confounded, Confounding, Projected};
+use super::extension::{estimate, extend, Extended};
 use super::forward::forward;
 use super::lack_of_fit::lack_of_fit;
 use super::linear::Linear;
-use super::report::{
-    in_words, structure, Baseline, Bound, Candidate, Diagnosis, Estimate, LackOfFit, NoiseLevels, Prediction, Refit,
-    ScoreReport, Test, Verdict,
-};
-use super::score::{project_off, score, Score, Side};
+use super::ranking::Tests;
+use super::report::{in_words, structure, Baseline, Candidate, Diagnosis, LackOfFit, Prediction, Refit, Verdict};
+use super::setup::{DiagnosisError, Evaluators, Setup};
 use super::space::{Fitted, Space};
 use super::start::one_step_points;
-use super::statistics::{holm, Gain};
 use super::verdict::{decide, Decided, Grounds};
-use crate::calibration::beat::RecordingNoise;
-use crate::calibration::measurement::Measurement;
-use crate::calibration::objective::{Objective, ObjectiveError};
-use crate::calibration::optim::{EvalFailure, Evaluator, Options, Report};
 use crate::calibration::parameter::{Param, Parameter};
-use crate::error::Invalid;
-use crate::measured::recording::Recording;
-use crate::model::cycle::CycleSettings;
-use crate::model::heart::HeartModel;
-use crate::model::parameters::Named;
-use nalgebra::DMatrix;
 use std::collections::BTreeMap;
-
-/// Where the diagnosis gets evaluators: one per objective (in-process, or a pool of workers).
-pub trait Evaluators {
-    /// An evaluator of `objective` ([`DiagnosisError::NoEvaluator`] when none can be had).
-    fn evaluator(&mut self, objective: &Objective) -> Result<Box<dyn Evaluator + '_>, DiagnosisError>;
-}
-
-/// Why a diagnosis could not be made.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum DiagnosisError {
-    /// A field of the setup or the catalogue is rejected.
-    #[error(transparent)]
-    Invalid(#[from] Invalid),
-    /// No evaluator for an objective (the model cannot be prepared, the workers are gone, a log
-    /// cannot be opened).
-    #[error("{0}")]
-    NoEvaluator(String),
-    /// The model fails at the baseline fit.
-    #[error("at the baseline fit: {0}")]
-    AtBaseline(EvalFailure),
-    /// A baseline parameter's sensitivity column could not be formed.
-    #[error("sensitivity column `{name}`: {why}")]
-    Sensitivity { name: String, why: String },
-    /// A fit did not start (its start point could not be evaluated).
-    #[error("the fit of {names:?} did not run: {why}")]
-    DidNotRun { names: Vec<String>, why: String },
-    /// The model fails at a fitted point.
-    #[error("at the fit of {names:?}: {failure}")]
-    AtFit { names: Vec<String>, failure: EvalFailure },
-}
-
-impl From<ObjectiveError> for DiagnosisError {
-    fn from(e: ObjectiveError) -> Self {
-        DiagnosisError::NoEvaluator(e.to_string())
-    }
-}
-
-/// A beat predicted, never fitted: its recording and the cycle it was recorded with (another
-/// preload, say).
-#[derive(Clone, Debug)]
-pub struct Heldout {
-    /// What the report calls it: the recording's file, or the beat's number in a subject.
-    pub label: String,
-    pub recording: Recording,
-    pub cycle: CycleSettings,
-}
-
-/// What a diagnosis needs.
-#[derive(Clone, Debug)]
-pub struct Setup {
-    /// The baseline model (its cycle: the recorded beat's).
-    pub model: HeartModel,
-    /// The baseline θ: each parameter with its start and bounds.
-    pub parameters: Vec<Parameter>,
-    /// The recorded beat (with its phase column).
-    pub recording: Recording,
-    /// Each signal's noise, where it is known from more than this beat (a whole recording's);
-    /// `None`: estimated within the beat.
-    pub noise: Option<RecordingNoise>,
-    /// How the recording measured the beat (its instruments): the fits' measurement, the
-    /// measurement causes' ψ set on top of it.
-    pub measurement: Measurement,
-    pub optimiser: Options,
-    /// The candidates.
-    pub causes: Vec<Cause>,
-    pub heldout: Vec<Heldout>,
-    /// Family-wise α.
-    pub significance: f64,
-    /// How many of the best candidates get a full extended fit.
-    pub fit_best: usize,
-}
 
 /// The most times the baseline is refitted from an extended fit's θ̂.
 const MAX_REFITS: usize = 2;
@@ -194,7 +109,7 @@ fn attempt(
     }
     let better = neutral_check(&mut space, ev, &lin, &fits, &mut candidates, progress)?;
 
-    let noise = NoiseLevels::of(&space.signals);
+    let noise = space.signals.levels();
     let (decided, forward) = {
         let grounds = Grounds {
             tried: setup.causes.len(),
@@ -225,130 +140,6 @@ fn attempt(
         baseline_unsettled: false,
     };
     Ok((diagnosis, better))
-}
-
-/// The score test of every candidate at the baseline (one Jacobian), Holm-adjusted, with each
-/// candidate's projected columns for the confounding.
-pub(super) struct Tests {
-    scores: Vec<Score>,
-    adjusted: Vec<f64>,
-    projected: Vec<Projected>,
-    /// Why a candidate is untestable (its sensitivity failed), per candidate.
-    pub untestable: Vec<Option<String>>,
-}
-
-impl Tests {
-    fn of(space: &Space, lin: &Linear) -> Self {
-        let a = lin.weighted(&lin.free);
-        let (mut scores, mut projected, mut untestable) = (Vec::new(), Vec::new(), Vec::new());
-        for c in &space.setup.causes {
-            let cols: Vec<usize> = c.parameters.iter().map(|x| space.column(x.parameter)).collect();
-            let why = c.parameters.iter().zip(&cols).find_map(|(x, &col)| {
-                let why = lin.failed[col].as_ref()?;
-                Some(format!("`{}`'s sensitivity: {why}", x.parameter))
-            });
-            let b = lin.weighted(&cols);
-            let side = match cols.as_slice() {
-                [col] => {
-                    let row = &space.psi[col - space.p()];
-                    Side::of(row.neutral, row.bounds)
-                }
-                _ => Side::Inside,
-            };
-            scores.push(match why {
-                Some(_) => Score { statistic: 0.0, dof: 0, p_value: 1.0 },
-                None => score(&a, &b, &lin.e, lin.s2, side),
-            });
-            projected.push(Projected::of(&a, &b));
-            untestable.push(why);
-        }
-        let adjusted = holm(&scores.iter().map(|s| s.p_value).collect::<Vec<_>>());
-        Self { scores, adjusted, projected, untestable }
-    }
-
-    /// The candidates to fit: the `fit_best` best by score among the testable — those
-    /// significant after Holm, or regardless where the baseline misfits.
-    fn to_fit(&self, misfit: bool, alpha: f64, fit_best: usize) -> Vec<usize> {
-        if !misfit && !self.adjusted.iter().any(|q| *q <= alpha) {
-            return Vec::new();
-        }
-        let mut order: Vec<usize> = (0..self.scores.len()).collect();
-        order.sort_by(|&x, &y| self.scores[x].p_value.total_cmp(&self.scores[y].p_value));
-        order
-            .into_iter()
-            .filter(|&k| self.untestable[k].is_none() && (misfit || self.adjusted[k] <= alpha))
-            .take(fit_best)
-            .collect()
-    }
-
-    /// Candidate `k`'s confounding with the others once fitted (`fit`): its fit's change of the
-    /// weighted outputs, off the baseline's columns, against each other candidate's columns.
-    fn confounding_after(&self, space: &Space, lin: &Linear, k: usize, fit: &Extended) -> Vec<Confounding> {
-        let (data, weights) = (&space.problem.data, &space.problem.weights);
-        let change = &lin.e - Linear::residual(data, weights, &fit.model);
-        let effect =
-            project_off(&lin.weighted(&lin.free), &DMatrix::from_column_slice(change.len(), 1, change.as_slice()));
-        let effect = effect.column(0).into_owned();
-        (0..space.setup.causes.len())
-            .filter(|&j| j != k && self.untestable[j].is_none())
-            .filter_map(|j| {
-                let other = space.setup.causes[j].name;
-                let alpha = space.setup.significance;
-                confounded(&effect, (&self.projected[k], &self.projected[j]), other, lin.s2, alpha, &lin.labels)
-            })
-            .collect()
-    }
-
-    /// Candidate `k` as tested, not yet fitted.
-    pub fn candidate(&self, space: &Space, lin: &Linear, k: usize) -> Candidate {
-        let c = &space.setup.causes[k];
-        let alpha = space.setup.significance;
-        Candidate {
-            cause: c.name.to_string(),
-            meaning: c.meaning.to_string(),
-            parameters: c
-                .parameters
-                .iter()
-                .map(|x| {
-                    let v = space.psi[space.column(x.parameter) - space.p()].neutral;
-                    Estimate {
-                        name: x.parameter.name().into(),
-                        value: v,
-                        std_error: None,
-                        ci95: None,
-                        neutral: Some(v),
-                        at_bound: None,
-                    }
-                })
-                .collect(),
-            score: ScoreReport {
-                statistic: self.scores[k].statistic,
-                dof: self.scores[k].dof,
-                p_value: self.scores[k].p_value,
-                p_adjusted: self.adjusted[k],
-            },
-            fitted: false,
-            lr: None,
-            delta_aic: None,
-            delta_bic: None,
-            rms: None,
-            lack_of_fit: None,
-            heldout_rms: Vec::new(),
-            model: None,
-            confounded_with: (0..space.setup.causes.len())
-                .filter(|&j| j != k && self.untestable[j].is_none() && self.untestable[k].is_none())
-                .filter_map(|j| {
-                    let other = space.setup.causes[j].name;
-                    let effect = self.projected[k].explained(&lin.e);
-                    confounded(&effect, (&self.projected[k], &self.projected[j]), other, lin.s2, alpha, &lin.labels)
-                })
-                .collect(),
-            heldout_worse: false,
-            untestable: self.untestable[k].clone(),
-            stop_reason: None,
-            rss_at_neutral: None,
-        }
-    }
 }
 
 /// Each candidate to fit's best start: the baseline, or the best of its Gauss–Newton one-step
@@ -382,67 +173,6 @@ fn starts(
         }
     }
     Ok(best.into_iter().map(|(k, (_, point))| (k, point)).collect())
-}
-
-/// Fits `cause` on top of a reference fit — its point (every column's value), the columns it
-/// fitted and its weighted RSS — from `from` (every column's value), and fills `cand` with the
-/// fit, its gain over the reference, its lack of fit and its held-out predictions.
-pub(super) fn extend(
-    space: &mut Space,
-    ev: &mut dyn Evaluators,
-    lin: &Linear,
-    (at, fitted, reference): (&[f64], &[usize], f64),
-    cause: &Cause,
-    from: &[f64],
-    cand: &mut Candidate,
-) -> Result<Extended, DiagnosisError> {
-    let psi: Vec<Param> = cause.parameters.iter().map(|x| x.parameter).collect();
-    let columns: Vec<usize> = fitted.iter().copied().chain(psi.iter().map(|x| space.column(*x))).collect();
-    let start: Vec<f64> = columns.iter().map(|&c| from[c]).collect();
-    let f = space.fit(ev, &columns, &start)?;
-    let k = psi.len();
-    let n = space.problem.data.len();
-    let first = &space.psi[space.column(psi[0]) - space.p()];
-    let at_bound = first.neutral == first.bounds.0 || first.neutral == first.bounds.1;
-    let gain = Gain::of(reference, space.rss(&f.model), n, fitted.len(), k, at_bound);
-    let p = space.p();
-    let estimated: Vec<Estimate> = columns
-        .iter()
-        .enumerate()
-        .filter(|(_, &c)| c >= p)
-        .map(|(i, &c)| estimate(&f.report, i, space.ids[c], Some(space.psi[c - p].neutral)))
-        .collect();
-    cand.parameters = estimated[estimated.len() - k..].to_vec();
-    cand.fitted = true;
-    cand.stop_reason = Some(f.report.termination.brief());
-    cand.lr = Some(Test { statistic: gain.statistic, p_value: gain.p_value });
-    cand.delta_aic = Some(gain.delta_aic);
-    cand.delta_bic = Some(gain.delta_bic);
-    cand.rms = Some(space.signals.rms(&f.model));
-    let design: Vec<usize> = columns
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| !f.report.active_bounds.iter().any(|(k, _)| k == i))
-        .map(|(_, &col)| col)
-        .collect();
-    cand.lack_of_fit = Some(lack_of_fit(&space.signals, &f.model, &lin.weighted(&design)));
-    let point = space.point(at, &columns, &f.report.theta);
-    cand.heldout_rms = space.predict(ev, &point)?;
-    let rss = space.rss(&f.model);
-    cand.model = Some(f.model.clone());
-    Ok(Extended { point, columns, rss, psi: estimated, model: f.model })
-}
-
-/// An extended fit: every column's value at it, the columns it fitted, its weighted RSS and
-/// the estimates of every ψ it fitted.
-#[derive(Clone)]
-pub(super) struct Extended {
-    pub point: Vec<f64>,
-    pub columns: Vec<usize>,
-    pub rss: f64,
-    pub psi: Vec<Estimate>,
-    /// Its outputs.
-    pub model: Vec<f64>,
 }
 
 /// Each extended fit's θ̂ with ψ at ψ₀ (one batch): what its θ alone gives, and the refit of
@@ -480,22 +210,6 @@ fn neutral_check(
         }
     }
     Ok(better)
-}
-
-/// The fit's estimate of its parameter `i` (`id`, with ψ₀ `neutral` for an extension): value,
-/// standard error, interval, and the bound it ended on, if any.
-fn estimate(report: &Report, i: usize, id: Param, neutral: Option<f64>) -> Estimate {
-    let unc = report.uncertainty.as_ref();
-    let at_bound =
-        report.active_bounds.iter().find(|(k, _)| *k == i).map(|b| if b.1 { Bound::Upper } else { Bound::Lower });
-    Estimate {
-        name: id.name().into(),
-        value: report.theta[i],
-        std_error: unc.map(|u| u.std_errors[i]).filter(|s| s.is_finite()),
-        ci95: unc.map(|u| [u.ci95[i].0, u.ci95[i].1]).filter(|c| c[0].is_finite()),
-        neutral,
-        at_bound,
-    }
 }
 
 /// The baseline's part of the report: its parameters, lack of fit, misfit by phase and in

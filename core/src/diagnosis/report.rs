@@ -3,8 +3,6 @@
 //! residual signs; the largest of them, and the landmark differences, in words.
 
 use super::confounding::Confounding;
-use super::forward::Step;
-use super::signals::Signals;
 use super::statistics::{runs_test, Runs};
 use crate::model::cycle::Phase;
 use serde::Serialize;
@@ -81,20 +79,6 @@ pub struct NoiseLevels {
     /// Each signal's serial correlation φ, where any is correlated.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub phi: Option<Vec<f64>>,
-}
-
-impl NoiseLevels {
-    /// Each signal's σ̂, its degrees of freedom and, where any is correlated, φ.
-    pub fn of(signals: &Signals) -> Self {
-        let s = &signals.signals;
-        NoiseLevels {
-            pressure_kpa: s[0].noise.noise.sd,
-            volume_mm3: s[1].noise.noise.sd,
-            aortic_kpa: s.get(2).map(|s| s.noise.noise.sd),
-            dof: s.iter().map(|s| s.noise.noise.dof).collect(),
-            phi: signals.effective_size().map(|_| s.iter().map(|s| s.noise.phi).collect()),
-        }
-    }
 }
 
 /// A fitted parameter in the job's units.
@@ -232,6 +216,18 @@ pub struct Candidate {
     /// optimum and is refitted).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rss_at_neutral: Option<f64>,
+}
+
+/// One forward step: the candidate added (its score at the fit before, its fit on top of it)
+/// to the causes named so far, and whether it was kept.
+#[derive(Clone, Debug, Serialize)]
+pub struct Step {
+    /// The causes before this step.
+    pub to: Vec<String>,
+    pub added: Candidate,
+    /// Every ψ of the fit with it: the earlier causes' refitted beside the added one's.
+    pub parameters: Vec<Estimate>,
+    pub kept: bool,
 }
 
 /// The score test of a candidate, with its Holm-adjusted p-value.

@@ -6,7 +6,7 @@
 //! recording's noise is estimated within the beat).
 
 use super::noise::{self, Correlated, Noise};
-use super::report::{Quantity, Rms};
+use super::report::{NoiseLevels, Quantity, Rms};
 use crate::calibration::beat::{RecordingNoise, SignalNoise};
 use crate::error::Invalid;
 use crate::measured::recording::{Recording, Signal};
@@ -92,6 +92,18 @@ impl Signals {
                 }
             })
             .collect()
+    }
+
+    /// Each signal's σ̂, its degrees of freedom and, where any is correlated, φ.
+    pub fn levels(&self) -> NoiseLevels {
+        let s = &self.signals;
+        NoiseLevels {
+            pressure_kpa: s[0].noise.noise.sd,
+            volume_mm3: s[1].noise.noise.sd,
+            aortic_kpa: s.get(2).map(|s| s.noise.noise.sd),
+            dof: s.iter().map(|s| s.noise.noise.dof).collect(),
+            phi: self.effective_size().map(|_| s.iter().map(|s| s.noise.phi).collect()),
+        }
     }
 
     /// The RMS misfit of each signal against `model`.

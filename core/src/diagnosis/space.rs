@@ -2,8 +2,8 @@
 //! objective for all of them, so any point — the baseline, a one-step start, an extended fit
 //! with the other ψ at ψ₀ — is evaluated in one batch, and every simulation is counted.
 
-use super::procedure::{DiagnosisError, Evaluators, Setup};
 use super::report::Prediction;
+use super::setup::{DiagnosisError, Evaluators, Setup};
 use super::signals::{recording_rms, Signals};
 use crate::calibration::beat::{BeatOutputs, Comparison};
 use crate::calibration::objective::Objective;
