@@ -58,10 +58,10 @@ pub fn decide(candidates: &mut [Candidate], g: &Grounds) -> Decided {
         (None, Some(_)) => std::cmp::Ordering::Greater,
         (None, None) => a.score.p_value.total_cmp(&b.score.p_value),
     });
-    if let Some(before) = heldout_misfit(g.baseline_heldout, g.noise) {
-        for c in candidates.iter_mut().filter(|c| c.fitted) {
-            c.heldout_worse = heldout_misfit(&c.heldout_rms, g.noise).is_some_and(|after| after > before);
-        }
+    let before = heldout_misfit(g.baseline_heldout, g.noise);
+    for c in candidates.iter_mut() {
+        let after = heldout_misfit(&c.heldout_rms, g.noise);
+        c.heldout_worse = c.fitted && before.zip(after).is_some_and(|(b, a)| a > b);
     }
     let decided =
         |verdict, cause, alternatives, closest| Decided { verdict, cause, also: Vec::new(), alternatives, closest };
@@ -98,4 +98,79 @@ pub fn decide(candidates: &mut [Candidate], g: &Grounds) -> Decided {
         }
     }
     decided(Verdict::Explained, Some(best.cause.clone()), alternatives, None)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnosis::confounding::Confounding;
+    use crate::diagnosis::report::{LackOfFit, Rms, ScoreReport, Test};
+
+    static NOISE: NoiseLevels =
+        NoiseLevels { pressure_kpa: 0.05, volume_mm3: 150.0, aortic_kpa: None, dof: Vec::new(), phi: None };
+
+    fn rms(pressure_kpa: f64) -> Prediction {
+        Prediction::Rms(Rms { pressure_kpa, volume_mm3: 150.0, aortic_kpa: None })
+    }
+
+    /// A fitted candidate with LR p-value `p`, ΔBIC `bic`, at the noise after, predicting the
+    /// one held-out beat with a pressure RMS `heldout` (kPa).
+    fn fitted(cause: &str, p: f64, bic: f64, heldout: f64) -> Candidate {
+        Candidate {
+            cause: cause.into(),
+            meaning: String::new(),
+            parameters: Vec::new(),
+            score: ScoreReport { statistic: 30.0, dof: 1, p_value: 1e-8, p_adjusted: 1e-7 },
+            fitted: true,
+            lr: Some(Test { statistic: 30.0, p_value: p }),
+            delta_aic: Some(bic),
+            delta_bic: Some(bic),
+            rms: None,
+            lack_of_fit: Some(LackOfFit {
+                statistic: 1.0,
+                p_value: 0.5,
+                pressure: [1.0, 0.5],
+                volume: [1.0, 0.5],
+                aortic: None,
+            }),
+            heldout_rms: vec![rms(heldout)],
+            model: None,
+            confounded_with: Vec::new(),
+            heldout_worse: false,
+            untestable: None,
+            stop_reason: None,
+            rss_at_neutral: None,
+        }
+    }
+
+    fn grounds(baseline_heldout: &[Prediction]) -> Grounds<'_> {
+        Grounds { tried: 9, alpha: 0.01, misfit: true, any_significant: true, baseline_heldout, noise: &NOISE }
+    }
+
+    /// The held-out beats take part: the best fit by BIC that predicts them worse than the
+    /// baseline is not named (`unexplained`, it comes closest); one that predicts them better
+    /// is, and a candidate confounded with it is its alternative.
+    #[test]
+    fn a_cause_that_predicts_the_held_out_beats_worse_is_not_named() {
+        let baseline = [rms(0.40)];
+        let mut worse = vec![fitted("a", 1e-20, -500.0, 0.55), fitted("b", 1e-10, -100.0, 0.20)];
+        let d = decide(&mut worse, &grounds(&baseline));
+        assert_eq!((d.verdict, d.closest.as_deref()), (Verdict::Unexplained, Some("a")), "{d:?}");
+        assert!(worse[0].heldout_worse && !worse[1].heldout_worse);
+
+        let mut better = vec![fitted("a", 1e-20, -500.0, 0.30), fitted("b", 1e-10, -100.0, 0.20)];
+        better[0].confounded_with.push(Confounding {
+            with: "c".into(),
+            cosine: 0.99,
+            separation: 0.5,
+            p_value: 0.5,
+            differ_most: String::new(),
+        });
+        let d = decide(&mut better, &grounds(&baseline));
+        assert_eq!((d.verdict, d.cause.as_deref()), (Verdict::Explained, Some("a")), "{d:?}");
+        assert_eq!(d.alternatives, ["c"], "b is 400 worse in BIC, c is confounded");
+        // Without held-out beats the same fit is named.
+        let d = decide(&mut worse, &grounds(&[]));
+        assert_eq!(d.cause.as_deref(), Some("a"));
+    }
 }
