@@ -6,6 +6,7 @@ use super::catalogue::Cause;
 use super::lack_of_fit::lack_of_fit;
 use super::linear::Linear;
 use super::report::{Bound, Candidate, Estimate, Test};
+use super::score::Side;
 use super::setup::{DiagnosisError, Evaluators};
 use super::space::Space;
 use super::statistics::Gain;
@@ -31,8 +32,7 @@ pub fn extend(
     let f = space.fit(ev, &columns, &start)?;
     let k = psi.len();
     let n = space.problem.data.len();
-    let first = &space.psi[space.column(psi[0]) - space.p()];
-    let at_bound = first.neutral == first.bounds.0 || first.neutral == first.bounds.1;
+    let at_bound = space.side(&columns[fitted.len()..]) != Side::Inside;
     let gain = Gain::of(reference, space.rss(&f.model), n, fitted.len(), k, at_bound);
     let p = space.p();
     let estimated: Vec<Estimate> = columns

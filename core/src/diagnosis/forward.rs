@@ -11,7 +11,7 @@ use super::extension::{extend, Extended};
 use super::linear::Linear;
 use super::ranking::Tests;
 use super::report::{Candidate, Step, Verdict};
-use super::score::{score, Side};
+use super::score::score;
 use super::setup::{DiagnosisError, Evaluators};
 use super::space::Space;
 use super::start::one_step_points;
@@ -47,11 +47,10 @@ pub(super) fn forward(
     };
     let (mut named, mut at, mut last) = (vec![*k1], fit1.clone(), c1.clone());
     let mut steps = Vec::new();
-    let (data, weights) = (space.problem.data.clone(), space.problem.weights.clone());
     while named.len() < MOST {
         let model = last.model.as_ref().expect("fitted");
-        let e = Linear::residual(&data, &weights, model);
-        let n = data.len();
+        let e = Linear::residual(&space.problem.data, &space.problem.weights, model);
+        let n = e.len();
         let a = lin.weighted(&at.columns);
         let s2 = at.rss / (n - at.columns.len()).max(1) as f64;
         let shares = |j: usize| causes[j].parameters.iter().any(|x| at.columns.contains(&space.column(x.parameter)));
@@ -63,11 +62,7 @@ pub(super) fn forward(
             .iter()
             .map(|&j| {
                 let cols: Vec<usize> = causes[j].parameters.iter().map(|x| space.column(x.parameter)).collect();
-                let side = match cols.as_slice() {
-                    [col] => Side::of(space.psi[col - space.p()].neutral, space.psi[col - space.p()].bounds),
-                    _ => Side::Inside,
-                };
-                score(&a, &lin.weighted(&cols), &e, s2, side)
+                score(&a, &lin.weighted(&cols), &e, s2, space.side(&cols))
             })
             .collect();
         let adjusted = holm(&scores.iter().map(|s| s.p_value).collect::<Vec<_>>());

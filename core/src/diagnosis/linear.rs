@@ -51,7 +51,7 @@ impl Linear {
         let n = problem.data.len();
         let sw: Vec<f64> = problem.weights.iter().map(|w| w.sqrt()).collect();
         let model = sensitivity.centre;
-        let e = DVector::from_iterator(n, problem.data.iter().zip(&model).zip(&sw).map(|((d, m), s)| (d - m) * s));
+        let e = Self::residual(&problem.data, &problem.weights, &model);
         let jac = sensitivity.jac;
         let every = DMatrix::from_fn(n, jac.ncols(), |i, j| sw[i] * jac[(i, j)]);
         // θ on a bound is held there by the constraint, not by the data: its column is no

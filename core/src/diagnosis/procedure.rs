@@ -191,7 +191,7 @@ fn neutral_check(
     progress(&format!("extended fits' θ̂ at ψ₀: {} points in one batch", fits.len()));
     let p = space.p();
     let points: Vec<Vec<f64>> =
-        fits.iter().map(|(_, f)| space.point(&lin.centre, &(0..p).collect::<Vec<_>>(), &f.point[..p])).collect();
+        fits.iter().map(|(_, f)| f.point[..p].iter().chain(&lin.centre[p..]).copied().collect()).collect();
     let results = space.evaluate(ev, &points)?;
     let mut better: Option<Better> = None;
     for ((k, f), r) in fits.iter().zip(results) {

@@ -6,7 +6,7 @@ use super::confounding::{confounded, Confounding, Projected};
 use super::extension::Extended;
 use super::linear::Linear;
 use super::report::{Candidate, Estimate, ScoreReport};
-use super::score::{project_off, score, Score, Side};
+use super::score::{project_off, score, Score};
 use super::space::Space;
 use super::statistics::holm;
 use crate::model::parameters::Named;
@@ -34,13 +34,7 @@ impl Tests {
                 Some(format!("`{}`'s sensitivity: {why}", x.parameter))
             });
             let b = lin.weighted(&cols);
-            let side = match cols.as_slice() {
-                [col] => {
-                    let row = &space.psi[col - space.p()];
-                    Side::of(row.neutral, row.bounds)
-                }
-                _ => Side::Inside,
-            };
+            let side = space.side(&cols);
             scores.push(match why {
                 Some(_) => Score { statistic: 0.0, dof: 0, p_value: 1.0 },
                 None => score(&a, &b, &lin.e, lin.s2, side),

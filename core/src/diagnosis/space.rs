@@ -3,6 +3,7 @@
 //! with the other ψ at ψ₀ — is evaluated in one batch, and every simulation is counted.
 
 use super::report::Prediction;
+use super::score::Side;
 use super::setup::{DiagnosisError, Evaluators, Setup};
 use super::signals::{recording_rms, Signals};
 use crate::calibration::beat::{BeatOutputs, Comparison};
@@ -99,6 +100,18 @@ impl<'a> Space<'a> {
     /// The columns of θ and then of `psi`.
     pub fn columns(&self, psi: &[Param]) -> Vec<usize> {
         (0..self.p()).chain(psi.iter().map(|x| self.column(*x))).collect()
+    }
+
+    /// Where a cause's ψ₀ lies in its range, its ψ at `columns`: on a bound only for one
+    /// parameter ([`Side`]: several are tested as if inside).
+    pub fn side(&self, columns: &[usize]) -> Side {
+        match columns {
+            [col] => {
+                let row = &self.psi[col - self.p()];
+                Side::of(row.neutral, row.bounds)
+            }
+            _ => Side::Inside,
+        }
     }
 
     /// The recorded beat's objective of the parameters `ids`.
