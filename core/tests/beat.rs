@@ -17,9 +17,12 @@ fn beat(lv: HeartModel) -> Beat {
     Heart::new(lv, disc, faer::Par::Seq).unwrap().beat()
 }
 
-#[test]
-fn phases_hold_volume_and_windkessel_at_every_step() {
-    let b = beat(coarse());
+/// The phase equations at every step of the beat of `lv`: the volume held in IVC and IVR, and
+/// in ejection I = −V′ and C P_c′ = I − P_c/R with P_c = P − R0 I − K I|I| (the outflow's loss,
+/// which Newton meets exactly, not as its linearisation), both by the step's BDF, within `tol`
+/// kPa at the pressure P. Returns the largest loss K I|I| over ejection (kPa).
+fn phases_hold(lv: HeartModel, tol: &dyn Fn(f64) -> f64) -> f64 {
+    let b = beat(lv.clone());
     assert!(b.failure.is_none(), "{:?}", b.failure);
     let l = b.landmarks;
     let (ed, ivc, ej) = (l.end_diastole.unwrap(), l.end_ivc.unwrap(), l.end_ejection.unwrap());
@@ -34,15 +37,19 @@ fn phases_hold_volume_and_windkessel_at_every_step() {
         };
         assert!(((s.volume_mm3 - held) / held).abs() < 1e-6, "{s:?}");
     }
-    // Ejection: I = −V′ and C P_c′ = I − P_c/R with P_c = P − R0 I, both by the step's BDF.
-    let wk = *coarse().afterload.windkessel().unwrap();
+    let wk = *lv.afterload.windkessel().unwrap();
     let ejection: Vec<_> = b.trace.iter().filter(|s| s.phase == Phase::Ejection).collect();
     let opening = b.trace.iter().rposition(|s| s.phase == Phase::Ivc).unwrap();
     let series: Vec<_> = std::iter::once(&b.trace[opening]).chain(ejection.iter().copied()).collect();
     assert!(series.len() > 5);
     let pc = |k: usize| {
         series[k].pressure_kpa
-            - if k == 0 { 0.0 } else { wk.characteristic_resistance_kpa_s_per_mm3 * series[k].flow_mm3_per_s }
+            - if k == 0 {
+                0.0
+            } else {
+                wk.characteristic_resistance_kpa_s_per_mm3 * series[k].flow_mm3_per_s
+                    + wk.outflow_loss(series[k].flow_mm3_per_s)
+            }
     };
     for k in 1..series.len() {
         let h = series[k].time_s - series[k - 1].time_s;
@@ -55,17 +62,40 @@ fn phases_hold_volume_and_windkessel_at_every_step() {
             (flow + dv).abs() <= 1e-6 * series.iter().map(|s| s.flow_mm3_per_s.abs()).fold(0.0, f64::max),
             "I = −V′ at {k}"
         );
-        // The residual as a pressure error over the step (kPa) is within the Newton tolerance
-        // (cycle.newton_rtol relative to the pressure).
+        // The residual as a pressure error over the step (kPa).
         let res = wk.compliance_mm3_per_kpa * d(&pc) - (flow - pc(k) / wk.resistance_kpa_s_per_mm3);
         let as_pressure = res * h / wk.compliance_mm3_per_kpa;
-        let tol = 10.0 * coarse().cycle.newton_rtol * series[k].pressure_kpa.abs().max(1.0);
+        let tol = tol(series[k].pressure_kpa);
         assert!(as_pressure.abs() <= tol, "Windkessel residual {as_pressure:e} kPa at step {k}");
     }
     assert!(
         ejection.last().unwrap().flow_mm3_per_s.abs()
             < 1e-3 * ejection.iter().map(|s| s.flow_mm3_per_s).fold(0.0, f64::max)
     );
+    ejection.iter().map(|s| wk.outflow_loss(s.flow_mm3_per_s)).fold(0.0, f64::max)
+}
+
+#[test]
+fn phases_hold_volume_and_windkessel_at_every_step() {
+    // Within the Newton tolerance (cycle.newton_rtol) relative to the pressure.
+    let rtol = coarse().cycle.newton_rtol;
+    assert_eq!(phases_hold(coarse(), &|p| 10.0 * rtol * p.abs().max(1.0)), 0.0);
+}
+
+/// With an outflow loss (K = 10⁻¹¹ kPa·s²/mm⁶: an effective orifice of 2.3 cm²) the ejection
+/// meets P = P_c + R0 I + K I|I| at every step to Newton's tolerance of the side condition,
+/// rtol × the sum of its terms' sizes (up to 5·10³ kPa on this beat's shortest steps, where
+/// R0 I's slope in V is large) — a loss lagged a step would miss it by K (ΔI)² ≈ 10⁻² kPa —
+/// and the loss is large enough to matter.
+#[test]
+fn an_outflow_loss_holds_at_every_step_of_ejection() {
+    let mut lv = coarse();
+    let lvcal_core::model::afterload::Afterload::Windkessel(wk) = &mut lv.afterload;
+    wk.outflow_loss_kpa_s2_per_mm6 = 1e-11;
+    let rtol = lv.cycle.newton_rtol;
+    let largest = phases_hold(lv, &|_| rtol * 5e3);
+    eprintln!("largest outflow loss {largest} kPa");
+    assert!(largest > 0.2, "{largest} kPa");
 }
 
 /// Landmarks against a reference at a tight tolerance: the error falls as the tolerance does.

@@ -6,6 +6,7 @@
 
 use faer::Par;
 use lvcal_core::calibration::beat::{BeatModel, BeatOutputs};
+use lvcal_core::calibration::measurement::Measurement;
 use lvcal_core::calibration::objective::Objective;
 use lvcal_core::calibration::optim::{Evaluator, Options};
 use lvcal_core::calibration::parameter::{Param, Parameter};
@@ -173,13 +174,29 @@ fn hidden(cause: &str, seed: u64) {
         "time_lag" => vec![("pressure_lag_s", rng.random_range(0.006..0.015))],
         "asynchronous_activation" => vec![("activation_longitudinal_s", rng.random_range(0.015..0.035))],
         "arterial_inertance" => vec![("inertance_kpa_s2_per_mm3", rng.random_range(5e-8..1.5e-7))],
+        "outflow_loss" => vec![("outflow_loss_kpa_s2_per_mm6", rng.random_range(2e-12..5e-12))],
+        "relaxation_rate" => vec![("relaxation_rate_per_s", rng.random_range(5.0..15.0))],
+        "frame_window" => vec![("volume_window_s", rng.random_range(0.05..0.08))],
+        "catheter_dynamics" => {
+            let t = lvcal_core::measured::transducer::Transducer::of(
+                rng.random_range(25.0..40.0),
+                rng.random_range(0.1..0.3),
+            );
+            vec![("catheter_inertia_s2", t.inertia_s2), ("catheter_damping_s", t.damping_s)]
+        }
         "relaxation_timing" => vec![("t0_s", value(&m, "t0_s") * rng.random_range(1.1..1.3))],
         "passive_stiffness" => vec![("a", value(&m, "a") * rng.random_range(1.3..1.8))],
         "pericardial_restraint" => vec![("pericardial_stiffness_kpa_per_mm", rng.random_range(0.05..0.15))],
         "reference_geometry" => vec![("reference_scale", rng.random_range(1.04..1.1))],
         _ => unreachable!("{cause}"),
     };
-    let d = run(recording(&effect, None, seed));
+    let mut s = setup(recording(&effect, None, seed));
+    if cause == "frame_window" {
+        // The job assumes a window of 30 ms (at a window of zero the centred mean differs from
+        // the point sample by V''W²/24: no first-order signal for the score test).
+        s.measurement.volume_window_s = 0.03;
+    }
+    let d = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
     eprintln!("{cause} {effect:?}: {} simulations\n{}", d.simulations, summary(&d));
     assert_eq!(d.verdict, Verdict::Explained, "{cause}: {}", summary(&d));
     assert_eq!(d.cause.as_deref(), Some(cause), "{}", summary(&d));
@@ -219,6 +236,33 @@ fn a_hidden_arterial_inertance_is_found_and_sized() {
 }
 
 #[test]
+fn a_hidden_outflow_loss_is_found_and_sized() {
+    hidden("outflow_loss", 111);
+}
+
+/// A finding, not a pass (seed and band fixed before the first run): the rate drawn, 12.91 /s,
+/// shortens IVR by ≈ 45 ms and the end-systolic volume by 14 ml (misfits at z ≈ 400); the score
+/// test ranks `relaxation_rate` first (p = 5e-23) but its extended fit stops on "no further
+/// decrease" at 12.74 ± 0.06 /s with a lack of fit of 5.7 (p = 2e-9): `unexplained`. Started at
+/// the truth the same model fits to a lack of fit of 0.98 at 12.949 ± 0.025 /s — the
+/// extended fit stalls short of an optimum it can reach, which issue 28's restarts are for.
+#[test]
+#[ignore = "finding: the extended fit stalls short of the optimum (docs/verification.md)"]
+fn a_hidden_relaxation_rate_is_found_and_sized() {
+    hidden("relaxation_rate", 112);
+}
+
+#[test]
+fn a_hidden_frame_window_is_found_and_sized() {
+    hidden("frame_window", 113);
+}
+
+#[test]
+fn a_hidden_catheter_dynamics_is_found_and_sized() {
+    hidden("catheter_dynamics", 115);
+}
+
+#[test]
 fn a_hidden_relaxation_timing_is_found_and_sized() {
     hidden("relaxation_timing", 105);
 }
@@ -239,24 +283,29 @@ fn a_hidden_reference_geometry_is_found_and_sized() {
 }
 
 /// Every cause is nested: its parameters at their neutral values give back the baseline's
-/// outputs bit for bit.
+/// outputs bit for bit — point-sampled frames, and frames over a 30 ms window (which the frame
+/// window's neutral value reads).
 #[test]
 fn every_cause_at_its_neutral_value_is_the_baseline() {
     let m = model();
     let times: Vec<f64> = (0..40).map(|k| k as f64 * 0.008).collect();
-    let outputs = BeatOutputs::series(times, Default::default());
-    let theta: Vec<f64> = BASELINE.iter().map(|n| value(&m, n)).collect();
-    let names: Vec<Param> = BASELINE.map(id).to_vec();
-    let base = BeatModel::new(m.clone(), names.clone(), outputs.clone(), Par::Seq).unwrap().outputs(&theta).unwrap();
-    for cause in catalogue::all() {
-        let mut n = names.clone();
-        let mut t = theta.clone();
-        for x in &cause.parameters {
-            n.push(x.parameter);
-            t.push(x.neutral_value(&m).unwrap());
+    let windowed = Measurement { volume_window_s: 0.03, ..Measurement::default() };
+    for measurement in [Measurement::default(), windowed] {
+        let outputs = BeatOutputs::series(times.clone(), measurement);
+        let theta: Vec<f64> = BASELINE.iter().map(|n| value(&m, n)).collect();
+        let names: Vec<Param> = BASELINE.map(id).to_vec();
+        let base =
+            BeatModel::new(m.clone(), names.clone(), outputs.clone(), Par::Seq).unwrap().outputs(&theta).unwrap();
+        for cause in catalogue::all() {
+            let mut n = names.clone();
+            let mut t = theta.clone();
+            for x in &cause.parameters {
+                n.push(x.parameter);
+                t.push(x.neutral_value(&m, &measurement).unwrap());
+            }
+            let y = BeatModel::new(m.clone(), n, outputs.clone(), Par::Seq).unwrap().outputs(&t).unwrap();
+            assert!(y == base, "{}: the neutral extension differs from the baseline", cause.name);
         }
-        let y = BeatModel::new(m.clone(), n, outputs.clone(), Par::Seq).unwrap().outputs(&t).unwrap();
-        assert!(y == base, "{}: the neutral extension differs from the baseline", cause.name);
     }
 }
 

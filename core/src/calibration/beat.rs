@@ -25,10 +25,11 @@ use crate::calibration::measurement::{Measurement, MeasurementParameter};
 use crate::calibration::optim::{EvalFailure, Evaluator};
 use crate::calibration::parameter::Param;
 use crate::error::Invalid;
-use crate::measured::instrument::{aortic_pressure, filtered_pressure, volume_means};
+use crate::measured::instrument::{aortic_pressure, filtered_pressure, proximal_trace, volume_means};
 use crate::measured::recording::Recording;
+use crate::measured::transducer::transduced;
 use crate::model::afterload::Afterload;
-use crate::model::cycle::{Beat, BeatFailure, Landmark, LandmarkKind};
+use crate::model::cycle::{Beat, BeatFailure, Landmark, LandmarkKind, Sample};
 use crate::model::heart::HeartParameter;
 use crate::model::heart::{Heart, HeartModel};
 use crate::model::parameters::{Named, ParameterError, Parameters};
@@ -120,13 +121,14 @@ impl BeatOutputs {
         let mut out = Vec::with_capacity(self.len());
         if self.comparison != Comparison::Landmarks {
             let trace = &beat.trace;
-            // The catheters' reading at t is the beat's at t − lag, through their low-pass.
-            let catheter = |times: &[f64]| {
+            // The catheters' reading at t is the beat's at t − lag, through their transducer
+            // and low-pass.
+            let catheter = |trace: &[Sample], times: &[f64]| {
                 let delayed: Vec<f64> = times.iter().map(|t| t - m.pressure_lag_s).collect();
                 let at = if m.pressure_lag_s != 0.0 { &delayed } else { times };
-                (filtered_pressure(trace, at, m.pressure_filter_s), delayed)
+                (filtered_pressure(&transduced(trace, &m.transducer()), at, m.pressure_filter_s), delayed)
             };
-            let p = catheter(self.pressure_times()).0;
+            let p = catheter(trace, self.pressure_times()).0;
             let v = if m.volume_window_s > 0.0 {
                 volume_means(trace, &self.times_s, m.volume_window_s, m.volume_stamp)
             } else {
@@ -135,8 +137,9 @@ impl BeatOutputs {
             out.extend(p.iter().map(|p| p + m.pressure_offset_kpa));
             out.extend(v.iter().map(|v| v + m.volume_offset_mm3));
             if let Some(times) = &self.aortic_times_s {
-                let (lv, delayed) = catheter(times);
-                let ao = aortic_pressure(beat, afterload, &delayed, &lv).ok_or(OutputError::Missing("ejection"))?;
+                let (proximal, delayed) = catheter(&proximal_trace(trace, afterload), times);
+                let ao =
+                    aortic_pressure(beat, afterload, &delayed, &proximal).ok_or(OutputError::Missing("ejection"))?;
                 out.extend(ao.iter().map(|p| p + m.pressure_offset_kpa));
             }
         }
@@ -167,9 +170,15 @@ impl BeatOutputs {
             }
         }
         let m = &self.measurement;
-        for (field, v) in [("volume_window_s", m.volume_window_s), ("pressure_filter_s", m.pressure_filter_s)] {
+        let operators = [
+            ("volume_window_s", m.volume_window_s, "s"),
+            ("pressure_filter_s", m.pressure_filter_s, "s"),
+            ("catheter_damping_s", m.catheter_damping_s, "s"),
+            ("catheter_inertia_s2", m.catheter_inertia_s2, "s²"),
+        ];
+        for (field, v, unit) in operators {
             if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
-                return Err(Invalid::new(format!("measurement.{field}"), format!("{v} s must lie in [0, 1]")));
+                return Err(Invalid::new(format!("measurement.{field}"), format!("{v} {unit} must lie in [0, 1]")));
             }
         }
         Ok(())

@@ -3,6 +3,7 @@
 //! measurement model a beat's outputs pass through before they are compared (DESIGN §9).
 
 use crate::measured::instrument::Stamp;
+use crate::measured::transducer::Transducer;
 use crate::model::parameters::{parameter_table, ParameterError, Parameters};
 use serde::{Deserialize, Serialize};
 
@@ -12,8 +13,9 @@ use serde::{Deserialize, Serialize};
 /// operators ([`crate::measured::instrument`]): each volume frame the mean over its acquisition
 /// window, the catheter pressures low-passed. All zero: the recording is the beat plus noise.
 /// These are parameters of the objective, not of the heart: the diagnosis's measurement causes
-/// fit them. The LV and aortic catheters share the offset and the lag (one pressure system,
-/// zeroed together: at the aortic valve's opening the two read alike).
+/// fit them. The LV and aortic catheters share the offset, the lag and the transducer's
+/// dynamics (one pressure system, zeroed together: at the aortic valve's opening the two read
+/// alike).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Measurement {
@@ -35,6 +37,13 @@ pub struct Measurement {
     /// pressures pass through the same filter. 0: unfiltered.
     #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
     pub pressure_filter_s: f64,
+    /// The catheters' transducer a₂ y″ + a₁ y′ + y = p ([`crate::measured::transducer`]): a₁ =
+    /// 2ζ/ω_n (s). 0 with `catheter_inertia_s2`: an ideal transducer.
+    #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
+    pub catheter_damping_s: f64,
+    /// a₂ = 1/ω_n² (s²).
+    #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
+    pub catheter_inertia_s2: f64,
 }
 
 fn is_centre(s: &Stamp) -> bool {
@@ -42,6 +51,11 @@ fn is_centre(s: &Stamp) -> bool {
 }
 
 impl Measurement {
+    /// The catheters' transducer.
+    pub fn transducer(&self) -> Transducer {
+        Transducer { damping_s: self.catheter_damping_s, inertia_s2: self.catheter_inertia_s2 }
+    }
+
     /// True when the recording is the beat itself.
     pub fn is_neutral(&self) -> bool {
         *self == Measurement::default()
@@ -59,6 +73,10 @@ parameter_table! {
         PressureLag = "pressure_lag_s",
         /// The volume frames' acquisition window (s).
         VolumeWindow = "volume_window_s",
+        /// The catheters' a₁ = 2ζ/ω_n (s).
+        CatheterDamping = "catheter_damping_s",
+        /// The catheters' a₂ = 1/ω_n² (s²).
+        CatheterInertia = "catheter_inertia_s2",
     }
 }
 
@@ -72,6 +90,8 @@ impl Parameters for Measurement {
             P::VolumeOffset => &mut self.volume_offset_mm3,
             P::PressureLag => &mut self.pressure_lag_s,
             P::VolumeWindow => &mut self.volume_window_s,
+            P::CatheterDamping => &mut self.catheter_damping_s,
+            P::CatheterInertia => &mut self.catheter_inertia_s2,
         })
     }
 }

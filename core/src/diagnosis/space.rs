@@ -64,7 +64,9 @@ impl<'a> Space<'a> {
                     return Err(Invalid::new("catalogue", why).into());
                 }
                 if !psi.iter().any(|r| r.parameter == x.parameter) {
-                    let v = x.neutral_value(&setup.model).map_err(|e| Invalid::from(e).within("catalogue"))?;
+                    let v = x
+                        .neutral_value(&setup.model, &setup.measurement)
+                        .map_err(|e| Invalid::from(e).within("catalogue"))?;
                     psi.push(Psi { parameter: x.parameter, neutral: v, bounds: x.bounds(v), scale: x.step_scale(v) });
                 }
             }

@@ -10,13 +10,15 @@
 //!   filter, so data and model are compared through one operator.
 //! * **Aortic pressure** ([`aortic_pressure`]): the afterload's proximal pressure — the
 //!   Windkessel's input node, where a catheter in the ascending aorta sits — which is the LV
-//!   pressure while the aortic valve is open (the model has no valve loss) and, with the valve
-//!   closed, the arterial compliance discharging through the peripheral resistance.
+//!   pressure less the outflow's loss K I|I| while the aortic valve is open (the LV pressure
+//!   itself in the baseline, which has no loss) and, with the valve closed, the arterial
+//!   compliance discharging through the peripheral resistance.
 
 use crate::measured::recording::sample;
 use crate::model::afterload::Afterload;
 use crate::model::cycle::{Beat, Sample};
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 
 /// Where in its acquisition window a frame's time stamp lies.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -150,13 +152,26 @@ pub fn filtered_pressure(trace: &[Sample], times: &[f64], sigma_s: f64) -> Vec<f
         .collect()
 }
 
+/// The trace of the pressure downstream of the outflow's loss: the LV pressure less K I|I| at
+/// every sample (the trace itself where the afterload has no loss) — what the aortic
+/// catheter reads while the valve is open, before its low-pass.
+pub fn proximal_trace<'a>(trace: &'a [Sample], afterload: &Afterload) -> Cow<'a, [Sample]> {
+    if !afterload.loses_pressure() {
+        return Cow::Borrowed(trace);
+    }
+    let downstream =
+        |s: &Sample| Sample { pressure_kpa: s.pressure_kpa - afterload.outflow_loss(s.flow_mm3_per_s), ..*s };
+    Cow::Owned(trace.iter().map(downstream).collect())
+}
+
 /// The aortic pressure (kPa) at the catheter at `times` (s): the afterload's proximal pressure.
-/// While the valve is open (end of IVC to end of ejection) it is the LV pressure; before the
+/// While the valve is open (end of IVC to end of ejection) it is `pressures`, the proximal
+/// trace's ([`proximal_trace`]) as the catheter sees it; before the
 /// valve opens and after it closes no blood flows through the characteristic resistance (or the
 /// inertance), so it is the compliance's pressure discharging through the peripheral resistance,
 /// P(t) = P_valve exp(−(t − t_valve)/RC) from the pressure at the valve event — back in time
 /// from the opening (the diastole before this beat), forward from the closure. `pressures` are
-/// the LV pressures at `times` as the catheter sees them. `None` when the beat has no ejection.
+/// the proximal pressures at `times` as the catheter sees them. `None` when the beat has no ejection.
 pub fn aortic_pressure(beat: &Beat, afterload: &Afterload, times: &[f64], pressures: &[f64]) -> Option<Vec<f64>> {
     let (open, close) = (beat.landmarks.end_ivc?, beat.landmarks.end_ejection?);
     Some(
@@ -251,5 +266,18 @@ mod tests {
         let want = [10.0 * (0.05f64 / rc).exp(), 10.0, 15.0, 12.0, 12.0 * (-0.2f64 / rc).exp()];
         assert!(ao.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12), "{ao:?}");
         assert!(aortic_pressure(&Beat::default(), &Afterload::default(), &times, &lv).is_none());
+    }
+
+    /// Downstream of an outflow loss the catheter reads P − K I|I| at every sample (K = 10⁻¹¹
+    /// kPa·s²/mm⁶ and I = 3·10⁵ mm³/s lose 0.9 kPa; a backflow of 10⁵ gains 0.1); without a
+    /// loss the trace itself, not a copy.
+    #[test]
+    fn the_catheter_reads_downstream_of_the_outflow_loss() {
+        let trace =
+            [Sample { flow_mm3_per_s: 3e5, ..s(0.1, 15.0, 1.0) }, Sample { flow_mm3_per_s: -1e5, ..s(0.2, 12.0, 1.0) }];
+        let lossy = Afterload::Windkessel(Windkessel { outflow_loss_kpa_s2_per_mm6: 1e-11, ..Windkessel::default() });
+        let p: Vec<f64> = proximal_trace(&trace, &lossy).iter().map(|s| s.pressure_kpa).collect();
+        assert!((p[0] - 14.1).abs() < 1e-12 && (p[1] - 12.1).abs() < 1e-12, "{p:?}");
+        assert!(matches!(proximal_trace(&trace, &Afterload::default()), Cow::Borrowed(_)));
     }
 }

@@ -23,6 +23,7 @@ pub mod columns;
 pub mod instrument;
 pub mod recording;
 pub mod signal;
+pub mod transducer;
 
 use crate::measured::recording::RecordingError;
 use beats::{analyse, flag_outliers, pressure_derivative, Filtered, Instruments, MeasuredBeat};

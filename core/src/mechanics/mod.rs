@@ -8,5 +8,6 @@
 pub mod cavity;
 pub mod kinematics;
 pub mod material;
+pub mod side;
 pub mod solver;
 pub mod statics;

@@ -7,6 +7,7 @@
 //! [`SolveError::NotConverged`] — never a panic.
 
 use crate::error::Invalid;
+pub use crate::mechanics::side::{FlowLoss, SideCondition};
 use crate::mechanics::statics::Problem;
 use crate::numerics::assembly::Pattern;
 use crate::numerics::krylov;
@@ -220,34 +221,6 @@ struct Damped {
 /// V(u) and dV/du, for the side condition of [`Solver::solve_bordered`].
 pub type VolumeFn<'a> = dyn Fn(&[f64]) -> (f64, Vec<f64>) + 'a;
 
-/// The scalar side condition κ_V V(u) + κ_λ λ = c of [`Solver::solve_bordered`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SideCondition {
-    /// κ_V (per mm³).
-    pub volume: f64,
-    /// κ_λ (per unit load factor, i.e. per kPa for a unit pressure load).
-    pub lambda: f64,
-    /// c.
-    pub value: f64,
-}
-
-impl SideCondition {
-    /// λ = `value`.
-    pub fn load(value: f64) -> Self {
-        Self { volume: 0.0, lambda: 1.0, value }
-    }
-
-    /// V(u) = `value`.
-    pub fn volume(value: f64) -> Self {
-        Self { volume: 1.0, lambda: 0.0, value }
-    }
-
-    /// λ = a + b V(u), from `(a, b)`.
-    pub fn affine(a: f64, b: f64) -> Self {
-        Self { volume: -b, lambda: 1.0, value: a }
-    }
-}
-
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
@@ -391,9 +364,10 @@ impl Solver {
             let (v, dv) = volume(u);
             self.stats.points_s += start.elapsed().as_secs_f64();
             self.stats.newton_iterations += 1;
-            let c = side.volume * v + side.lambda * *lambda - side.value;
-            let c_scale =
-                ((side.volume * v).abs() + (side.lambda * *lambda).abs() + side.value.abs()).max(f64::MIN_POSITIVE);
+            let c_scale = side.scale(v, *lambda);
+            // The condition's linearisation here (itself, when it is affine).
+            let lin = side.at(v);
+            let c = lin.volume * v + lin.lambda * *lambda - lin.value;
             let rn = norm(&r);
             let inadmissible = !rn.is_finite() || !c.is_finite();
             if inadmissible {
@@ -471,7 +445,7 @@ impl Solver {
                     self.stats.factorisation_s += start.elapsed().as_secs_f64();
                 }
                 let rhs = (minus_r.as_slice(), -c);
-                update = self.bordered_update(problem, terms, rhs, (&rate, &dv), side, krylov.then_some(forcing));
+                update = self.bordered_update(problem, terms, rhs, (&rate, &dv), lin, krylov.then_some(forcing));
                 if update.is_some() || !krylov {
                     break;
                 }
@@ -487,7 +461,12 @@ impl Solver {
             u.iter_mut().zip(&du).for_each(|(ui, d)| *ui += d);
             *lambda += dl;
             let step = norm(&du);
-            if fresh && side_met && step <= self.settings.xtol * norm(u) {
+            // (A nonlinear condition met before the update need not be after it: checked again.)
+            let still_met = || {
+                let v = volume(u).0;
+                side.residual(v, *lambda).abs() <= self.settings.rtol * side.scale(v, *lambda)
+            };
+            if fresh && side_met && step <= self.settings.xtol * norm(u) && (side.loss.is_none() || still_met()) {
                 return Ok(it + 1);
             }
             if fresh {

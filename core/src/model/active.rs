@@ -7,6 +7,14 @@
 //! ω = π τ/t0 for 0 ≤ τ < t0, ω = π(τ − t0 + t_r)/t_r for t0 ≤ τ < t0 + t_r, 0 after, with
 //! τ = t − t_act and t_r = m l + b (3.28–3.29); l = l_R √(2E_ff + 1) (3.26). The tangent
 //! includes T_a's dependence on E_ff through l (in ECa50 and in t_r).
+//!
+//! An extension (not in the thesis): after the twitch's peak the time course may decay with a
+//! time constant of its own, C_t · exp(−k_r (τ − t0)) for τ ≥ t0, a first-order loss of
+//! tension at rate k_r = 1/τ_r on top of Guccione's shape — what tension-kinetics models
+//! (Niederer et al. 2006, Land et al. 2017: the calcium transient's reuptake and the
+//! cross-bridges' detachment, each first order) give, and which the law's single cosine cannot
+//! (its decay is tied to t_r = m l + b, whose slope m the systolic fit sets). k_r = 0, the
+//! default, is Guccione's law exactly.
 
 use crate::error::ParameterError;
 use crate::mechanics::kinematics::{to_voigt_stress, Tensor2};
@@ -40,6 +48,10 @@ pub struct Guccione {
     /// with the thesis's m gives t_r ≈ 2.5 s, slower than a heartbeat. Keep m·l0 + b > 0: a
     /// non-positive t_r drops the tension to zero at t0 discontinuously.
     pub b_s: f64,
+    /// Rate k_r of the tension's first-order decay after its peak (1/s); 0 (Guccione's time
+    /// course alone) by default.
+    #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
+    pub relaxation_rate_per_s: f64,
 }
 
 impl Guccione {
@@ -53,6 +65,7 @@ impl Guccione {
         t0_s: 0.1,
         m_s_per_um: 2.047,
         b_s: -3.0,
+        relaxation_rate_per_s: 0.0,
     };
 }
 
@@ -95,7 +108,8 @@ impl Guccione {
         ParameterError::check("l0_um", self.l0_um, 0.0, f64::INFINITY)?;
         ParameterError::check("t0_s", self.t0_s, 0.0, f64::INFINITY)?;
         ParameterError::check("m_s_per_um", self.m_s_per_um, f64::NEG_INFINITY, f64::INFINITY)?;
-        ParameterError::check("b_s", self.b_s, f64::NEG_INFINITY, f64::INFINITY)
+        ParameterError::check("b_s", self.b_s, f64::NEG_INFINITY, f64::INFINITY)?;
+        ParameterError::check("relaxation_rate_per_s", self.relaxation_rate_per_s, -f64::MIN_POSITIVE, f64::INFINITY)
     }
 
     /// Relaxation duration t_r = m l + b (s) at sarcomere length `l` (µm) (3.29).
@@ -126,7 +140,13 @@ impl Guccione {
         };
         let ct = 0.5 * (1.0 - omega.cos());
         let dct = 0.5 * omega.sin() * domega;
-        (self.t_max_kpa * f * ct, self.t_max_kpa * (df * ct + f * dct))
+        let (t, dt) = (self.t_max_kpa * f * ct, self.t_max_kpa * (df * ct + f * dct));
+        if self.relaxation_rate_per_s == 0.0 || tau < t0 {
+            return (t, dt);
+        }
+        // The decay factor depends on time alone, not on l.
+        let decay = (-self.relaxation_rate_per_s * (tau - t0)).exp();
+        (t * decay, dt * decay)
     }
 }
 
@@ -258,8 +278,10 @@ mod tests {
     #[test]
     fn tangent_matches_finite_differences_in_contraction_and_relaxation() {
         let e = Tensor2::new(0.08, 0.02, -0.03, 0.02, -0.04, 0.05, -0.03, 0.05, 0.06);
-        for time_s in [0.05, 0.2, 0.3] {
-            let m = contracting(time_s);
+        let decaying = ActiveLaw::Guccione(Guccione { relaxation_rate_per_s: 15.0, ..Guccione::default() });
+        let cases = [0.05, 0.2, 0.3].map(|t| (t, ActiveLaw::default())).into_iter().chain([(0.3, decaying)]);
+        for (time_s, law) in cases {
+            let m = Contracting { law, ..contracting(time_s) };
             let st = m.stress_tangent_at(0, &e);
             let (_, dt) =
                 m.tension(&m.sites[0].unwrap(), m.sites[0].unwrap().fibre.dot(&(e * m.sites[0].unwrap().fibre)));
@@ -304,6 +326,29 @@ mod tests {
         assert_eq!(g.tension(l, g.t0_s + tr + 1e-9).0, 0.0);
         assert_eq!(g.tension(l, -1e-9).0, 0.0);
         assert_eq!(g.tension(g.l0_um, g.t0_s).0, 0.0, "no tension at or below l0");
+    }
+
+    /// With k_r the relaxation branch's logarithmic slope is Guccione's less k_r (central
+    /// differences of ln T_a against the law without it), the peak and the rise are untouched,
+    /// and k_r = 0 is the law bit for bit.
+    #[test]
+    fn the_relaxation_rate_decays_the_tension_at_its_own_time_constant() {
+        let g = Guccione::default();
+        let k = Guccione { relaxation_rate_per_s: 12.0, ..g };
+        let l = 2.0;
+        for tau in [0.3 * g.t0_s, g.t0_s] {
+            assert_eq!(k.tension(l, tau), g.tension(l, tau));
+        }
+        let h = 1e-5;
+        let slope =
+            |law: &Guccione, tau: f64| (law.tension(l, tau + h).0.ln() - law.tension(l, tau - h).0.ln()) / (2.0 * h);
+        for tau in [g.t0_s + 0.05, g.t0_s + 0.2] {
+            let extra = slope(&k, tau) - slope(&g, tau);
+            assert!((extra + 12.0).abs() < 1e-5, "at {tau}: {extra}");
+        }
+        assert_eq!(Guccione { relaxation_rate_per_s: 0.0, ..g }.tension(l, 0.25), g.tension(l, 0.25));
+        let err = Guccione { relaxation_rate_per_s: -1.0, ..g }.validate().unwrap_err();
+        assert_eq!(err.name(), "relaxation_rate_per_s");
     }
 
     #[test]

@@ -4,6 +4,7 @@
 //! volume at the step's end, which the beat solves together with the mechanics.
 
 use crate::error::Invalid;
+use crate::mechanics::side::SideCondition;
 use crate::model::parameters::{ParameterError, Parameters};
 use crate::model::windkessel::{History, StepRelation, Windkessel, WindkesselParameter};
 use serde::{Deserialize, Serialize};
@@ -38,10 +39,26 @@ impl Afterload {
         }
     }
 
-    /// P_lv = a + b V at the step's end (kPa, kPa/mm³) for the step relation `relation`.
-    pub fn pressure(&self, relation: &StepRelation) -> (f64, f64) {
+    /// The step's side condition on P_lv and V at its end for the step relation `relation`:
+    /// P_lv = a + b V, plus the outflow's loss where there is one.
+    pub fn side(&self, relation: &StepRelation) -> SideCondition {
         match self {
-            Afterload::Windkessel(w) => relation.pressure(w),
+            Afterload::Windkessel(w) => relation.side(w),
+        }
+    }
+
+    /// Whether pressure is lost between the ventricle and the aortic catheter (K ≠ 0).
+    pub fn loses_pressure(&self) -> bool {
+        match self {
+            Afterload::Windkessel(w) => w.outflow_loss_kpa_s2_per_mm6 != 0.0,
+        }
+    }
+
+    /// P_lv − P_ao (kPa) at the outflow I (mm³/s): the pressure lost between the ventricle and
+    /// the aortic catheter.
+    pub fn outflow_loss(&self, flow: f64) -> f64 {
+        match self {
+            Afterload::Windkessel(w) => w.outflow_loss(flow),
         }
     }
 

@@ -87,6 +87,8 @@ parameter_table! {
         M = "m_s_per_um",
         /// b (s).
         Bs = "b_s",
+        /// The rate k_r of the tension's decay after its peak (1/s).
+        RelaxationRate = "relaxation_rate_per_s",
         /// The transmural activation delay (s).
         TransmuralDelay = "activation_transmural_s",
         /// The longitudinal (apex → base) activation delay (s).
@@ -126,6 +128,7 @@ impl Parameters for Contraction {
             P::T0 => &mut g.t0_s,
             P::M => &mut g.m_s_per_um,
             P::Bs => &mut g.b_s,
+            P::RelaxationRate => &mut g.relaxation_rate_per_s,
             P::TransmuralDelay | P::LongitudinalDelay => unreachable!("set above"),
         })
     }

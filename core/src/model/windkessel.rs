@@ -4,11 +4,21 @@
 //! Stergiopulos et al. 1999: the blood mass in the proximal aorta), P_lv = P_c + R0 I + L dI/dt.
 //! L = 0, the default, is the three-element model exactly.
 //!
+//! An outflow pressure loss K between the ventricle and the Windkessel's input — the aortic
+//! valve, the outflow tract or a narrowing — may be added: the Bernoulli drop of a jet through
+//! an effective orifice of area A, ΔP = ½ρ(I/A)², i.e. P_lv = P_ao + K I|I| with K = ρ/(2A²)
+//! (ρ = 1.06·10⁻⁶ kg/mm³: K = 5.3·10⁻⁷/A² kPa·s²/mm⁶ for A in mm², ≈ 6·10⁻¹² for a healthy
+//! 3 cm² valve, whose 300 ml/s peak flow then loses 0.5 kPa). P_ao = P_c + R0 I (+ L dI/dt)
+//! is what a catheter in the ascending aorta reads, downstream of the loss. K = 0, the
+//! default, is the model without it exactly. The loss makes P_lv quadratic in V: the step's
+//! side condition carries it ([`crate::mechanics::side`]) and Newton linearises it at every iterate.
+//!
 //! Discretised implicitly with variable-step BDF2 (backward Euler on the first step of a
 //! phase): given the cavity volume at the end of a step, the flow, the capacitor pressure and
 //! hence the LV pressure follow, and P_lv is an affine function of V. The cycle solves that
 //! relation together with the mechanics every step ([`crate::model::cycle`]), so nothing is lagged.
 
+use crate::mechanics::side::{FlowLoss, SideCondition};
 use crate::model::parameters::{parameter_table, ParameterError, Parameters};
 use serde::{Deserialize, Serialize};
 
@@ -25,6 +35,9 @@ pub struct Windkessel {
     /// Arterial inertance L in series with R0 (kPa·s²/mm³); 0 (three elements) by default.
     #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
     pub inertance_kpa_s2_per_mm3: f64,
+    /// Outflow pressure loss K of P_lv = P_ao + K I|I| (kPa·s²/mm⁶); 0 (no loss) by default.
+    #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
+    pub outflow_loss_kpa_s2_per_mm6: f64,
 }
 
 impl Windkessel {
@@ -34,6 +47,7 @@ impl Windkessel {
         resistance_kpa_s_per_mm3: 8.13e-5,
         characteristic_resistance_kpa_s_per_mm3: 6.43e-6,
         inertance_kpa_s2_per_mm3: 0.0,
+        outflow_loss_kpa_s2_per_mm6: 0.0,
     };
 }
 
@@ -57,6 +71,8 @@ parameter_table! {
         CharacteristicResistance = "characteristic_resistance_kpa_s_per_mm3",
         /// L (kPa·s²/mm³).
         Inertance = "inertance_kpa_s2_per_mm3",
+        /// K (kPa·s²/mm⁶).
+        OutflowLoss = "outflow_loss_kpa_s2_per_mm6",
     }
 }
 
@@ -70,6 +86,7 @@ impl Parameters for Windkessel {
             P::Resistance => &mut self.resistance_kpa_s_per_mm3,
             P::CharacteristicResistance => &mut self.characteristic_resistance_kpa_s_per_mm3,
             P::Inertance => &mut self.inertance_kpa_s2_per_mm3,
+            P::OutflowLoss => &mut self.outflow_loss_kpa_s2_per_mm6,
         })
     }
 }
@@ -136,6 +153,12 @@ impl StepRelation {
         }
         (a + self.inertial.0, b + self.inertial.1)
     }
+
+    /// The step's side condition P_lv = P_ao(V) + K I|I| with I = flow.0 + flow.1 V.
+    pub fn side(&self, wk: &Windkessel) -> SideCondition {
+        let (a, b) = self.pressure(wk);
+        SideCondition::affine(a, b).with_loss(FlowLoss { coefficient: wk.outflow_loss_kpa_s2_per_mm6, flow: self.flow })
+    }
 }
 
 impl Windkessel {
@@ -149,12 +172,18 @@ impl Windkessel {
             -f64::MIN_POSITIVE,
             f64::INFINITY,
         )?;
-        ParameterError::check(
-            "inertance_kpa_s2_per_mm3",
-            self.inertance_kpa_s2_per_mm3,
-            -f64::MIN_POSITIVE,
-            f64::INFINITY,
-        )
+        for (field, v) in [
+            ("inertance_kpa_s2_per_mm3", self.inertance_kpa_s2_per_mm3),
+            ("outflow_loss_kpa_s2_per_mm6", self.outflow_loss_kpa_s2_per_mm6),
+        ] {
+            ParameterError::check(field, v, -f64::MIN_POSITIVE, f64::INFINITY)?;
+        }
+        Ok(())
+    }
+
+    /// The outflow's pressure loss K I|I| (kPa) at the flow I (mm³/s): P_lv − P_ao.
+    pub fn outflow_loss(&self, flow: f64) -> f64 {
+        self.outflow_loss_kpa_s2_per_mm6 * flow * flow.abs()
     }
 
     /// The step relation for a step `h` (s) from the histories of V (mm³), P_c (kPa) and I

@@ -6,18 +6,23 @@
 
 mod arterial_inertance;
 mod asynchronous_activation;
+mod catheter_dynamics;
+mod frame_window;
+mod outflow_loss;
 mod passive_stiffness;
 mod pericardial_restraint;
 mod pressure_offset;
 mod reference_geometry;
+mod relaxation_rate;
 mod relaxation_timing;
 mod time_lag;
 mod volume_offset;
 
+use crate::calibration::measurement::Measurement;
 use crate::calibration::parameter::Param;
 use crate::error::{Invalid, ParameterError};
 use crate::model::heart::HeartModel;
-use crate::model::parameters::Named;
+use crate::model::parameters::{Named, Parameters};
 
 /// A candidate cause of misfit.
 #[derive(Clone, Debug, PartialEq)]
@@ -50,7 +55,8 @@ pub struct Extension {
 pub enum Neutral {
     /// ψ₀ = 0: an effect the baseline does not have (an offset, a delay).
     Zero,
-    /// ψ₀ = the baseline model's own value: a parameter the baseline keeps fixed, freed.
+    /// ψ₀ = the baseline's own value — the heart model's, or the measurement's (a frame window
+    /// the job sets): a parameter the baseline keeps fixed, freed.
     Model,
 }
 
@@ -66,15 +72,16 @@ pub enum Range {
 }
 
 impl Extension {
-    /// ψ₀ for `model`.
-    pub fn neutral_value(&self, model: &HeartModel) -> Result<f64, ParameterError> {
+    /// ψ₀ for `model` measured by `measurement`.
+    pub fn neutral_value(&self, model: &HeartModel, measurement: &Measurement) -> Result<f64, ParameterError> {
         match self.neutral {
             Neutral::Zero => Ok(0.0),
-            Neutral::Model => match self.parameter.heart() {
-                Some(p) => model.parameter(p),
-                None => Err(ParameterError::Inapplicable {
+            Neutral::Model => match (self.parameter.heart(), self.parameter.measurement()) {
+                (Some(p), _) => model.parameter(p),
+                (None, Some(m)) => measurement.value(m),
+                (None, None) => Err(ParameterError::Inapplicable {
                     name: self.parameter.name().into(),
-                    why: "a measurement's parameter has no value in the heart model".into(),
+                    why: "not a parameter of the beat or its measurement".into(),
                 }),
             },
         }
@@ -104,13 +111,17 @@ pub fn all() -> Vec<Cause> {
     vec![
         asynchronous_activation::cause(),
         arterial_inertance::cause(),
+        outflow_loss::cause(),
         relaxation_timing::cause(),
+        relaxation_rate::cause(),
         passive_stiffness::cause(),
         pericardial_restraint::cause(),
         reference_geometry::cause(),
         volume_offset::cause(),
+        frame_window::cause(),
         pressure_offset::cause(),
         time_lag::cause(),
+        catheter_dynamics::cause(),
     ]
 }
 

@@ -365,10 +365,7 @@ impl Heart {
         let relation = afterload.step(h, &ctx.volume, &ctx.capacitor, &ctx.flow);
         let side = match ctx.phase {
             Phase::Ivc | Phase::Ivr => SideCondition::volume(ctx.fixed_volume),
-            Phase::Ejection => {
-                let (a, b) = afterload.pressure(&relation);
-                SideCondition::affine(a, b)
-            }
+            Phase::Ejection => afterload.side(&relation),
             _ => {
                 let (p0, p1, (t0, t1)) = (c.mitral_opening_kpa, c.end_diastolic_pressure_kpa, ctx.refill);
                 SideCondition::load(match &c.refill_pressure {
