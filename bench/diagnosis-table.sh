@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# The hidden-cause table of docs/verification.md: runs the diagnosis's hidden-effect tests
+# (core/tests/diagnosis.rs) and prints, per hidden parameter, the true size, the fitted value ±
+# its standard error and the simulations the diagnosis ran, then each test's outcome.
+# Usage: bench/diagnosis-table.sh [log] [--include-ignored]  (the log keeps the output; the
+# flag runs the ignored findings too).
+set -uo pipefail
+cd "$(dirname "$0")/.."
+log=${1:-$(mktemp)}
+cargo test --release -p lvcal-core --test diagnosis -- --nocapture ${2:-} >"$log" 2>&1
+echo "| hidden cause | parameter | true size | fitted ± se | simulations |"
+echo "|---|---|---:|---:|---:|"
+grep '^SIZE ' "$log" | sed -E 's/^SIZE ([a-z_]+): ([a-z0-9_]+) truth ([^ ]+) fitted ([^ ]+) ± ([^,]+), ([0-9]+) simulations/| `\1` | `\2` | \3 | \4 ± \5 | \6 |/'
+echo
+grep -E '^test .* \.\.\. (ok|FAILED|ignored)' "$log" | sed -E 's/^test ([a-z_0-9]+) \.\.\. /\1: /'
+grep -E '^false alarms' "$log"
