@@ -8,7 +8,7 @@ use lvcal_core::calibration::optim::{minimise, Differences, LineSearch, Options,
 use lvcal_core::calibration::tip_deflection::TipDeflectionModel;
 use lvcal_core::mechanics::solver::NewtonSettings;
 
-pub fn thesis_options() -> Options {
+fn thesis_options() -> Options {
     Options {
         mu0: 1.0,
         line_search: LineSearch::Cubic,
@@ -23,8 +23,8 @@ pub fn thesis_options() -> Options {
     }
 }
 
-#[test]
-fn recovers_generated_truth_from_all_three_thesis_starts() {
+/// Recovers (2100, 0.3) to 1e-6 from one of Table 7.1's starts.
+fn recovers_generated_truth_from(start: [f64; 2]) {
     let beam = Cantilever {
         newton: NewtonSettings { rtol: 1e-13, xtol: 1e-13, ..Default::default() },
         ..Cantilever::thesis()
@@ -42,22 +42,37 @@ fn recovers_generated_truth_from_all_three_thesis_starts() {
         effective_size: None,
     };
     let opts = Options { eps_cost: 1e-20, ..thesis_options() };
-    for start in [[1850.0, 0.1], [3000.0, 0.4], [2000.0, 0.2]] {
-        let r = minimise(&problem, &start, &opts, &mut model);
-        assert!(r.termination.is_converged(), "start {start:?}: {:?}", r.termination);
-        for i in 0..2 {
-            let rel = ((r.theta[i] - truth[i]) / truth[i]).abs();
-            assert!(
-                rel < 1e-6,
-                "start {start:?}: {} = {} (rel. error {rel:.1e}), {} iterations, {:?} cost {:e} {:?}",
-                problem.names[i],
-                r.theta[i],
-                r.iterations,
-                r.termination,
-                r.cost,
-                r.history.iter().map(|h| (h.theta.clone(), h.cost, h.step)).collect::<Vec<_>>()
-            );
-        }
-        eprintln!("start {start:?}: θ = {:?}, {} iterations, {} evaluations", r.theta, r.iterations, r.evaluations);
+    let r = minimise(&problem, &start, &opts, &mut model);
+    assert!(r.termination.is_converged(), "start {start:?}: {:?}", r.termination);
+    for i in 0..2 {
+        let rel = ((r.theta[i] - truth[i]) / truth[i]).abs();
+        assert!(
+            rel < 1e-6,
+            "start {start:?}: {} = {} (rel. error {rel:.1e}), {} iterations, {:?} cost {:e} {:?}",
+            problem.names[i],
+            r.theta[i],
+            r.iterations,
+            r.termination,
+            r.cost,
+            r.history.iter().map(|h| (h.theta.clone(), h.cost, h.step)).collect::<Vec<_>>()
+        );
     }
+    eprintln!("start {start:?}: θ = {:?}, {} iterations, {} evaluations", r.theta, r.iterations, r.evaluations);
+}
+
+// One test per start, so the three run side by side.
+
+#[test]
+fn recovers_generated_truth_from_run_1_lower_bounds() {
+    recovers_generated_truth_from([1850.0, 0.1]);
+}
+
+#[test]
+fn recovers_generated_truth_from_run_2_upper_bounds() {
+    recovers_generated_truth_from([3000.0, 0.4]);
+}
+
+#[test]
+fn recovers_generated_truth_from_run_3_inside() {
+    recovers_generated_truth_from([2000.0, 0.2]);
 }

@@ -212,15 +212,20 @@ fn hidden(cause: &str, seed: u64) {
     }
 }
 
-// The volume offset's hidden-cause test runs through the job files, with a held-out beat and
-// on two workers: `tests/diagnose.rs`.
+// CI runs one hidden cause of each part — timing, afterload, active law, passive law here, the
+// measurement's volume offset through the job files, with a held-out beat and on two workers
+// (`tests/diagnose.rs`) — and `bench/diagnosis-table.sh` runs them all (the table in
+// docs/verification.md): each cause's model term has its own closed-form tests, and the
+// diagnosis around it is the same code for every cause.
 
 #[test]
+#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_pressure_offset_is_found_and_sized() {
     hidden("pressure_offset", 102);
 }
 
 #[test]
+#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_time_lag_is_found_and_sized() {
     hidden("time_lag", 103);
 }
@@ -231,6 +236,7 @@ fn a_hidden_activation_delay_is_found_and_sized() {
 }
 
 #[test]
+#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_arterial_inertance_is_found_and_sized() {
     hidden("arterial_inertance", 107);
 }
@@ -253,11 +259,13 @@ fn a_hidden_relaxation_rate_is_found_and_sized() {
 }
 
 #[test]
+#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_frame_window_is_found_and_sized() {
     hidden("frame_window", 113);
 }
 
 #[test]
+#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_catheter_dynamics_is_found_and_sized() {
     hidden("catheter_dynamics", 115);
 }
@@ -268,6 +276,7 @@ fn a_hidden_relaxation_timing_is_found_and_sized() {
 }
 
 #[test]
+#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_passive_stiffness_is_found_and_sized() {
     hidden("passive_stiffness", 106);
 }
@@ -278,6 +287,7 @@ fn a_hidden_pericardial_restraint_is_found_and_sized() {
 }
 
 #[test]
+#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_reference_geometry_is_found_and_sized() {
     hidden("reference_geometry", 110);
 }
@@ -309,20 +319,32 @@ fn every_cause_at_its_neutral_value_is_the_baseline() {
     }
 }
 
-/// No effect: over ten noise seeds the diagnosis says `no_misfit` in all but at most α of them
-/// (with α = 0.01, none may fail).
-#[test]
-fn without_an_effect_the_diagnosis_stays_silent() {
+/// No effect: over `seeds` noise seeds the diagnosis says `no_misfit` in all but at most α of
+/// them (with α = 0.01 and at most ten seeds, none may fail).
+fn silent_without_an_effect(seeds: std::ops::Range<u64>) {
     let mut alarms = Vec::new();
-    for seed in 0..10 {
+    let n = seeds.end - seeds.start;
+    for seed in seeds {
         let d = run(recording(&[], None, 500 + seed));
         eprintln!("null seed {seed}: {} simulations\n{}", d.simulations, summary(&d));
         if d.verdict != Verdict::NoMisfit {
             alarms.push((seed, summary(&d)));
         }
     }
-    eprintln!("false alarms: {} of 10", alarms.len());
+    eprintln!("false alarms: {} of {n}", alarms.len());
     assert!(alarms.is_empty(), "{alarms:#?}");
+}
+
+/// The first three of the bench's ten null seeds.
+#[test]
+fn without_an_effect_the_diagnosis_stays_silent() {
+    silent_without_an_effect(0..3);
+}
+
+#[test]
+#[ignore = "bench: bench/diagnosis-table.sh"]
+fn without_an_effect_the_diagnosis_stays_silent_over_ten_seeds() {
+    silent_without_an_effect(0..10);
 }
 
 /// An effect outside the catalogue — a catheter's ringing, a damped 30 Hz oscillation on the
