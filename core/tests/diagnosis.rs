@@ -212,7 +212,8 @@ fn hidden(cause: &str, seed: u64) {
     }
 }
 
-// CI runs one hidden cause of each part — timing, afterload, active law, passive law here, the
+// CI runs one hidden cause of each part — timing, afterload, active law (the relaxation rate),
+// passive law here, the
 // measurement's volume offset through the job files, with a held-out beat and on two workers
 // (`tests/diagnose.rs`) — and `bench/diagnosis-table.sh` runs them all (the table in
 // docs/verification.md): each cause's model term has its own closed-form tests, and the
@@ -246,14 +247,13 @@ fn a_hidden_outflow_loss_is_found_and_sized() {
     hidden("outflow_loss", 111);
 }
 
-/// A finding, not a pass (seed and band fixed before the first run): the rate drawn, 12.91 /s,
-/// shortens IVR by ≈ 45 ms and the end-systolic volume by 14 ml (misfits at z ≈ 400); the score
-/// test ranks `relaxation_rate` first (p = 5e-23) but its extended fit stops on "no further
-/// decrease" at 12.74 ± 0.06 /s with a lack of fit of 5.7 (p = 2e-9): `unexplained`. Started at
-/// the truth the same model fits to a lack of fit of 0.98 at 12.949 ± 0.025 /s — the
-/// extended fit stalls short of an optimum it can reach, which issue 28's restarts are for.
+/// The rate drawn (seed and band fixed before the first run), 12.91 /s, shortens IVR by ≈ 45 ms
+/// and the end-systolic volume by 14 ml: the baseline absorbs it into θ — its resistance on its
+/// lower bound, its compliance halved — and the extended fit from the baseline's side stalled
+/// at 12.74 /s with a lack of fit of 5.7, a ridge away from the truth's basin (a finding of the
+/// previous release). The profile over ψ at the job's θ₀ ([`lvcal_core::diagnosis`], step 5)
+/// starts it in the right basin: CI's test of the active law's part, and of those starts.
 #[test]
-#[ignore = "finding: the extended fit stalls short of the optimum (docs/verification.md)"]
 fn a_hidden_relaxation_rate_is_found_and_sized() {
     hidden("relaxation_rate", 112);
 }
@@ -271,6 +271,7 @@ fn a_hidden_catheter_dynamics_is_found_and_sized() {
 }
 
 #[test]
+#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_relaxation_timing_is_found_and_sized() {
     hidden("relaxation_timing", 105);
 }

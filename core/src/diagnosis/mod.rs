@@ -10,8 +10,9 @@
 //! 4. **Ranking** by the score test ([`score`]) of every candidate at the baseline fit, from
 //!    one batch of sensitivity columns (θ's and every ψ's), Holm-corrected for the number of
 //!    candidates.
-//! 5. **Extended fits** of the best candidates, each from the best of the baseline's solution
-//!    and its Gauss–Newton one-step points ([`start`]); the F form of the
+//! 5. **Extended fits** of the best candidates, each from the best of the baseline's solution,
+//!    its Gauss–Newton one-step points and a coarse profile over ψ at the job's θ₀ ([`start`]),
+//!    all in one batch; the F form of the
 //!    likelihood-ratio test (the extended fit's residual variance, the χ² mixture at a bound),
 //!    ΔAIC and ΔBIC (n ln(RSS₁/RSS₀) + k·{2, ln n}), RMS before and after, here and on held-out
 //!    beats.

@@ -8,7 +8,7 @@ use super::ranking::Tests;
 use super::report::{in_words, structure, Baseline, Candidate, Diagnosis, LackOfFit, Prediction, Refit, Verdict};
 use super::setup::{DiagnosisError, Evaluators, Setup};
 use super::space::{Fitted, Space};
-use super::start::one_step_points;
+use super::start::{one_step_points, profile_points};
 use super::verdict::{decide, Decided, Grounds};
 use crate::calibration::parameter::{Param, Parameter};
 use std::collections::BTreeMap;
@@ -143,7 +143,8 @@ fn attempt(
 }
 
 /// Each candidate to fit's best start: the baseline, or the best of its Gauss–Newton one-step
-/// points from the score batch's columns (all evaluated in one batch).
+/// points from the score batch's columns and its profile over ψ at the job's θ₀
+/// ([`super::start`]; all evaluated in one batch).
 fn starts(
     space: &mut Space,
     ev: &mut dyn Evaluators,
@@ -151,17 +152,22 @@ fn starts(
     to_fit: &[usize],
     progress: &mut dyn FnMut(&str),
 ) -> Result<BTreeMap<usize, Vec<f64>>, DiagnosisError> {
+    let p = space.p();
+    // The profile's anchor: the job's θ₀ with ψ at ψ₀.
+    let anchor: Vec<f64> =
+        Parameter::starts(&space.setup.parameters).into_iter().chain(lin.centre[p..].to_vec()).collect();
     let mut tries = Vec::new();
     for &k in to_fit {
         let psi: Vec<Param> = space.setup.causes[k].parameters.iter().map(|x| x.parameter).collect();
-        for point in one_step_points(&lin.every, &space.columns(&psi), &lin.e, &lin.centre, &space.lower, &space.upper)
-        {
-            tries.push((k, point));
-        }
+        let cols = space.columns(&psi);
+        let (lower, upper) = (&space.lower, &space.upper);
+        let along = one_step_points(&lin.every, &cols, &lin.e, &lin.centre, lower, upper);
+        let profile = profile_points(&lin.every, (&cols, psi.len()), &lin.e, &anchor, lower, upper);
+        tries.extend(along.into_iter().chain(profile).map(|point| (k, point)));
     }
     let mut best: BTreeMap<usize, (f64, Vec<f64>)> = BTreeMap::new();
     if !tries.is_empty() {
-        progress(&format!("one-step starts: {} points in one batch", tries.len()));
+        progress(&format!("starts (one-step points, profiles over ψ): {} points in one batch", tries.len()));
         let points: Vec<Vec<f64>> = tries.iter().map(|t| t.1.clone()).collect();
         let results = space.evaluate(ev, &points)?;
         for ((k, point), r) in tries.into_iter().zip(results) {
