@@ -1,17 +1,31 @@
 #!/usr/bin/env bash
 # The hidden-cause table of docs/verification.md: runs the diagnosis's hidden-effect tests
 # (core/tests/diagnosis.rs) and prints, per hidden parameter, the true size, the fitted value ±
-# its standard error and the simulations the diagnosis ran, then each test's outcome. It runs
-# the tests CI leaves to it (ignored there: every cause beyond one a part, the ten null seeds)
-# and the ignored findings, which are expected to fail until mended.
-# Usage: bench/diagnosis-table.sh [log]  (the log keeps the output).
+# its standard error, z = (fitted − truth)/se and the simulations the diagnosis ran; then the
+# joint check Σz² against χ²'s central 99 % range for that many parameters (Wilson–Hilferty),
+# and each test's outcome. It runs the tests CI leaves to it (ignored there: every cause beyond
+# one a part, the ten null seeds) and any ignored findings, which fail until mended.
+# Usage: bench/diagnosis-table.sh [log]  (the log keeps the output; an existing log is read
+# instead of rerunning with `--read LOG`).
 set -uo pipefail
 cd "$(dirname "$0")/.."
-log=${1:-$(mktemp)}
-cargo test --release -p lvcal-core --test diagnosis -- --nocapture --include-ignored >"$log" 2>&1
-echo "| hidden cause | parameter | true size | fitted ± se | simulations |"
-echo "|---|---|---:|---:|---:|"
-grep '^SIZE ' "$log" | sed -E 's/^SIZE ([a-z_]+): ([a-z0-9_]+) truth ([^ ]+) fitted ([^ ]+) ± ([^,]+), ([0-9]+) simulations/| `\1` | `\2` | \3 | \4 ± \5 | \6 |/'
+if [ "${1:-}" = "--read" ]; then
+    log=$2
+else
+    log=${1:-$(mktemp)}
+    cargo test --release -p lvcal-core --test diagnosis -- --nocapture --include-ignored >"$log" 2>&1
+fi
+echo "| hidden cause | parameter | true size | fitted ± se | z | simulations |"
+echo "|---|---|---:|---:|---:|---:|"
+grep '^SIZE ' "$log" | awk '{
+    cause = $2; sub(":", "", cause); name = $3; truth = $5; fitted = $7; se = $9; sub(",", "", se); sims = $10
+    z = (fitted - truth) / se; s += z * z; k += 1
+    printf "| `%s` | `%s` | %s | %s ± %s | %+.2f | %s |\n", cause, name, truth, fitted, se, z, sims
+} END {
+    # χ²_k quantiles by Wilson–Hilferty: k (1 − 2/(9k) + z_p √(2/(9k)))³, z = ∓2.5758.
+    a = 2 / (9 * k); lo = k * (1 - a - 2.5758 * sqrt(a)) ^ 3; hi = k * (1 - a + 2.5758 * sqrt(a)) ^ 3
+    printf "\nΣz² = %.2f over %d parameters (χ² central 99 %%: %.2f – %.2f)\n", s, k, lo, hi
+}'
 echo
 grep -E '^test .* \.\.\. (ok|FAILED|ignored)' "$log" | sed -E 's/^test ([a-z_0-9]+) \.\.\. /\1: /'
 grep -E '^false alarms' "$log"
