@@ -145,20 +145,17 @@ fn an_occlusion_family_is_fitted_at_once() {
     assert!(edv(2) < edv(1) - 1000.0, "{} vs {}", edv(2), edv(1));
 }
 
-/// Effects hidden in the measured beat itself — on data no model made, so the model's own
+/// An effect hidden in the measured beat itself — on data no model made, so the model's own
 /// misfit stays in: beat 1 of the swine recording on the coarse wall, with the subject's preload,
 /// valve pressures, instruments and measured refilling (the passive law and the catheter's
-/// offset from the subject's passive stage, run first), fitted with θ and one
-/// measurement cause's ψ — once as recorded, once with the effect added: a 5 ml volume offset,
-/// a 10 ms lag of both catheters' pressures. The two fits' ψ differ by the effect within two of
-/// the modified fit's standard errors. (Sizes fixed before the first run.)
-#[test]
-fn effects_added_to_the_measured_beat_are_found_on_top_of_its_misfit() {
+/// offset from the subject's passive stage, run first), fitted with θ and one measurement
+/// cause's ψ — once as recorded, once with `add` adding `size`. The two fits' ψ differ by the
+/// effect within two of the modified fit's standard errors. (Sizes fixed before the first run.)
+fn an_added_effect_is_found(scratch_name: &str, psi: &str, size: f64, [lower, upper]: [f64; 2], add: Effect) {
     use lvcal_coordinator::job::Job;
     use lvcal_core::calibration::parameter::{Param, Parameter, PRESSURE_OFFSET};
-    use lvcal_core::measured::signal::interpolate;
     use lvcal_core::model::parameters::Named;
-    let out = scratch("subject-hidden");
+    let out = scratch(scratch_name);
     let Some(path) = coarse_job(&out) else { return };
     let Job::Subject(subject) = job::load(&path).unwrap() else { panic!("a subject job") };
     // The passive stage, as the subject job runs it: its fitted law and offset.
@@ -168,35 +165,45 @@ fn effects_added_to_the_measured_beat_are_found_on_top_of_its_misfit() {
     assert!(passive.value(PRESSURE_OFFSET).is_some(), "the passive stage fits the catheter's offset");
     let (model, offset) = subject.passive_fit(&passive).unwrap();
     let base = subject.beat_job(&model, offset);
-    fn lag(rec: &mut lvcal_core::measured::recording::Recording, d: f64) {
+    let fit = |modified: bool| {
+        let mut job = base.clone();
+        job.parameters.push(Parameter { name: Param::parse(psi).unwrap(), start: 0.0, lower, upper });
+        job.optimiser.max_iterations = 10;
+        if modified {
+            add(job.recording.as_mut().unwrap(), size);
+        }
+        let dir = out.join(format!("{psi}-{modified}"));
+        lvcal_coordinator::run(&Job::Calibrate(job), &dir, 2, &Default::default()).unwrap();
+        let r = read_json(&dir.join("result.json"));
+        let p = r["parameters"].as_array().unwrap().iter().find(|p| p["name"] == psi).unwrap().clone();
+        (p["value"].as_f64().unwrap(), p["std_error"].as_f64().unwrap_or(f64::INFINITY))
+    };
+    let ((before, _), (after, se)) = (fit(false), fit(true));
+    eprintln!("{psi}: {before} → {after} ± {se} for an added {size}");
+    assert!(((after - before) - size).abs() <= 2.0 * se, "{psi}: {before} → {after} ± {se}, added {size}");
+}
+
+type Effect = fn(&mut lvcal_core::measured::recording::Recording, f64);
+
+/// A 5 ml volume offset: CI's measured-data hidden effect.
+#[test]
+fn a_volume_offset_added_to_the_measured_beat_is_found_on_top_of_its_misfit() {
+    let offset: Effect = |r, d| r.volume_mm3.iter_mut().for_each(|v| *v += d);
+    an_added_effect_is_found("subject-hidden-offset", "volume_offset_mm3", 5000.0, [-20_000.0, 20_000.0], offset);
+}
+
+/// A 10 ms lag of both catheters' pressures (the same test; CI runs the offset alone, for time).
+#[test]
+#[ignore = "bench: cargo test --release --test subject -- --ignored (CI runs the volume offset)"]
+fn a_pressure_lag_added_to_the_measured_beat_is_found_on_top_of_its_misfit() {
+    use lvcal_core::measured::signal::interpolate;
+    let lag: Effect = |rec, d| {
         for s in [&mut rec.lv_pressure, &mut rec.aortic_pressure].into_iter().flatten() {
             let (t, v) = (s.time_s.clone(), s.values.clone());
             s.values = t.iter().map(|&x| interpolate(&t, &v, x - d)).collect();
         }
         let lv = rec.lv_pressure.clone().unwrap();
         rec.pressure_kpa = rec.time_s.iter().map(|&x| interpolate(&lv.time_s, &lv.values, x)).collect();
-    }
-    type Effect = fn(&mut lvcal_core::measured::recording::Recording, f64);
-    let effects: [(&str, f64, [f64; 2], Effect); 2] = [
-        ("volume_offset_mm3", 5000.0, [-20_000.0, 20_000.0], |r, d| r.volume_mm3.iter_mut().for_each(|v| *v += d)),
-        ("pressure_lag_s", 0.01, [-0.05, 0.05], lag),
-    ];
-    for (k, (psi, size, [lower, upper], add)) in effects.into_iter().enumerate() {
-        let fit = |modified: bool| {
-            let mut job = base.clone();
-            job.parameters.push(Parameter { name: Param::parse(psi).unwrap(), start: 0.0, lower, upper });
-            job.optimiser.max_iterations = 10;
-            if modified {
-                add(job.recording.as_mut().unwrap(), size);
-            }
-            let dir = out.join(format!("{psi}-{modified}"));
-            lvcal_coordinator::run(&Job::Calibrate(job), &dir, 2, &Default::default()).unwrap();
-            let r = read_json(&dir.join("result.json"));
-            let p = r["parameters"].as_array().unwrap().iter().find(|p| p["name"] == psi).unwrap().clone();
-            (p["value"].as_f64().unwrap(), p["std_error"].as_f64().unwrap_or(f64::INFINITY))
-        };
-        let ((before, _), (after, se)) = (fit(false), fit(true));
-        eprintln!("{k}: {psi}: {before} → {after} ± {se} for an added {size}");
-        assert!(((after - before) - size).abs() <= 2.0 * se, "{psi}: {before} → {after} ± {se}, added {size}");
-    }
+    };
+    an_added_effect_is_found("subject-hidden-lag", "pressure_lag_s", 0.01, [-0.05, 0.05], lag);
 }

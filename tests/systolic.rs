@@ -136,13 +136,15 @@ fn with_noise_the_truth_lies_within_two_standard_errors() {
     assert!(Path::new(&dir.join("fit/fit-pv.svg")).exists() && dir.join("fit/fit.csv").exists());
 }
 
-#[test]
-fn the_landmark_objective_is_run_from_the_same_starts_and_its_failures_counted() {
-    let dir = lvcal::scratch("systolic-landmarks");
+/// The landmark objective (7.18–7.19) from `starts`: each fit ends with a stop reason, three
+/// landmarks and no standard errors (six data, six parameters); the starts that fail to recover
+/// the truth to 1 % are counted (the thesis's fragility: a finding, not an assertion).
+fn landmark_fits(dir_name: &str, starts: &[(&str, [f64; 6])]) {
+    let dir = lvcal::scratch(dir_name);
     let rec = recording(&dir, (0.0, 0.0, 1), None);
     let mut failed = Vec::new();
-    for (name, start) in [("table77", TABLE_7_7), ("above", off(1.3)), ("below", off(0.7))] {
-        let (result, summary) = calibrate(&dir, name, &rec, start, "landmarks");
+    for (name, start) in starts {
+        let (result, summary) = calibrate(&dir, name, &rec, *start, "landmarks");
         assert!(result["stop_reason"].is_string(), "{name}: {}", summary.join("\n"));
         assert_eq!(result["fit"]["landmarks"].as_array().map(Vec::len), Some(3), "{name}");
         // Six data, six parameters: no residual degrees of freedom, so no standard errors.
@@ -153,7 +155,23 @@ fn the_landmark_objective_is_run_from_the_same_starts_and_its_failures_counted()
             failed.push(name);
         }
     }
-    println!("landmark objective: {} of 3 starts failed to recover the truth to 1 %: {failed:?}", failed.len());
+    println!(
+        "landmark objective: {} of {} starts failed to recover the truth to 1 %: {failed:?}",
+        failed.len(),
+        starts.len()
+    );
+}
+
+/// CI's: Table 7.7's start.
+#[test]
+fn the_landmark_objective_is_run_and_its_fit_has_no_standard_errors() {
+    landmark_fits("systolic-landmarks", &[("table77", TABLE_7_7)]);
+}
+
+#[test]
+#[ignore = "bench: cargo test --release --test systolic -- --ignored (docs/verification.md)"]
+fn the_landmark_objective_is_run_from_the_same_starts_and_its_failures_counted() {
+    landmark_fits("systolic-landmarks-all", &[("table77", TABLE_7_7), ("above", off(1.3)), ("below", off(0.7))]);
 }
 
 #[test]
