@@ -3,7 +3,8 @@
 
 use faer::Par;
 use lvcal_core::benchmarks::cantilever::Cantilever;
-use lvcal_core::mechanics::material::StVenantKirchhoff;
+use lvcal_core::mechanics::material::{NeoHookean, StVenantKirchhoff};
+use lvcal_core::mechanics::side::SideCondition;
 use lvcal_core::mechanics::solver::{NewtonSettings, Solver};
 use lvcal_core::mechanics::statics::{field_at, Affine, Constraint, Load, Problem, Spring};
 use lvcal_core::numerics::discretisation::{Discretisation, Settings};
@@ -212,4 +213,37 @@ fn solve_is_deterministic_across_thread_counts() {
     let two = run(2);
     assert!(one.iter().zip(&two).all(|(a, b)| a.to_bits() == b.to_bits()), "1 vs 2 threads differ");
     assert_eq!(two, run(2));
+}
+
+/// Near zero load the residual's rounding floor (ε × the stress scale: J − 1 and ln J of the
+/// bulk term cancel) lies above rtol · ‖f_ext‖: Newton converges by its stalled update there
+/// (`ROUNDING_STEP`), and the block is in its linear range — its end's displacement per unit load at
+/// 10⁻⁶ kPa (strains of 10⁻⁷) is the one at 10⁻³ (issue 32: Land's Problem 1 in 10⁶ load steps
+/// failed Newton at its first step, residual 1e-14; without the stall rule this test fails the
+/// same way).
+#[test]
+fn a_load_near_zero_converges_at_the_rounding_floor() {
+    let disc = block([6, 3, 3], 2, true);
+    let face = |name: &str| disc.faces.iter().position(|f| f.name == name).unwrap();
+    let problem = Problem {
+        disc: disc.clone(),
+        material: Arc::new(NeoHookean { shear_modulus: 10.0, bulk_modulus: 1000.0 }),
+        constraints: vec![Constraint::fixed(face("x0"), [true; 3], 1000.0)],
+        loads: vec![Load::Traction { face: face("x1"), traction: [0.0, 0.0, -1.0] }],
+        springs: vec![],
+    };
+    let end = disc.probe([2.0, 0.5, 0.5]).unwrap();
+    let per_load = |t: f64| {
+        let mut solver = Solver::new(&problem, NewtonSettings::default(), Par::Seq).unwrap();
+        field_at(&end, &solver.solve(&problem, &[t]).unwrap()[0].u).0[2] / t
+    };
+    let (tiny, small) = (per_load(1e-6), per_load(1e-3));
+    assert!(((tiny - small) / small).abs() < 1e-6, "{tiny} vs {small} per unit load");
+    // The beat's and Land's bordered Newton, λ held at the same load.
+    let mut solver = Solver::new(&problem, NewtonSettings::default(), Par::Seq).unwrap();
+    let (mut u, mut lambda) = (vec![0.0; disc.dofs()], 1e-6);
+    let no_volume = |u: &[f64]| (0.0, vec![0.0; u.len()]);
+    solver.solve_bordered(&problem, &mut u, &mut lambda, SideCondition::load(1e-6), &no_volume).unwrap();
+    let bordered = field_at(&end, &u).0[2] / 1e-6;
+    assert!(((bordered - small) / small).abs() < 1e-6, "{bordered} vs {small} per unit load");
 }

@@ -23,8 +23,9 @@ pub struct NewtonSettings {
     pub max_iterations: usize,
     /// Converged when ‖R‖ ≤ rtol · max(‖R₀‖, ‖f_ext‖) (‖R₀‖: first residual of the step).
     pub rtol: f64,
-    /// Also converged when the Newton update is this small: ‖Δu‖ ≤ xtol · ‖u‖ (the residual
-    /// can stall at its rounding floor, ≈ machine ε × the internal-force scale).
+    /// Also converged when an exact Newton update is this small: ‖Δu‖ ≤ xtol · ‖u‖ (the residual
+    /// can stall at its rounding floor, ≈ machine ε × the internal-force scale; see also
+    /// [`ROUNDING_STEP`]).
     pub xtol: f64,
     /// Halvings of a failing load increment before giving up.
     pub max_cuts: usize,
@@ -190,6 +191,15 @@ pub struct Solver {
 /// A reused factorisation is kept while each iteration reduces the residual at least this much.
 const STALE_CONTRACTION: f64 = 0.25;
 
+/// Newton at its rounding floor: an exact update below √ε = 2⁻²⁶ of u after an iteration whose
+/// residual did not halve. The iterate is then exact to rounding (a Newton step's error is
+/// quadratic in the step), while the residual has stopped falling: near zero load (10⁶ load
+/// steps, strains of 10⁻⁷) its floor — ε × the stress scale, where J − 1 and ln J cancel — lies
+/// above rtol · ‖f_ext‖, and the update's own rounding (ε / strain of u) above xtol. Only a
+/// residual that stalls meets it: a solve that converges as before takes the same iterations.
+/// (At strains near ε nothing does: the bulk term's J and ln J carry no digits there.)
+pub const ROUNDING_STEP: f64 = 1.0 / 67_108_864.0;
+
 /// Relative tolerance of the Krylov solve of a Newton system (inexact Newton).
 const KRYLOV_RTOL: f64 = 1e-4;
 
@@ -352,6 +362,8 @@ impl Solver {
         // solve) while it contracts the error fast enough; refactorise where it does not.
         let mut fresh = !self.factored || !self.settings.reuse_factorisation || self.krylov_last > KRYLOV_REFRESH;
         let mut last_merit = f64::INFINITY;
+        // The residual before the last update (against which a stall is judged).
+        let mut stalled = f64::INFINITY;
         // The iterate before the last update, if that update used a reused factorisation.
         let mut saved: Option<(Vec<f64>, f64)> = None;
         // The last update, if it used a fresh factorisation, with the halvings taken of it.
@@ -466,7 +478,9 @@ impl Solver {
                 let v = volume(u).0;
                 side.residual(v, *lambda).abs() <= self.settings.rtol * side.scale(v, *lambda)
             };
-            if fresh && side_met && step <= self.settings.xtol * norm(u) && (side.loss.is_none() || still_met()) {
+            let small = step <= self.settings.xtol * norm(u) || (rn > 0.5 * stalled && step <= ROUNDING_STEP * norm(u));
+            stalled = rn;
+            if fresh && side_met && small && (side.loss.is_none() || still_met()) {
                 return Ok(it + 1);
             }
             if fresh {
@@ -559,7 +573,7 @@ impl Solver {
     /// Newton iterations at fixed λ; Ok((iterations, ‖R‖)) or Err((iterations, ‖R‖)).
     fn newton(&mut self, problem: &Problem, u: &mut [f64], lambda: f64) -> Result<(usize, f64), (usize, f64)> {
         let external = norm(&self.residual(problem, &vec![0.0; u.len()], lambda));
-        let mut reference = external;
+        let (mut reference, mut stalled) = (external, f64::INFINITY);
         for it in 0..=self.settings.max_iterations {
             // One pass over the points gives both R and the per-point tangents.
             let terms = problem.point_terms(u, lambda, true);
@@ -586,9 +600,11 @@ impl Solver {
             for (ui, d) in u.iter_mut().zip(&du) {
                 *ui += d;
             }
-            if norm(&du) <= self.settings.xtol * norm(u) {
+            let step = norm(&du);
+            if step <= self.settings.xtol * norm(u) || (rn > 0.5 * stalled && step <= ROUNDING_STEP * norm(u)) {
                 return Ok((it + 1, rn));
             }
+            stalled = rn;
         }
         unreachable!("the loop returns at max_iterations")
     }
