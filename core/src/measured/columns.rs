@@ -4,7 +4,7 @@
 //! edge; columns it does not name are ignored, so the files are read as they are.
 
 use crate::error::Invalid;
-use crate::measured::recording::{line_of, RecordingError, KPA_PER_MMHG};
+use crate::measured::recording::{line_of, volume_refusal, RecordingError, KPA_PER_MMHG};
 
 /// What a column measures; its unit is the suffix of its name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -94,8 +94,8 @@ pub fn read_with_lines(
             if !v.is_finite() {
                 return Err(err(line, Some(name), format!("`{cell}` is not finite (in lvcal's units)")));
             }
-            if dimension == Dimension::Volume && v <= 0.0 {
-                return Err(err(line, Some(name), format!("`{cell}`: a volume must be positive")));
+            if let Some(why) = (dimension == Dimension::Volume).then(|| volume_refusal(v)).flatten() {
+                return Err(err(line, Some(name), format!("`{cell}`: {why}")));
             }
             column.push(v);
         }
@@ -157,15 +157,15 @@ mod tests {
         assert_eq!((e.line, e.column.as_deref()), (6, Some("time_ms")), "{e}");
     }
 
-    /// What the model cannot take is refused where it is: a volume ≤ 0, a column named for
+    /// What the model cannot take is refused where it is: a volume ≤ 0 or beyond any heart, a column named for
     /// two signals, a header naming a column twice.
     #[test]
     fn columns_the_model_cannot_take_are_refused() {
         let volume = [("time_ms", Dimension::Time), ("lv_volume_ml", Dimension::Volume)];
-        for bad in ["0", "-79.5"] {
+        for (bad, why) in [("0", "positive"), ("-79.5", "positive"), ("1e300", "cubic metre")] {
             let e = read(&TEXT.replace("79.5", bad), &volume).unwrap_err();
             assert_eq!((e.line, e.column.as_deref()), (3, Some("lv_volume_ml")), "{e}");
-            assert!(e.reason.contains("positive"), "{e}");
+            assert!(e.reason.contains(why) && e.reason.len() < 200, "{e}");
         }
         let p = "lv_pressure_mmHg";
         let e = read(TEXT, &[("time_ms", Dimension::Time), (p, Dimension::Pressure), (p, Dimension::Pressure)]);

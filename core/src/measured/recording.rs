@@ -161,8 +161,8 @@ impl Recording {
                     Quantity::Pressure => r.pressure = Some(v),
                     Quantity::Aortic => r.aortic = Some(v),
                     Quantity::Volume => {
-                        if v <= 0.0 {
-                            return Err(err(line, column, format!("{v} mm³: volumes are positive")));
+                        if let Some(why) = volume_refusal(v) {
+                            return Err(err(line, column, format!("`{cell}`: {why}")));
                         }
                         r.volume = Some(v);
                     }
@@ -336,6 +336,23 @@ impl Recording {
     }
 }
 
+/// The largest volume a reader takes, 10⁹ mm³ (a cubic metre, a thousand times any heart's):
+/// beyond it the column holds another unit, and the model's sizing and every fit downstream
+/// would take it as a cavity.
+pub const MAX_VOLUME_MM3: f64 = 1e9;
+
+/// Why a measured volume (mm³) is none a model can take, if it is not — the one rule of every
+/// reader (recordings, the import's traces), which name the cell before it.
+pub(crate) fn volume_refusal(v: f64) -> Option<String> {
+    if v <= 0.0 {
+        Some("a volume must be positive".into())
+    } else if v > MAX_VOLUME_MM3 {
+        Some(format!("{v:.3e} mm³ is above 10⁹ mm³ (a cubic metre): no heart's — another unit?"))
+    } else {
+        None
+    }
+}
+
 /// The file's line (1-based) of the record the CSV reader started at `at`: the reader starts a
 /// record where the comment lines before it begin, so those are counted past — only they are
 /// scanned, so reading stays linear in the file.
@@ -435,6 +452,10 @@ mod tests {
         assert_eq!((e.line, e.column.as_deref()), (1, Some("volume_l")), "{e}");
         let e = Recording::from_csv(&GOOD.replace("80000,ivc\n0.01", "-80000,ivc\n0.01")).unwrap_err();
         assert_eq!((e.line, e.column.as_deref()), (2, Some("volume_mm3")), "{e}");
+        // Beyond any heart (a unit error): refused by the same rule as the traces', in a short message.
+        let e = Recording::from_csv(&GOOD.replace("80000,ivc\n0.01", "8e300,ivc\n0.01")).unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (2, Some("volume_mm3")), "{e}");
+        assert!(e.reason.contains("cubic metre") && e.to_string().len() < 200, "{e}");
         let e = Recording::from_csv("time_s,pressure_kPa\n0,1\n1,2\n").unwrap_err();
         assert!(e.to_string().contains("volume_mm3"), "{e}");
         let e = Recording::from_csv(&GOOD.replace(",ivc\n0.01", "\n0.01")).unwrap_err();
