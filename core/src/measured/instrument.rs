@@ -77,13 +77,56 @@ pub fn filter_sigma_s(bandwidth_hz: f64) -> f64 {
     std::f64::consts::LN_2.sqrt() / (2.0 * std::f64::consts::PI * bandwidth_hz)
 }
 
+/// The most taps [`low_pass`] convolves with: a 50 Hz filter's at ≈ 12 kHz. A trace sampled
+/// faster (a 1 MHz export, times in the wrong unit) is averaged in blocks first, so the work stays
+/// linear in its samples.
+pub const MAX_TAPS: usize = 129;
+
 /// `y` sampled every `dt` (s), low-passed by a Gaussian of standard deviation `sigma_s`,
 /// truncated at four σ and renormalised where it reaches past the ends (a zero-phase filter:
-/// it moves no event in time). `sigma_s = 0` returns `y` unchanged.
+/// it moves no event in time). `sigma_s = 0` returns `y` unchanged. Where the kernel would
+/// exceed [`MAX_TAPS`], `y` is averaged over blocks of m samples (a box of variance (m dt)²/12),
+/// the block means filtered with the Gaussian less that variance, and the result interpolated
+/// linearly back to every sample — the same response to ≈ (m dt / σ)² ≤ 0.4 %.
 pub fn low_pass(y: &[f64], dt: f64, sigma_s: f64) -> Vec<f64> {
     if sigma_s <= 0.0 || y.is_empty() {
         return y.to_vec();
     }
+    let m = blocks(dt, sigma_s);
+    if m == 1 {
+        return gaussian(y, dt, sigma_s);
+    }
+    let means: Vec<f64> = y.chunks(m).map(|c| c.iter().sum::<f64>() / c.len() as f64).collect();
+    if means.len() < 2 {
+        return vec![means[0]; y.len()];
+    }
+    let h = m as f64 * dt;
+    let coarse = gaussian(&means, h, (sigma_s * sigma_s - h * h / 12.0).sqrt());
+    let last = (coarse.len() - 1) as f64;
+    (0..y.len())
+        .map(|i| {
+            // Block k's mean sits at sample k m + (m − 1)/2.
+            let x = ((i as f64 - 0.5 * (m - 1) as f64) / m as f64).clamp(0.0, last);
+            let k = (x.floor() as usize).min(coarse.len() - 2);
+            coarse[k] + (x - k as f64) * (coarse[k + 1] - coarse[k])
+        })
+        .collect()
+}
+
+/// The block length [`low_pass`] averages over before its kernel: 1 where four σ each side
+/// fit in [`MAX_TAPS`].
+pub fn blocks(dt: f64, sigma_s: f64) -> usize {
+    let half = (4.0 * sigma_s / dt).ceil();
+    let most = ((MAX_TAPS - 1) / 2) as f64;
+    if half <= most {
+        1
+    } else {
+        (half / most).ceil() as usize
+    }
+}
+
+/// The truncated, renormalised Gaussian convolution of [`low_pass`], tap by tap.
+fn gaussian(y: &[f64], dt: f64, sigma_s: f64) -> Vec<f64> {
     let half = (4.0 * sigma_s / dt).ceil() as isize;
     let kernel: Vec<f64> = (-half..=half).map(|k| (-0.5 * (k as f64 * dt / sigma_s).powi(2)).exp()).collect();
     let n = y.len() as isize;
@@ -232,6 +275,33 @@ mod tests {
         let line: Vec<f64> = (0..200).map(|k| 3.0 + 0.5 * k as f64).collect();
         let out = low_pass(&line, dt, sigma);
         assert!(line[20..180].iter().zip(&out[20..180]).all(|(a, b)| (a - b).abs() < 1e-10));
+    }
+
+    /// A trace sampled far above its bandwidth (1 µs, a 50 Hz filter: 21 201 taps) is
+    /// averaged in blocks to at most MAX_TAPS taps, with the same response: a sine at the
+    /// bandwidth at 1/√2, a slow one and a line kept, and the tap-by-tap filter matched to 0.1 %
+    /// of the signal (issue 32: 10⁶ samples at 1 MHz ran for minutes).
+    #[test]
+    fn a_trace_sampled_far_above_its_bandwidth_is_filtered_in_bounded_work() {
+        let (dt, b) = (1e-6, 50.0);
+        let sigma = filter_sigma_s(b);
+        let m = blocks(dt, sigma);
+        assert!(m > 1 && (4.0 * sigma / (m as f64 * dt)).ceil() as usize <= (MAX_TAPS - 1) / 2, "blocks of {m}");
+        assert_eq!(blocks(1e-3, sigma), 1, "the swine's 1 kHz traces: tap by tap, as before");
+        let n = 200_000;
+        let wave = |f: f64| (0..n).map(|k| (2.0 * std::f64::consts::PI * f * k as f64 * dt).sin()).collect::<Vec<_>>();
+        let amplitude = |y: &[f64]| y[n / 4..3 * n / 4].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!((amplitude(&low_pass(&wave(b), dt, sigma)) - std::f64::consts::FRAC_1_SQRT_2).abs() < 5e-3);
+        assert!((amplitude(&low_pass(&wave(2.0), dt, sigma)) - 1.0).abs() < 2e-3);
+        let line: Vec<f64> = (0..n).map(|k| 3.0 + 0.5 * k as f64 * dt).collect();
+        let out = low_pass(&line, dt, sigma);
+        assert!(line[20_000..180_000].iter().zip(&out[20_000..180_000]).all(|(a, b)| (a - b).abs() < 1e-9));
+        // (Away from the ends, four σ = 10 600 samples, where both renormalise their truncation.)
+        let short: Vec<f64> = wave(b)[..40_000].iter().zip(wave(3.0 * b)).map(|(a, c)| a + 0.3 * c).collect();
+        let (fast, exact) = (low_pass(&short, dt, sigma), gaussian(&short, dt, sigma));
+        let inner = 11_000..29_000;
+        let worst = fast[inner.clone()].iter().zip(&exact[inner]).fold(0.0f64, |w, (a, b)| w.max((a - b).abs()));
+        assert!(worst < 1e-3, "{worst}");
     }
 
     /// White noise through the filter keeps σ² Σ h² and, a decimation wider than the kernel,
