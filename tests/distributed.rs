@@ -10,6 +10,7 @@ use lvcal_coordinator::remote::{PoolSettings, Sources};
 use lvcal_coordinator::Dispatch;
 use serde_json::json;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 use std::time::Duration;
 
 /// The shipped cantilever calibration on an 11 × 3 × 3 beam.
@@ -40,6 +41,23 @@ fn run(job_file: &Path, out: &Path, dispatch: &Dispatch) -> Vec<u64> {
     parameters(out)
 }
 
+/// The in-process result of the beam and the passive job, run once for every test that compares
+/// with it (they ran once per test).
+fn reference(name: &str) -> Vec<u64> {
+    static BEAM: OnceLock<Vec<u64>> = OnceLock::new();
+    static PASSIVE: OnceLock<Vec<u64>> = OnceLock::new();
+    let (cell, job): (_, fn(&Path) -> PathBuf) = match name {
+        "beam" => (&BEAM, beam_job),
+        "passive" => (&PASSIVE, passive_job),
+        _ => unreachable!("{name}"),
+    };
+    cell.get_or_init(|| {
+        let dir = scratch(&format!("distributed-reference-{name}"));
+        run(&job(&dir), &dir.join("out"), &Dispatch::default())
+    })
+    .clone()
+}
+
 fn remote(addresses: &[String]) -> Dispatch {
     Dispatch {
         sources: Sources { addresses: addresses.to_vec(), ..Default::default() },
@@ -53,7 +71,10 @@ fn in_process_one_and_two_workers_give_identical_parameters() {
     let dir = scratch("distributed-identical");
     for job in [beam_job(&dir), passive_job(&dir), systolic_job(&dir)] {
         let name = job.file_stem().unwrap().to_string_lossy().into_owned();
-        let reference = run(&job, &dir.join(format!("{name}-in-process")), &Dispatch::default());
+        let reference = match name.as_str() {
+            "systolic" => run(&job, &dir.join(format!("{name}-in-process")), &Dispatch::default()),
+            shared => reference(shared),
+        };
         for n in [1, 2] {
             let got = run(&job, &dir.join(format!("{name}-{n}")), &Dispatch { local: n, ..Default::default() });
             assert_eq!(got, reference, "{name} with {n} local workers");
@@ -65,7 +86,7 @@ fn in_process_one_and_two_workers_give_identical_parameters() {
 fn a_worker_killed_mid_batch_changes_nothing() {
     let dir = scratch("distributed-kill");
     let job = beam_job(&dir);
-    let reference = run(&job, &dir.join("reference"), &Dispatch::default());
+    let reference = reference("beam");
     let workers = LocalWorkers::spawn(2, 2, None, &[]).unwrap();
     let victim = workers.pids()[1];
     let out = dir.join("killed");
@@ -89,7 +110,7 @@ fn a_worker_killed_mid_batch_changes_nothing() {
 fn failing_and_hanging_workers_change_nothing() {
     let dir = scratch("distributed-faults");
     let job = beam_job(&dir);
-    let reference = run(&job, &dir.join("reference"), &Dispatch::default());
+    let reference = reference("beam");
     for fault in ["--fault-fail-after", "--fault-hang-after"] {
         let good = LocalWorkers::spawn(1, 1, None, &[]).unwrap();
         let bad = LocalWorkers::spawn(1, 1, None, &[fault.to_string(), "3".to_string()]).unwrap();
@@ -103,7 +124,7 @@ fn failing_and_hanging_workers_change_nothing() {
 fn a_killed_coordinator_resumes_to_the_same_result() {
     let dir = scratch("distributed-resume");
     let job = passive_job(&dir);
-    let reference = run(&job, &dir.join("reference"), &Dispatch::default());
+    let reference = reference("passive");
     let out = dir.join("resumed");
     let coordinator = std::env::current_exe().unwrap().parent().unwrap().parent().unwrap().join("coordinator");
     let args = |extra: &[&str]| {
