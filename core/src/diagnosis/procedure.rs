@@ -31,7 +31,7 @@ pub fn diagnose(
     let mut setup = setup.clone();
     let (mut refits, mut simulations) = (Vec::new(), 0);
     loop {
-        let (mut d, better) = attempt(&setup, ev, progress)?;
+        let (mut d, better) = attempt(&setup, ev, progress, refits.len() < MAX_REFITS)?;
         simulations += d.simulations;
         match better {
             Some(Better { mut refit, theta }) if refits.len() < MAX_REFITS => {
@@ -72,11 +72,14 @@ struct Better {
 }
 
 /// One diagnosis from the setup's start, and the refit it calls for: the candidate whose θ̂
-/// at ψ₀ beats the baseline most, with that θ̂. The steps of [`super`]'s module docs, in order.
+/// at ψ₀ beats the baseline most, with that θ̂. The steps of [`super`]'s module docs, in order
+/// — but where a refit is called for and `may_refit`, no forward step: the round's verdict is
+/// only recorded (`verdict_before`), and a forward step's simulations would be thrown away with it.
 fn attempt(
     setup: &Setup,
     ev: &mut dyn Evaluators,
     progress: &mut dyn FnMut(&str),
+    may_refit: bool,
 ) -> Result<(Diagnosis, Option<Better>), DiagnosisError> {
     let mut space = Space::of(setup)?;
     let p = space.p();
@@ -120,7 +123,11 @@ fn attempt(
             noise: &noise,
         };
         let first = decide(&mut candidates, &grounds);
-        forward(&mut space, ev, &lin, &tests, &fits, &candidates, first, &grounds, progress)?
+        if may_refit && better.is_some() {
+            (first, Vec::new())
+        } else {
+            forward(&mut space, ev, &lin, &tests, &fits, &candidates, first, &grounds, progress)?
+        }
     };
     let Decided { verdict, cause, also, alternatives, closest } = decided;
     let baseline = baseline(&space, &base, baseline_lof, &lin, baseline_heldout);

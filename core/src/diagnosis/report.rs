@@ -50,7 +50,8 @@ pub struct Refit {
     pub from: String,
     pub rss_baseline: f64,
     pub rss_at_neutral: f64,
-    /// What the diagnosis from the unrefitted baseline said (and its cause, if it named one).
+    /// What the diagnosis from the unrefitted baseline said (and its cause, if it named one):
+    /// its single-cause verdict, a round that is refitted taking no forward step.
     pub verdict_before: Verdict,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cause_before: Option<String>,
