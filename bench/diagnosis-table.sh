@@ -3,8 +3,8 @@
 # (core/tests/diagnosis.rs) and prints, per hidden parameter, the true size, the fitted value ±
 # its standard error, z = (fitted − truth)/se and the simulations the diagnosis ran; then the
 # joint check Σz² against χ²'s central 99 % range for that many parameters (Wilson–Hilferty),
-# and each test's outcome. It runs the tests CI leaves to it (ignored there: every cause beyond
-# one a part, the ten null seeds) and any ignored findings, which fail until mended.
+# and each test's outcome. It runs every test of the file, ignored findings included (they
+# fail until mended).
 # Usage: bench/diagnosis-table.sh [log]  (the log keeps the output; an existing log is read
 # instead of rerunning with `--read LOG`).
 set -uo pipefail

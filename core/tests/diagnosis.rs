@@ -212,21 +212,17 @@ fn hidden(cause: &str, seed: u64) {
     }
 }
 
-// CI runs one hidden cause of each part — timing, afterload, active law (the relaxation rate),
-// passive law here, the
-// measurement's volume offset through the job files, with a held-out beat and on two workers
-// (`tests/diagnose.rs`) — and `bench/diagnosis-table.sh` runs them all (the table in
-// docs/verification.md): each cause's model term has its own closed-form tests, and the
-// diagnosis around it is the same code for every cause.
+// Every cause hidden in its own recording (CI runs them all, ≈ 10 min on two cores;
+// `bench/diagnosis-table.sh` prints their table and the joint check Σz² for
+// docs/verification.md); the measurement's volume offset also through the job files, with a
+// held-out beat and on two workers (`tests/diagnose.rs`).
 
 #[test]
-#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_pressure_offset_is_found_and_sized() {
     hidden("pressure_offset", 102);
 }
 
 #[test]
-#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_time_lag_is_found_and_sized() {
     hidden("time_lag", 103);
 }
@@ -237,7 +233,6 @@ fn a_hidden_activation_delay_is_found_and_sized() {
 }
 
 #[test]
-#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_arterial_inertance_is_found_and_sized() {
     hidden("arterial_inertance", 107);
 }
@@ -252,32 +247,28 @@ fn a_hidden_outflow_loss_is_found_and_sized() {
 /// lower bound, its compliance halved — and the extended fit from the baseline's side stalled
 /// at 12.74 /s with a lack of fit of 5.7, a ridge away from the truth's basin (a finding of the
 /// previous release). The profile over ψ at the job's θ₀ ([`lvcal_core::diagnosis`], step 5)
-/// starts it in the right basin: CI's test of the active law's part, and of those starts.
+/// starts it in the right basin.
 #[test]
 fn a_hidden_relaxation_rate_is_found_and_sized() {
     hidden("relaxation_rate", 112);
 }
 
 #[test]
-#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_frame_window_is_found_and_sized() {
     hidden("frame_window", 113);
 }
 
 #[test]
-#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_catheter_dynamics_is_found_and_sized() {
     hidden("catheter_dynamics", 115);
 }
 
 #[test]
-#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_relaxation_timing_is_found_and_sized() {
     hidden("relaxation_timing", 105);
 }
 
 #[test]
-#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_passive_stiffness_is_found_and_sized() {
     hidden("passive_stiffness", 106);
 }
@@ -288,7 +279,6 @@ fn a_hidden_pericardial_restraint_is_found_and_sized() {
 }
 
 #[test]
-#[ignore = "bench: bench/diagnosis-table.sh runs every cause; CI keeps one a part"]
 fn a_hidden_reference_geometry_is_found_and_sized() {
     hidden("reference_geometry", 110);
 }
@@ -336,14 +326,8 @@ fn silent_without_an_effect(seeds: std::ops::Range<u64>) {
     assert!(alarms.is_empty(), "{alarms:#?}");
 }
 
-/// The first three of the bench's ten null seeds.
+/// Ten null seeds (fixed before the first run).
 #[test]
-fn without_an_effect_the_diagnosis_stays_silent() {
-    silent_without_an_effect(0..3);
-}
-
-#[test]
-#[ignore = "bench: bench/diagnosis-table.sh"]
 fn without_an_effect_the_diagnosis_stays_silent_over_ten_seeds() {
     silent_without_an_effect(0..10);
 }
