@@ -31,10 +31,11 @@ pub fn diagnose(
     let mut setup = setup.clone();
     let (mut refits, mut simulations) = (Vec::new(), 0);
     loop {
-        let (mut d, better) = attempt(&setup, ev, progress, refits.len() < MAX_REFITS)?;
+        let may_refit = refits.len() < MAX_REFITS;
+        let (mut d, better) = attempt(&setup, ev, progress, may_refit)?;
         simulations += d.simulations;
         match better {
-            Some(Better { mut refit, theta }) if refits.len() < MAX_REFITS => {
+            Some(Better { mut refit, theta }) if may_refit => {
                 (refit.verdict_before, refit.cause_before) = (d.verdict, d.cause.clone());
                 progress(&format!(
                     "baseline refit: `{}`'s θ̂ at ψ₀ gives RSS {:.6e} against the baseline's {:.6e}",

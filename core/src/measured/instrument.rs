@@ -115,7 +115,7 @@ pub fn low_pass(y: &[f64], dt: f64, sigma_s: f64) -> Vec<f64> {
 
 /// The block length [`low_pass`] averages over before its kernel: 1 where four σ each side
 /// fit in [`MAX_TAPS`].
-pub fn blocks(dt: f64, sigma_s: f64) -> usize {
+fn blocks(dt: f64, sigma_s: f64) -> usize {
     let half = (4.0 * sigma_s / dt).ceil();
     let most = ((MAX_TAPS - 1) / 2) as f64;
     if half <= most {
@@ -127,8 +127,8 @@ pub fn blocks(dt: f64, sigma_s: f64) -> usize {
 
 /// The truncated, renormalised Gaussian convolution of [`low_pass`], tap by tap.
 fn gaussian(y: &[f64], dt: f64, sigma_s: f64) -> Vec<f64> {
-    let half = (4.0 * sigma_s / dt).ceil() as isize;
-    let kernel: Vec<f64> = (-half..=half).map(|k| (-0.5 * (k as f64 * dt / sigma_s).powi(2)).exp()).collect();
+    let kernel = kernel(dt, sigma_s);
+    let half = (kernel.len() / 2) as isize;
     let n = y.len() as isize;
     (0..n)
         .map(|i| {
@@ -145,16 +145,19 @@ fn gaussian(y: &[f64], dt: f64, sigma_s: f64) -> Vec<f64> {
         .collect()
 }
 
+/// The Gaussian's unnormalised weights at the samples within four σ each side (2 ⌈4σ/dt⌉ + 1).
+fn kernel(dt: f64, sigma_s: f64) -> Vec<f64> {
+    let half = (4.0 * sigma_s / dt).ceil() as isize;
+    (-half..=half).map(|k| (-0.5 * (k as f64 * dt / sigma_s).powi(2)).exp()).collect()
+}
+
 /// AR(1) noise of marginal `sd` and coefficient `phi`, sampled every `dt` (s), after the
 /// Gaussian low-pass `sigma_s` (as [`low_pass`]) and kept every `decimation`-th sample: the
 /// marginal σ and the lag-one correlation of what is kept, from the filter's weights h,
 /// Var = σ² Σ_jk h_j h_k φ^|j−k| and Cov(lag D) = σ² Σ_jk h_j h_k φ^|j−k+D| — the noise the
 /// compared samples carry, as (σ, φ) of the AR(1) that matches those two moments.
 pub fn filtered_ar1(sd: f64, phi: f64, dt: f64, sigma_s: f64, decimation: usize) -> (f64, f64) {
-    let half = if sigma_s > 0.0 { (4.0 * sigma_s / dt).ceil() as isize } else { 0 };
-    let raw: Vec<f64> = (-half..=half)
-        .map(|k| if sigma_s > 0.0 { (-0.5 * (k as f64 * dt / sigma_s).powi(2)).exp() } else { 1.0 })
-        .collect();
+    let raw = if sigma_s > 0.0 { kernel(dt, sigma_s) } else { vec![1.0] };
     let total: f64 = raw.iter().sum();
     let h: Vec<f64> = raw.iter().map(|w| w / total).collect();
     let moment = |lag: isize| -> f64 {

@@ -200,6 +200,14 @@ const STALE_CONTRACTION: f64 = 0.25;
 /// (At strains near ε nothing does: the bulk term's J and ln J carry no digits there.)
 pub const ROUNDING_STEP: f64 = 1.0 / 67_108_864.0;
 
+/// Whether an exact Newton update of norm `step` that took `u` where it is ends the solve: below
+/// xtol ‖u‖, or at the rounding floor — below [`ROUNDING_STEP`] ‖u‖ with the residual `rn` not
+/// halved from the one before, `last_rn`.
+fn update_converged(xtol: f64, step: f64, u: &[f64], rn: f64, last_rn: f64) -> bool {
+    let size = norm(u);
+    step <= xtol * size || (rn > 0.5 * last_rn && step <= ROUNDING_STEP * size)
+}
+
 /// Relative tolerance of the Krylov solve of a Newton system (inexact Newton).
 const KRYLOV_RTOL: f64 = 1e-4;
 
@@ -363,7 +371,7 @@ impl Solver {
         let mut fresh = !self.factored || !self.settings.reuse_factorisation || self.krylov_last > KRYLOV_REFRESH;
         let mut last_merit = f64::INFINITY;
         // The residual before the last update (against which a stall is judged).
-        let mut stalled = f64::INFINITY;
+        let mut last_rn = f64::INFINITY;
         // The iterate before the last update, if that update used a reused factorisation.
         let mut saved: Option<(Vec<f64>, f64)> = None;
         // The last update, if it used a fresh factorisation, with the halvings taken of it.
@@ -478,8 +486,8 @@ impl Solver {
                 let v = volume(u).0;
                 side.residual(v, *lambda).abs() <= self.settings.rtol * side.scale(v, *lambda)
             };
-            let small = step <= self.settings.xtol * norm(u) || (rn > 0.5 * stalled && step <= ROUNDING_STEP * norm(u));
-            stalled = rn;
+            let small = update_converged(self.settings.xtol, step, u, rn, last_rn);
+            last_rn = rn;
             if fresh && side_met && small && (side.loss.is_none() || still_met()) {
                 return Ok(it + 1);
             }
@@ -573,7 +581,7 @@ impl Solver {
     /// Newton iterations at fixed λ; Ok((iterations, ‖R‖)) or Err((iterations, ‖R‖)).
     fn newton(&mut self, problem: &Problem, u: &mut [f64], lambda: f64) -> Result<(usize, f64), (usize, f64)> {
         let external = norm(&self.residual(problem, &vec![0.0; u.len()], lambda));
-        let (mut reference, mut stalled) = (external, f64::INFINITY);
+        let (mut reference, mut last_rn) = (external, f64::INFINITY);
         for it in 0..=self.settings.max_iterations {
             // One pass over the points gives both R and the per-point tangents.
             let terms = problem.point_terms(u, lambda, true);
@@ -600,11 +608,10 @@ impl Solver {
             for (ui, d) in u.iter_mut().zip(&du) {
                 *ui += d;
             }
-            let step = norm(&du);
-            if step <= self.settings.xtol * norm(u) || (rn > 0.5 * stalled && step <= ROUNDING_STEP * norm(u)) {
+            if update_converged(self.settings.xtol, norm(&du), u, rn, last_rn) {
                 return Ok((it + 1, rn));
             }
-            stalled = rn;
+            last_rn = rn;
         }
         unreachable!("the loop returns at max_iterations")
     }
