@@ -13,7 +13,7 @@ use std::time::Instant;
 
 /// The thesis's cantilever beam (section 7.2). Specified in SI units as in the thesis
 /// (m, N/m² = Pa); the solver is unit-consistent, and every field names its unit.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BeamSpec {
     /// Beam edge lengths [L, W, H] (m).
@@ -36,7 +36,7 @@ pub struct BeamSpec {
 }
 
 /// The cantilever job: solve the beam and report its tip displacement per load step.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CantileverJob {
     /// The beam.

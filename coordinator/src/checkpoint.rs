@@ -16,7 +16,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// One logged evaluation.
-#[derive(Serialize, Deserialize)]
+#[derive(Serialize, Deserialize, schemars::JsonSchema)]
 struct Entry {
     /// θ as IEEE-754 bit patterns (exact).
     theta_bits: Vec<u64>,
@@ -28,7 +28,7 @@ struct Entry {
 }
 
 /// The first line of a log: whose evaluations it holds.
-#[derive(Serialize, Deserialize)]
+#[derive(Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct Header {
     objective_hash: String,

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 /// A Land et al. (2015) benchmark without active tension: 1 (beam under pressure) or 2
 /// (ellipsoid inflation).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Land2015Job {
     /// 1 or 2.

@@ -11,8 +11,12 @@ use std::process::ExitCode;
 #[command(version, about)]
 struct Args {
     /// The job file (JSON), e.g. examples/cantilever.json.
-    #[arg(long)]
-    job: PathBuf,
+    #[arg(long, required_unless_present = "schema")]
+    job: Option<PathBuf>,
+    /// Print the JSON Schema of a job kind (cantilever, calibrate, simulate, land2015,
+    /// synthesize, diagnose, import, subject) or of a model file (`model`) and exit.
+    #[arg(long, value_name = "KIND", conflicts_with = "job")]
+    schema: Option<String>,
     /// Output directory (default: `out/<job file stem>`).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -82,11 +86,27 @@ struct Args {
 
 fn main() -> ExitCode {
     let mut args = Args::parse();
+    if let Some(kind) = &args.schema {
+        return match lvcal_coordinator::job::schema::of(kind) {
+            Some(schema) => {
+                println!("{}", serde_json::to_string_pretty(&schema).expect("a schema serialises"));
+                ExitCode::SUCCESS
+            }
+            None => {
+                eprintln!("error: --schema {kind}: unknown kind; one of {:?}", lvcal_coordinator::job::schema::SCHEMAS);
+                ExitCode::from(2)
+            }
+        };
+    }
+    let Some(job_path) = args.job.clone() else {
+        eprintln!("error: --job is required");
+        return ExitCode::from(2);
+    };
     if let Err(e) = cluster_roles(&mut args) {
         eprintln!("error: {e:#}");
         return ExitCode::from(2);
     }
-    let job = match lvcal_coordinator::job::load(&args.job) {
+    let job = match lvcal_coordinator::job::load(&job_path) {
         Ok(j) => j,
         Err(e) => {
             eprintln!("error: {e}");
@@ -94,7 +114,7 @@ fn main() -> ExitCode {
         }
     };
     let out = args.out.unwrap_or_else(|| {
-        let stem = args.job.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "job".into());
+        let stem = job_path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "job".into());
         PathBuf::from("out").join(stem)
     });
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));

@@ -20,16 +20,24 @@ use std::time::Instant;
 /// The job-file form of a `simulate` job; `model` is an inline model or a model file's path
 /// (relative to the job file); `parameters` {name: value} (names and units as in a
 /// calibration's `parameters`) replace the model's values.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct SimulateFile {
+pub(crate) struct SimulateFile {
+    /// The model: a model file's path (relative to the job file) or the model inline.
+    #[schemars(with = "crate::form::ModelRef")]
     model: serde_json::Value,
+    /// The filling phase.
     #[serde(default)]
     filling: FillingSpec,
+    /// Filling steps (0 = unloaded, k = k-th pressure) to write as VTU files; for a beat,
+    /// any non-empty list writes VTU snapshots at the landmarks.
     #[serde(default)]
     vtu_steps: Vec<usize>,
+    /// Simulate the whole beat instead of the filling alone.
     #[serde(default)]
     beat: bool,
+    /// {name: value} replacing the model's values (names and units as in a calibration's
+    /// `parameters`).
     #[serde(default)]
     parameters: std::collections::BTreeMap<String, f64>,
 }
@@ -50,7 +58,7 @@ pub struct SimulateJob {
 }
 
 /// Diastolic filling: pressure from 0 to the end-diastolic pressure in equal steps.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct FillingSpec {
     /// End-diastolic pressure (kPa).

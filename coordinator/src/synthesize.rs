@@ -22,18 +22,28 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The job-file form of a `synthesize` job.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct SynthesizeFile {
+pub(crate) struct SynthesizeFile {
+    /// The model: a model file's path (relative to the job file) or the model inline.
+    #[schemars(with = "crate::form::ModelRef")]
     model: serde_json::Value,
+    /// The beat's cycle settings, replacing the model's.
     #[serde(default)]
     cycle: Option<CycleSettings>,
+    /// The true parameters {name: value} of the heart model, each in its own unit (as in a
+    /// calibration's `parameters`).
     truth: std::collections::BTreeMap<String, f64>,
+    /// Effects switched on {name: value}: any parameter of a diagnosis cause, each in its own
+    /// unit (heart parameters change the beat, measurement ones the sampled signals).
     #[serde(default)]
     effects: std::collections::BTreeMap<String, f64>,
+    /// Sampling interval (s) from end-diastole.
     interval_s: f64,
+    /// Last sampled time (s); default: the end of the simulated beat.
     #[serde(default)]
     duration_s: Option<f64>,
+    /// Additive Gaussian noise.
     noise: Noise,
 }
 
@@ -61,7 +71,7 @@ pub struct SynthesizeJob {
 }
 
 /// Additive, independent Gaussian noise on every sample.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Noise {
     /// Standard deviation of the pressure noise (kPa).

@@ -70,3 +70,38 @@ fn every_shipped_example_job_parses() {
     }
     assert!(jobs >= 10, "{jobs} example jobs");
 }
+
+#[test]
+fn shipped_schemas_are_the_generated_ones() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/schema");
+    for kind in lvcal_coordinator::job::schema::SCHEMAS {
+        let path = dir.join(format!("{kind}.schema.json"));
+        let shipped = std::fs::read_to_string(&path).unwrap_or_default();
+        let generated =
+            serde_json::to_string_pretty(&lvcal_coordinator::job::schema::of(kind).unwrap()).unwrap() + "\n";
+        assert!(
+            shipped == generated,
+            "{} differs from `coordinator --schema {kind}`: run bench/schemas.sh",
+            path.display()
+        );
+    }
+    let on_disk = std::fs::read_dir(&dir).unwrap().count();
+    assert_eq!(on_disk, lvcal_coordinator::job::schema::SCHEMAS.len(), "a schema in docs/schema/ for no kind");
+}
+
+#[test]
+fn schema_of_a_job_kind_is_printed_and_an_unknown_kind_named() {
+    let run = |kind: &str| Command::new(env!("CARGO_BIN_EXE_coordinator")).args(["--schema", kind]).output().unwrap();
+    let out = run("calibrate");
+    assert_eq!(out.status.code(), Some(0));
+    let schema: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(schema["properties"]["kind"]["const"], "calibrate");
+    assert_eq!(schema["additionalProperties"], false, "unknown fields are refused, as the reader refuses them");
+    let fields: Vec<&str> = schema["properties"].as_object().unwrap().keys().map(String::as_str).collect();
+    for f in ["ventricle", "parameters", "data", "optimiser"] {
+        assert!(fields.contains(&f), "{f} in {fields:?}");
+    }
+    let out = run("calibrat");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown kind"), "{out:?}");
+}

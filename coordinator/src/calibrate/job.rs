@@ -15,7 +15,7 @@ use serde::Deserialize;
 use std::path::Path;
 
 /// Measured data of a calibration: beam tip deflections, a filling curve, or a recorded beat.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DataSpec {
     /// A recorded beat: a CSV file (path relative to the job file) with columns `time_s`,
@@ -51,17 +51,24 @@ pub struct DataSpec {
 
 /// The job-file form of a calibration: the model is a `beam`, or a `ventricle` (inline or a
 /// model file's path, relative to the job file).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct CalibrateFile {
+pub(crate) struct CalibrateFile {
+    /// The cantilever, fitted to tip deflections (give `beam` or `ventricle`).
     #[serde(default)]
     beam: Option<BeamSpec>,
+    /// The LV: a model file's path (relative to the job file) or the model inline.
     #[serde(default)]
+    #[schemars(with = "Option<crate::form::ModelRef>")]
     ventricle: Option<serde_json::Value>,
+    /// The calibrated parameters: name, start, bounds, each in its own unit.
     parameters: Vec<Parameter>,
+    /// The measured data.
     data: DataSpec,
+    /// The beat's cycle settings for the calibration, replacing the model file's.
     #[serde(default)]
     cycle: Option<CycleSettings>,
+    /// Optimiser settings (defaults: the thesis's, DESIGN §7).
     #[serde(default)]
     optimiser: Options,
 }

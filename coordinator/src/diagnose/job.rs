@@ -13,8 +13,8 @@ use std::path::Path;
 
 /// The fields a diagnosis adds to a calibration's (its keys are taken out of the job by name,
 /// so no other field reaches it).
-#[derive(Debug, Clone, Deserialize)]
-struct Extras {
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
+pub(crate) struct Extras {
     /// Beats predicted, never fitted.
     #[serde(default)]
     heldout: Vec<HeldoutFile>,
@@ -23,7 +23,7 @@ struct Extras {
 }
 
 /// How a diagnosis searches: the causes, its significance and how many it fits in full.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DiagnosisOptions {
     /// Cause names to try (default: the whole catalogue).
@@ -75,10 +75,12 @@ impl DiagnosisOptions {
 
 /// A held-out beat: its recording (path relative to the job file) and the cycle fields that
 /// differ from the job's (`end_diastolic_pressure_kpa`, say).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct HeldoutFile {
+    /// The beat's recording (CSV, path relative to the job file).
     recording: String,
+    /// The cycle fields that differ from the job's (`end_diastolic_pressure_kpa`, say).
     #[serde(default)]
     cycle: serde_json::Map<String, serde_json::Value>,
 }

@@ -63,6 +63,17 @@ pub fn recording(path: &Path, field: &str, origin: &str) -> Result<Recording, Jo
     })
 }
 
+/// The JSON Schema of a job's model field: a model file's path (relative to the job file) or
+/// the model inline. The field is read as a JSON value and resolved by [`ventricle`].
+#[derive(schemars::JsonSchema)]
+#[serde(untagged)]
+pub enum ModelRef {
+    /// A model file (`examples/lv-coarse.json`), relative to the job file.
+    Path(String),
+    /// The model itself.
+    Inline(Box<HeartModel>),
+}
+
 /// An LV model given inline or as a model file's path (relative to `dir`).
 pub fn ventricle(v: serde_json::Value, origin: &str, dir: &Path) -> Result<HeartModel, JobError> {
     match v {

@@ -10,18 +10,22 @@ use serde::Deserialize;
 use std::path::Path;
 
 /// A trace file: its path (relative to the job file) and the columns to read.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct TraceFile<C> {
+    /// The CSV file (path relative to the job file).
     file: String,
+    /// The columns to read.
     columns: C,
 }
 
 /// The volume file: a trace file with its frames' acquisition window.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct VolumeFile {
+    /// The CSV file (path relative to the job file).
     file: String,
+    /// The columns to read.
     columns: VolumeColumns,
     /// Each frame's acquisition window (s; default 0, a point sample).
     #[serde(default)]
@@ -31,16 +35,21 @@ struct VolumeFile {
     stamp: Stamp,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct ImportFile {
+/// The job-file form of an `import` job: continuous pressure and volume traces.
+pub(crate) struct ImportFile {
+    /// The catheter's pressure trace(s).
     pressure: TraceFile<PressureColumns>,
+    /// The volume frames.
     volume: VolumeFile,
     /// The catheter pressures' compared bandwidth (Hz; default 50).
     #[serde(default = "default_bandwidth")]
     bandwidth_hz: f64,
+    /// Time (s) added to the volume's frame times; default: estimated within ±`max_shift_s`.
     #[serde(default)]
     shift_s: Option<f64>,
+    /// The largest shift (s) the alignment searches (default 0.3).
     #[serde(default = "default_max_shift")]
     max_shift_s: f64,
 }

@@ -3,6 +3,8 @@
 //! `diagnose`, `import`, `subject`); this module dispatches on the tag. Unknown fields are
 //! rejected, and every error names the field (`discretisation.order: ...`) and the reason.
 
+pub mod schema;
+
 use crate::calibrate::job::CalibrateJob;
 use crate::cantilever::CantileverJob;
 use crate::diagnose::job::DiagnoseJob;

@@ -21,30 +21,42 @@ use lvcal_core::model::ventricle::PassiveParameter;
 use serde::Deserialize;
 use std::path::Path;
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct SubjectFile {
+pub(crate) struct SubjectFile {
+    /// The `import` job file of the recording (path relative to this job file).
     import: String,
+    /// The LV: a model file's path (relative to the job file) or the model inline.
+    #[schemars(with = "crate::form::ModelRef")]
     ventricle: serde_json::Value,
+    /// The beat's cycle settings, replacing the model's.
     #[serde(default)]
     cycle: Option<CycleSettings>,
+    /// Size the reference wall to the subject's measured wall volume (default true).
     #[serde(default = "yes")]
     size_to_wall: bool,
+    /// The passive stage.
     passive: PassiveSpec,
+    /// The fitted beats (1-based, as in `beats.csv`): one, or several fitted at once.
     beats: Vec<usize>,
+    /// The fitted beats' parameters: name, start, bounds, each in its own unit.
     parameters: Vec<Parameter>,
+    /// Beats predicted, never fitted (1-based).
     #[serde(default)]
     heldout: Vec<usize>,
+    /// The diagnosis of the fitted beat, if asked.
     #[serde(default)]
     diagnose: Option<DiagnosisOptions>,
+    /// Optimiser settings (defaults: the thesis's, DESIGN §7).
     #[serde(default)]
     optimiser: Options,
+    /// How the fitted beats' signals are weighted.
     #[serde(default)]
     weights: Weighting,
 }
 
 /// How the fitted beats' signals are weighted.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Weighting {
     /// Each signal alike: ω/(N s²), s its largest magnitude (its mean squared relative misfit).
@@ -64,7 +76,7 @@ fn yes() -> bool {
 }
 
 /// The passive stage: what is fitted to the end-diastolic pairs, and of which beats.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PassiveSpec {
     /// Passive parameters (`a`, `a1`…`a6`, `reference_scale`, …) and `pressure_offset_kpa`;

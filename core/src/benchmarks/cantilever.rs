@@ -10,7 +10,7 @@ use faer::Par;
 use std::sync::Arc;
 
 /// A cantilever problem. Units are whatever the caller uses consistently (the thesis: m, N/m²).
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Cantilever {
     /// Edge lengths [L, W, H].

@@ -38,7 +38,7 @@ use faer::Par;
 use serde::{Deserialize, Serialize};
 
 /// What a beat is compared with.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Comparison {
     /// P(t_i) for every time, then V(t_i) (kPa, mm³) — or, where the outputs give the signals
@@ -52,7 +52,7 @@ pub enum Comparison {
 }
 
 /// The model outputs of one evaluation.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BeatOutputs {
     /// The recording's times since end-diastole (s).
@@ -201,7 +201,7 @@ pub enum OutputError {
 }
 
 /// The weights ω of (7.17) for a recorded beat, dimensionless.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct BeatWeights {
     /// ω₁: pressures.
@@ -252,7 +252,7 @@ pub struct BeatData {
 
 /// One signal's noise as the weights see it: σ (the signal's unit) and the long-run variance
 /// factor κ of its serial correlation (1: white; (1 + φ)/(1 − φ) for AR(1)).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SignalNoise {
     /// σ̂ of one sample (kPa or mm³).
@@ -265,7 +265,7 @@ pub struct SignalNoise {
 }
 
 /// The noise of each signal of a recording.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RecordingNoise {
     /// The LV pressure (kPa).
@@ -393,7 +393,7 @@ impl Evaluator for BeatModel {
 
 /// One beat of a family: the cycle it is simulated with (its preload, valve pressures, refill)
 /// and what of it is compared.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BeatCase {
     /// The beat's cycle settings (replacing the model's).

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 /// fit them. The LV and aortic catheters share the offset, the lag and the transducer's
 /// dynamics (one pressure system, zeroed together: at the aortic valve's opening the two read
 /// alike).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Measurement {
     /// Added to every simulated pressure (kPa).

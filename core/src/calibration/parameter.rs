@@ -117,7 +117,7 @@ impl Param {
 
 /// One fitted parameter: its handle (`name` in job files), start value and bounds, each in the
 /// parameter's own unit.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Parameter {
     /// The parameter (its job-file name).

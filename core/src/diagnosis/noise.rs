@@ -17,7 +17,7 @@ pub const ORDER: usize = 3;
 
 /// A noise estimate: the standard deviation and the effective degrees of freedom of its
 /// square, for tests that account for the estimate's own uncertainty.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct Noise {
     /// σ̂ in the signal's unit.
     pub sd: f64,
@@ -107,7 +107,7 @@ fn differences(y: &[f64], phase: Option<&[Phase]>, c: &[f64], lag: usize) -> Opt
 /// Noise whose samples are serially correlated as a first-order autoregression,
 /// e_i = φ e_{i−1} + a_i (a catheter's filtered signal, an image segmentation's smoothing):
 /// the marginal σ, φ, and what they do to least squares.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct Correlated {
     /// The marginal noise: σ of one sample, with the estimate's degrees of freedom.
     pub noise: Noise,

@@ -9,7 +9,7 @@ use super::statistics::{chi2_at_bound_sf, chi2_sf};
 use nalgebra::{DMatrix, DVector};
 
 /// A score test's outcome.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct Score {
     pub statistic: f64,
     /// Degrees of freedom: the rank of the projected columns.

@@ -29,7 +29,7 @@ pub fn normal_two_sided(z: f64) -> f64 {
 /// The runs test of a residual sequence's signs (zeros dropped): the number of runs, the
 /// number expected of a random order, and the two-sided p-value of the normal approximation.
 /// Too few runs — long stretches of one sign — is the mark of a missing mechanism.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct Runs {
     pub runs: usize,
     pub expected: f64,

@@ -31,7 +31,7 @@ use columns::Dimension;
 use serde::{Deserialize, Serialize};
 
 /// The columns of a pressure trace file: names as in its header, each ending in its unit.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PressureColumns {
     /// Sample time (`_s` or `_ms`).
@@ -47,7 +47,7 @@ pub struct PressureColumns {
 }
 
 /// The columns of a volume trace file.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VolumeColumns {
     /// Frame time (`_s` or `_ms`).

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 pub const KPA_PER_MMHG: f64 = 0.133_322_387_415;
 
 /// Pressure and volume at increasing times since end-diastole.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Recording {
     /// Time since end-diastole (s) of the volume frames, strictly increasing, ≥ 0.
@@ -42,7 +42,7 @@ pub struct Recording {
 }
 
 /// One signal at its own times since end-diastole.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Signal {
     /// Times (s), strictly increasing, ≥ 0.

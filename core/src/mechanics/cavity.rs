@@ -8,7 +8,7 @@ use crate::numerics::discretisation::{Discretisation, Point, PointKind};
 use serde::{Deserialize, Serialize};
 
 /// One point of the filling curve.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct PvPoint {
     /// Cavity pressure (kPa).
     #[serde(rename = "pressure_kPa")]

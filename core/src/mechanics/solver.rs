@@ -16,7 +16,7 @@ use faer::Par;
 use serde::{Deserialize, Serialize};
 
 /// Newton and load-stepping settings.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct NewtonSettings {
     /// Iterations allowed per load step.
@@ -146,7 +146,7 @@ pub fn load_steps<T, E>(
 }
 
 /// Work done by [`Solver::solve_bordered`] since the counters were last reset.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SolverStats {
     /// Newton iterations (each a point pass and two triangular solves).
     pub newton_iterations: usize,

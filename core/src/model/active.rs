@@ -25,7 +25,7 @@ use std::sync::Arc;
 
 /// Guccione's active-tension parameters (Table 7.11). Sarcomere lengths in µm, times in s,
 /// calcium in µM, tension in kPa.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Guccione {
     /// Peak isometric tension T_max (kPa); Table 7.11: 136.9, default 90 (see [`Default`]).
@@ -81,7 +81,7 @@ impl Default for Guccione {
 
 /// The active law: Guccione's, or a constant tension for verification problems (Land et al.
 /// 2015 Problem 3), or none.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum ActiveLaw {
     /// Time- and length-dependent tension (3.23–3.29).
@@ -152,7 +152,7 @@ impl Guccione {
 
 /// Local activation time t_act (s) over the wall (normalised coordinates: transmural 0 endo → 1
 /// epi, longitudinal 0 apex → 1 base): synchronous by default (the thesis's assumption).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum Activation {
     /// The same time everywhere (s).

@@ -10,7 +10,7 @@ use crate::model::windkessel::{History, StepRelation, Windkessel, WindkesselPara
 use serde::{Deserialize, Serialize};
 
 /// An arterial model.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum Afterload {
     /// The three-element Windkessel (Table 7.12 with R = 1.2e-4 kPa·s/mm³ by default).

@@ -8,7 +8,7 @@ use crate::model::parameters::{parameter_table, Named, ParameterError, Parameter
 use serde::{Deserialize, Serialize};
 
 /// Active law, activation times and sarcomere rest lengths.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Contraction {
     /// Active law (Guccione: Table 7.11 with T_max = 90 kPa by default).

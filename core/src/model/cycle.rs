@@ -9,7 +9,7 @@ use crate::error::Invalid;
 use serde::{Deserialize, Serialize};
 
 /// Valve pressures, filling and time stepping of a beat.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct CycleSettings {
     /// End-diastolic pressure (kPa); Table 7.2: 1.
@@ -62,7 +62,7 @@ pub struct CycleSettings {
 /// A geometric schedule — `initial_step_s`, then each step `growth` times the last, capped at
 /// `max_step_s`, restarted at every event — places every step at a smooth function of the
 /// event times, so the trace, and residuals sampled from it, vary smoothly with θ.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum StepControl {
     /// Error-controlled steps (`tolerance`).
@@ -158,7 +158,7 @@ impl CycleSettings {
 }
 
 /// A phase of the beat.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
     Ivc,
@@ -180,7 +180,7 @@ impl Phase {
 }
 
 /// One accepted time step.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Sample {
     /// Time since end-diastole (s).
     pub time_s: f64,
@@ -196,7 +196,7 @@ pub struct Sample {
 }
 
 /// A point of the PV loop.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Landmark {
     /// Time since end-diastole (s).
     pub time_s: f64,
@@ -214,7 +214,7 @@ impl From<&Sample> for Landmark {
 }
 
 /// The beat's landmarks; those a failed beat did not reach are `None`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Landmarks {
     pub end_diastole: Option<Landmark>,
     pub end_ivc: Option<Landmark>,
@@ -226,7 +226,7 @@ pub struct Landmarks {
 }
 
 /// Which landmark of the beat.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum LandmarkKind {
     EndDiastole,
@@ -274,7 +274,7 @@ impl Landmarks {
 }
 
 /// Why a beat ended early.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, thiserror::Error, schemars::JsonSchema)]
 #[serde(tag = "reason", rename_all = "snake_case")]
 pub enum BeatFailure {
     /// The passive filling failed.
@@ -295,7 +295,7 @@ pub enum BeatFailure {
 }
 
 /// Cost accounting of a beat.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct BeatStats {
     /// Accepted steps (filling steps included).
     pub steps: usize,

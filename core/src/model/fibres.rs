@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// How fibre angles vary through the wall (angles in rad unless the field says deg).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
 pub enum FibreField {
     /// The thesis's fit (4.18–4.19): α_h = p1 + p2 v, α_t = p3 u (1 − v²), v ∈ [−1, 1]

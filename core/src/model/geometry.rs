@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// How the wall's transmural surfaces are defined (lengths in mm).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
 pub enum Shape {
     /// Confocal prolate spheroids: focal length C and η_endo < η_epi (dimensionless).
@@ -27,7 +27,7 @@ pub enum Shape {
 }
 
 /// A truncated ellipsoidal wall with its base plane at Z = H.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TruncatedEllipsoid {
     /// The transmural surfaces.

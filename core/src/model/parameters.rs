@@ -97,7 +97,8 @@ macro_rules! parameter_table {
 }
 pub(crate) use parameter_table;
 
-/// Serde and `Display` of a [`Named`] handle as its job-file name.
+/// Serde, JSON Schema (a string, one of the names) and `Display` of a [`Named`] handle as its
+/// job-file name.
 macro_rules! named_serde {
     ($t:ty) => {
         impl std::fmt::Display for $t {
@@ -119,6 +120,17 @@ macro_rules! named_serde {
                     let known = <$t as $crate::model::parameters::Named>::names();
                     serde::de::Error::custom(format!("unknown parameter `{name}`; one of {known:?}"))
                 })
+            }
+        }
+
+        impl schemars::JsonSchema for $t {
+            fn schema_name() -> std::borrow::Cow<'static, str> {
+                stringify!($t).into()
+            }
+
+            fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+                let names = <$t as $crate::model::parameters::Named>::names();
+                schemars::json_schema!({ "type": "string", "enum": names })
             }
         }
     };

@@ -23,7 +23,7 @@ use crate::model::parameters::{parameter_table, ParameterError, Parameters};
 use serde::{Deserialize, Serialize};
 
 /// Windkessel parameters (Table 7.12, with a higher peripheral resistance by default).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Windkessel {
     /// Arterial compliance C (mm³/kPa); Table 7.12: 4476.2.

@@ -22,7 +22,7 @@ use std::sync::Arc;
 /// Support half-widths in lattice spacings (dimensionless, each in (1, 10)): one value for
 /// every parameter direction, or one per direction in the lattice's order (for the ventricle
 /// [transmural, longitudinal, circumferential]) — supports that follow the wall (DESIGN §4).
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(untagged)]
 pub enum Support {
     /// The same number of spacings in every direction.
@@ -51,7 +51,7 @@ impl std::fmt::Display for Support {
 }
 
 /// How a domain is discretised.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Settings {
     /// Particles per parameter direction (lattice including the faces).

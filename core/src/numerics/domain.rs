@@ -59,7 +59,7 @@ pub trait Domain: Send + Sync + std::fmt::Debug {
 }
 
 /// An axis-aligned box [origin, origin + size].
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 pub struct Block {
     /// Corner with the smallest coordinates (length unit of the model).
     pub origin: [f64; 3],

@@ -48,7 +48,7 @@ use serde::{Deserialize, Serialize};
 /// Jacobian column, and a log may replay it; a [`FailureKind::Unavailable`] evaluation has no
 /// result at all (no worker, a deadline, a transport error) — the optimiser stops, and nothing
 /// of it is logged as an answer.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct EvalFailure {
     /// Which kind.
     #[serde(default)]
@@ -58,7 +58,7 @@ pub struct EvalFailure {
 }
 
 /// The kind of an [`EvalFailure`].
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum FailureKind {
     /// The model failed for these parameters: a result.
@@ -111,7 +111,7 @@ impl<F: FnMut(&[f64]) -> Result<Vec<f64>, EvalFailure>> Evaluator for F {
 }
 
 /// A bounded weighted least-squares problem.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Problem {
     /// Parameter names (for reports).
     pub names: Vec<String>,
@@ -215,7 +215,7 @@ pub fn check_bounds(start: f64, lower: f64, upper: f64, finite: bool) -> Result<
 }
 
 /// The line search used when the projected LM step is not accepted outright.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum LineSearch {
     /// Armijo backtracking α = α₀ δᵗ (6.54–6.56).
@@ -225,7 +225,7 @@ pub enum LineSearch {
 }
 
 /// Finite-difference scheme of the Jacobian.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Differences {
     /// m evaluations, error O(h).
@@ -235,7 +235,7 @@ pub enum Differences {
 }
 
 /// Settings of the projected LM method; defaults are the thesis's (7.3) where it has them.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Options {
     /// μ₀ of the damping μ_k = μ₀ J(θ_k) (6.61).
@@ -334,7 +334,7 @@ impl Options {
 }
 
 /// The stopping criterion that ended a run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Criterion {
     /// J < ε₁ (6.73), or residuals at rounding level.
@@ -350,7 +350,7 @@ pub enum Criterion {
 }
 
 /// How a run ended.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case", tag = "kind")]
 pub enum Termination {
     /// A stopping criterion was met.
@@ -395,7 +395,7 @@ impl Termination {
 }
 
 /// How an iteration's new point was found.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case", tag = "kind")]
 pub enum StepKind {
     /// The projected LM step, accepted outright.
@@ -409,7 +409,7 @@ pub enum StepKind {
 }
 
 /// One iteration of the history.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Iteration {
     /// Iteration number k (1-based).
     pub k: usize,
@@ -426,7 +426,7 @@ pub struct Iteration {
 }
 
 /// Everything a run reports.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Report {
     /// Final parameters.
     pub theta: Vec<f64>,

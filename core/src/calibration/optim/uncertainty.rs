@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// A linear combination of parameters (in correlation-scaled units) the data do not constrain.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Combination {
     /// λ / λ_max of the direction.
     pub relative_eigenvalue: f64,
@@ -29,7 +29,7 @@ pub struct Combination {
 }
 
 /// Uncertainty summary at a solution.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Uncertainty {
     /// Residual variance s² = 2J/(m − n) (NaN when m ≤ n).
     pub residual_variance: f64,

@@ -10,7 +10,7 @@ use nalgebra::Matrix6;
 use serde::{Deserialize, Serialize};
 
 /// Neo-Hookean solid with a deviatoric–volumetric split.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct NeoHookean {
     /// Shear modulus μ (kPa).

@@ -7,7 +7,7 @@ use nalgebra::Matrix6;
 use serde::{Deserialize, Serialize};
 
 /// Isotropic St Venant–Kirchhoff law given by Young's modulus and Poisson's ratio.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 pub struct StVenantKirchhoff {
     /// Young's modulus E (stress unit of the model).
     pub youngs_modulus: f64,

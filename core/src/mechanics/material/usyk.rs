@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 /// Usyk parameters (stresses in kPa, exponents dimensionless). In JSON the exponent weights are
 /// given either as `b` [b_ff, b_ss, b_nn, b_fs, b_fn, b_sn] or as `invariant` [a1 … a6] (3.7).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(try_from = "UsykSpec")]
 pub struct UsykParams {
     /// Stiffness scale A (kPa); Table 7.4: 0.301.
@@ -29,7 +29,7 @@ pub struct UsykParams {
 }
 
 /// The JSON form of [`UsykParams`].
-#[derive(Deserialize)]
+#[derive(Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct UsykSpec {
     a: f64,

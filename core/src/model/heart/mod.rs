@@ -51,7 +51,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 /// A left-ventricle model for beats (lengths mm, pressures kPa, times s).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(from = "ModelFile", into = "ModelFile")]
 pub struct HeartModel {
     /// Wall, discretisation, passive law, fibres, base conditions.
@@ -216,7 +216,7 @@ pub struct FillingKey {
 }
 
 /// The job-file shape of a [`HeartModel`]: one flat object, as it has always been.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModelFile {
     /// The wall.
