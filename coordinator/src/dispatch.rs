@@ -19,6 +19,8 @@ pub struct Dispatch {
     pub resume: bool,
     /// Wait for this many workers in the rendezvous directory before the first batch.
     pub expect_workers: Option<usize>,
+    /// The program local workers run (default: [`local::worker_binary`]).
+    pub worker_program: Option<PathBuf>,
 }
 
 impl Dispatch {
@@ -48,12 +50,21 @@ impl Dispatch {
             cluster::wait_for_workers(dir, n, settings.wait_for_workers)?;
         }
         let local = if self.local > 0 {
-            let w = local::LocalWorkers::spawn(self.local, threads, self.token_file.as_deref(), &[])?;
+            let w = self.local_workers(threads)?;
             sources.addresses.extend(w.addresses.iter().cloned());
             Some(w)
         } else {
             None
         };
         Ok((remote::Pool::new(objective, sources, settings)?, local))
+    }
+
+    /// Spawns the `local` workers, sharing `threads` cores.
+    pub fn local_workers(&self, threads: usize) -> anyhow::Result<local::LocalWorkers> {
+        let program = match &self.worker_program {
+            Some(p) => p.clone(),
+            None => local::worker_binary()?,
+        };
+        local::LocalWorkers::spawn_program(&program, self.local, threads, self.token_file.as_deref(), &[])
     }
 }

@@ -31,19 +31,30 @@ pub fn worker_binary() -> anyhow::Result<PathBuf> {
 }
 
 impl LocalWorkers {
-    /// Starts `n` workers with one slot each, sharing `threads` cores between them, with
-    /// `extra` arguments.
+    /// Starts `n` workers of the [`worker_binary`] with one slot each, sharing `threads` cores
+    /// between them, with `extra` arguments.
     pub fn spawn(
         n: usize,
         threads: usize,
         token_file: Option<&std::path::Path>,
         extra: &[String],
     ) -> anyhow::Result<Self> {
-        let bin = worker_binary()?;
+        Self::spawn_program(&worker_binary()?, n, threads, token_file, extra)
+    }
+
+    /// As [`LocalWorkers::spawn`], with the worker program `bin` (the Python package's
+    /// `lvcal-worker`, say).
+    pub fn spawn_program(
+        bin: &std::path::Path,
+        n: usize,
+        threads: usize,
+        token_file: Option<&std::path::Path>,
+        extra: &[String],
+    ) -> anyhow::Result<Self> {
         let per = (threads / n.max(1)).max(1);
         let mut out = Self { children: Vec::new(), addresses: Vec::new() };
         for _ in 0..n {
-            let mut cmd = Command::new(&bin);
+            let mut cmd = Command::new(bin);
             cmd.args(["--listen", "127.0.0.1:0", "--slots", "1", "--threads", &per.to_string(), "--exit-with-stdin"]);
             if let Some(f) = token_file {
                 cmd.arg("--token-file").arg(f);

@@ -171,6 +171,7 @@ fn main() -> ExitCode {
         },
         resume: args.resume,
         expect_workers: args.expect_workers,
+        worker_program: None,
     };
     let outcome = pool.install(|| lvcal_coordinator::run(&job, &out, threads, &dispatch));
     if let (true, Some(dir)) = (args.stop_workers, &args.rendezvous) {

@@ -4,6 +4,13 @@
 use indicatif::{ProgressBar, ProgressStyle};
 use lvcal_core::calibration::optim::Iteration;
 
+/// Announces a stage of a long job (`subject: passive`, `diagnose [12.0 s] baseline fit`) on
+/// stderr, and as a `tracing` event of target `lvcal::progress` with the field `stage`.
+pub fn stage(text: &str) {
+    eprintln!("lvcal: {text}");
+    tracing::info!(target: "lvcal::progress", stage = text);
+}
+
 /// Iterations done of the allowed maximum, with the cost and evaluations so far.
 #[derive(Clone)]
 pub struct Progress {
@@ -24,8 +31,11 @@ impl Progress {
         Self { bar, lines: !std::io::stderr().is_terminal() }
     }
 
-    /// Shows an accepted iteration.
+    /// Shows an accepted iteration, and reports it as a `tracing` event of target
+    /// `lvcal::progress` (fields `iteration`, `cost`, `evaluations`) for a host's own display
+    /// (the Python package's callback).
     pub fn iteration(&self, it: &Iteration) {
+        tracing::info!(target: "lvcal::progress", iteration = it.k, cost = it.cost, evaluations = it.evaluations);
         self.bar.set_position(it.k as u64);
         self.bar.set_message(format!("cost {:.6e}, {} evaluations", it.cost, it.evaluations));
         if self.lines {

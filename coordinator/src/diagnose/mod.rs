@@ -108,7 +108,7 @@ pub fn run(
     // Local workers are spawned once and every objective's pool connects to them.
     let mut dispatch = dispatch.clone();
     let local = if dispatch.local > 0 {
-        let w = crate::local::LocalWorkers::spawn(dispatch.local, threads, dispatch.token_file.as_deref(), &[])?;
+        let w = dispatch.local_workers(threads)?;
         dispatch.sources.addresses.extend(w.addresses.iter().cloned());
         dispatch.local = 0;
         Some(w)
@@ -118,7 +118,7 @@ pub fn run(
     let start = std::time::Instant::now();
     let mut evaluators = Dispatched { dispatch, threads, logs: out_dir.join("evaluations"), opened: HashSet::new() };
     let d = diagnose(&setup, &mut evaluators, &mut |step| {
-        eprintln!("lvcal: diagnose [{:>6.1} s] {step}", start.elapsed().as_secs_f64());
+        crate::progress::stage(&format!("diagnose [{:>6.1} s] {step}", start.elapsed().as_secs_f64()));
     })
     .map_err(anyhow::Error::msg)?;
     drop(local);

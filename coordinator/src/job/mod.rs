@@ -55,17 +55,17 @@ pub fn load(path: &Path) -> Result<Job, JobError> {
         path: path.display().to_string(),
         source,
     })?;
-    parse_in(&text, &path.display().to_string(), path.parent().unwrap_or(Path::new(".")))
+    parse_at(&text, &path.display().to_string(), path.parent().unwrap_or(Path::new(".")))
 }
 
 /// Parses and validates job text; `origin` names it in errors; model paths are relative to
 /// the current directory.
 pub fn parse(text: &str, origin: &str) -> Result<Job, JobError> {
-    parse_in(text, origin, Path::new("."))
+    parse_at(text, origin, Path::new("."))
 }
 
 /// Parses and validates job text whose relative paths start at `dir`.
-fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
+pub fn parse_at(text: &str, origin: &str, dir: &Path) -> Result<Job, JobError> {
     let schema =
         |field: &str, reason: String| JobError::Schema { path: origin.to_string(), field: field.to_string(), reason };
     let mut value = strict::parse(text).map_err(|e| schema("(top level)", e.to_string()))?;
@@ -200,14 +200,14 @@ mod tests {
     fn ventricle_calibration_is_checked_against_its_own_parameters_and_data() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples");
         let text = std::fs::read_to_string(root.join("passive-calibrate.json")).unwrap();
-        let Job::Calibrate(c) = parse_in(&text, "p.json", &root).unwrap() else { panic!("a calibration") };
+        let Job::Calibrate(c) = parse_at(&text, "p.json", &root).unwrap() else { panic!("a calibration") };
         assert!(matches!(c.model, CalibrationModel::Ventricle(_)));
-        let e = parse_in(&text.replace(r#""name": "a_comp""#, r#""name": "youngs_modulus_pa""#), "p.json", &root)
+        let e = parse_at(&text.replace(r#""name": "a_comp""#, r#""name": "youngs_modulus_pa""#), "p.json", &root)
             .unwrap_err();
         assert!(e.to_string().contains("parameters[1].name"), "{e}");
-        let e = parse_in(&text.replace(r#""filling""#, r#""tip_deflection_m""#), "p.json", &root).unwrap_err();
+        let e = parse_at(&text.replace(r#""filling""#, r#""tip_deflection_m""#), "p.json", &root).unwrap_err();
         assert!(e.to_string().contains("data"), "{e}");
-        let e = parse_in(&text.replace("lv-coarse.json", "missing.json"), "p.json", &root).unwrap_err();
+        let e = parse_at(&text.replace("lv-coarse.json", "missing.json"), "p.json", &root).unwrap_err();
         assert!(e.to_string().contains("missing.json"), "{e}");
     }
 
@@ -249,7 +249,7 @@ mod tests {
     fn simulate_parameters_replace_the_model_values_and_unknown_ones_are_named() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples");
         let text = std::fs::read_to_string(root.join("lv-beat-thesis.json")).unwrap();
-        let Job::Simulate(s) = parse_in(&text, "t.json", &root).unwrap() else { panic!("a simulation") };
+        let Job::Simulate(s) = parse_at(&text, "t.json", &root).unwrap() else { panic!("a simulation") };
         assert_eq!(
             s.model.contraction.law,
             lvcal_core::model::active::ActiveLaw::Guccione(lvcal_core::model::active::Guccione::TABLE_7_11)
@@ -258,9 +258,9 @@ mod tests {
             s.model.afterload,
             lvcal_core::model::afterload::Afterload::Windkessel(lvcal_core::model::windkessel::Windkessel::TABLE_7_12)
         );
-        let e = parse_in(&text.replace("t_max_kpa", "heart_rate"), "t.json", &root).unwrap_err().to_string();
+        let e = parse_at(&text.replace("t_max_kpa", "heart_rate"), "t.json", &root).unwrap_err().to_string();
         assert!(e.contains("parameters") && e.contains("heart_rate"), "{e}");
-        let e = parse_in(&text.replace("136.9", "-1"), "t.json", &root).unwrap_err().to_string();
+        let e = parse_at(&text.replace("136.9", "-1"), "t.json", &root).unwrap_err().to_string();
         assert!(e.contains("parameters") && e.contains("t_max_kpa"), "{e}");
     }
 }

@@ -86,7 +86,7 @@ fn stage<R: Finding>(
     summary: &mut Vec<String>,
     run: impl FnOnce(&Path) -> anyhow::Result<Outcome<R>>,
 ) -> anyhow::Result<R> {
-    eprintln!("lvcal: subject: {name}");
+    crate::progress::stage(&format!("subject: {name}"));
     let dir = out_dir.join(name);
     create(&dir)?;
     let outcome = run(&dir)?;
