@@ -7,8 +7,16 @@ use lvcal_core::calibration::optim::Iteration;
 /// Announces a stage of a long job (`subject: passive`, `diagnose [12.0 s] baseline fit`) on
 /// stderr, and as a `tracing` event of target `lvcal::progress` with the field `stage`.
 pub fn stage(text: &str) {
-    eprintln!("lvcal: {text}");
+    if !reported_elsewhere() {
+        eprintln!("lvcal: {text}");
+    }
     tracing::info!(target: "lvcal::progress", stage = text);
+}
+
+/// Whether a `tracing` subscriber takes the progress events (a host's display): then nothing
+/// is drawn or printed on stderr.
+fn reported_elsewhere() -> bool {
+    tracing::enabled!(target: "lvcal::progress", tracing::Level::INFO)
 }
 
 /// Iterations done of the allowed maximum, with the cost and evaluations so far.
@@ -28,6 +36,10 @@ impl Progress {
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
         use std::io::IsTerminal;
+        if reported_elsewhere() {
+            bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+            return Self { bar, lines: false };
+        }
         Self { bar, lines: !std::io::stderr().is_terminal() }
     }
 
