@@ -174,3 +174,22 @@ def test_the_swine_traces_import_to_the_coordinators_beat_table(tmp_path):
     assert len(beats) == 20 and beats[0]["beat"] == 1
     assert (tmp_path / "py" / "beats.csv").read_text() == (out / "beats.csv").read_text()
     assert (tmp_path / "py" / "beat-1.csv").is_file()
+
+
+def test_the_gil_is_released_while_a_beat_is_solved():
+    import threading
+    import time
+
+    model = lvcal.HeartModel.from_file(EXAMPLES / "lv-coarse.json")
+    done = threading.Event()
+    solver = threading.Thread(target=lambda: (model.beat(threads=1), done.set()))
+    ticks = 0
+    solver.start()
+    start = time.perf_counter()
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.001)
+    solver.join()
+    elapsed = time.perf_counter() - start
+    # Held for the whole beat, the GIL would let this loop tick a handful of times at most.
+    assert elapsed > 0.2 and ticks > 0.2 * elapsed / 0.001, (ticks, elapsed)
