@@ -168,6 +168,10 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
             s += &format!("| {} | {} | {} |\n", h.label, cell(b), after.map_or("–".into(), cell));
         }
     }
+    s += "\n## Simulations by step\n\n| round | step | simulations |\n|---:|---|---:|\n";
+    for c in &d.simulations_by_step {
+        s += &format!("| {} | {} | {} |\n", c.round, c.step, c.simulations);
+    }
     s += &format!(
         "\n{} simulations. Files: diagnosis.json, residuals.svg, fit-pressure.svg, fit-volume.svg, candidates.svg.\n",
         d.simulations

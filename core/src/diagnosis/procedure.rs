@@ -7,7 +7,7 @@ use super::linear::Linear;
 use super::ranking::Tests;
 use super::report::{in_words, structure, Baseline, Candidate, Diagnosis, LackOfFit, Prediction, Refit, Verdict};
 use super::setup::{DiagnosisError, Evaluators, Setup};
-use super::space::{Fitted, Space};
+use super::space::{Fitted, Space, StepCount};
 use super::start::{one_step_points, profile_points};
 use super::verdict::{decide, Decided, Grounds};
 use crate::calibration::parameter::{Param, Parameter};
@@ -29,11 +29,13 @@ pub fn diagnose(
     progress: &mut dyn FnMut(&str),
 ) -> Result<Diagnosis, DiagnosisError> {
     let mut setup = setup.clone();
-    let (mut refits, mut simulations) = (Vec::new(), 0);
+    let (mut refits, mut simulations, mut steps) = (Vec::new(), 0, Vec::new());
     loop {
         let may_refit = refits.len() < MAX_REFITS;
         let (mut d, better) = attempt(&setup, ev, progress, may_refit)?;
         simulations += d.simulations;
+        let round = refits.len();
+        steps.extend(d.simulations_by_step.drain(..).map(|s| StepCount { round, ..s }));
         match better {
             Some(Better { mut refit, theta }) if may_refit => {
                 (refit.verdict_before, refit.cause_before) = (d.verdict, d.cause.clone());
@@ -58,6 +60,7 @@ pub fn diagnose(
                     }
                 }
                 d.simulations = simulations;
+                d.simulations_by_step = steps;
                 d.baseline_refits = refits;
                 return Ok(d);
             }
@@ -87,8 +90,10 @@ fn attempt(
     progress("baseline fit");
     let start = Parameter::starts(&setup.parameters);
     let base = space.fit(ev, &(0..p).collect::<Vec<_>>(), &start)?;
+    space.tally("baseline fit");
     progress(&format!("score tests: {} sensitivity columns in one batch", space.ids.len()));
     let lin = Linear::at(&mut space, ev, &base)?;
+    space.tally("score batch");
     let alpha = setup.significance;
     let baseline_lof = lack_of_fit(&space.signals, &lin.model, &lin.weighted(&lin.free));
     let misfit = baseline_lof.p_value <= alpha;
@@ -96,7 +101,9 @@ fn attempt(
     let any_significant = tests.adjusted.iter().any(|q| *q <= alpha);
     let to_fit = tests.to_fit(misfit, alpha, setup.fit_best);
     let baseline_heldout = space.predict(ev, &lin.centre)?;
+    space.tally("held-out beats at the baseline");
     let starts = starts(&mut space, ev, &lin, &to_fit, progress)?;
+    space.tally("starts");
 
     let mut candidates: Vec<Candidate> = (0..setup.causes.len()).map(|k| tests.candidate(&space, &lin, k)).collect();
     let mut fits = Vec::new();
@@ -106,12 +113,14 @@ fn attempt(
         let from = starts.get(&k).unwrap_or(&lin.centre);
         let reference = (lin.centre.as_slice(), theta.as_slice(), lin.rss);
         let f = extend(&mut space, ev, &lin, reference, &setup.causes[k], from, &mut candidates[k])?;
+        space.tally(format!("fit `{}`", setup.causes[k].name));
         fits.push((k, f));
     }
     for (k, f) in &fits {
         candidates[*k].confounded_with = tests.confounding_after(&space, &lin, *k, f);
     }
     let better = neutral_check(&mut space, ev, &lin, &fits, &mut candidates, progress)?;
+    space.tally("fits' θ̂ at ψ₀");
 
     let noise = space.signals.levels();
     let (decided, forward) = {
@@ -130,6 +139,7 @@ fn attempt(
             forward(&mut space, ev, &lin, &tests, &fits, &candidates, first, &grounds, progress)?
         }
     };
+    space.tally("forward step");
     let Decided { verdict, cause, also, alternatives, closest } = decided;
     let baseline = baseline(&space, &base, baseline_lof, &lin, baseline_heldout);
     let diagnosis = Diagnosis {
@@ -144,6 +154,7 @@ fn attempt(
         forward,
         significance: alpha,
         simulations: space.simulations,
+        simulations_by_step: space.steps.clone(),
         baseline_refits: Vec::new(),
         baseline_unsettled: false,
     };

@@ -32,6 +32,8 @@ pub struct Diagnosis {
     pub significance: f64,
     /// Simulations run.
     pub simulations: usize,
+    /// Where they went: each step of each round (a refit's round thrown away included).
+    pub simulations_by_step: Vec<super::space::StepCount>,
     /// The baseline's refits: each time an extended fit's θ̂ with ψ at its neutral value fitted
     /// better than the baseline did, the baseline was refitted from there and the diagnosis
     /// made again (the last is the one reported).

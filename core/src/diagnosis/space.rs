@@ -44,6 +44,18 @@ pub struct Space<'a> {
     pub upper: Vec<f64>,
     heldout: Vec<(Objective, Recording)>,
     pub simulations: usize,
+    /// The simulations of each step so far, in order ([`Space::tally`]).
+    pub steps: Vec<StepCount>,
+}
+
+/// The simulations one step of a diagnosis asked for (answered by a worker, or by the
+/// evaluation log on a resume): where a diagnosis's cost goes (issue 30).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct StepCount {
+    /// The round: 0, then one more for each refit of the baseline.
+    pub round: usize,
+    pub step: String,
+    pub simulations: usize,
 }
 
 impl<'a> Space<'a> {
@@ -86,7 +98,7 @@ impl<'a> Space<'a> {
             })
             .collect();
         let outputs = BeatOutputs::of_recording(rec, Comparison::Series, setup.measurement);
-        Ok(Self { setup, signals, outputs, problem, ids, psi, lower, upper, heldout, simulations: 0 })
+        Ok(Self { setup, signals, outputs, problem, ids, psi, lower, upper, heldout, simulations: 0, steps: Vec::new() })
     }
 
     /// The number of baseline parameters.
@@ -144,6 +156,15 @@ impl<'a> Space<'a> {
         let model = model.map_err(|failure| DiagnosisError::AtFit { names: problem.names.clone(), failure })?;
         self.simulations += report.evaluations + 1;
         Ok(Fitted { report, model })
+    }
+
+    /// Records the simulations since the last step as the step `step` (a step that ran none
+    /// is left out).
+    pub fn tally(&mut self, step: impl Into<String>) {
+        let before: usize = self.steps.iter().map(|s| s.simulations).sum();
+        if self.simulations > before {
+            self.steps.push(StepCount { round: 0, step: step.into(), simulations: self.simulations - before });
+        }
     }
 
     /// The outputs at each of `points` (every column's value), in one batch.
