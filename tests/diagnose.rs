@@ -86,7 +86,10 @@ fn a_hidden_offset_is_named_the_same_in_process_and_on_two_workers() {
     // Every simulation is counted in its step, the baseline's first.
     let steps = d["simulations_by_step"].as_array().unwrap();
     assert_eq!(steps[0]["step"], "baseline fit");
-    assert_eq!(steps.iter().map(|s| s["simulations"].as_u64().unwrap()).sum::<u64>(), d["simulations"].as_u64().unwrap());
+    assert_eq!(
+        steps.iter().map(|s| s["simulations"].as_u64().unwrap()).sum::<u64>(),
+        d["simulations"].as_u64().unwrap()
+    );
     assert_eq!(d["cause"], "volume_offset");
     let best = &d["candidates"][0];
     let psi = &best["parameters"][0];

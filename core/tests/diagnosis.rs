@@ -10,6 +10,7 @@ use lvcal_core::calibration::measurement::Measurement;
 use lvcal_core::calibration::objective::Objective;
 use lvcal_core::calibration::optim::{Evaluator, Options};
 use lvcal_core::calibration::parameter::{Param, Parameter};
+use lvcal_core::diagnosis::refinement::next_lattice;
 use lvcal_core::diagnosis::report::Verdict;
 use lvcal_core::diagnosis::{catalogue, diagnose, Diagnosis, DiagnosisError, Evaluators, Setup};
 use lvcal_core::measured::recording::{phases, Recording};
@@ -63,7 +64,11 @@ const NOISE: (f64, f64) = (0.05, 150.0);
 type Disturbance<'a> = &'a dyn Fn(f64, &mut f64);
 
 fn recording(effect: &[(&str, f64)], outside: Option<Disturbance>, seed: u64) -> Recording {
-    let m = model();
+    recording_on(model(), effect, outside, seed)
+}
+
+/// [`recording`] of the model `m`.
+fn recording_on(m: HeartModel, effect: &[(&str, f64)], outside: Option<Disturbance>, seed: u64) -> Recording {
     let names: Vec<Param> = effect.iter().map(|(n, _)| id(n)).collect();
     let values: Vec<f64> = effect.iter().map(|(_, v)| *v).collect();
     let probe = BeatOutputs::series(vec![0.0], Default::default());
@@ -324,6 +329,21 @@ fn silent_without_an_effect(seeds: std::ops::Range<u64>) {
     }
     eprintln!("false alarms: {} of {n}", alarms.len());
     assert!(alarms.is_empty(), "{alarms:#?}");
+}
+
+/// Discretisation before physiology: a recording of the same wall on the next finer lattice
+/// ([3, 8, 6]), no effect, diagnosed with the coarse one. The refined lattice at the baseline
+/// θ̂ takes away part of the misfit, and no cause is named for what the discretisation makes.
+/// (Seed fixed before the first run.)
+#[test]
+fn a_finer_lattice_is_not_read_as_physiology() {
+    let mut fine = model();
+    fine.ventricle.discretisation.particles = next_lattice(fine.ventricle.discretisation.particles);
+    let d = run(recording_on(fine, &[], None, 900));
+    eprintln!("finer lattice: {} simulations, refined {:?}\n{}", d.simulations, d.baseline.refined, summary(&d));
+    let r = d.baseline.refined.as_ref().expect("the baseline misfits, so its refinement is evaluated");
+    assert!(r.removed > 0.0, "{r:?}");
+    assert_ne!(d.verdict, Verdict::Explained, "{}", summary(&d));
 }
 
 /// Ten null seeds (fixed before the first run).

@@ -72,6 +72,22 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
     for m in &d.baseline.misfits {
         s += &format!("- {m}\n");
     }
+    if let Some(r) = &d.baseline.refined {
+        let [nt, nl, nc] = r.particles;
+        s += &match (r.rss, &r.failed) {
+            (Some(rss), _) => format!(
+                "\nThe baseline θ̂ on the next finer lattice ([{nt}, {nl}, {nc}]): weighted RSS {rss:.4e} against the \
+                 baseline's {:.4e} — {:.0} % of the misfit above the noise is the model's discretisation. A cause whose \
+                 fit does no better than that is not named.\n",
+                d.baseline.rss,
+                100.0 * r.removed
+            ),
+            (None, failed) => format!(
+                "\nThe baseline θ̂ on the next finer lattice ([{nt}, {nl}, {nc}]) failed: {}.\n",
+                failed.as_deref().unwrap_or("?")
+            ),
+        };
+    }
     s += "\n| quantity | phase | points | mean misfit (data − model) | z | timing shift (ms) | z | runs p |\n|---|---|---:|---:|---:|---:|---:|---:|\n";
     for p in &d.baseline.structure {
         s += &format!(

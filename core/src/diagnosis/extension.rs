@@ -58,6 +58,7 @@ pub fn extend(
     let point = space.point(at, &columns, &f.report.theta);
     cand.heldout_rms = space.predict(ev, &point)?;
     let rss = space.rss(&f.model);
+    cand.rss_fitted = Some(rss);
     cand.model = Some(f.model.clone());
     Ok(Extended { point, columns, rss, psi: estimated, model: f.model })
 }

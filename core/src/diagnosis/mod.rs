@@ -16,8 +16,9 @@
 //!    likelihood-ratio test (the extended fit's residual variance, the χ² mixture at a bound),
 //!    ΔAIC and ΔBIC (n ln(RSS₁/RSS₀) + k·{2, ln n}), RMS before and after, here and on held-out
 //!    beats.
-//! 6. **Verdict**: `explained` — the best candidate by BIC is significant, preferred by BIC
-//!    and leaves no lack of fit; `no_misfit` — no lack of fit and no significant candidate;
+//! 6. **Verdict**: `explained` — the best candidate by BIC is significant, preferred by BIC,
+//!    leaves no lack of fit and fits better than the baseline θ̂ does on the next finer lattice
+//!    ([`refinement`]: no cause is named for what the discretisation gives); `no_misfit` — no lack of fit and no significant candidate;
 //!    `unexplained` otherwise. Candidates within 2 of the best BIC that are significant too are
 //!    named as alternatives.
 //!
@@ -36,6 +37,7 @@ mod linear;
 pub mod noise;
 mod procedure;
 mod ranking;
+pub mod refinement;
 pub mod report;
 pub mod score;
 mod sensitivity;

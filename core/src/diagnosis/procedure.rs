@@ -5,6 +5,7 @@ use super::forward::forward;
 use super::lack_of_fit::lack_of_fit;
 use super::linear::Linear;
 use super::ranking::Tests;
+use super::refinement::Refined;
 use super::report::{in_words, structure, Baseline, Candidate, Diagnosis, LackOfFit, Prediction, Refit, Verdict};
 use super::setup::{DiagnosisError, Evaluators, Setup};
 use super::space::{Fitted, Space, StepCount};
@@ -97,6 +98,13 @@ fn attempt(
     let alpha = setup.significance;
     let baseline_lof = lack_of_fit(&space.signals, &lin.model, &lin.weighted(&lin.free));
     let misfit = baseline_lof.p_value <= alpha;
+    let refined = if misfit {
+        let dof = (space.problem.data.len() - lin.free.len()) as f64;
+        Some(Refined::of(&mut space, ev, &lin.centre, lin.rss, dof)?)
+    } else {
+        None
+    };
+    space.tally("baseline on the next lattice");
     let tests = Tests::of(&space, &lin);
     let any_significant = tests.adjusted.iter().any(|q| *q <= alpha);
     let to_fit = tests.to_fit(misfit, alpha, setup.fit_best);
@@ -131,6 +139,7 @@ fn attempt(
             any_significant,
             baseline_heldout: &baseline_heldout,
             noise: &noise,
+            refined: refined.as_ref(),
         };
         let first = decide(&mut candidates, &grounds);
         if may_refit && better.is_some() {
@@ -141,7 +150,7 @@ fn attempt(
     };
     space.tally("forward step");
     let Decided { verdict, cause, also, alternatives, closest } = decided;
-    let baseline = baseline(&space, &base, baseline_lof, &lin, baseline_heldout);
+    let baseline = Baseline { refined, ..baseline(&space, &base, baseline_lof, &lin, baseline_heldout) };
     let diagnosis = Diagnosis {
         verdict,
         cause,
@@ -263,6 +272,7 @@ fn baseline(
         structure: phases,
         misfits,
         stop_reason: base.report.termination.brief(),
+        refined: None,
         rss: lin.rss,
         heldout_rms,
         model: lin.model.clone(),

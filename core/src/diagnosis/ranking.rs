@@ -127,6 +127,7 @@ impl Tests {
             untestable: self.untestable[k].clone(),
             stop_reason: None,
             rss_at_neutral: None,
+            rss_fitted: None,
         }
     }
 }

@@ -156,6 +156,10 @@ pub struct Baseline {
     pub misfits: Vec<String>,
     /// The optimiser's stop.
     pub stop_reason: String,
+    /// θ̂ on the next finer lattice, where the baseline misfits: how much of its misfit the
+    /// model's discretisation makes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refined: Option<super::refinement::Refined>,
     /// The weighted RSS of the fit (its own weights): the reference of every candidate's gain.
     pub rss: f64,
     /// RMS on each held-out beat.
@@ -219,6 +223,8 @@ pub struct Candidate {
     /// optimum and is refitted).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rss_at_neutral: Option<f64>,
+    /// The extended fit's weighted RSS (the baseline's weights).
+    pub rss_fitted: Option<f64>,
 }
 
 /// One forward step: the candidate added (its score at the fit before, its fit on top of it)

@@ -98,7 +98,19 @@ impl<'a> Space<'a> {
             })
             .collect();
         let outputs = BeatOutputs::of_recording(rec, Comparison::Series, setup.measurement);
-        Ok(Self { setup, signals, outputs, problem, ids, psi, lower, upper, heldout, simulations: 0, steps: Vec::new() })
+        Ok(Self {
+            setup,
+            signals,
+            outputs,
+            problem,
+            ids,
+            psi,
+            lower,
+            upper,
+            heldout,
+            simulations: 0,
+            steps: Vec::new(),
+        })
     }
 
     /// The number of baseline parameters.
@@ -130,11 +142,12 @@ impl<'a> Space<'a> {
 
     /// The recorded beat's objective of the parameters `ids`.
     pub fn objective(&self, ids: &[Param]) -> Objective {
-        Objective::Beat {
-            ventricle: Box::new(self.setup.model.clone()),
-            names: ids.to_vec(),
-            outputs: self.outputs.clone(),
-        }
+        self.objective_of(&self.setup.model, ids)
+    }
+
+    /// The objective of the parameters `ids` on `model` (the setup's on another lattice).
+    pub fn objective_of(&self, model: &crate::model::heart::HeartModel, ids: &[Param]) -> Objective {
+        Objective::Beat { ventricle: Box::new(model.clone()), names: ids.to_vec(), outputs: self.outputs.clone() }
     }
 
     /// Fits the parameters at `columns` from `start` (their values) within their bounds, and

@@ -5,6 +5,7 @@
 //! Alternatives to a named cause: candidates as significant within 2 of its BIC, and those the
 //! data cannot tell from it ([`super::confounding`]).
 
+use super::refinement::Refined;
 use super::report::{Candidate, NoiseLevels, Prediction, Verdict};
 
 /// What the verdict rests on besides the candidates.
@@ -19,6 +20,8 @@ pub struct Grounds<'a> {
     /// The baseline's predictions of the held-out beats, and the noise that scales them.
     pub baseline_heldout: &'a [Prediction],
     pub noise: &'a NoiseLevels,
+    /// The baseline θ̂ on the next finer lattice, where it was evaluated.
+    pub refined: Option<&'a Refined>,
 }
 
 /// The verdict with its cause, alternatives, or the closest candidate.
@@ -77,7 +80,8 @@ pub fn decide(candidates: &mut [Candidate], g: &Grounds) -> Decided {
     let best_ok = significant(best, 0)
         && best.delta_bic.is_some_and(|d| d < 0.0)
         && best.lack_of_fit.is_some_and(|l| l.p_value > g.alpha)
-        && !best.heldout_worse;
+        && !best.heldout_worse
+        && !g.refined.is_some_and(|r| best.rss_fitted.is_none_or(|f| r.rivals(f)));
     if !best_ok {
         if !g.misfit && !fitted.iter().enumerate().any(|(r, c)| significant(c, r)) {
             return decided(Verdict::NoMisfit, None, Vec::new(), None);
@@ -140,11 +144,20 @@ mod tests {
             untestable: None,
             stop_reason: None,
             rss_at_neutral: None,
+            rss_fitted: Some(50.0),
         }
     }
 
     fn grounds(baseline_heldout: &[Prediction]) -> Grounds<'_> {
-        Grounds { tried: 9, alpha: 0.01, misfit: true, any_significant: true, baseline_heldout, noise: &NOISE }
+        Grounds {
+            tried: 9,
+            alpha: 0.01,
+            misfit: true,
+            any_significant: true,
+            baseline_heldout,
+            noise: &NOISE,
+            refined: None,
+        }
     }
 
     /// The held-out beats take part: the best fit by BIC that predicts them worse than the
@@ -172,5 +185,20 @@ mod tests {
         // Without held-out beats the same fit is named.
         let d = decide(&mut worse, &grounds(&[]));
         assert_eq!(d.cause.as_deref(), Some("a"));
+    }
+
+    /// What the next lattice gives at the baseline θ̂ is not blamed on a cause: a best fit no
+    /// better than it (weighted RSS 50 against 40) is not named; one better than it (50 against
+    /// 60) is.
+    #[test]
+    fn a_cause_no_better_than_the_next_lattice_is_not_named() {
+        let refined = |rss: f64| Refined { particles: [3, 8, 6], rss: Some(rss), failed: None, removed: 0.0 };
+        let mut c = vec![fitted("a", 1e-20, -500.0, 0.30)];
+        let rivals = refined(40.0);
+        let d = decide(&mut c, &Grounds { refined: Some(&rivals), ..grounds(&[]) });
+        assert_eq!((d.verdict, d.closest.as_deref()), (Verdict::Unexplained, Some("a")), "{d:?}");
+        let worse = refined(60.0);
+        let d = decide(&mut c, &Grounds { refined: Some(&worse), ..grounds(&[]) });
+        assert_eq!((d.verdict, d.cause.as_deref()), (Verdict::Explained, Some("a")), "{d:?}");
     }
 }
