@@ -9,10 +9,10 @@ use super::space::Space;
 use serde::Serialize;
 
 /// The next lattice of `[transmural, rings, around]`: one more particle across the wall, 4/3
-/// the rings and 3/2 the particles around, rounded — the refinement sequence of the
+/// the rings and 3/2 the particles around, rounded up — the refinement sequence of the
 /// convergence study (363 → 960 → … particles: [3, 15, 8] → [4, 20, 12]).
 pub fn next_lattice([nt, nl, nc]: [usize; 3]) -> [usize; 3] {
-    [nt + 1, (4 * nl + 2) / 3, (3 * nc + 1) / 2]
+    [nt + 1, (4 * nl).div_ceil(3), (3 * nc).div_ceil(2)]
 }
 
 /// The baseline on the next lattice.
