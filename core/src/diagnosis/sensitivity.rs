@@ -3,7 +3,8 @@
 //!
 //! A beat near the edge of what it can do (an ejection that barely ends, a valve that barely
 //! opens) can fail a step away for one parameter. Such a column is retried with the opposite
-//! step, in a second batch; one that fails both ways is reported with its reasons, for the
+//! step, in a second batch, then at a tenth of the first step (the swine beat's `m` failed
+//! Newton in ejection both ways at √ε·m); one that fails all three is reported with its reasons, for the
 //! diagnosis to decide — without the baseline's columns there is no test, a candidate's makes
 //! that candidate untestable, not the diagnosis impossible.
 
@@ -22,7 +23,7 @@ pub(super) struct Columns {
 }
 
 /// The columns at `centre`, stepping √precision × `scale` away (towards the inside of `upper`
-/// and then, for a failed step, the other way).
+/// and then, for a failed step, the other way, then a tenth of the first step the first way).
 pub(super) fn columns(
     e: &mut dyn Evaluator,
     centre: &[f64],
@@ -51,17 +52,19 @@ pub(super) fn columns(
     let mut results = e.evaluate(&points).into_iter();
     let base = results.next().expect("the centre").map_err(DiagnosisError::AtBaseline)?;
     let mut outputs: Vec<Result<Vec<f64>, EvalFailure>> = results.collect();
-    let retry: Vec<usize> = (0..k).filter(|&i| outputs[i].is_err()).collect();
-    if !retry.is_empty() {
-        let again = e.evaluate(&retry.iter().map(|&i| stepped(i, -steps[i])).collect::<Vec<_>>());
-        for (&i, r) in retry.iter().zip(again) {
-            steps[i] = -steps[i];
-            let first =
+    // A failed column is retried the other way, then at a tenth of its first step (the
+    // optimiser's own retries, `calibration::optim::jacobian`).
+    for (retry, how) in [(-1.0, "stepping the other way"), (-0.1, "at a tenth of the step")] {
+        let failed: Vec<usize> = (0..k).filter(|&i| outputs[i].is_err()).collect();
+        if failed.is_empty() {
+            break;
+        }
+        let again = e.evaluate(&failed.iter().map(|&i| stepped(i, retry * steps[i])).collect::<Vec<_>>());
+        for (&i, r) in failed.iter().zip(again) {
+            steps[i] *= retry;
+            let before =
                 std::mem::replace(&mut outputs[i], Ok(Vec::new())).err().map(|f| f.to_string()).unwrap_or_default();
-            outputs[i] = r.map_err(|second| EvalFailure {
-                kind: second.kind,
-                reason: format!("{first}; stepping the other way: {second}"),
-            });
+            outputs[i] = r.map_err(|now| EvalFailure { kind: now.kind, reason: format!("{before}; {how}: {now}") });
         }
     }
     let mut jac = DMatrix::zeros(base.len(), k);
@@ -101,13 +104,28 @@ mod tests {
         assert!((c.jac[(1, 1)] - 1.0).abs() < 1e-6 && (c.jac[(0, 0)] - 2.0).abs() < 1e-5, "{}", c.jac);
     }
 
+    /// x₁ fails a step of 1e-6 either way (beyond 1.0000005 above, below 0.9999995 — as a
+    /// Newton that fails near a kink of the beat), not a tenth of it.
+    #[test]
+    fn a_column_failing_both_ways_is_retried_at_a_tenth_of_the_step() {
+        let mut e = |x: &[f64]| {
+            if (x[1] - 1.0).abs() > 5e-7 {
+                return Err(EvalFailure { kind: Default::default(), reason: "Newton did not converge".into() });
+            }
+            Ok(vec![x[0] * x[1], 3.0 * x[1]])
+        };
+        let c = columns(&mut e, &[1.0, 1.0], &[10.0, 10.0], &[1.0, 1.0], 1e-12).unwrap();
+        assert!(c.failed.iter().all(Option::is_none), "{:?}", c.failed);
+        assert!((c.jac[(1, 1)] - 3.0).abs() < 1e-6, "{}", c.jac);
+    }
+
     #[test]
     fn a_column_failing_both_ways_is_reported_not_fatal() {
         let mut e = model;
-        // A step of 1e-2 leaves x₀'s admissible band on either side.
-        let c = columns(&mut e, &[1.0, 1.0], &[10.0, 10.0], &[1e4, 1.0], 1e-12).unwrap();
+        // A step of 0.1, and its tenth, leave x₀'s admissible band on either side.
+        let c = columns(&mut e, &[1.0, 1.0], &[10.0, 10.0], &[1e5, 1.0], 1e-12).unwrap();
         let why = c.failed[0].as_deref().unwrap();
-        assert!(why.contains("valve never opens") && why.contains("the other way"), "{why}");
+        assert!(why.contains("valve never opens") && why.contains("the other way") && why.contains("a tenth"), "{why}");
         assert!(c.failed[1].is_none() && c.jac.column(0).iter().all(|&v| v == 0.0));
         assert_eq!(c.centre, vec![1.0, 1.0]);
     }
