@@ -5,10 +5,12 @@ use super::forward::forward;
 use super::lack_of_fit::lack_of_fit;
 use super::linear::Linear;
 use super::ranking::Tests;
-use super::refinement::Refined;
-use super::report::{in_words, structure, Baseline, Candidate, Diagnosis, LackOfFit, Prediction, Refit, Verdict};
+use super::refinement::refine;
+use super::report::{
+    in_words, structure, Baseline, Candidate, Diagnosis, LackOfFit, Prediction, Refit, StepCount, Verdict,
+};
 use super::setup::{DiagnosisError, Evaluators, Setup};
-use super::space::{Fitted, Space, StepCount};
+use super::space::{Fitted, Space};
 use super::start::{one_step_points, profile_points};
 use super::verdict::{decide, Decided, Grounds};
 use crate::calibration::parameter::{Param, Parameter};
@@ -100,7 +102,7 @@ fn attempt(
     let misfit = baseline_lof.p_value <= alpha;
     let refined = if misfit {
         let dof = (space.problem.data.len() - lin.free.len()) as f64;
-        Some(Refined::of(&mut space, ev, &lin.centre, lin.rss, dof)?)
+        Some(refine(&mut space, ev, &lin.centre, lin.rss, dof)?)
     } else {
         None
     };

@@ -4,9 +4,9 @@
 //! the same wall; the report says how much of the baseline's excess misfit that removes, and a
 //! cause whose extended fit does no better than the refined lattice at θ̂ is not named.
 
+use super::report::Refined;
 use super::setup::{DiagnosisError, Evaluators};
 use super::space::Space;
-use serde::Serialize;
 
 /// The next lattice of `[transmural, rings, around]`: one more particle across the wall, 4/3
 /// the rings and 3/2 the particles around, rounded up — the refinement sequence of the
@@ -15,55 +15,30 @@ pub fn next_lattice([nt, nl, nc]: [usize; 3]) -> [usize; 3] {
     [nt + 1, (4 * nl).div_ceil(3), (3 * nc).div_ceil(2)]
 }
 
-/// The baseline on the next lattice.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Refined {
-    /// The lattice evaluated.
-    pub particles: [usize; 3],
-    /// The weighted RSS there at the baseline θ̂ (the baseline's weights), `None` where the
-    /// beat failed.
-    pub rss: Option<f64>,
-    /// Why it failed, if it did.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub failed: Option<String>,
-    /// The share of the baseline's excess misfit — its RSS above the n − p the noise alone
-    /// would leave — that the refinement removes: 0 where it removes none (or makes it worse),
-    /// 1 where it leaves the noise.
-    pub removed: f64,
-}
-
-impl Refined {
-    /// Evaluates the space's baseline `centre` (every column's value) on the next lattice;
-    /// `rss` is the baseline's weighted RSS and `dof` its n − p.
-    pub fn of(
-        space: &mut Space,
-        ev: &mut dyn Evaluators,
-        centre: &[f64],
-        rss: f64,
-        dof: f64,
-    ) -> Result<Self, DiagnosisError> {
-        let mut model = space.setup.model.clone();
-        let particles = next_lattice(model.ventricle.discretisation.particles);
-        model.ventricle.discretisation.particles = particles;
-        let objective = space.objective_of(&model, &space.ids);
-        let y = ev.evaluator(&objective)?.evaluate(&[centre.to_vec()]).pop().expect("one");
-        space.simulations += 1;
-        Ok(match y {
-            Ok(y) => {
-                let fine = space.rss(&y);
-                let excess = (rss - dof).max(0.0);
-                let removed = if excess > 0.0 { ((rss - fine) / excess).clamp(0.0, 1.0) } else { 0.0 };
-                Self { particles, rss: Some(fine), failed: None, removed }
-            }
-            Err(f) => Self { particles, rss: None, failed: Some(f.to_string()), removed: 0.0 },
-        })
-    }
-
-    /// Whether the refined lattice at θ̂ fits as well as an extended fit of weighted RSS
-    /// `fitted`: then what the cause gains, the discretisation gives too.
-    pub fn rivals(&self, fitted: f64) -> bool {
-        self.rss.is_some_and(|r| r <= fitted)
-    }
+/// Evaluates the space's baseline `centre` (every column's value) on the next lattice; `rss`
+/// is the baseline's weighted RSS and `dof` its n − p.
+pub fn refine(
+    space: &mut Space,
+    ev: &mut dyn Evaluators,
+    centre: &[f64],
+    rss: f64,
+    dof: f64,
+) -> Result<Refined, DiagnosisError> {
+    let mut model = space.setup.model.clone();
+    let particles = next_lattice(model.ventricle.discretisation.particles);
+    model.ventricle.discretisation.particles = particles;
+    let objective = space.objective_of(&model, &space.ids);
+    let y = ev.evaluator(&objective)?.evaluate(&[centre.to_vec()]).pop().expect("one");
+    space.simulations += 1;
+    Ok(match y {
+        Ok(y) => {
+            let fine = space.rss(&y);
+            let excess = (rss - dof).max(0.0);
+            let removed = if excess > 0.0 { ((rss - fine) / excess).clamp(0.0, 1.0) } else { 0.0 };
+            Refined { particles, rss: Some(fine), failed: None, removed }
+        }
+        Err(f) => Refined { particles, rss: None, failed: Some(f.to_string()), removed: 0.0 },
+    })
 }
 
 #[cfg(test)]

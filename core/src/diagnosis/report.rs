@@ -33,7 +33,7 @@ pub struct Diagnosis {
     /// Simulations run.
     pub simulations: usize,
     /// Where they went: each step of each round (a refit's round thrown away included).
-    pub simulations_by_step: Vec<super::space::StepCount>,
+    pub simulations_by_step: Vec<StepCount>,
     /// The baseline's refits: each time an extended fit's θ̂ with ψ at its neutral value fitted
     /// better than the baseline did, the baseline was refitted from there and the diagnosis
     /// made again (the last is the one reported).
@@ -43,6 +43,41 @@ pub struct Diagnosis {
     /// verdict then names no cause (`unexplained` at most).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub baseline_unsettled: bool,
+}
+
+/// The simulations one step of a diagnosis asked for (answered by a worker, or by the
+/// evaluation log on a resume): where a diagnosis's cost goes (issue 30).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StepCount {
+    /// The round: 0, then one more for each refit of the baseline.
+    pub round: usize,
+    pub step: String,
+    pub simulations: usize,
+}
+
+/// The baseline on the next lattice.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Refined {
+    /// The lattice evaluated.
+    pub particles: [usize; 3],
+    /// The weighted RSS there at the baseline θ̂ (the baseline's weights), `None` where the
+    /// beat failed.
+    pub rss: Option<f64>,
+    /// Why it failed, if it did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failed: Option<String>,
+    /// The share of the baseline's excess misfit — its RSS above the n − p the noise alone
+    /// would leave — that the refinement removes: 0 where it removes none (or makes it worse),
+    /// 1 where it leaves the noise.
+    pub removed: f64,
+}
+
+impl Refined {
+    /// Whether the refined lattice at θ̂ fits as well as an extended fit of weighted RSS
+    /// `fitted`: then what the cause gains, the discretisation gives too.
+    pub fn rivals(&self, fitted: f64) -> bool {
+        self.rss.is_some_and(|r| r <= fitted)
+    }
 }
 
 /// One refit of the baseline: the candidate whose θ̂ (at ψ₀) beat the baseline, the weighted
@@ -159,7 +194,7 @@ pub struct Baseline {
     /// θ̂ on the next finer lattice, where the baseline misfits: how much of its misfit the
     /// model's discretisation makes.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub refined: Option<super::refinement::Refined>,
+    pub refined: Option<Refined>,
     /// The weighted RSS of the fit (its own weights): the reference of every candidate's gain.
     pub rss: f64,
     /// RMS on each held-out beat.

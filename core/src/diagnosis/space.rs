@@ -45,17 +45,7 @@ pub struct Space<'a> {
     heldout: Vec<(Objective, Recording)>,
     pub simulations: usize,
     /// The simulations of each step so far, in order ([`Space::tally`]).
-    pub steps: Vec<StepCount>,
-}
-
-/// The simulations one step of a diagnosis asked for (answered by a worker, or by the
-/// evaluation log on a resume): where a diagnosis's cost goes (issue 30).
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct StepCount {
-    /// The round: 0, then one more for each refit of the baseline.
-    pub round: usize,
-    pub step: String,
-    pub simulations: usize,
+    pub steps: Vec<super::report::StepCount>,
 }
 
 impl<'a> Space<'a> {
@@ -176,7 +166,11 @@ impl<'a> Space<'a> {
     pub fn tally(&mut self, step: impl Into<String>) {
         let before: usize = self.steps.iter().map(|s| s.simulations).sum();
         if self.simulations > before {
-            self.steps.push(StepCount { round: 0, step: step.into(), simulations: self.simulations - before });
+            self.steps.push(super::report::StepCount {
+                round: 0,
+                step: step.into(),
+                simulations: self.simulations - before,
+            });
         }
     }
 

@@ -5,8 +5,7 @@
 //! Alternatives to a named cause: candidates as significant within 2 of its BIC, and those the
 //! data cannot tell from it ([`super::confounding`]).
 
-use super::refinement::Refined;
-use super::report::{Candidate, NoiseLevels, Prediction, Verdict};
+use super::report::{Candidate, NoiseLevels, Prediction, Refined, Verdict};
 
 /// What the verdict rests on besides the candidates.
 pub struct Grounds<'a> {
