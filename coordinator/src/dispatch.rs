@@ -4,6 +4,16 @@
 use crate::{cluster, local, remote};
 use std::path::PathBuf;
 
+/// The threads a job runs on: `requested`, or every core.
+pub fn threads(requested: Option<usize>) -> usize {
+    requested.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1)
+}
+
+/// The rayon pool a job's assembly and factorisations run in, of `threads` threads.
+pub fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, rayon::ThreadPoolBuildError> {
+    rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build()
+}
+
 /// Where a calibration's simulations run.
 #[derive(Clone, Debug, Default)]
 pub struct Dispatch {

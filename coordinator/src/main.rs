@@ -117,8 +117,8 @@ fn main() -> ExitCode {
         let stem = job_path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "job".into());
         PathBuf::from("out").join(stem)
     });
-    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let pool = match rayon_pool(threads) {
+    let threads = lvcal_coordinator::dispatch::threads(args.threads);
+    let pool = match lvcal_coordinator::dispatch::thread_pool(threads) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("error: {e}");
@@ -238,8 +238,4 @@ fn cluster_roles(args: &mut Args) -> anyhow::Result<()> {
     args.stop_workers = true;
     args.local = Some(0);
     Ok(())
-}
-
-fn rayon_pool(threads: usize) -> Result<rayon::ThreadPool, rayon::ThreadPoolBuildError> {
-    rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build()
 }

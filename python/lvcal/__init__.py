@@ -25,7 +25,7 @@ import sysconfig
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -52,7 +52,7 @@ Job = Union[Mapping[str, Any], str, "os.PathLike[str]"]
 Progress = Union[Callable[[Dict[str, Any]], None], bool, None]
 
 
-def _job_text(job: Job, base_dir: Optional[Union[str, "os.PathLike[str]"]]) -> tuple:
+def _job_text(job: Job, base_dir: Optional[Union[str, "os.PathLike[str]"]]) -> Tuple[str, str]:
     """The job's JSON text and the folder its relative paths start from."""
     if isinstance(job, Mapping):
         return json.dumps(dict(job)), str(base_dir if base_dir is not None else Path.cwd())

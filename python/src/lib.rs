@@ -37,10 +37,6 @@ fn run_error(e: impl std::fmt::Display) -> PyErr {
     RunError::new_err(e.to_string())
 }
 
-fn cores() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
-}
-
 /// Runs the job `job` (JSON text, relative paths from `base_dir`) into `out_dir`, as
 /// `coordinator --job` does: returns `result.json`'s text and the summary lines.
 #[pyfunction]
@@ -59,7 +55,7 @@ fn run_job(
     progress: Option<Py<PyAny>>,
 ) -> PyResult<(String, Vec<String>)> {
     let parsed = lvcal_coordinator::job::parse_at(job, "job", Path::new(base_dir)).map_err(job_error)?;
-    let threads = threads.unwrap_or_else(cores).max(1);
+    let threads = lvcal_coordinator::dispatch::threads(threads);
     let dispatch = Dispatch {
         local,
         sources: Sources { addresses: workers, ..Default::default() },
@@ -70,7 +66,7 @@ fn run_job(
     let out = PathBuf::from(out_dir);
     let outcome = py
         .detach(|| -> anyhow::Result<_> {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+            let pool = lvcal_coordinator::dispatch::thread_pool(threads)?;
             pool.install(|| with_progress(progress, || lvcal_coordinator::run(&parsed, &out, threads, &dispatch)))
         })
         .map_err(|e| run_error(format!("{e:#}")))?;
@@ -181,7 +177,7 @@ fn model_with_parameters(model_json: &str, values: std::collections::BTreeMap<St
 #[pyo3(signature = (model_json, threads = None))]
 fn beat(py: Python<'_>, model_json: &str, threads: Option<usize>) -> PyResult<String> {
     let lv = model(model_json, ".")?;
-    let par = lvcal_coordinator::cantilever::parallelism(threads.unwrap_or_else(cores));
+    let par = lvcal_coordinator::cantilever::parallelism(lvcal_coordinator::dispatch::threads(threads));
     let b = py
         .detach(|| -> Result<_, lvcal_core::model::ventricle::VentricleError> {
             let disc = lv.discretise()?;
@@ -216,7 +212,7 @@ fn filling(py: Python<'_>, model_json: &str, pressures_kpa: Vec<f64>, threads: O
     {
         return Err(job_error(format!("pressures_kpa[{k}]: {p} — finite and strictly ascending")));
     }
-    let par = lvcal_coordinator::cantilever::parallelism(threads.unwrap_or_else(cores));
+    let par = lvcal_coordinator::cantilever::parallelism(lvcal_coordinator::dispatch::threads(threads));
     let curve = py
         .detach(|| -> Result<_, lvcal_core::model::ventricle::VentricleError> {
             let disc = lv.discretise()?;

@@ -77,16 +77,11 @@ fn body<T: JsonSchema>(generator: &mut SchemaGenerator) -> Value {
 /// calibration's fields and its own.
 fn merge(base: &mut Value, extra: Value) {
     for key in ["properties", "required"] {
-        let (Some(into), Some(from)) = (base.get_mut(key), extra.get(key)) else {
-            if let Some(from) = extra.get(key) {
-                base[key] = from.clone();
-            }
-            continue;
-        };
-        match (into, from) {
-            (Value::Object(into), Value::Object(from)) => into.extend(from.clone()),
-            (Value::Array(into), Value::Array(from)) => into.extend(from.iter().cloned()),
-            _ => {}
+        let Some(from) = extra.get(key) else { continue };
+        match (base.get_mut(key), from) {
+            (Some(Value::Object(into)), Value::Object(from)) => into.extend(from.clone()),
+            (Some(Value::Array(into)), Value::Array(from)) => into.extend(from.iter().cloned()),
+            _ => base[key] = from.clone(),
         }
     }
 }

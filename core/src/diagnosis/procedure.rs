@@ -100,12 +100,7 @@ fn attempt(
     let alpha = setup.significance;
     let baseline_lof = lack_of_fit(&space.signals, &lin.model, &lin.weighted(&lin.free));
     let misfit = baseline_lof.p_value <= alpha;
-    let refined = if misfit {
-        let dof = (space.problem.data.len() - lin.free.len()) as f64;
-        Some(refine(&mut space, ev, &lin.centre, lin.rss, dof)?)
-    } else {
-        None
-    };
+    let refined = if misfit { Some(refine(&mut space, ev, &lin)?) } else { None };
     space.tally("baseline on the next lattice");
     let tests = Tests::of(&space, &lin);
     let any_significant = tests.adjusted.iter().any(|q| *q <= alpha);

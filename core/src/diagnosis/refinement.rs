@@ -4,6 +4,7 @@
 //! the same wall; the report says how much of the baseline's excess misfit that removes, and a
 //! cause whose extended fit does no better than the refined lattice at θ̂ is not named.
 
+use super::linear::Linear;
 use super::report::Refined;
 use super::setup::{DiagnosisError, Evaluators};
 use super::space::Space;
@@ -15,20 +16,15 @@ pub fn next_lattice([nt, nl, nc]: [usize; 3]) -> [usize; 3] {
     [nt + 1, (4 * nl).div_ceil(3), (3 * nc).div_ceil(2)]
 }
 
-/// Evaluates the space's baseline `centre` (every column's value) on the next lattice; `rss`
-/// is the baseline's weighted RSS and `dof` its n − p.
-pub fn refine(
-    space: &mut Space,
-    ev: &mut dyn Evaluators,
-    centre: &[f64],
-    rss: f64,
-    dof: f64,
-) -> Result<Refined, DiagnosisError> {
+/// Evaluates the baseline linearised in `lin` — its centre (θ̂, ψ₀) — on the next lattice,
+/// against its weighted RSS and n − p (p its free θ).
+pub fn refine(space: &mut Space, ev: &mut dyn Evaluators, lin: &Linear) -> Result<Refined, DiagnosisError> {
+    let (rss, dof) = (lin.rss, (space.problem.data.len() - lin.free.len()) as f64);
     let mut model = space.setup.model.clone();
     let particles = next_lattice(model.ventricle.discretisation.particles);
     model.ventricle.discretisation.particles = particles;
     let objective = space.objective_of(&model, &space.ids);
-    let y = ev.evaluator(&objective)?.evaluate(&[centre.to_vec()]).pop().expect("one");
+    let y = ev.evaluator(&objective)?.evaluate(std::slice::from_ref(&lin.centre)).pop().expect("one");
     space.simulations += 1;
     Ok(match y {
         Ok(y) => {
