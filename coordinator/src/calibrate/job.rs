@@ -205,6 +205,12 @@ pub fn validate(c: &CalibrateJob) -> Result<(), (String, String)> {
         }
         lvcal_core::calibration::optim::check_bounds(p.start, p.lower, p.upper, true)
             .map_err(|e| (field(&e.field), e.reason))?;
+        if let (CalibrationModel::Ventricle(lv), Some(h)) = (&c.model, p.name.heart()) {
+            for (bound, value) in [("lower", p.lower), ("upper", p.upper)] {
+                lv.with_parameters(&[h], &[value])
+                    .map_err(|e| (field(bound), format!("{value}: the model refuses it: {e}")))?;
+            }
+        }
     }
     c.optimiser.validate().map_err(|e| ("optimiser".into(), e.to_string()))
 }

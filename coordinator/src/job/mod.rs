@@ -211,6 +211,19 @@ mod tests {
         assert!(e.to_string().contains("missing.json"), "{e}");
     }
 
+    /// A bound the model refuses is named before any simulation: m's lower bound where Guccione's
+    /// t_r = m l0 + b is not positive.
+    #[test]
+    fn a_bound_the_model_refuses_is_named() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples");
+        let mut job: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(root.join("systolic.json")).unwrap()).unwrap();
+        let k = job["parameters"].as_array().unwrap().iter().position(|p| p["name"] == "m_s_per_um").unwrap();
+        job["parameters"][k]["lower"] = serde_json::json!(1.0);
+        let e = parse_at(&job.to_string(), "s.json", &root).unwrap_err().to_string();
+        assert!(e.contains(&format!("parameters[{k}].lower")) && e.contains("m > 1.8987"), "{e}");
+    }
+
     /// Inputs a hostile or careless user gave (issue 18): a key given twice, a negative Newton
     /// tolerance, a fibre angle of 1e300°, descending bulk moduli — each an error naming it.
     #[test]

@@ -45,8 +45,8 @@ pub struct Guccione {
     /// Intercept b of t_r = m l + b (s). Not in the thesis; the default −3.0 s gives
     /// t_r = 0.23 s at l0 and 0.48 s at 1.7 µm, and with the other defaults a 363-particle beat
     /// with IVC / ejection / IVR ≈ 43 / 249 / 572 ms (`docs/verification.md`, "The beat"). Guccione's b = −1.429 s
-    /// with the thesis's m gives t_r ≈ 2.5 s, slower than a heartbeat. Keep m·l0 + b > 0: a
-    /// non-positive t_r drops the tension to zero at t0 discontinuously.
+    /// with the thesis's m gives t_r ≈ 2.5 s, slower than a heartbeat. [`Guccione::validate`]
+    /// refuses m·l0 + b ≤ 0: a non-positive t_r drops the tension to zero at t0 discontinuously.
     pub b_s: f64,
     /// Rate k_r of the tension's first-order decay after its peak (1/s); 0 (Guccione's time
     /// course alone) by default.
@@ -109,7 +109,23 @@ impl Guccione {
         ParameterError::check("t0_s", self.t0_s, 0.0, f64::INFINITY)?;
         ParameterError::check("m_s_per_um", self.m_s_per_um, f64::NEG_INFINITY, f64::INFINITY)?;
         ParameterError::check("b_s", self.b_s, f64::NEG_INFINITY, f64::INFINITY)?;
-        ParameterError::check("relaxation_rate_per_s", self.relaxation_rate_per_s, -f64::MIN_POSITIVE, f64::INFINITY)
+        ParameterError::check("relaxation_rate_per_s", self.relaxation_rate_per_s, -f64::MIN_POSITIVE, f64::INFINITY)?;
+        // Tension acts only where l > l0, so t_r(l0) > 0 keeps t_r > 0 wherever it matters;
+        // t_r ≤ 0 would drop the tension to zero at t0 discontinuously (no time step resolves it).
+        let tr0 = self.relaxation_s(self.l0_um);
+        if tr0 > 0.0 {
+            return Ok(());
+        }
+        Err(ParameterError::Inapplicable {
+            name: "m_s_per_um".into(),
+            why: format!(
+                "the relaxation duration t_r = m l0 + b = {tr0:.4} s at l0 = {} µm (m = {} s/µm, b = {} s) must be positive: m > {:.4} s/µm",
+                self.l0_um,
+                self.m_s_per_um,
+                self.b_s,
+                -self.b_s / self.l0_um
+            ),
+        })
     }
 
     /// Relaxation duration t_r = m l + b (s) at sarcomere length `l` (µm) (3.29).
@@ -365,5 +381,16 @@ mod tests {
     fn bad_parameters_name_the_field() {
         let err = Guccione { t0_s: 0.0, ..Guccione::default() }.validate().unwrap_err();
         assert_eq!(err.name(), "t0_s");
+    }
+
+    /// m l0 + b ≤ 0 is refused, naming m and the least m that keeps t_r(l0) positive.
+    #[test]
+    fn a_relaxation_duration_that_is_not_positive_at_l0_is_refused() {
+        let g = Guccione::default();
+        let edge = -g.b_s / g.l0_um;
+        let err = Guccione { m_s_per_um: edge * (1.0 - 1e-9), ..g }.validate().unwrap_err();
+        assert_eq!(err.name(), "m_s_per_um");
+        assert!(err.to_string().contains(&format!("m > {edge:.4}")), "{err}");
+        assert!(Guccione { m_s_per_um: edge * (1.0 + 1e-9), ..g }.validate().is_ok());
     }
 }
