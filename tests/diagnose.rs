@@ -61,7 +61,15 @@ fn run(dir: &Path, name: &str, job: &Value, dispatch: &lvcal_coordinator::Dispat
     std::fs::write(&path, job.to_string()).unwrap();
     let out = dir.join(name);
     lvcal_coordinator::run(&job::load(&path).unwrap(), &out, 1, dispatch).unwrap();
-    for f in ["report.md", "residuals.svg", "fit-pressure.svg", "fit-volume.svg", "candidates.svg", "result.json"] {
+    for f in [
+        "report.md",
+        "residuals.svg",
+        "fit-pressure.svg",
+        "fit-volume.svg",
+        "fit-pv.svg",
+        "candidates.svg",
+        "result.json",
+    ] {
         assert!(out.join(f).exists(), "{f} written");
     }
     read_json(&out.join("diagnosis.json"))

@@ -193,6 +193,7 @@ fn hidden(cause: &str, seed: u64) {
         "passive_stiffness" => vec![("a", value(&m, "a") * rng.random_range(1.3..1.8))],
         "pericardial_restraint" => vec![("pericardial_stiffness_kpa_per_mm", rng.random_range(0.05..0.15))],
         "reference_geometry" => vec![("reference_scale", rng.random_range(1.04..1.1))],
+        "wall_viscosity" => vec![("wall_viscosity_kpa_s", rng.random_range(0.05..0.15))],
         _ => unreachable!("{cause}"),
     };
     let mut s = setup(recording(&effect, None, seed));
@@ -286,6 +287,13 @@ fn a_hidden_pericardial_restraint_is_found_and_sized() {
 #[test]
 fn a_hidden_reference_geometry_is_found_and_sized() {
     hidden("reference_geometry", 110);
+}
+
+/// The band (fixed before the first run) from the effect on this wall's beat: η = 0.5 kPa·s moves
+/// the pressure by up to 1.9 kPa and the volume by 5.6 ml through ejection and IVR.
+#[test]
+fn a_hidden_wall_viscosity_is_found_and_sized() {
+    hidden("wall_viscosity", 116);
 }
 
 /// Every cause is nested: its parameters at their neutral values give back the baseline's

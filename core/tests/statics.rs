@@ -3,6 +3,7 @@
 
 use faer::Par;
 use lvcal_core::benchmarks::cantilever::Cantilever;
+use lvcal_core::mechanics::material::dashpot::Dashpot;
 use lvcal_core::mechanics::material::{NeoHookean, StVenantKirchhoff};
 use lvcal_core::mechanics::side::SideCondition;
 use lvcal_core::mechanics::solver::{NewtonSettings, Solver};
@@ -26,14 +27,16 @@ fn svk() -> Arc<StVenantKirchhoff> {
 }
 
 /// K v against central differences of R along v, at a random large deformation, for a problem
-/// with every term: volume stress, Nitsche clamp, dead traction, follower pressure and an
-/// elastic foundation.
+/// with every term: volume stress (with a viscous wall's dashpot over a step from another
+/// deformation), Nitsche clamp, dead traction, follower pressure and an elastic foundation.
 #[test]
 fn tangent_matches_finite_differences_of_the_residual() {
     let disc = block([5, 4, 4], 2, true);
+    let mut seed = 3;
+    let start: Vec<f64> = (0..disc.dofs()).map(|_| 0.2 * lcg(&mut seed)).collect();
     let problem = Problem {
         disc: disc.clone(),
-        material: svk(),
+        material: Arc::new(Dashpot::over_step(svk(), 2.0, 0.05, &disc, &start)),
         constraints: vec![Constraint {
             face: disc.face("x0").unwrap(),
             components: [true, false, true],
@@ -246,4 +249,57 @@ fn a_load_near_zero_converges_at_the_rounding_floor() {
     solver.solve_bordered(&problem, &mut u, &mut lambda, SideCondition::load(1e-6), &no_volume).unwrap();
     let bordered = field_at(&end, &u).0[2] / 1e-6;
     assert!(((bordered - small) / small).abs() < 1e-6, "{bordered} vs {small} per unit load");
+}
+
+/// A viscous wall's dashpot in time: a bar (ν = 0, so uniaxial stress is exact with the clamped
+/// end) under a dead traction σ applied at t = 0 creeps as Kelvin–Voigt, ε(t) = (σ/E)(1 − e^{−t/τ}),
+/// τ = η/E. Stepped by backward Euler (the beat's steps: one solve per step with the dashpot
+/// from the step's start), the tip strain is the recurrence ε_{n+1} = (σ + (η/h) ε_n)/(E + η/h)
+/// to the small-strain error, and its error against the closed form falls at order one in h.
+#[test]
+fn a_viscous_bar_creeps_as_kelvin_voigt() {
+    let disc = block([5, 3, 3], 2, true);
+    let (e_mod, eta, sigma, t_end) = (100.0, 10.0, 0.01, 0.1);
+    let elastic = Arc::new(StVenantKirchhoff { youngs_modulus: e_mod, poisson_ratio: 0.0 });
+    let clamp = Constraint {
+        face: disc.face("x0").unwrap(),
+        components: [true; 3],
+        displacement: Affine { gradient: [[0.0; 3]; 3], offset: [0.0; 3] },
+        penalty: 100.0,
+        edge: None,
+    };
+    let loads = vec![Load::Traction { face: disc.face("x1").unwrap(), traction: [sigma, 0.0, 0.0] }];
+    let tip_strain = |steps: usize| {
+        let h = t_end / steps as f64;
+        let mut u = vec![0.0; disc.dofs()];
+        for _ in 0..steps {
+            let material = Arc::new(Dashpot::over_step(elastic.clone(), eta, h, &disc, &u));
+            let problem = Problem {
+                disc: disc.clone(),
+                material,
+                constraints: vec![clamp.clone()],
+                loads: loads.clone(),
+                springs: vec![],
+            };
+            let mut solver =
+                Solver::new(&problem, NewtonSettings { rtol: 1e-12, ..Default::default() }, Par::Seq).unwrap();
+            u = solver.solve(&problem, &[1.0]).unwrap().pop().unwrap().u;
+        }
+        field_at(&disc.probe([2.0, 0.5, 0.5]).unwrap(), &u).0[0] / 2.0
+    };
+    let exact = sigma / e_mod * (1.0 - (-t_end * e_mod / eta).exp());
+    let mut errors = vec![];
+    for steps in [5, 10, 20] {
+        let h = t_end / steps as f64;
+        let recurrence = (0..steps).fold(0.0, |e: f64, _| (sigma + eta / h * e) / (e_mod + eta / h));
+        let got = tip_strain(steps);
+        assert!(
+            (got - recurrence).abs() < 1e-3 * recurrence,
+            "{steps} steps: {got:e} vs backward Euler {recurrence:e}"
+        );
+        errors.push((got - exact).abs() / exact);
+    }
+    let orders: Vec<f64> = errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect();
+    eprintln!("Kelvin–Voigt creep: relative errors {errors:.3?}, observed orders {orders:.2?}");
+    assert!(orders.iter().all(|p| (0.8..1.2).contains(p)), "{orders:?}");
 }

@@ -55,19 +55,25 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
         );
     }
     let lof = &d.baseline.lack_of_fit;
+    // The aortic pressure's part of each, where the recording has it.
+    let aortic =
+        |x: Option<f64>, digits: usize, unit: &str| x.map_or(String::new(), |a| format!(", aortic {a:.digits$}{unit}"));
     s += &format!(
         "## What the model gets wrong\n\nNoise estimated from the data alone (third differences within phases): \
-         {:.3} kPa, {:.0} mm³. The baseline fit ({}) leaves a weighted residual {:.2} times the noise variance \
-         (pressure {:.2}, volume {:.2}; 1 is the noise), lack-of-fit p = {:.2e} (against its null simulated for this fit). RMS misfit {:.3} kPa, {:.0} mm³.\n\n",
+         {:.3} kPa, {:.0} mm³{}. The baseline fit ({}) leaves a weighted residual {:.2} times the noise variance \
+         (pressure {:.2}, volume {:.2}{}; 1 is the noise), lack-of-fit p = {:.2e} (against its null simulated for this fit). RMS misfit {:.3} kPa, {:.0} mm³{}.\n\n",
         d.noise.pressure_kpa,
         d.noise.volume_mm3,
+        aortic(d.noise.aortic_kpa, 3, " kPa"),
         d.baseline.stop_reason,
         lof.statistic,
         lof.pressure[0],
         lof.volume[0],
+        aortic(lof.aortic.map(|a| a[0]), 2, ""),
         lof.p_value,
         d.baseline.rms.pressure_kpa,
-        d.baseline.rms.volume_mm3
+        d.baseline.rms.volume_mm3,
+        aortic(d.baseline.rms.aortic_kpa, 3, " kPa")
     );
     for m in &d.baseline.misfits {
         s += &format!("- {m}\n");
@@ -174,9 +180,16 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
         );
     }
     if !d.baseline.heldout_rms.is_empty() {
-        s += "\n## Held-out beats (predicted, never fitted)\n\n| beat | baseline RMS (kPa, mm³) | with the cause |\n|---:|---|---|\n";
+        let aortic = d.baseline.rms.aortic_kpa.is_some();
+        let unit = if aortic { "LV kPa, mm³, aortic kPa" } else { "kPa, mm³" };
+        s += &format!(
+            "\n## Held-out beats (predicted, never fitted)\n\n| beat | baseline RMS ({unit}) | with the cause |\n|---:|---|---|\n"
+        );
         let cell = |p: &Prediction| match p {
-            Prediction::Rms(r) => format!("{:.3}, {:.0}", r.pressure_kpa, r.volume_mm3),
+            Prediction::Rms(r) => match r.aortic_kpa {
+                Some(a) => format!("{:.3}, {:.0}, {a:.3}", r.pressure_kpa, r.volume_mm3),
+                None => format!("{:.3}, {:.0}", r.pressure_kpa, r.volume_mm3),
+            },
             Prediction::Failed { failed } => format!("failed: {failed}"),
         };
         for (k, (b, h)) in d.baseline.heldout_rms.iter().zip(heldout).enumerate() {
@@ -189,7 +202,7 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
         s += &format!("| {} | {} | {} |\n", c.round, c.step, c.simulations);
     }
     s += &format!(
-        "\n{} simulations. Files: diagnosis.json, residuals.svg, fit-pressure.svg, fit-volume.svg, candidates.svg.\n",
+        "\n{} simulations. Files: diagnosis.json, residuals.svg, fit-pressure.svg, fit-volume.svg, fit-pv.svg, candidates.svg.\n",
         d.simulations
     );
     s
@@ -223,9 +236,47 @@ pub fn plots(d: &Diagnosis, rec: &Recording) -> anyhow::Result<Vec<(String, Stri
             lines(&format!("Recorded {name} and models"), "time (s)", unit, &series)?,
         ));
     }
+    if let Some(pv) = frame_loops(d, &signals, best) {
+        files.push((
+            "fit-pv.svg".into(),
+            lines("Recorded loop and models, at the volume frames", "volume (mm³)", "pressure (kPa)", &pv)?,
+        ));
+    }
     files.push(("residuals.svg".into(), residuals(d, rec)?));
     files.push(("candidates.svg".into(), candidates(d)?));
     Ok(files)
+}
+
+/// The pressure–volume loops at the volume frames — each frame's volume against the LV pressure
+/// interpolated linearly to the frame's time — of the data, the baseline and the best
+/// candidate; `None` without both signals.
+fn frame_loops<'a>(
+    d: &Diagnosis,
+    signals: &[(&'static str, usize, Signal)],
+    best: Option<(&'a str, &Vec<f64>)>,
+) -> Option<Vec<Series<'a>>> {
+    let find = |name: &str| signals.iter().find(|(n, ..)| *n == name);
+    let ((_, kp, p), (_, kv, v)) = (find("pressure")?, find("volume")?);
+    let at = |y: &[f64], t: f64| {
+        let i = p.time_s.partition_point(|s| *s <= t).clamp(1, p.time_s.len().max(2) - 1);
+        let (t0, t1) = (p.time_s[i - 1], p.time_s[i]);
+        y[i - 1] + (y[i] - y[i - 1]) * ((t - t0) / (t1 - t0)).clamp(0.0, 1.0)
+    };
+    let (np, nv) = (p.values.len(), v.values.len());
+    if np < 2 {
+        return None;
+    }
+    let curve = |pressure: &[f64], volume: &[f64]| -> Vec<(f64, f64)> {
+        v.time_s.iter().zip(volume).map(|(t, vol)| (*vol, at(pressure, *t))).collect()
+    };
+    let mut out = vec![
+        Series { label: "data", points: curve(&p.values, &v.values) },
+        Series { label: "baseline", points: curve(&d.baseline.model[*kp..kp + np], &d.baseline.model[*kv..kv + nv]) },
+    ];
+    if let Some((cause, m)) = best {
+        out.push(Series { label: cause, points: curve(&m[*kp..kp + np], &m[*kv..kv + nv]) });
+    }
+    Some(out)
 }
 
 /// The recording's signals with each one's offset in the outputs.

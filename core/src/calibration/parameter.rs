@@ -109,9 +109,10 @@ impl Param {
         !matches!(self, Param::Beam(_))
     }
 
-    /// Whether a filling objective sets it (the passive wall's and the pressure offset).
+    /// Whether a filling objective sets it (the passive wall's, but its viscosity, which a
+    /// quasi-static filling never sees, and the pressure offset).
     pub fn in_filling(self) -> bool {
-        self.passive().is_some() || self == PRESSURE_OFFSET
+        self.passive().is_some_and(|p| p != PassiveParameter::Viscosity) || self == PRESSURE_OFFSET
     }
 }
 

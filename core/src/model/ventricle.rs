@@ -49,6 +49,11 @@ pub struct PassiveVentricle {
         skip_serializing_if = "crate::model::parameters::neutral::is_one"
     )]
     pub reference_scale: f64,
+    /// Viscosity η (kPa·s) of a Kelvin–Voigt dashpot in parallel with the passive law, S += η Ė
+    /// ([`crate::mechanics::material::dashpot`]); it acts in the beat's time steps, not in the
+    /// quasi-static filling. 0 (an elastic wall, the thesis's model) by default.
+    #[serde(default, skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
+    pub wall_viscosity_kpa_s: f64,
 }
 
 /// Failure to set up or solve the LV.
@@ -87,6 +92,7 @@ impl PassiveVentricle {
             newton: NewtonSettings::default(),
             pericardial_stiffness_kpa_per_mm: 0.0,
             reference_scale: 1.0,
+            wall_viscosity_kpa_s: 0.0,
         }
     }
 
@@ -102,6 +108,10 @@ impl PassiveVentricle {
         if !(k.is_finite() && k >= 0.0) {
             let why = format!("= {k}: must be finite and ≥ 0 (kPa/mm)");
             return Err(Invalid::new("pericardial_stiffness_kpa_per_mm", why).into());
+        }
+        let eta = self.wall_viscosity_kpa_s;
+        if !(eta.is_finite() && eta >= 0.0) {
+            return Err(Invalid::new("wall_viscosity_kpa_s", format!("= {eta}: must be finite and ≥ 0 (kPa·s)")).into());
         }
         let s = self.reference_scale;
         if !(s.is_finite() && s > 0.0) {
@@ -241,7 +251,8 @@ impl PassiveVentricle {
 
 parameter_table! {
     /// The passive wall's parameters: A, A_comp and the invariant coefficients a1…a6 of the
-    /// Usyk law (3.7), the pericardial stiffness and the reference geometry's scale.
+    /// Usyk law (3.7), the pericardial stiffness, the reference geometry's scale and the wall's
+    /// viscosity.
     pub enum PassiveParameter {
         /// A (kPa).
         A = "a",
@@ -258,6 +269,8 @@ parameter_table! {
         Pericardium = "pericardial_stiffness_kpa_per_mm",
         /// The reference geometry's scale (dimensionless).
         ReferenceScale = "reference_scale",
+        /// The wall's viscosity (kPa·s).
+        Viscosity = "wall_viscosity_kpa_s",
     }
 }
 
@@ -279,6 +292,7 @@ impl Parameters for PassiveVentricle {
             P::AComp => Ok(&mut self.material.a_comp),
             P::Pericardium => Ok(&mut self.pericardial_stiffness_kpa_per_mm),
             P::ReferenceScale => Ok(&mut self.reference_scale),
+            P::Viscosity => Ok(&mut self.wall_viscosity_kpa_s),
             P::A1 | P::A2 | P::A3 | P::A4 | P::A5 | P::A6 => Err(ParameterError::Inapplicable {
                 name: id.name().into(),
                 why: "an invariant coefficient is set through the Usyk b's (`set`)".into(),

@@ -17,6 +17,7 @@ mod relaxation_rate;
 mod relaxation_timing;
 mod time_lag;
 mod volume_offset;
+mod wall_viscosity;
 
 use crate::calibration::measurement::Measurement;
 use crate::calibration::parameter::Param;
@@ -116,6 +117,7 @@ pub fn all() -> Vec<Cause> {
         relaxation_rate::cause(),
         passive_stiffness::cause(),
         pericardial_restraint::cause(),
+        wall_viscosity::cause(),
         reference_geometry::cause(),
         volume_offset::cause(),
         frame_window::cause(),

@@ -2,6 +2,7 @@
 //! S = ∂ψ/∂E and tangent ℂ = ∂²ψ/∂E² (chapter 2–3). Every law implements [`Material`]; the
 //! assembly needs nothing else, so laws compose (passive + active in later issues).
 
+pub mod dashpot;
 pub mod neo_hookean;
 pub mod svk;
 pub mod usyk;

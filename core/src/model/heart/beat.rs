@@ -11,6 +11,8 @@
 use super::steps::{error_estimate, extrapolation_weights, Scales, Schedule, State};
 use super::{FillingKey, HeartModel};
 use crate::mechanics::cavity::{cavity_volume, PvPoint};
+use crate::mechanics::material::dashpot::Dashpot;
+use crate::mechanics::material::MaterialField;
 use crate::mechanics::solver::{load_steps, norm, NewtonSettings, SideCondition, Solver};
 use crate::mechanics::statics::Problem;
 use crate::model::active::{Contracting, FibreSite};
@@ -95,14 +97,21 @@ impl Heart {
     }
 
     /// The problem at time `t` (s since end-diastole).
-    fn problem_at(&self, t: f64) -> Problem {
-        let material = Contracting {
+    /// Over a time step (`step`: the displacement it starts from and its length h, s) a
+    /// viscous wall adds its dashpot, from that displacement's strains.
+    fn problem_at(&self, t: f64, step: Option<(&[f64], f64)>) -> Problem {
+        let material: Arc<dyn MaterialField> = Arc::new(Contracting {
             passive: self.passive.material.clone(),
             sites: self.sites.clone(),
             law: self.lv.contraction.law,
             time_s: t,
+        });
+        let eta = self.lv.ventricle.wall_viscosity_kpa_s;
+        let material = match step {
+            Some((u, h)) if eta > 0.0 => Arc::new(Dashpot::over_step(material, eta, h, &self.disc, u)),
+            _ => material,
         };
-        Problem { material: Arc::new(material), ..self.passive.clone() }
+        Problem { material, ..self.passive.clone() }
     }
 
     fn volume(&self, u: &[f64]) -> f64 {
@@ -173,7 +182,7 @@ impl Heart {
         }
         let (disc, h) = (self.disc.clone(), self.lv.ventricle.reference().base_height_mm);
         let volume = |u: &[f64]| cavity_volume(&disc, u, h);
-        let problem = self.problem_at(0.0);
+        let problem = self.problem_at(0.0, None);
         let stats = &mut beat.stats;
         let solver = &mut self.solver;
         let reached = load_steps(vec![0.0; disc.dofs()], &targets, self.lv.ventricle.newton.max_cuts, |p, u| {
@@ -359,7 +368,7 @@ impl Heart {
     fn step(&mut self, ctx: &PhaseContext, now: &State, past: &[State], h: f64) -> Result<State, ()> {
         let t = now.t + h;
         let c = &self.lv.cycle;
-        let problem = self.problem_at(t);
+        let problem = self.problem_at(t, Some((&now.u, h)));
         let (mut u, mut p) = self.predict(&problem, now, past, t);
         let afterload = self.lv.afterload;
         let relation = afterload.step(h, &ctx.volume, &ctx.capacitor, &ctx.flow);

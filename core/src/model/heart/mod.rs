@@ -139,7 +139,8 @@ impl HeartModel {
     pub fn filling_key(&self) -> FillingKey {
         let c = &self.cycle;
         FillingKey {
-            ventricle: self.ventricle.clone(),
+            // The filling is quasi-static: the wall's viscosity does not act on it.
+            ventricle: PassiveVentricle { wall_viscosity_kpa_s: 0.0, ..self.ventricle.clone() },
             contraction: self.contraction.acts_at_end_diastole().then_some(self.contraction),
             end_diastolic_pressure_kpa: c.end_diastolic_pressure_kpa,
             filling_steps: c.filling_steps,
@@ -244,6 +245,9 @@ pub struct ModelFile {
         skip_serializing_if = "crate::model::parameters::neutral::is_one"
     )]
     pub reference_scale: f64,
+    /// Viscosity η of the wall (kPa·s), a dashpot in parallel with the passive law (0: none).
+    #[serde(default, skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
+    pub wall_viscosity_kpa_s: f64,
     /// Active law (Guccione: Table 7.11 with T_max = 90 kPa by default).
     #[serde(default)]
     pub active: ActiveLaw,
@@ -276,6 +280,7 @@ impl From<ModelFile> for HeartModel {
             newton,
             pericardial_stiffness_kpa_per_mm,
             reference_scale,
+            wall_viscosity_kpa_s,
             ..
         } = f;
         Self {
@@ -288,6 +293,7 @@ impl From<ModelFile> for HeartModel {
                 newton,
                 pericardial_stiffness_kpa_per_mm,
                 reference_scale,
+                wall_viscosity_kpa_s,
             },
             contraction: Contraction {
                 law: f.active,
@@ -311,6 +317,7 @@ impl From<HeartModel> for ModelFile {
             newton,
             pericardial_stiffness_kpa_per_mm,
             reference_scale,
+            wall_viscosity_kpa_s,
         } = m.ventricle;
         let Afterload::Windkessel(windkessel) = m.afterload;
         Self {
@@ -322,6 +329,7 @@ impl From<HeartModel> for ModelFile {
             newton,
             pericardial_stiffness_kpa_per_mm,
             reference_scale,
+            wall_viscosity_kpa_s,
             active: m.contraction.law,
             activation: m.contraction.activation,
             rest_sarcomere_um: m.contraction.rest_sarcomere_um,
