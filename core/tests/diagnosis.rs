@@ -194,6 +194,7 @@ fn hidden(cause: &str, seed: u64) {
         "pericardial_restraint" => vec![("pericardial_stiffness_kpa_per_mm", rng.random_range(0.05..0.15))],
         "reference_geometry" => vec![("reference_scale", rng.random_range(1.04..1.1))],
         "wall_viscosity" => vec![("wall_viscosity_kpa_s", rng.random_range(0.05..0.15))],
+        "relaxation_onset" => vec![("relaxation_delay_s", rng.random_range(0.03..0.06))],
         _ => unreachable!("{cause}"),
     };
     let mut s = setup(recording(&effect, None, seed));
@@ -294,6 +295,13 @@ fn a_hidden_reference_geometry_is_found_and_sized() {
 #[test]
 fn a_hidden_wall_viscosity_is_found_and_sized() {
     hidden("wall_viscosity", 116);
+}
+
+/// The band (fixed before the first run): a hold of 30–60 ms at the twitch's peak, an eighth to a
+/// quarter of this wall's ejection.
+#[test]
+fn a_hidden_relaxation_onset_is_found_and_sized() {
+    hidden("relaxation_onset", 117);
 }
 
 /// Every cause is nested: its parameters at their neutral values give back the baseline's

@@ -15,6 +15,14 @@
 //! cross-bridges' detachment, each first order) give, and which the law's single cosine cannot
 //! (its decay is tied to t_r = m l + b, whose slope m the systolic fit sets). k_r = 0, the
 //! default, is Guccione's law exactly.
+//!
+//! A second extension: the relaxation's onset set apart from the twitch's peak by a delay t_h —
+//! the tension held at its peak (ω = π) for t0 ≤ τ < t0 + t_h, then the relaxation branch and
+//! the decay on the clock s = τ − t0 − t_h. Guccione's t_r(l) = t_r(l0) + m (l − l0) grows with
+//! the fibres' length, so with t_r(l0) > 0 the law's fastest fall at working lengths is slow
+//! (t_r > 0.38 s on the thesis's wall with b = −3 s); a heart that holds its pressure through
+//! a long ejection and then relaxes fast needs the onset moved, not t0 (which moves the rise
+//! too). t_h = 0, the default, is Guccione's law exactly.
 
 use crate::error::ParameterError;
 use crate::mechanics::kinematics::{to_voigt_stress, Tensor2};
@@ -52,6 +60,11 @@ pub struct Guccione {
     /// course alone) by default.
     #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
     pub relaxation_rate_per_s: f64,
+    /// Delay t_h (s) between the twitch's peak and the onset of its relaxation: the tension is
+    /// held at its peak for t0 ≤ τ < t0 + t_h, and the relaxation branch (and the decay at k_r)
+    /// starts at t0 + t_h; 0 (Guccione's time course, which relaxes from its peak) by default.
+    #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
+    pub relaxation_delay_s: f64,
 }
 
 impl Guccione {
@@ -66,6 +79,7 @@ impl Guccione {
         m_s_per_um: 2.047,
         b_s: -3.0,
         relaxation_rate_per_s: 0.0,
+        relaxation_delay_s: 0.0,
     };
 }
 
@@ -110,6 +124,7 @@ impl Guccione {
         ParameterError::check("m_s_per_um", self.m_s_per_um, f64::NEG_INFINITY, f64::INFINITY)?;
         ParameterError::check("b_s", self.b_s, f64::NEG_INFINITY, f64::INFINITY)?;
         ParameterError::check("relaxation_rate_per_s", self.relaxation_rate_per_s, -f64::MIN_POSITIVE, f64::INFINITY)?;
+        ParameterError::check("relaxation_delay_s", self.relaxation_delay_s, -f64::MIN_POSITIVE, f64::INFINITY)?;
         // Tension acts only where l > l0, so t_r(l0) > 0 keeps t_r > 0 wherever it matters;
         // t_r ≤ 0 would drop the tension to zero at t0 discontinuously (no time step resolves it).
         let tr0 = self.relaxation_s(self.l0_um);
@@ -143,25 +158,29 @@ impl Guccione {
         let e = (self.b_per_um * (l - self.l0_um)).exp();
         let den = c2 * (e - 1.0) + cm2;
         let (f, df) = (c2 * (e - 1.0) / den, c2 * cm2 * self.b_per_um * e / (den * den));
-        // Time course ω(l, τ); only the relaxation branch depends on l (through t_r).
-        let t0 = self.t0_s;
+        // Time course ω(l, τ); only the relaxation branch depends on l (through t_r). A delay
+        // t_h holds the peak (ω = π) and shifts the relaxation's clock: s = τ − t0 − t_h.
+        let (t0, th) = (self.t0_s, self.relaxation_delay_s);
         let tr = self.relaxation_s(l);
+        let pi = std::f64::consts::PI;
+        let s = tau - t0 - th;
         let (omega, domega) = if tau < t0 {
-            (std::f64::consts::PI * tau / t0, 0.0)
-        } else if tr > 0.0 && tau < t0 + tr {
-            let pi = std::f64::consts::PI;
-            (pi * (tau - t0 + tr) / tr, -pi * (tau - t0) / (tr * tr) * self.m_s_per_um)
+            (pi * tau / t0, 0.0)
+        } else if s < 0.0 {
+            (pi, 0.0)
+        } else if tr > 0.0 && tau < t0 + th + tr {
+            (pi * (s + tr) / tr, -pi * s / (tr * tr) * self.m_s_per_um)
         } else {
             return (0.0, 0.0);
         };
         let ct = 0.5 * (1.0 - omega.cos());
         let dct = 0.5 * omega.sin() * domega;
         let (t, dt) = (self.t_max_kpa * f * ct, self.t_max_kpa * (df * ct + f * dct));
-        if self.relaxation_rate_per_s == 0.0 || tau < t0 {
+        if self.relaxation_rate_per_s == 0.0 || s < 0.0 {
             return (t, dt);
         }
         // The decay factor depends on time alone, not on l.
-        let decay = (-self.relaxation_rate_per_s * (tau - t0)).exp();
+        let decay = (-self.relaxation_rate_per_s * s).exp();
         (t * decay, dt * decay)
     }
 }
@@ -295,7 +314,16 @@ mod tests {
     fn tangent_matches_finite_differences_in_contraction_and_relaxation() {
         let e = Tensor2::new(0.08, 0.02, -0.03, 0.02, -0.04, 0.05, -0.03, 0.05, 0.06);
         let decaying = ActiveLaw::Guccione(Guccione { relaxation_rate_per_s: 15.0, ..Guccione::default() });
-        let cases = [0.05, 0.2, 0.3].map(|t| (t, ActiveLaw::default())).into_iter().chain([(0.3, decaying)]);
+        let delayed = ActiveLaw::Guccione(Guccione {
+            relaxation_delay_s: 0.1,
+            relaxation_rate_per_s: 15.0,
+            ..Guccione::default()
+        });
+        let cases = [0.05, 0.2, 0.3].map(|t| (t, ActiveLaw::default())).into_iter().chain([
+            (0.3, decaying),
+            (0.15, delayed),
+            (0.35, delayed),
+        ]);
         for (time_s, law) in cases {
             let m = Contracting { law, ..contracting(time_s) };
             let st = m.stress_tangent_at(0, &e);
@@ -364,6 +392,35 @@ mod tests {
         }
         let err = Guccione { relaxation_rate_per_s: -1.0, ..g }.validate().unwrap_err();
         assert_eq!(err.name(), "relaxation_rate_per_s");
+    }
+
+    /// The delay holds the peak for t_h and then runs Guccione's relaxation (with the decay)
+    /// on a clock shifted by t_h: T(τ; t_h) = T(τ − t_h; 0) after the onset, T(t0) during the
+    /// hold, the rise untouched; t_h = 0 is the law bit for bit.
+    #[test]
+    fn the_relaxation_delay_holds_the_peak_and_shifts_the_relaxation() {
+        let g = Guccione { relaxation_rate_per_s: 8.0, ..Guccione::default() };
+        let d = Guccione { relaxation_delay_s: 0.15, ..g };
+        let l = 2.0;
+        let peak = g.tension(l, g.t0_s);
+        for tau in [0.02, 0.07] {
+            assert_eq!(d.tension(l, tau), g.tension(l, tau));
+        }
+        for tau in [g.t0_s, g.t0_s + 0.05, g.t0_s + 0.149] {
+            assert!((d.tension(l, tau).0 - peak.0).abs() < 1e-12 * peak.0, "hold at {tau}");
+        }
+        for tau in [0.27, 0.4, 0.6] {
+            let (a, b) = (d.tension(l, tau), g.tension(l, tau - 0.15));
+            assert!(
+                (a.0 - b.0).abs() < 1e-9 * peak.0 && (a.1 - b.1).abs() < 1e-9 * peak.0.max(1.0),
+                "at {tau}: {a:?} vs {b:?}"
+            );
+        }
+        let zero = Guccione { relaxation_delay_s: 0.0, ..g };
+        for tau in [0.05, 0.1, 0.2, 0.5, 1.0] {
+            assert_eq!(zero.tension(l, tau), g.tension(l, tau));
+        }
+        assert_eq!(Guccione { relaxation_delay_s: -0.1, ..g }.validate().unwrap_err().name(), "relaxation_delay_s");
     }
 
     #[test]

@@ -89,6 +89,8 @@ parameter_table! {
         Bs = "b_s",
         /// The rate k_r of the tension's decay after its peak (1/s).
         RelaxationRate = "relaxation_rate_per_s",
+        /// The delay t_h of the relaxation's onset after the twitch's peak (s).
+        RelaxationDelay = "relaxation_delay_s",
         /// The transmural activation delay (s).
         TransmuralDelay = "activation_transmural_s",
         /// The longitudinal (apex → base) activation delay (s).
@@ -129,6 +131,7 @@ impl Parameters for Contraction {
             P::M => &mut g.m_s_per_um,
             P::Bs => &mut g.b_s,
             P::RelaxationRate => &mut g.relaxation_rate_per_s,
+            P::RelaxationDelay => &mut g.relaxation_delay_s,
             P::TransmuralDelay | P::LongitudinalDelay => unreachable!("set above"),
         })
     }

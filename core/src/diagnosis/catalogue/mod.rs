@@ -13,6 +13,7 @@ mod passive_stiffness;
 mod pericardial_restraint;
 mod pressure_offset;
 mod reference_geometry;
+mod relaxation_onset;
 mod relaxation_rate;
 mod relaxation_timing;
 mod time_lag;
@@ -115,6 +116,7 @@ pub fn all() -> Vec<Cause> {
         outflow_loss::cause(),
         relaxation_timing::cause(),
         relaxation_rate::cause(),
+        relaxation_onset::cause(),
         passive_stiffness::cause(),
         pericardial_restraint::cause(),
         wall_viscosity::cause(),
