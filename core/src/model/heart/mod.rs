@@ -369,7 +369,7 @@ mod tests {
         assert_eq!(set.cycle, m.cycle);
         let e = HeartParameter::parse("stiffness").unwrap_err().to_string();
         assert!(e.contains("stiffness") && e.contains("t_max_kpa") && e.contains("a_comp"), "{e}");
-        assert_eq!(HeartParameter::all().len(), 26);
+        assert_eq!(HeartParameter::all().len(), 28);
         assert!(HeartParameter::all().iter().all(|&p| HeartParameter::from_name(p.name()) == Some(p)));
     }
 
@@ -379,6 +379,9 @@ mod tests {
         let ids = ["t_max_kpa", "compliance_mm3_per_kpa"].map(|n| HeartParameter::parse(n).unwrap());
         let systolic = m.with_parameters(&ids, &[70.0, 3000.0]);
         assert_eq!(systolic.unwrap().filling_key(), m.filling_key());
+        // The wall's viscosity acts in the beat's steps only, not on the quasi-static filling.
+        let viscous = m.with_parameters(&[HeartParameter::parse("wall_viscosity_kpa_s").unwrap()], &[1.0]);
+        assert_eq!(viscous.unwrap().filling_key(), m.filling_key());
         let mut stiffer = m.clone();
         stiffer.ventricle.penalty *= 2.0;
         assert_ne!(stiffer.filling_key(), m.filling_key());
