@@ -4,7 +4,7 @@
 use crate::plot::{lines, Series};
 use lvcal_core::diagnosis::report::{Diagnosis, Prediction, Verdict};
 use lvcal_core::diagnosis::Heldout;
-use lvcal_core::measured::recording::{Recording, Signal};
+use lvcal_core::measured::recording::{interpolate, Recording, Signal};
 use lvcal_core::model::cycle::Phase;
 use plotters::prelude::*;
 
@@ -186,10 +186,12 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
             "\n## Held-out beats (predicted, never fitted)\n\n| beat | baseline RMS ({unit}) | with the cause |\n|---:|---|---|\n"
         );
         let cell = |p: &Prediction| match p {
-            Prediction::Rms(r) => match r.aortic_kpa {
-                Some(a) => format!("{:.3}, {:.0}, {a:.3}", r.pressure_kpa, r.volume_mm3),
-                None => format!("{:.3}, {:.0}", r.pressure_kpa, r.volume_mm3),
-            },
+            Prediction::Rms(r) => format!(
+                "{:.3}, {:.0}{}",
+                r.pressure_kpa,
+                r.volume_mm3,
+                r.aortic_kpa.map_or(String::new(), |a| format!(", {a:.3}"))
+            ),
             Prediction::Failed { failed } => format!("failed: {failed}"),
         };
         for (k, (b, h)) in d.baseline.heldout_rms.iter().zip(heldout).enumerate() {
@@ -257,17 +259,12 @@ fn frame_loops<'a>(
 ) -> Option<Vec<Series<'a>>> {
     let find = |name: &str| signals.iter().find(|(n, ..)| *n == name);
     let ((_, kp, p), (_, kv, v)) = (find("pressure")?, find("volume")?);
-    let at = |y: &[f64], t: f64| {
-        let i = p.time_s.partition_point(|s| *s <= t).clamp(1, p.time_s.len().max(2) - 1);
-        let (t0, t1) = (p.time_s[i - 1], p.time_s[i]);
-        y[i - 1] + (y[i] - y[i - 1]) * ((t - t0) / (t1 - t0)).clamp(0.0, 1.0)
-    };
     let (np, nv) = (p.values.len(), v.values.len());
-    if np < 2 {
+    if np == 0 {
         return None;
     }
     let curve = |pressure: &[f64], volume: &[f64]| -> Vec<(f64, f64)> {
-        v.time_s.iter().zip(volume).map(|(t, vol)| (*vol, at(pressure, *t))).collect()
+        v.time_s.iter().zip(volume).map(|(t, vol)| (*vol, interpolate(&p.time_s, pressure, *t))).collect()
     };
     let mut out = vec![
         Series { label: "data", points: curve(&p.values, &v.values) },
