@@ -195,6 +195,7 @@ fn hidden(cause: &str, seed: u64) {
         "reference_geometry" => vec![("reference_scale", rng.random_range(1.04..1.1))],
         "wall_viscosity" => vec![("wall_viscosity_kpa_s", rng.random_range(0.05..0.15))],
         "relaxation_onset" => vec![("relaxation_delay_s", rng.random_range(0.03..0.06))],
+        "relaxation_duration" => vec![("relaxation_length_independence", rng.random_range(0.05..0.2))],
         _ => unreachable!("{cause}"),
     };
     let mut s = setup(recording(&effect, None, seed));
@@ -302,6 +303,13 @@ fn a_hidden_wall_viscosity_is_found_and_sized() {
 #[test]
 fn a_hidden_relaxation_onset_is_found_and_sized() {
     hidden("relaxation_onset", 117);
+}
+
+/// The band (fixed before the first run): κ of 0.05–0.2 shortens this wall's relaxation
+/// duration at l = 1.9 µm (t_r 0.89 s) by 33–130 ms.
+#[test]
+fn a_hidden_relaxation_duration_is_found_and_sized() {
+    hidden("relaxation_duration", 118);
 }
 
 /// Every cause is nested: its parameters at their neutral values give back the baseline's

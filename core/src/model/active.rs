@@ -23,6 +23,15 @@
 //! (t_r > 0.38 s on the thesis's wall with b = −3 s); a heart that holds its pressure through
 //! a long ejection and then relaxes fast needs the onset moved, not t0 (which moves the rise
 //! too). t_h = 0, the default, is Guccione's law exactly.
+//!
+//! A third: the relaxation's duration set apart from the fibres' length by a share κ of
+//! Guccione's length dependence removed, t_r(l) = m l + b − κ m (l − l0) = t_r(l0) + (1 − κ) m
+//! (l − l0). The law's t_r grows with l (length-dependent relaxation: longer sarcomeres relax
+//! later, which the m of the thesis's fit sets at 2 s/µm), so its only duration at working
+//! lengths is t_r(l0) plus several hundred ms; tension-kinetics models (Niederer et al. 2006,
+//! Land et al. 2017) give a relaxation whose time constants are the calcium reuptake's and the
+//! cross-bridges' detachment, with a weak length dependence. κ = 0, the default, is Guccione's
+//! law exactly; κ = 1 relaxes everywhere over t_r(l0) (still > 0: [`Guccione::validate`]).
 
 use crate::error::ParameterError;
 use crate::mechanics::kinematics::{to_voigt_stress, Tensor2};
@@ -65,6 +74,11 @@ pub struct Guccione {
     /// starts at t0 + t_h; 0 (Guccione's time course, which relaxes from its peak) by default.
     #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
     pub relaxation_delay_s: f64,
+    /// Share κ ∈ [0, 1] (dimensionless) of the relaxation duration's length dependence removed:
+    /// t_r = m l + b − κ m (l − l0); 0 (Guccione's t_r = m l + b) by default, 1 a duration
+    /// t_r(l0) at every length.
+    #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
+    pub relaxation_length_independence: f64,
 }
 
 impl Guccione {
@@ -80,6 +94,7 @@ impl Guccione {
         b_s: -3.0,
         relaxation_rate_per_s: 0.0,
         relaxation_delay_s: 0.0,
+        relaxation_length_independence: 0.0,
     };
 }
 
@@ -125,6 +140,12 @@ impl Guccione {
         ParameterError::check("b_s", self.b_s, f64::NEG_INFINITY, f64::INFINITY)?;
         ParameterError::check("relaxation_rate_per_s", self.relaxation_rate_per_s, -f64::MIN_POSITIVE, f64::INFINITY)?;
         ParameterError::check("relaxation_delay_s", self.relaxation_delay_s, -f64::MIN_POSITIVE, f64::INFINITY)?;
+        ParameterError::check(
+            "relaxation_length_independence",
+            self.relaxation_length_independence,
+            -f64::MIN_POSITIVE,
+            1.0 + f64::EPSILON,
+        )?;
         // Tension acts only where l > l0, so t_r(l0) > 0 keeps t_r > 0 wherever it matters;
         // t_r ≤ 0 would drop the tension to zero at t0 discontinuously (no time step resolves it).
         let tr0 = self.relaxation_s(self.l0_um);
@@ -143,9 +164,15 @@ impl Guccione {
         })
     }
 
-    /// Relaxation duration t_r = m l + b (s) at sarcomere length `l` (µm) (3.29).
+    /// Relaxation duration t_r = m l + b (s) at sarcomere length `l` (µm) (3.29), less the
+    /// share κ of its length dependence: − κ m (l − l0) (zero, bit for bit, at κ = 0).
     pub fn relaxation_s(&self, l: f64) -> f64 {
-        self.m_s_per_um * l + self.b_s
+        self.m_s_per_um * l + self.b_s - self.relaxation_length_independence * self.m_s_per_um * (l - self.l0_um)
+    }
+
+    /// ∂t_r/∂l = (1 − κ) m (s/µm).
+    fn relaxation_slope(&self) -> f64 {
+        self.m_s_per_um * (1.0 - self.relaxation_length_independence)
     }
 
     /// (T_a, ∂T_a/∂l) at sarcomere length `l` (µm) and time since activation `tau` (s).
@@ -169,7 +196,7 @@ impl Guccione {
         } else if s < 0.0 {
             (pi, 0.0)
         } else if tr > 0.0 && tau < t0 + th + tr {
-            (pi * (s + tr) / tr, -pi * s / (tr * tr) * self.m_s_per_um)
+            (pi * (s + tr) / tr, -pi * s / (tr * tr) * self.relaxation_slope())
         } else {
             return (0.0, 0.0);
         };
@@ -319,10 +346,12 @@ mod tests {
             relaxation_rate_per_s: 15.0,
             ..Guccione::default()
         });
+        let shortened = ActiveLaw::Guccione(Guccione { relaxation_length_independence: 0.6, ..Guccione::default() });
         let cases = [0.05, 0.2, 0.3].map(|t| (t, ActiveLaw::default())).into_iter().chain([
             (0.3, decaying),
             (0.15, delayed),
             (0.35, delayed),
+            (0.2, shortened),
         ]);
         for (time_s, law) in cases {
             let m = Contracting { law, ..contracting(time_s) };
@@ -421,6 +450,33 @@ mod tests {
             assert_eq!(zero.tension(l, tau), g.tension(l, tau));
         }
         assert_eq!(Guccione { relaxation_delay_s: -0.1, ..g }.validate().unwrap_err().name(), "relaxation_delay_s");
+    }
+
+    /// κ removes that share of t_r's length dependence: t_r(l) = t_r(l0) + (1 − κ) m (l − l0) in
+    /// closed form, κ = 0 is the law bit for bit, κ = 1 relaxes over t_r(l0) at every length, and
+    /// κ outside [0, 1] is refused, naming it.
+    #[test]
+    fn the_length_independence_shortens_the_relaxation_at_working_lengths() {
+        let g = Guccione::default();
+        for kappa in [0.0, 0.3, 1.0] {
+            let k = Guccione { relaxation_length_independence: kappa, ..g };
+            for l in [1.7, 1.9, 2.2] {
+                let want = g.relaxation_s(g.l0_um) + (1.0 - kappa) * g.m_s_per_um * (l - g.l0_um);
+                assert!((k.relaxation_s(l) - want).abs() < 1e-12, "κ {kappa}, l {l}");
+                // Half the peak halfway through the (shorter) relaxation.
+                let peak = k.tension(l, g.t0_s).0;
+                assert!((k.tension(l, g.t0_s + 0.5 * want).0 - 0.5 * peak).abs() < 1e-9 * peak);
+            }
+        }
+        let zero = Guccione { relaxation_length_independence: 0.0, ..g };
+        for (l, tau) in [(1.7, 0.05), (1.9, 0.2), (2.2, 0.6)] {
+            assert_eq!(zero.tension(l, tau), g.tension(l, tau));
+        }
+        for kappa in [-0.1, 1.1] {
+            let err = Guccione { relaxation_length_independence: kappa, ..g }.validate().unwrap_err();
+            assert_eq!(err.name(), "relaxation_length_independence");
+        }
+        assert!(Guccione { relaxation_length_independence: 1.0, ..g }.validate().is_ok());
     }
 
     #[test]

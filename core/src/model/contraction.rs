@@ -91,6 +91,8 @@ parameter_table! {
         RelaxationRate = "relaxation_rate_per_s",
         /// The delay t_h of the relaxation's onset after the twitch's peak (s).
         RelaxationDelay = "relaxation_delay_s",
+        /// The share κ of the relaxation duration's length dependence removed (dimensionless).
+        RelaxationLengthIndependence = "relaxation_length_independence",
         /// The transmural activation delay (s).
         TransmuralDelay = "activation_transmural_s",
         /// The longitudinal (apex → base) activation delay (s).
@@ -132,6 +134,7 @@ impl Parameters for Contraction {
             P::Bs => &mut g.b_s,
             P::RelaxationRate => &mut g.relaxation_rate_per_s,
             P::RelaxationDelay => &mut g.relaxation_delay_s,
+            P::RelaxationLengthIndependence => &mut g.relaxation_length_independence,
             P::TransmuralDelay | P::LongitudinalDelay => unreachable!("set above"),
         })
     }

@@ -13,6 +13,7 @@ mod passive_stiffness;
 mod pericardial_restraint;
 mod pressure_offset;
 mod reference_geometry;
+mod relaxation_duration;
 mod relaxation_onset;
 mod relaxation_rate;
 mod relaxation_timing;
@@ -117,6 +118,7 @@ pub fn all() -> Vec<Cause> {
         relaxation_timing::cause(),
         relaxation_rate::cause(),
         relaxation_onset::cause(),
+        relaxation_duration::cause(),
         passive_stiffness::cause(),
         pericardial_restraint::cause(),
         wall_viscosity::cause(),
