@@ -3,8 +3,9 @@
 # (core/tests/diagnosis.rs) and prints, per hidden parameter, the true size, the fitted value ±
 # its standard error, z = (fitted − truth)/se and the simulations the diagnosis ran; then the
 # joint check Σz² against χ²'s central 99 % range for that many parameters (Wilson–Hilferty),
-# and each test's outcome. It runs every test of the file, ignored findings included (they
-# fail until mended).
+# each test's outcome, and the false alarms over the null seeds (ten in CI; a hundred each of
+# white and AR(1) noise in the ignored bench test, with their exact 95 % intervals). It runs
+# every test of the file, ignored ones included.
 # Usage: bench/diagnosis-table.sh [log]  (the log keeps the output; an existing log is read
 # instead of rerunning with `--read LOG`).
 set -uo pipefail
@@ -28,4 +29,4 @@ grep '^SIZE ' "$log" | awk '{
 }'
 echo
 grep -E '^test .* \.\.\. (ok|FAILED|ignored)' "$log" | sed -E 's/^test ([a-z_0-9]+) \.\.\. /\1: /'
-grep -E '^false alarms' "$log"
+grep -E '^false alarms|^NULL|^alarm at' "$log"

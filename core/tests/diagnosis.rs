@@ -5,11 +5,12 @@
 //! outside the catalogue must come out `unexplained`. A coarse LV keeps it fast.
 
 use faer::Par;
-use lvcal_core::calibration::beat::{BeatModel, BeatOutputs};
+use lvcal_core::calibration::beat::{BeatModel, BeatOutputs, RecordingNoise, SignalNoise};
 use lvcal_core::calibration::measurement::Measurement;
 use lvcal_core::calibration::objective::Objective;
 use lvcal_core::calibration::optim::{Evaluator, Options};
 use lvcal_core::calibration::parameter::{Param, Parameter};
+use lvcal_core::diagnosis::noise::estimate_correlated;
 use lvcal_core::diagnosis::refinement::next_lattice;
 use lvcal_core::diagnosis::report::Verdict;
 use lvcal_core::diagnosis::{catalogue, diagnose, Diagnosis, DiagnosisError, Evaluators, Setup};
@@ -69,6 +70,35 @@ fn recording(effect: &[(&str, f64)], outside: Option<Disturbance>, seed: u64) ->
 
 /// [`recording`] of the model `m`.
 fn recording_on(m: HeartModel, effect: &[(&str, f64)], outside: Option<Disturbance>, seed: u64) -> Recording {
+    recording_with(m, effect, outside, seed, 0.0)
+}
+
+/// `n` samples of noise of marginal σ `sd`: white (φ = 0) or the stationary AR(1)
+/// e_i = φ e_{i−1} + a_i of a filtered catheter or a smoothed segmentation.
+fn noise(n: usize, sd: f64, phi: f64, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<f64> {
+    let white = Normal::new(0.0, sd).unwrap();
+    if phi == 0.0 {
+        return (0..n).map(|_| white.sample(rng)).collect();
+    }
+    let innovation = Normal::new(0.0, sd * (1.0 - phi * phi).sqrt()).unwrap();
+    let mut e = white.sample(rng);
+    (0..n)
+        .map(|_| {
+            let now = e;
+            e = phi * e + innovation.sample(rng);
+            now
+        })
+        .collect()
+}
+
+/// [`recording_on`] with noise of lag-one correlation `phi` in both signals.
+fn recording_with(
+    m: HeartModel,
+    effect: &[(&str, f64)],
+    outside: Option<Disturbance>,
+    seed: u64,
+    phi: f64,
+) -> Recording {
     let names: Vec<Param> = effect.iter().map(|(n, _)| id(n)).collect();
     let values: Vec<f64> = effect.iter().map(|(_, v)| *v).collect();
     let probe = BeatOutputs::series(vec![0.0], Default::default());
@@ -82,17 +112,17 @@ fn recording_on(m: HeartModel, effect: &[(&str, f64)], outside: Option<Disturban
     let y = bm.outputs(&values).unwrap();
     let n = times.len();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let (np, nv) = (Normal::new(0.0, NOISE.0).unwrap(), Normal::new(0.0, NOISE.1).unwrap());
     let mut pressure: Vec<f64> = y[..n].to_vec();
     if let Some(f) = outside {
         for (t, p) in times.iter().zip(&mut pressure) {
             f(*t, p);
         }
     }
+    let (np, nv) = (noise(n, NOISE.0, phi, &mut rng), noise(n, NOISE.1, phi, &mut rng));
     Recording {
         phase: Some(phases(&beat.trace, &times)),
-        pressure_kpa: pressure.iter().map(|p| p + np.sample(&mut rng)).collect(),
-        volume_mm3: y[n..].iter().map(|v| v + nv.sample(&mut rng)).collect(),
+        pressure_kpa: pressure.iter().zip(np).map(|(p, e)| p + e).collect(),
+        volume_mm3: y[n..].iter().zip(nv).map(|(v, e)| v + e).collect(),
         time_s: times,
         ..Recording::default()
     }
@@ -305,7 +335,7 @@ fn a_hidden_relaxation_onset_is_found_and_sized() {
     hidden("relaxation_onset", 117);
 }
 
-/// The band (fixed before the first run): κ of 0.05–0.2 shortens this wall's relaxation
+/// The band (fixed before the first run): ζ of 0.05–0.2 shortens this wall's relaxation
 /// duration at l = 1.9 µm (t_r 0.89 s) by 33–130 ms.
 #[test]
 fn a_hidden_relaxation_duration_is_found_and_sized() {
@@ -342,17 +372,82 @@ fn every_cause_at_its_neutral_value_is_the_baseline() {
 /// No effect: over `seeds` noise seeds the diagnosis says `no_misfit` in all but at most α of
 /// them (with α = 0.01 and at most ten seeds, none may fail).
 fn silent_without_an_effect(seeds: std::ops::Range<u64>) {
-    let mut alarms = Vec::new();
-    let n = seeds.end - seeds.start;
-    for seed in seeds {
-        let d = run(recording(&[], None, 500 + seed));
-        eprintln!("null seed {seed}: {} simulations\n{}", d.simulations, summary(&d));
-        if d.verdict != Verdict::NoMisfit {
-            alarms.push((seed, summary(&d)));
-        }
-    }
-    eprintln!("false alarms: {} of {n}", alarms.len());
+    let alarms = false_alarms(seeds.clone(), 0.0);
+    eprintln!("false alarms: {} of {}", alarms.len(), seeds.end - seeds.start);
     assert!(alarms.is_empty(), "{alarms:#?}");
+}
+
+/// The noise of a long record of the same process (4000 samples, as an import estimates it
+/// over a whole recording): σ̂, κ from φ̂ and σ̂²'s degrees of freedom, per signal.
+fn long_record_noise(phi: f64, seed: u64) -> RecordingNoise {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut of = |sd: f64| {
+        let c = estimate_correlated(&noise(4000, sd, phi, &mut rng), None).unwrap();
+        SignalNoise { sd: c.noise.sd, kappa: c.kappa(), dof: Some(c.noise.dof) }
+    };
+    RecordingNoise { pressure: of(NOISE.0), volume: of(NOISE.1), aortic: None }
+}
+
+/// The null recordings of `seeds` (noise seed 500 + seed, no effect) whose diagnosis is not
+/// `no_misfit`, with their summaries, two at a time. White noise (`phi` = 0) is estimated within
+/// the beat, as the other tests do; AR(1) noise is given from a long record of the same process
+/// ([`long_record_noise`]) — a beat of 40 samples cannot tell φ from the signal.
+fn false_alarms(seeds: std::ops::Range<u64>, phi: f64) -> Vec<(u64, String)> {
+    use rayon::prelude::*;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let seeds: Vec<u64> = seeds.collect();
+    let verdicts: Vec<(u64, Verdict, String)> = pool.install(|| {
+        seeds
+            .par_iter()
+            .map(|&seed| {
+                let mut s = setup(recording_with(model(), &[], None, 500 + seed, phi));
+                if phi != 0.0 {
+                    s.noise = Some(long_record_noise(phi, 10_000 + seed));
+                }
+                let d = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
+                eprintln!("null seed {seed} (φ = {phi}): {} simulations\n{}", d.simulations, summary(&d));
+                (seed, d.verdict, summary(&d))
+            })
+            .collect()
+    });
+    verdicts.into_iter().filter(|(_, v, _)| *v != Verdict::NoMisfit).map(|(s, _, d)| (s, d)).collect()
+}
+
+/// The exact (Clopper–Pearson) 95 % interval of a rate of `k` in `n`.
+fn rate_interval(k: usize, n: usize) -> (f64, f64) {
+    use statrs::distribution::{Beta, ContinuousCDF};
+    let (k, n) = (k as f64, n as f64);
+    let lo = if k == 0.0 { 0.0 } else { Beta::new(k, n - k + 1.0).unwrap().inverse_cdf(0.025) };
+    let hi = if k == n { 1.0 } else { Beta::new(k + 1.0, n - k).unwrap().inverse_cdf(0.975) };
+    (lo, hi)
+}
+
+/// Serially correlated noise (AR(1), φ = 0.7 at the 8 ms samples, the tests' marginal σ) and no
+/// effect, its noise given from a long record: the diagnosis stays silent over five seeds
+/// (fixed before the first run). Before the correlated-noise handling such a recording's noise
+/// read at half its size and the verdict was a false alarm (issue 28).
+#[test]
+fn a_null_with_correlated_noise_stays_silent() {
+    let alarms = false_alarms(700..705, 0.7);
+    assert!(alarms.is_empty(), "{alarms:#?}");
+}
+
+/// The false-alarm rate over a hundred null seeds each of white and AR(1) noise (`bench/
+/// diagnosis-table.sh` prints it; seeds and the bound fixed before the first run): a verdict
+/// other than `no_misfit` needs the lack of fit or a Holm-corrected score at α = 0.01, so its
+/// rate is at most 2α; at 2 % nine or more alarms in a hundred come with probability 2·10⁻⁴.
+#[test]
+#[ignore = "≈ 20 min on two cores: bench/diagnosis-table.sh"]
+fn the_false_alarm_rate_over_a_hundred_null_seeds() {
+    for phi in [0.0, 0.7] {
+        let alarms = false_alarms(1000..1100, phi);
+        let (lo, hi) = rate_interval(alarms.len(), 100);
+        eprintln!("NULL φ = {phi}: {} false alarms in 100, 95 % interval [{lo:.3}, {hi:.3}]", alarms.len());
+        for (seed, d) in &alarms {
+            eprintln!("alarm at seed {seed}: {d}");
+        }
+        assert!(alarms.len() <= 8, "φ = {phi}: {} alarms in 100", alarms.len());
+    }
 }
 
 /// Discretisation before physiology: a recording of the same wall on the next finer lattice

@@ -31,9 +31,8 @@ pub fn extend(
     let start: Vec<f64> = columns.iter().map(|&c| from[c]).collect();
     let f = space.fit(ev, &columns, &start)?;
     let k = psi.len();
-    let n = space.problem.data.len();
     let at_bound = space.side(&columns[fitted.len()..]) != Side::Inside;
-    let gain = Gain::of(reference, space.rss(&f.model), n, fitted.len(), k, at_bound);
+    let gain = Gain::of(reference, space.rss(&f.model), space.sample(&f.model, fitted.len() + k), k, at_bound);
     let p = space.p();
     let estimated: Vec<Estimate> = columns
         .iter()

@@ -21,7 +21,8 @@ pub struct Linear {
     pub e: DVector<f64>,
     /// θ's columns not held on a bound: the directions refitting θ can take.
     pub free: Vec<usize>,
-    /// The weighted RSS, and the residual variance s₀² = RSS/(n − free θ).
+    /// The weighted RSS, and the residual variance s₀² = RSS/(n − free θ) — with correlated
+    /// noise Σ κ e²/(n − free θ), the long-run one ([`super::signals::Signals::kappas`]).
     pub rss: f64,
     pub s2: f64,
     /// Why a column's sensitivity could not be formed, per column.
@@ -59,7 +60,11 @@ impl Linear {
         // counts it.
         let free: Vec<usize> = (0..p).filter(|i| !base.report.active_bounds.iter().any(|(k, _)| k == i)).collect();
         let rss = e.norm_squared();
-        let s2 = rss / (n - free.len()).max(1) as f64;
+        let dof = (n - free.len()).max(1) as f64;
+        let s2 = match space.signals.kappas() {
+            None => rss / dof,
+            Some(kappa) => e.iter().zip(&kappa).map(|(e, k)| k * e * e).sum::<f64>() / dof,
+        };
         let labels = space
             .signals
             .signals

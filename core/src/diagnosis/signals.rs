@@ -76,6 +76,23 @@ impl Signals {
             .then(|| self.signals.iter().map(|s| s.signal.values.len() as f64 / s.noise.kappa()).sum())
     }
 
+    /// Each datum's long-run variance factor κ of its signal, where any signal is correlated;
+    /// `None` for white noise. Weighted by 1/(σ̂²κ), a residual at the noise has variance 1/κ per
+    /// sample, while a smooth direction's least-squares gain — a score, a likelihood ratio — is
+    /// χ² in units of the long-run variance κ · 1/κ = 1: the residual variance that scales such
+    /// gains is Σ κ e²/(n − p), not Σ e²/(n − p) (which reads 1/κ at the noise and inflates them κ
+    /// times).
+    pub fn kappas(&self) -> Option<Vec<f64>> {
+        self.effective_size()?;
+        Some(self.signals.iter().flat_map(|s| std::iter::repeat_n(s.noise.kappa(), s.signal.values.len())).collect())
+    }
+
+    /// The degrees of freedom of a residual sum of squares of all the data, Σ n (1 − φ²)/(1 + φ²)
+    /// ([`Correlated::square_dof_fraction`]); the number of data for white noise.
+    pub fn square_dof(&self) -> f64 {
+        self.signals.iter().map(|s| s.signal.values.len() as f64 * s.noise.square_dof_fraction()).sum()
+    }
+
     /// Each signal beside `model` (the outputs in the same order).
     pub fn quantities<'a>(&'a self, model: &'a [f64]) -> Vec<Quantity<'a>> {
         let mut offset = 0;

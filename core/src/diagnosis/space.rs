@@ -6,6 +6,7 @@ use super::report::Prediction;
 use super::score::Side;
 use super::setup::{DiagnosisError, Evaluators, Setup};
 use super::signals::{recording_rms, Signals};
+use super::statistics::Sample;
 use crate::calibration::beat::{BeatOutputs, Comparison};
 use crate::calibration::objective::Objective;
 use crate::calibration::optim::{minimise, EvalFailure, Problem, Report};
@@ -213,5 +214,26 @@ impl<'a> Space<'a> {
     pub fn rss(&self, model: &[f64]) -> f64 {
         let p = &self.problem;
         p.data.iter().zip(model).zip(&p.weights).map(|((d, m), w)| w * (d - m).powi(2)).sum()
+    }
+
+    /// What a fit with `parameters` parameters and outputs `model` measures a gain against: for
+    /// white noise its n, RSS/(n − parameters) and n − parameters; with correlated noise the
+    /// effective n = Σ n/κ (AIC and BIC count independent data), the long-run residual
+    /// variance Σ κ e²/(n − parameters) ([`Signals::kappas`]) and the sum of squares' degrees
+    /// of freedom less the parameters ([`Signals::square_dof`]).
+    pub fn sample(&self, model: &[f64], parameters: usize) -> Sample {
+        let rss = self.rss(model);
+        let n = self.problem.data.len();
+        let Some(kappa) = self.signals.kappas() else {
+            return Sample::white(rss, n, parameters);
+        };
+        let p = &self.problem;
+        let long_run: f64 =
+            p.data.iter().zip(model).zip(&p.weights).zip(&kappa).map(|(((d, m), w), k)| k * w * (d - m).powi(2)).sum();
+        Sample {
+            n: self.signals.effective_size().unwrap_or(n as f64),
+            variance: long_run / (n - parameters).max(1) as f64,
+            dof: (self.signals.square_dof() - parameters as f64).max(1.0),
+        }
     }
 }

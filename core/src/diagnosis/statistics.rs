@@ -80,10 +80,10 @@ pub fn chi2_at_bound_sf(x: f64) -> f64 {
 }
 
 /// The gain of a nested fit with `k` more parameters over a reference fit: the likelihood-ratio
-/// test in its F form, F = ((RSS₀ − RSS₁)/k)/(RSS₁/(n − p − k)), `p` the reference's parameters,
-/// reported as k·F with the F p-value (halved for one parameter whose neutral value is a bound,
-/// the mixture ½χ²₀ + ½χ²₁; p = 1 where the fit is no better), and ΔAIC, ΔBIC =
-/// n ln(RSS₁/RSS₀) + k·{2, ln n}.
+/// test in its F form, F = ((RSS₀ − RSS₁)/k)/s₁², s₁² the extended fit's residual variance on its
+/// degrees of freedom, reported as k·F with the F p-value (halved for one parameter whose
+/// neutral value is a bound, the mixture ½χ²₀ + ½χ²₁; p = 1 where the fit is no better), and
+/// ΔAIC, ΔBIC = n ln(RSS₁/RSS₀) + k·{2, ln n}.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Gain {
     pub statistic: f64,
@@ -92,24 +92,41 @@ pub struct Gain {
     pub delta_bic: f64,
 }
 
+/// What a gain is measured against: the number of data n (the effective number with
+/// correlated noise), the residual variance s₁² that scales RSS differences and its degrees of
+/// freedom. For white noise: n, RSS₁/(n − p − k) and n − p − k ([`Sample::white`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    pub n: f64,
+    pub variance: f64,
+    pub dof: f64,
+}
+
+impl Sample {
+    /// `n` independent data, the extended fit's `rss` with `p + k` parameters.
+    pub fn white(rss: f64, n: usize, parameters: usize) -> Self {
+        let dof = (n - parameters).max(1) as f64;
+        Sample { n: n as f64, variance: rss / dof, dof }
+    }
+}
+
 impl Gain {
-    /// The gain of RSS₁ (`rss`) over RSS₀ (`reference`) with `n` data.
-    pub fn of(reference: f64, rss: f64, n: usize, p: usize, k: usize, at_bound: bool) -> Self {
-        let dof = (n - p - k).max(1) as f64;
-        let f = ((reference - rss) / k as f64) / (rss / dof);
-        let mut p_value = f_sf(f, k as f64, dof);
+    /// The gain of RSS₁ (`rss`) over RSS₀ (`reference`) against `sample`.
+    pub fn of(reference: f64, rss: f64, sample: Sample, k: usize, at_bound: bool) -> Self {
+        let f = ((reference - rss) / k as f64) / sample.variance;
+        let mut p_value = f_sf(f, k as f64, sample.dof);
         if k == 1 && at_bound {
             p_value *= 0.5;
         }
         if f <= 0.0 {
             p_value = 1.0;
         }
-        let ln = (rss / reference).ln() * n as f64;
+        let ln = (rss / reference).ln() * sample.n;
         Gain {
-            statistic: (reference - rss) / (rss / dof),
+            statistic: (reference - rss) / sample.variance,
             p_value,
             delta_aic: ln + 2.0 * k as f64,
-            delta_bic: ln + k as f64 * (n as f64).ln(),
+            delta_bic: ln + k as f64 * sample.n.ln(),
         }
     }
 }

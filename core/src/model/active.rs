@@ -24,14 +24,14 @@
 //! a long ejection and then relaxes fast needs the onset moved, not t0 (which moves the rise
 //! too). t_h = 0, the default, is Guccione's law exactly.
 //!
-//! A third: the relaxation's duration set apart from the fibres' length by a share κ of
-//! Guccione's length dependence removed, t_r(l) = m l + b − κ m (l − l0) = t_r(l0) + (1 − κ) m
+//! A third: the relaxation's duration set apart from the fibres' length by a share ζ of
+//! Guccione's length dependence removed, t_r(l) = m l + b − ζ m (l − l0) = t_r(l0) + (1 − ζ) m
 //! (l − l0). The law's t_r grows with l (length-dependent relaxation: longer sarcomeres relax
 //! later, which the m of the thesis's fit sets at 2 s/µm), so its only duration at working
 //! lengths is t_r(l0) plus several hundred ms; tension-kinetics models (Niederer et al. 2006,
 //! Land et al. 2017) give a relaxation whose time constants are the calcium reuptake's and the
-//! cross-bridges' detachment, with a weak length dependence. κ = 0, the default, is Guccione's
-//! law exactly; κ = 1 relaxes everywhere over t_r(l0) (still > 0: [`Guccione::validate`]).
+//! cross-bridges' detachment, with a weak length dependence. ζ = 0, the default, is Guccione's
+//! law exactly; ζ = 1 relaxes everywhere over t_r(l0) (still > 0: [`Guccione::validate`]).
 
 use crate::error::ParameterError;
 use crate::mechanics::kinematics::{to_voigt_stress, Tensor2};
@@ -74,8 +74,8 @@ pub struct Guccione {
     /// starts at t0 + t_h; 0 (Guccione's time course, which relaxes from its peak) by default.
     #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
     pub relaxation_delay_s: f64,
-    /// Share κ ∈ [0, 1] (dimensionless) of the relaxation duration's length dependence removed:
-    /// t_r = m l + b − κ m (l − l0); 0 (Guccione's t_r = m l + b) by default, 1 a duration
+    /// Share ζ ∈ [0, 1] (dimensionless) of the relaxation duration's length dependence removed:
+    /// t_r = m l + b − ζ m (l − l0); 0 (Guccione's t_r = m l + b) by default, 1 a duration
     /// t_r(l0) at every length.
     #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
     pub relaxation_length_independence: f64,
@@ -165,12 +165,12 @@ impl Guccione {
     }
 
     /// Relaxation duration t_r = m l + b (s) at sarcomere length `l` (µm) (3.29), less the
-    /// share κ of its length dependence: − κ m (l − l0) (zero, bit for bit, at κ = 0).
+    /// share ζ of its length dependence: − ζ m (l − l0) (zero, bit for bit, at ζ = 0).
     pub fn relaxation_s(&self, l: f64) -> f64 {
         self.m_s_per_um * l + self.b_s - self.relaxation_length_independence * self.m_s_per_um * (l - self.l0_um)
     }
 
-    /// ∂t_r/∂l = (1 − κ) m (s/µm).
+    /// ∂t_r/∂l = (1 − ζ) m (s/µm).
     fn relaxation_slope(&self) -> f64 {
         self.m_s_per_um * (1.0 - self.relaxation_length_independence)
     }
@@ -452,9 +452,9 @@ mod tests {
         assert_eq!(Guccione { relaxation_delay_s: -0.1, ..g }.validate().unwrap_err().name(), "relaxation_delay_s");
     }
 
-    /// κ removes that share of t_r's length dependence: t_r(l) = t_r(l0) + (1 − κ) m (l − l0) in
-    /// closed form, κ = 0 is the law bit for bit, κ = 1 relaxes over t_r(l0) at every length, and
-    /// κ outside [0, 1] is refused, naming it.
+    /// ζ removes that share of t_r's length dependence: t_r(l) = t_r(l0) + (1 − ζ) m (l − l0) in
+    /// closed form, ζ = 0 is the law bit for bit, ζ = 1 relaxes over t_r(l0) at every length, and
+    /// ζ outside [0, 1] is refused, naming it.
     #[test]
     fn the_length_independence_shortens_the_relaxation_at_working_lengths() {
         let g = Guccione::default();
@@ -462,7 +462,7 @@ mod tests {
             let k = Guccione { relaxation_length_independence: kappa, ..g };
             for l in [1.7, 1.9, 2.2] {
                 let want = g.relaxation_s(g.l0_um) + (1.0 - kappa) * g.m_s_per_um * (l - g.l0_um);
-                assert!((k.relaxation_s(l) - want).abs() < 1e-12, "κ {kappa}, l {l}");
+                assert!((k.relaxation_s(l) - want).abs() < 1e-12, "ζ {kappa}, l {l}");
                 // Half the peak halfway through the (shorter) relaxation.
                 let peak = k.tension(l, g.t0_s).0;
                 assert!((k.tension(l, g.t0_s + 0.5 * want).0 - 0.5 * peak).abs() < 1e-9 * peak);

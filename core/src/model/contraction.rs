@@ -91,7 +91,7 @@ parameter_table! {
         RelaxationRate = "relaxation_rate_per_s",
         /// The delay t_h of the relaxation's onset after the twitch's peak (s).
         RelaxationDelay = "relaxation_delay_s",
-        /// The share κ of the relaxation duration's length dependence removed (dimensionless).
+        /// The share ζ of the relaxation duration's length dependence removed (dimensionless).
         RelaxationLengthIndependence = "relaxation_length_independence",
         /// The transmural activation delay (s).
         TransmuralDelay = "activation_transmural_s",

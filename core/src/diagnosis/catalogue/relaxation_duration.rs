@@ -1,6 +1,6 @@
-//! Relaxation duration of its own: a share κ of the Guccione law's length dependence of the
-//! relaxation duration removed ([`crate::model::active`]: t_r(l) = t_r(l0) + (1 − κ) m (l − l0));
-//! κ = 0 in the baseline. The law's t_r = m l + b grows with the fibres' length at the slope m the
+//! Relaxation duration of its own: a share ζ of the Guccione law's length dependence of the
+//! relaxation duration removed ([`crate::model::active`]: t_r(l) = t_r(l0) + (1 − ζ) m (l − l0));
+//! ζ = 0 in the baseline. The law's t_r = m l + b grows with the fibres' length at the slope m the
 //! systolic fit sets, and t_r(l0) > 0 bounds b, so at working lengths the fastest fall it allows
 //! is t_r(l0) plus several hundred ms; tension-kinetics models (Niederer et al. 2006, Land et
 //! al. 2017) relax with the calcium reuptake's and the cross-bridges' time constants, nearly
