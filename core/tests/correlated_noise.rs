@@ -8,9 +8,8 @@
 //! before the first run: 500 seeds, φ = 0.7, σ = 0.1; bounds are the binomial 99.9 % ranges.
 
 use lvcal_core::calibration::optim::{minimise, EvalFailure, Options, Problem};
-use lvcal_core::diagnosis::noise::{estimate_correlated, lack_of_fit};
+use lvcal_core::diagnosis::noise::{ar1, estimate_correlated, lack_of_fit};
 use rand::SeedableRng;
-use rand_distr::{Distribution, Normal};
 
 const SEEDS: u64 = 500;
 const PHI: f64 = 0.7;
@@ -27,17 +26,8 @@ fn signal(theta: &[f64], t: f64) -> f64 {
 /// white one.
 fn run(seed: u64, correlated: bool) -> ([f64; 3], f64) {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let a = Normal::new(0.0, SD * (1.0 - PHI * PHI).sqrt()).unwrap();
-    let mut e = Normal::new(0.0, SD).unwrap().sample(&mut rng);
     let times: Vec<f64> = (0..RECORD).map(|i| i as f64 / SEGMENT as f64).collect();
-    let y: Vec<f64> = times
-        .iter()
-        .map(|&t| {
-            let v = signal(&TRUTH, t) + e;
-            e = PHI * e + a.sample(&mut rng);
-            v
-        })
-        .collect();
+    let y: Vec<f64> = times.iter().zip(ar1(RECORD, SD, PHI, &mut rng)).map(|(&t, e)| signal(&TRUTH, t) + e).collect();
     let mut noise = estimate_correlated(&y, None).unwrap();
     if !correlated {
         noise.phi = 0.0;

@@ -76,19 +76,11 @@ fn recording_on(m: HeartModel, effect: &[(&str, f64)], outside: Option<Disturban
 /// `n` samples of noise of marginal σ `sd`: white (φ = 0) or the stationary AR(1)
 /// e_i = φ e_{i−1} + a_i of a filtered catheter or a smoothed segmentation.
 fn noise(n: usize, sd: f64, phi: f64, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<f64> {
-    let white = Normal::new(0.0, sd).unwrap();
     if phi == 0.0 {
+        let white = Normal::new(0.0, sd).unwrap();
         return (0..n).map(|_| white.sample(rng)).collect();
     }
-    let innovation = Normal::new(0.0, sd * (1.0 - phi * phi).sqrt()).unwrap();
-    let mut e = white.sample(rng);
-    (0..n)
-        .map(|_| {
-            let now = e;
-            e = phi * e + innovation.sample(rng);
-            now
-        })
-        .collect()
+    lvcal_core::diagnosis::noise::ar1(n, sd, phi, rng)
 }
 
 /// [`recording_on`] with noise of lag-one correlation `phi` in both signals.

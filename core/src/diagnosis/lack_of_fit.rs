@@ -20,7 +20,7 @@ use super::signals::{Compared, Signals};
 use super::statistics::chi2_sf;
 use nalgebra::DMatrix;
 use rand::SeedableRng;
-use rand_distr::{ChiSquared, Distribution, StandardNormal};
+use rand_distr::{ChiSquared, Distribution};
 
 /// Noise draws of the null distribution.
 pub const DRAWS: usize = 1000;
@@ -108,7 +108,7 @@ fn null_ratios(
         let sd = corrected(s.noise.noise.sd.powi(2), *leak).sqrt();
         for d in 0..DRAWS {
             let mut column = noise.column_mut(d);
-            for (k, e) in ar1(len, s.noise.phi, &mut rng).into_iter().enumerate() {
+            for (k, e) in noise::ar1(len, 1.0, s.noise.phi, &mut rng).into_iter().enumerate() {
                 column[at + k] = sd * e;
             }
         }
@@ -165,20 +165,6 @@ fn given_variance_factor(noise: &Correlated, rng: &mut rand_chacha::ChaCha8Rng) 
     }
 }
 
-/// `n` samples of stationary AR(1) noise of unit marginal variance and coefficient `phi`.
-fn ar1(n: usize, phi: f64, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<f64> {
-    let innovation = (1.0 - phi * phi).sqrt();
-    let mut e: f64 = StandardNormal.sample(rng);
-    (0..n)
-        .map(|_| {
-            let now = e;
-            let a: f64 = StandardNormal.sample(rng);
-            e = phi * e + innovation * a;
-            now
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -231,7 +217,7 @@ mod tests {
         for r in 0..REPLICATES {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7_000 + r);
             let noisy: Vec<f64> = (0..2)
-                .flat_map(|s| ar1(n, phi, &mut rng).into_iter().map(move |e| sd[s] * e))
+                .flat_map(|s| noise::ar1(n, 1.0, phi, &mut rng).into_iter().map(move |e| sd[s] * e))
                 .zip(clean.iter())
                 .map(|(e, c)| c + e)
                 .collect();

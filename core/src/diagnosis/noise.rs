@@ -135,6 +135,22 @@ impl Correlated {
     }
 }
 
+/// `n` samples of stationary AR(1) noise e_i = φ e_{i−1} + a_i of marginal σ `sd`: e_0 drawn at
+/// the marginal σ, then one innovation of σ √(1 − φ²) per sample (n + 1 draws of `rng`) — the
+/// noise model of [`Correlated`], for its simulated nulls and the tests of it.
+pub fn ar1<R: rand::Rng + ?Sized>(n: usize, sd: f64, phi: f64, rng: &mut R) -> Vec<f64> {
+    use rand_distr::{Distribution, Normal};
+    let innovation = Normal::new(0.0, sd * (1.0 - phi * phi).sqrt()).expect("φ in [0, 1)");
+    let mut e = Normal::new(0.0, sd).expect("σ ≥ 0").sample(rng);
+    (0..n)
+        .map(|_| {
+            let now = e;
+            e = phi * e + innovation.sample(rng);
+            now
+        })
+        .collect()
+}
+
 /// Var(Δ³e)/σ² at lag L for AR(1) noise, as a function of ρ_L = φ^L:
 /// 20 − 30ρ_L + 12ρ_2L − 2ρ_3L (the third difference's stencil 1, −3, 3, −1 against ρ).
 fn third_difference_gain(rho: f64) -> f64 {
@@ -201,19 +217,6 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
-
-    /// AR(1) noise of marginal σ and coefficient φ, started stationary.
-    fn ar1(n: usize, sd: f64, phi: f64, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<f64> {
-        let a = Normal::new(0.0, sd * (1.0 - phi * phi).sqrt()).unwrap();
-        let mut e = Normal::new(0.0, sd).unwrap().sample(rng);
-        (0..n)
-            .map(|_| {
-                let now = e;
-                e = phi * e + a.sample(rng);
-                now
-            })
-            .collect()
-    }
 
     /// On a beat-like signal with AR(1) noise of known φ (0, 0.4, 0.7), 20 fixed seeds each
     /// (2000 samples): no bias — the means of φ̂ within 0.02 and of σ̂ within 3 % (three
