@@ -74,7 +74,9 @@ fn recording_on(m: HeartModel, effect: &[(&str, f64)], outside: Option<Disturban
 }
 
 /// `n` samples of noise of marginal σ `sd`: white (φ = 0) or the stationary AR(1)
-/// e_i = φ e_{i−1} + a_i of a filtered catheter or a smoothed segmentation.
+/// e_i = φ e_{i−1} + a_i of a filtered catheter or a smoothed segmentation. White noise takes
+/// n draws (the AR(1) generator takes n + 1), so the white recordings keep the draws — and the
+/// sizes — they had before AR(1) noise was added.
 fn noise(n: usize, sd: f64, phi: f64, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<f64> {
     if phi == 0.0 {
         let white = Normal::new(0.0, sd).unwrap();

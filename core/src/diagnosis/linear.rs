@@ -22,7 +22,7 @@ pub struct Linear {
     /// θ's columns not held on a bound: the directions refitting θ can take.
     pub free: Vec<usize>,
     /// The weighted RSS, and the residual variance s₀² = RSS/(n − free θ) — with correlated
-    /// noise Σ κ e²/(n − free θ), the long-run one ([`super::signals::Signals::kappas`]).
+    /// noise Σ κ e²/(n − free θ), the long-run one ([`super::signals::Signals::long_run`]).
     pub rss: f64,
     pub s2: f64,
     /// Why a column's sensitivity could not be formed, per column.
@@ -61,10 +61,7 @@ impl Linear {
         let free: Vec<usize> = (0..p).filter(|i| !base.report.active_bounds.iter().any(|(k, _)| k == i)).collect();
         let rss = e.norm_squared();
         let dof = (n - free.len()).max(1) as f64;
-        let s2 = match space.signals.kappas() {
-            None => rss / dof,
-            Some(kappa) => e.iter().zip(&kappa).map(|(e, k)| k * e * e).sum::<f64>() / dof,
-        };
+        let s2 = space.signals.long_run(e.iter().map(|e| e * e)).unwrap_or(rss) / dof;
         let labels = space
             .signals
             .signals

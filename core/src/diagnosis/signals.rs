@@ -68,23 +68,28 @@ impl Signals {
             .collect()
     }
 
-    /// The data's effective number Σ n/κ where any signal is correlated; `None` for white noise.
-    pub fn effective_size(&self) -> Option<f64> {
-        self.signals
-            .iter()
-            .any(|s| s.noise.phi != 0.0)
-            .then(|| self.signals.iter().map(|s| s.signal.values.len() as f64 / s.noise.kappa()).sum())
+    /// True where any signal's noise is serially correlated (φ ≠ 0).
+    fn correlated(&self) -> bool {
+        self.signals.iter().any(|s| s.noise.phi != 0.0)
     }
 
-    /// Each datum's long-run variance factor κ of its signal, where any signal is correlated;
-    /// `None` for white noise. Weighted by 1/(σ̂²κ), a residual at the noise has variance 1/κ per
-    /// sample, while a smooth direction's least-squares gain — a score, a likelihood ratio — is
-    /// χ² in units of the long-run variance κ · 1/κ = 1: the residual variance that scales such
-    /// gains is Σ κ e²/(n − p), not Σ e²/(n − p) (which reads 1/κ at the noise and inflates them κ
-    /// times).
-    pub fn kappas(&self) -> Option<Vec<f64>> {
-        self.effective_size()?;
-        Some(self.signals.iter().flat_map(|s| std::iter::repeat_n(s.noise.kappa(), s.signal.values.len())).collect())
+    /// The data's effective number Σ n/κ where any signal is correlated; `None` for white noise.
+    pub fn effective_size(&self) -> Option<f64> {
+        self.correlated().then(|| self.signals.iter().map(|s| s.signal.values.len() as f64 / s.noise.kappa()).sum())
+    }
+
+    /// Σ κ_i e_i² of the weighted squared residuals `squares` (the data's order), κ_i the long-run
+    /// variance factor of datum i's signal, where any signal is correlated; `None` for white
+    /// noise. Weighted by 1/(σ̂²κ), a residual at the noise has variance 1/κ per sample, while a
+    /// smooth direction's least-squares gain — a score, a likelihood ratio — is χ² in units of the
+    /// long-run variance κ · 1/κ = 1: the residual variance that scales such gains is
+    /// Σ κ e²/(n − p), not Σ e²/(n − p) (which reads 1/κ at the noise and inflates them κ times).
+    pub fn long_run(&self, squares: impl IntoIterator<Item = f64>) -> Option<f64> {
+        if !self.correlated() {
+            return None;
+        }
+        let kappa = self.signals.iter().flat_map(|s| std::iter::repeat_n(s.noise.kappa(), s.signal.values.len()));
+        Some(squares.into_iter().zip(kappa).map(|(e2, k)| k * e2).sum())
     }
 
     /// The degrees of freedom of a residual sum of squares of all the data, Σ n (1 − φ²)/(1 + φ²)

@@ -210,30 +210,31 @@ impl<'a> Space<'a> {
         x
     }
 
+    /// The weighted squared residuals w (d − m)² of `model` against the recording.
+    fn squares<'m>(&'m self, model: &'m [f64]) -> impl Iterator<Item = f64> + 'm {
+        let p = &self.problem;
+        p.data.iter().zip(model).zip(&p.weights).map(|((d, m), w)| w * (d - m).powi(2))
+    }
+
     /// The weighted RSS of `model` against the recording.
     pub fn rss(&self, model: &[f64]) -> f64 {
-        let p = &self.problem;
-        p.data.iter().zip(model).zip(&p.weights).map(|((d, m), w)| w * (d - m).powi(2)).sum()
+        self.squares(model).sum()
     }
 
     /// What a fit with `parameters` parameters and outputs `model` measures a gain against: for
     /// white noise its n, RSS/(n − parameters) and n − parameters; with correlated noise the
     /// effective n = Σ n/κ (AIC and BIC count independent data), the long-run residual
-    /// variance Σ κ e²/(n − parameters) ([`Signals::kappas`]) and the sum of squares' degrees
+    /// variance Σ κ e²/(n − parameters) ([`Signals::long_run`]) and the sum of squares' degrees
     /// of freedom less the parameters ([`Signals::square_dof`]).
     pub fn sample(&self, model: &[f64], parameters: usize) -> Sample {
-        let rss = self.rss(model);
         let n = self.problem.data.len();
-        let Some(kappa) = self.signals.kappas() else {
-            return Sample::white(rss, n, parameters);
-        };
-        let p = &self.problem;
-        let long_run: f64 =
-            p.data.iter().zip(model).zip(&p.weights).zip(&kappa).map(|(((d, m), w), k)| k * w * (d - m).powi(2)).sum();
-        Sample {
-            n: self.signals.effective_size().unwrap_or(n as f64),
-            variance: long_run / (n - parameters).max(1) as f64,
-            dof: (self.signals.square_dof() - parameters as f64).max(1.0),
+        match (self.signals.long_run(self.squares(model)), self.signals.effective_size()) {
+            (Some(long_run), Some(effective)) => Sample {
+                n: effective,
+                variance: long_run / (n - parameters).max(1) as f64,
+                dof: (self.signals.square_dof() - parameters as f64).max(1.0),
+            },
+            _ => Sample::white(self.rss(model), n, parameters),
         }
     }
 }

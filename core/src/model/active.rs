@@ -458,11 +458,12 @@ mod tests {
     #[test]
     fn the_length_independence_shortens_the_relaxation_at_working_lengths() {
         let g = Guccione::default();
-        for kappa in [0.0, 0.3, 1.0] {
-            let k = Guccione { relaxation_length_independence: kappa, ..g };
+        for zeta in [0.0, 0.3, 1.0] {
+            let k = Guccione { relaxation_length_independence: zeta, ..g };
             for l in [1.7, 1.9, 2.2] {
-                let want = g.relaxation_s(g.l0_um) + (1.0 - kappa) * g.m_s_per_um * (l - g.l0_um);
-                assert!((k.relaxation_s(l) - want).abs() < 1e-12, "ζ {kappa}, l {l}");
+                let tr0 = g.m_s_per_um * g.l0_um + g.b_s;
+                let want = tr0 + (1.0 - zeta) * g.m_s_per_um * (l - g.l0_um);
+                assert!((k.relaxation_s(l) - want).abs() < 1e-12, "ζ {zeta}, l {l}");
                 // Half the peak halfway through the (shorter) relaxation.
                 let peak = k.tension(l, g.t0_s).0;
                 assert!((k.tension(l, g.t0_s + 0.5 * want).0 - 0.5 * peak).abs() < 1e-9 * peak);
@@ -472,8 +473,8 @@ mod tests {
         for (l, tau) in [(1.7, 0.05), (1.9, 0.2), (2.2, 0.6)] {
             assert_eq!(zero.tension(l, tau), g.tension(l, tau));
         }
-        for kappa in [-0.1, 1.1] {
-            let err = Guccione { relaxation_length_independence: kappa, ..g }.validate().unwrap_err();
+        for zeta in [-0.1, 1.1] {
+            let err = Guccione { relaxation_length_independence: zeta, ..g }.validate().unwrap_err();
             assert_eq!(err.name(), "relaxation_length_independence");
         }
         assert!(Guccione { relaxation_length_independence: 1.0, ..g }.validate().is_ok());
