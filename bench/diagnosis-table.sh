@@ -4,8 +4,10 @@
 # its standard error, z = (fitted − truth)/se and the simulations the diagnosis ran; then the
 # joint check Σz² against χ²'s central 99 % range for that many parameters (Wilson–Hilferty),
 # each test's outcome, and the false alarms over the null seeds (ten in CI; a hundred each of
-# white and AR(1) noise in the ignored bench test, with their exact 95 % intervals). It runs
-# every test of the file, ignored ones included.
+# white and AR(1) noise in the ignored bench test, with their exact 95 % intervals), and every
+# cause recovered from a noise-free recording (z = (fitted − truth)/se, bound |z| ≤ 0.1). It runs
+# every test of the file, ignored ones included, but the coverage over twenty seeds per cause
+# (bench/diagnosis-coverage.sh).
 # Usage: bench/diagnosis-table.sh [log]  (the log keeps the output; an existing log is read
 # instead of rerunning with `--read LOG`).
 set -uo pipefail
@@ -14,7 +16,8 @@ if [ "${1:-}" = "--read" ]; then
     log=$2
 else
     log=${1:-$(mktemp)}
-    cargo test --release -p lvcal-core --test diagnosis -- --nocapture --include-ignored >"$log" 2>&1
+    cargo test --release -p lvcal-core --test diagnosis -- --nocapture --include-ignored \
+        --skip coverage_over_twenty_seeds_per_cause >"$log" 2>&1
 fi
 echo "| hidden cause | parameter | true size | fitted ± se | z | simulations |"
 echo "|---|---|---:|---:|---:|---:|"
@@ -26,6 +29,14 @@ grep '^SIZE ' "$log" | awk '{
     # χ²_k quantiles by Wilson–Hilferty: k (1 − 2/(9k) + z_p √(2/(9k)))³, z = ∓2.5758.
     a = 2 / (9 * k); lo = k * (1 - a - 2.5758 * sqrt(a)) ^ 3; hi = k * (1 - a + 2.5758 * sqrt(a)) ^ 3
     printf "\nΣz² = %.2f over %d parameters (χ² central 99 %%: %.2f – %.2f)\n", s, k, lo, hi
+}'
+echo
+echo
+echo "| noise-free recording | parameter | true size | fitted ± se | z | simulations |"
+echo "|---|---|---:|---:|---:|---:|"
+grep '^EXACT ' "$log" | awk '{
+    cause = $2; sub(":", "", cause); z = $11; sub(",", "", z)
+    printf "| `%s` | `%s` | %s | %s ± %s | %s | %s |\n", cause, $3, $5, $7, $9, z, $12
 }'
 echo
 grep -E '^test .* \.\.\. (ok|FAILED|ignored)' "$log" | sed -E 's/^test ([a-z_0-9]+) \.\.\. /\1: /'

@@ -70,7 +70,7 @@ fn recording(effect: &[(&str, f64)], outside: Option<Disturbance>, seed: u64) ->
 
 /// [`recording`] of the model `m`.
 fn recording_on(m: HeartModel, effect: &[(&str, f64)], outside: Option<Disturbance>, seed: u64) -> Recording {
-    recording_with(m, effect, outside, seed, 0.0)
+    recording_with(m, effect, outside, seed, Some(0.0))
 }
 
 /// `n` samples of noise of marginal σ `sd`: white (φ = 0) or the stationary AR(1)
@@ -85,13 +85,13 @@ fn noise(n: usize, sd: f64, phi: f64, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<
     lvcal_core::diagnosis::noise::ar1(n, sd, phi, rng)
 }
 
-/// [`recording_on`] with noise of lag-one correlation `phi` in both signals.
+/// [`recording_on`] with noise of lag-one correlation `phi` in both signals, or none (`None`).
 fn recording_with(
     m: HeartModel,
     effect: &[(&str, f64)],
     outside: Option<Disturbance>,
     seed: u64,
-    phi: f64,
+    phi: Option<f64>,
 ) -> Recording {
     let names: Vec<Param> = effect.iter().map(|(n, _)| id(n)).collect();
     let values: Vec<f64> = effect.iter().map(|(_, v)| *v).collect();
@@ -112,7 +112,10 @@ fn recording_with(
             f(*t, p);
         }
     }
-    let (np, nv) = (noise(n, NOISE.0, phi, &mut rng), noise(n, NOISE.1, phi, &mut rng));
+    let (np, nv) = match phi {
+        Some(phi) => (noise(n, NOISE.0, phi, &mut rng), noise(n, NOISE.1, phi, &mut rng)),
+        None => (vec![0.0; n], vec![0.0; n]),
+    };
     Recording {
         phase: Some(phases(&beat.trace, &times)),
         pressure_kpa: pressure.iter().zip(np).map(|(p, e)| p + e).collect(),
@@ -166,14 +169,15 @@ fn summary(d: &Diagnosis) -> String {
         .iter()
         .map(|c| {
             format!(
-                "{} score p {:.2e} (adj {:.2e}) lr {:?} dBIC {:?} lof {:?} {:?}",
+                "{} score p {:.2e} (adj {:.2e}) lr {:?} dBIC {:?} lof {:?} {:?}{}",
                 c.cause,
                 c.score.p_value,
                 c.score.p_adjusted,
                 c.lr.map(|t| t.p_value),
                 c.delta_bic,
                 c.lack_of_fit.map(|l| (l.statistic, l.p_value)),
-                c.parameters.iter().map(|p| (p.value, p.std_error)).collect::<Vec<_>>()
+                c.parameters.iter().map(|p| (p.value, p.std_error)).collect::<Vec<_>>(),
+                c.stop_reason.as_ref().map_or(String::new(), |r| format!(" ({r})"))
             )
         })
         .collect();
@@ -192,13 +196,37 @@ fn summary(d: &Diagnosis) -> String {
     )
 }
 
-/// A cause hidden at a size drawn from a seeded RNG within a detectable band: the diagnosis
-/// names it first, alone or with alternatives it cannot be told from, and sizes it within two
-/// standard errors.
-fn hidden(cause: &str, seed: u64) {
+/// Every cause with the seed its hidden size is drawn from (fixed before each test's first run;
+/// the volume offset's noisy test goes through the job files, `tests/diagnose.rs`).
+const HIDDEN: [(&str, u64); 16] = [
+    ("pressure_offset", 102),
+    ("time_lag", 103),
+    ("asynchronous_activation", 114),
+    ("arterial_inertance", 107),
+    ("outflow_loss", 111),
+    ("relaxation_rate", 112),
+    ("frame_window", 113),
+    ("catheter_dynamics", 115),
+    ("relaxation_timing", 105),
+    ("passive_stiffness", 106),
+    ("pericardial_restraint", 108),
+    ("reference_geometry", 110),
+    ("wall_viscosity", 116),
+    ("relaxation_onset", 117),
+    ("relaxation_duration", 118),
+    ("volume_offset", 119),
+];
+
+/// The seed of `cause`'s hidden-effect test.
+fn seed_of(cause: &str) -> u64 {
+    HIDDEN.iter().find(|(c, _)| *c == cause).expect("a hidden cause").1
+}
+
+/// The effect of `cause` at a size drawn from `seed` within a detectable band.
+fn effect(cause: &str, seed: u64) -> Vec<(&'static str, f64)> {
     let m = model();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let effect: Vec<(&str, f64)> = match cause {
+    match cause {
         "pressure_offset" => vec![("pressure_offset_kpa", rng.random_range(0.3..0.8))],
         "time_lag" => vec![("pressure_lag_s", rng.random_range(0.006..0.015))],
         "asynchronous_activation" => vec![("activation_longitudinal_s", rng.random_range(0.015..0.035))],
@@ -220,27 +248,71 @@ fn hidden(cause: &str, seed: u64) {
         "wall_viscosity" => vec![("wall_viscosity_kpa_s", rng.random_range(0.05..0.15))],
         "relaxation_onset" => vec![("relaxation_delay_s", rng.random_range(0.03..0.06))],
         "relaxation_duration" => vec![("relaxation_length_independence", rng.random_range(0.05..0.2))],
+        "volume_offset" => vec![("volume_offset_mm3", rng.random_range(1500.0..4000.0))],
         _ => unreachable!("{cause}"),
-    };
-    let mut s = setup(recording(&effect, None, seed));
-    if cause == "frame_window" {
-        // The job assumes a window of 30 ms (at a window of zero the centred mean differs from
-        // the point sample by V''W²/24: no first-order signal for the score test).
-        s.measurement.volume_window_s = 0.03;
     }
-    let d = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
-    eprintln!("{cause} {effect:?}: {} simulations\n{}", d.simulations, summary(&d));
-    assert_eq!(d.verdict, Verdict::Explained, "{cause}: {}", summary(&d));
-    assert_eq!(d.cause.as_deref(), Some(cause), "{}", summary(&d));
-    let best = &d.candidates[0];
-    for (name, truth) in &effect {
-        let est = best.parameters.iter().find(|p| p.name == *name).unwrap();
-        let se = est.std_error.unwrap();
+}
+
+/// A diagnosed hidden effect: the diagnosis and the effect's parameters as (name, truth).
+struct Hidden {
+    diagnosis: Diagnosis,
+    effect: Vec<(&'static str, f64)>,
+}
+
+impl Hidden {
+    /// The diagnosis of `cause` hidden at the size drawn from `seed`, on a recording with the
+    /// tests' noise (drawn from `seed` too) or none (`noisy` false: the noise then given at its
+    /// size, so the weights and standard errors are those of the noisy recording).
+    fn run(cause: &str, seed: u64, noisy: bool) -> Self {
+        let effect = effect(cause, seed);
+        let mut s = setup(recording_with(model(), &effect, None, seed, noisy.then_some(0.0)));
+        if !noisy {
+            let white = |sd| SignalNoise { sd, kappa: 1.0, dof: None };
+            s.noise = Some(RecordingNoise { pressure: white(NOISE.0), volume: white(NOISE.1), aortic: None });
+        }
+        if cause == "frame_window" {
+            // The job assumes a window of 30 ms (at a window of zero the centred mean differs
+            // from the point sample by V''W²/24: no first-order signal for the score test).
+            s.measurement.volume_window_s = 0.03;
+        }
+        let diagnosis = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
         eprintln!(
-            "SIZE {cause}: {name} truth {truth:.6e} fitted {:.6e} ± {se:.2e}, {} simulations",
-            est.value, d.simulations
+            "{cause} {effect:?} (seed {seed}, noisy {noisy}): {} simulations\n{}",
+            diagnosis.simulations,
+            summary(&diagnosis)
         );
-        assert!((est.value - truth).abs() <= 2.0 * se, "{cause}: {name} {} ± {se} vs {truth}", est.value);
+        Self { diagnosis, effect }
+    }
+
+    /// Named first, alone or with alternatives it cannot be told from.
+    fn named(&self, cause: &str) -> bool {
+        self.diagnosis.verdict == Verdict::Explained && self.diagnosis.cause.as_deref() == Some(cause)
+    }
+
+    /// The hidden parameters as (name, truth, fitted, standard error) from `cause`'s extended
+    /// fit; `None` where it was not fitted or has no standard error.
+    fn sizes(&self, cause: &str) -> Option<Vec<(&'static str, f64, f64, f64)>> {
+        let c = self.diagnosis.candidates.iter().find(|c| c.cause == cause && c.fitted)?;
+        self.effect
+            .iter()
+            .map(|(name, truth)| {
+                let est = c.parameters.iter().find(|p| p.name == *name)?;
+                Some((*name, *truth, est.value, est.std_error?))
+            })
+            .collect()
+    }
+}
+
+/// A cause hidden at a size drawn from a seeded RNG within a detectable band: the diagnosis
+/// names it first, alone or with alternatives it cannot be told from, and sizes it within two
+/// standard errors.
+fn hidden(cause: &str) {
+    let h = Hidden::run(cause, seed_of(cause), true);
+    assert!(h.named(cause), "{cause}: {}", summary(&h.diagnosis));
+    let simulations = h.diagnosis.simulations;
+    for (name, truth, fitted, se) in h.sizes(cause).expect("the named cause is fitted") {
+        eprintln!("SIZE {cause}: {name} truth {truth:.6e} fitted {fitted:.6e} ± {se:.2e}, {simulations} simulations");
+        assert!((fitted - truth).abs() <= 2.0 * se, "{cause}: {name} {fitted} ± {se} vs {truth}");
     }
 }
 
@@ -251,27 +323,27 @@ fn hidden(cause: &str, seed: u64) {
 
 #[test]
 fn a_hidden_pressure_offset_is_found_and_sized() {
-    hidden("pressure_offset", 102);
+    hidden("pressure_offset");
 }
 
 #[test]
 fn a_hidden_time_lag_is_found_and_sized() {
-    hidden("time_lag", 103);
+    hidden("time_lag");
 }
 
 #[test]
 fn a_hidden_activation_delay_is_found_and_sized() {
-    hidden("asynchronous_activation", 114);
+    hidden("asynchronous_activation");
 }
 
 #[test]
 fn a_hidden_arterial_inertance_is_found_and_sized() {
-    hidden("arterial_inertance", 107);
+    hidden("arterial_inertance");
 }
 
 #[test]
 fn a_hidden_outflow_loss_is_found_and_sized() {
-    hidden("outflow_loss", 111);
+    hidden("outflow_loss");
 }
 
 /// The rate drawn (seed and band fixed before the first run), 12.91 /s, shortens IVR by ≈ 45 ms
@@ -282,58 +354,157 @@ fn a_hidden_outflow_loss_is_found_and_sized() {
 /// starts it in the right basin.
 #[test]
 fn a_hidden_relaxation_rate_is_found_and_sized() {
-    hidden("relaxation_rate", 112);
+    hidden("relaxation_rate");
 }
 
 #[test]
 fn a_hidden_frame_window_is_found_and_sized() {
-    hidden("frame_window", 113);
+    hidden("frame_window");
 }
 
 #[test]
 fn a_hidden_catheter_dynamics_is_found_and_sized() {
-    hidden("catheter_dynamics", 115);
+    hidden("catheter_dynamics");
 }
 
 #[test]
 fn a_hidden_relaxation_timing_is_found_and_sized() {
-    hidden("relaxation_timing", 105);
+    hidden("relaxation_timing");
 }
 
 #[test]
 fn a_hidden_passive_stiffness_is_found_and_sized() {
-    hidden("passive_stiffness", 106);
+    hidden("passive_stiffness");
 }
 
 #[test]
 fn a_hidden_pericardial_restraint_is_found_and_sized() {
-    hidden("pericardial_restraint", 108);
+    hidden("pericardial_restraint");
 }
 
 #[test]
 fn a_hidden_reference_geometry_is_found_and_sized() {
-    hidden("reference_geometry", 110);
+    hidden("reference_geometry");
 }
 
 /// The band (fixed before the first run) from the effect on this wall's beat: η = 0.5 kPa·s moves
 /// the pressure by up to 1.9 kPa and the volume by 5.6 ml through ejection and IVR.
 #[test]
 fn a_hidden_wall_viscosity_is_found_and_sized() {
-    hidden("wall_viscosity", 116);
+    hidden("wall_viscosity");
 }
 
 /// The band (fixed before the first run): a hold of 30–60 ms at the twitch's peak, an eighth to a
 /// quarter of this wall's ejection.
 #[test]
 fn a_hidden_relaxation_onset_is_found_and_sized() {
-    hidden("relaxation_onset", 117);
+    hidden("relaxation_onset");
 }
 
 /// The band (fixed before the first run): ζ of 0.05–0.2 shortens this wall's relaxation
 /// duration at l = 1.9 µm (t_r 0.89 s) by 33–130 ms.
 #[test]
 fn a_hidden_relaxation_duration_is_found_and_sized() {
-    hidden("relaxation_duration", 118);
+    hidden("relaxation_duration");
+}
+
+/// Every cause hidden at its drawn size in a recording without noise (the noise given at the
+/// tests' size, so the weights are the noisy recording's): each is named, and recovered well
+/// within the standard error of the same effect in the noisy recording of its seed (the CI
+/// test's): |ψ̂ − ψ| ≤ 0.1 se — what is left of a miss in the noisy test is then the noise, not
+/// where the optimiser stopped. (The noise-free fit's own standard error, from its residuals, is
+/// near zero.) Bound fixed before the first run; `bench/diagnosis-table.sh` prints the table.
+#[test]
+#[ignore = "≈ 12 min on two cores: bench/diagnosis-table.sh"]
+fn every_cause_is_recovered_from_a_noise_free_recording() {
+    let both: Vec<Case> =
+        HIDDEN.iter().flat_map(|&(cause, seed)| [(cause, seed, true), (cause, seed, false)]).collect();
+    let runs = in_pairs(both);
+    let mut misses = Vec::new();
+    for pair in runs.chunks(2) {
+        let [((cause, _, _), noisy), (_, free)] = pair else { unreachable!("pairs") };
+        let sized = |h: &Option<Hidden>| h.as_ref().filter(|h| h.named(cause)).and_then(|h| h.sizes(cause));
+        let (Some(noisy_sizes), Some(free_sizes)) = (sized(noisy), sized(free)) else {
+            misses.push(format!("{cause}: not named and sized in both recordings"));
+            continue;
+        };
+        let simulations = free.as_ref().map_or(0, |h| h.diagnosis.simulations);
+        for ((name, truth, fitted, _), (_, _, _, se)) in free_sizes.into_iter().zip(noisy_sizes) {
+            let z = (fitted - truth) / se;
+            eprintln!(
+                "EXACT {cause}: {name} truth {truth:.6e} fitted {fitted:.6e} ± {se:.2e} z {z:+.4}, {simulations} simulations"
+            );
+            if z.abs() > 0.1 {
+                misses.push(format!("{cause}: {name} z = {z:+.3}"));
+            }
+        }
+    }
+    assert!(misses.is_empty(), "{misses:#?}");
+}
+
+/// One hidden-effect run: the cause, the seed, and whether the recording is noisy.
+type Case = (&'static str, u64, bool);
+
+/// [`Hidden::run`] of every case, two at a time, in order; a run that panicked is `None`. Each
+/// prints a `RUN` line as it ends.
+fn in_pairs(runs: Vec<Case>) -> Vec<(Case, Option<Hidden>)> {
+    use rayon::prelude::*;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    pool.install(|| {
+        runs.par_iter()
+            .map(|&(cause, seed, noisy)| {
+                let h = std::panic::catch_unwind(|| Hidden::run(cause, seed, noisy)).ok();
+                let z: Vec<String> = h
+                    .as_ref()
+                    .and_then(|h| h.sizes(cause))
+                    .unwrap_or_default()
+                    .iter()
+                    .map(|(_, truth, fitted, se)| format!("{:+.4}", (fitted - truth) / se))
+                    .collect();
+                let named = h.as_ref().is_some_and(|h| h.named(cause));
+                eprintln!("RUN {cause} seed {seed} noisy {noisy} named {named} z {}", z.join(" "));
+                ((cause, seed, noisy), h)
+            })
+            .collect()
+    })
+}
+
+/// Coverage over many seeds (issue 28): every cause hidden in twenty recordings, sizes and noise
+/// from seeds 2000 + 100 i + k (cause i of [`HIDDEN`], k < 20), all fixed before the first run.
+/// Each run prints a `RUN` line as it ends (named first or not, z = (fitted − truth)/se of each
+/// hidden parameter of the cause's own fit); `bench/diagnosis-coverage.sh` sums them per cause —
+/// the share named first, the share of z within ±2 (coverage: 95.4 % if the standard errors
+/// are right), the mean z (bias), Σz² against χ²'s central 99 % range — so the logs of runs over
+/// parts of the catalogue (`LVCAL_COVERAGE_CAUSES=a,b`) add up. It asserts only what a working
+/// diagnosis cannot miss: at least 80 % named first and 85 % covered over what ran.
+#[test]
+#[ignore = "≈ 2 h on two cores: bench/diagnosis-coverage.sh"]
+fn coverage_over_twenty_seeds_per_cause() {
+    let only = std::env::var("LVCAL_COVERAGE_CAUSES").ok();
+    let runs: Vec<Case> = HIDDEN
+        .iter()
+        .enumerate()
+        .filter(|(_, (cause, _))| only.as_deref().is_none_or(|o| o.split(',').any(|c| c == *cause)))
+        .flat_map(|(i, &(cause, _))| (0..20).map(move |k| (cause, 2000 + 100 * i as u64 + k, true)))
+        .collect();
+    let verdicts: Vec<(bool, Vec<f64>)> = in_pairs(runs)
+        .into_iter()
+        .map(|((cause, _, _), h)| {
+            let named = h.as_ref().is_some_and(|h| h.named(cause));
+            let z: Vec<f64> = h
+                .and_then(|h| h.sizes(cause))
+                .unwrap_or_default()
+                .iter()
+                .map(|(_, truth, fitted, se)| (fitted - truth) / se)
+                .collect();
+            (named, z)
+        })
+        .collect();
+    let named = verdicts.iter().filter(|(n, _)| *n).count();
+    let z: Vec<f64> = verdicts.iter().flat_map(|(_, z)| z.iter().copied()).collect();
+    let covered = z.iter().filter(|z| z.abs() <= 2.0).count();
+    assert!(named as f64 >= 0.8 * verdicts.len() as f64, "named first {named}/{}", verdicts.len());
+    assert!(covered as f64 >= 0.85 * z.len() as f64, "covered {covered}/{}", z.len());
 }
 
 /// Every cause is nested: its parameters at their neutral values give back the baseline's
@@ -394,7 +565,7 @@ fn false_alarms(seeds: std::ops::Range<u64>, phi: f64) -> Vec<(u64, String)> {
         seeds
             .par_iter()
             .map(|&seed| {
-                let mut s = setup(recording_with(model(), &[], None, 500 + seed, phi));
+                let mut s = setup(recording_with(model(), &[], None, 500 + seed, Some(phi)));
                 if phi != 0.0 {
                     s.noise = Some(long_record_noise(phi, 10_000 + seed));
                 }
