@@ -31,7 +31,6 @@ grep '^SIZE ' "$log" | awk '{
     printf "\nΣz² = %.2f over %d parameters (χ² central 99 %%: %.2f – %.2f)\n", s, k, lo, hi
 }'
 echo
-echo
 echo "| noise-free recording | parameter | true size | fitted ± se | z | simulations |"
 echo "|---|---|---:|---:|---:|---:|"
 grep '^EXACT ' "$log" | awk '{

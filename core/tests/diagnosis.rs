@@ -289,6 +289,12 @@ impl Hidden {
         self.diagnosis.verdict == Verdict::Explained && self.diagnosis.cause.as_deref() == Some(cause)
     }
 
+    /// z = (fitted − truth)/se of each hidden parameter of `cause`'s own fit; empty where it
+    /// was not fitted or has no standard error.
+    fn z(&self, cause: &str) -> Vec<f64> {
+        self.sizes(cause).unwrap_or_default().iter().map(|(_, truth, fitted, se)| (fitted - truth) / se).collect()
+    }
+
     /// The hidden parameters as (name, truth, fitted, standard error) from `cause`'s extended
     /// fit; `None` where it was not fitted or has no standard error.
     fn sizes(&self, cause: &str) -> Option<Vec<(&'static str, f64, f64, f64)>> {
@@ -448,25 +454,21 @@ type Case = (&'static str, u64, bool);
 /// [`Hidden::run`] of every case, two at a time, in order; a run that panicked is `None`. Each
 /// prints a `RUN` line as it ends.
 fn in_pairs(runs: Vec<Case>) -> Vec<(Case, Option<Hidden>)> {
+    two_at_a_time(&runs, |&(cause, seed, noisy)| {
+        let h = std::panic::catch_unwind(|| Hidden::run(cause, seed, noisy)).ok();
+        let z: Vec<String> =
+            h.as_ref().map(|h| h.z(cause)).unwrap_or_default().iter().map(|z| format!("{z:+.4}")).collect();
+        let named = h.as_ref().is_some_and(|h| h.named(cause));
+        eprintln!("RUN {cause} seed {seed} noisy {noisy} named {named} z {}", z.join(" "));
+        ((cause, seed, noisy), h)
+    })
+}
+
+/// `f` of every item on two threads (the machine's two cores), results in the items' order.
+fn two_at_a_time<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync + Send) -> Vec<R> {
     use rayon::prelude::*;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-    pool.install(|| {
-        runs.par_iter()
-            .map(|&(cause, seed, noisy)| {
-                let h = std::panic::catch_unwind(|| Hidden::run(cause, seed, noisy)).ok();
-                let z: Vec<String> = h
-                    .as_ref()
-                    .and_then(|h| h.sizes(cause))
-                    .unwrap_or_default()
-                    .iter()
-                    .map(|(_, truth, fitted, se)| format!("{:+.4}", (fitted - truth) / se))
-                    .collect();
-                let named = h.as_ref().is_some_and(|h| h.named(cause));
-                eprintln!("RUN {cause} seed {seed} noisy {noisy} named {named} z {}", z.join(" "));
-                ((cause, seed, noisy), h)
-            })
-            .collect()
-    })
+    pool.install(|| items.par_iter().map(f).collect())
 }
 
 /// Coverage over many seeds (issue 28): every cause hidden in twenty recordings, sizes and noise
@@ -489,16 +491,7 @@ fn coverage_over_twenty_seeds_per_cause() {
         .collect();
     let verdicts: Vec<(bool, Vec<f64>)> = in_pairs(runs)
         .into_iter()
-        .map(|((cause, _, _), h)| {
-            let named = h.as_ref().is_some_and(|h| h.named(cause));
-            let z: Vec<f64> = h
-                .and_then(|h| h.sizes(cause))
-                .unwrap_or_default()
-                .iter()
-                .map(|(_, truth, fitted, se)| (fitted - truth) / se)
-                .collect();
-            (named, z)
-        })
+        .map(|((cause, _, _), h)| h.map_or((false, Vec::new()), |h| (h.named(cause), h.z(cause))))
         .collect();
     let named = verdicts.iter().filter(|(n, _)| *n).count();
     let z: Vec<f64> = verdicts.iter().flat_map(|(_, z)| z.iter().copied()).collect();
@@ -558,22 +551,15 @@ fn long_record_noise(phi: f64, seed: u64) -> RecordingNoise {
 /// the beat, as the other tests do; AR(1) noise is given from a long record of the same process
 /// ([`long_record_noise`]) — a beat of 40 samples cannot tell φ from the signal.
 fn false_alarms(seeds: std::ops::Range<u64>, phi: f64) -> Vec<(u64, String)> {
-    use rayon::prelude::*;
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
     let seeds: Vec<u64> = seeds.collect();
-    let verdicts: Vec<(u64, Verdict, String)> = pool.install(|| {
-        seeds
-            .par_iter()
-            .map(|&seed| {
-                let mut s = setup(recording_with(model(), &[], None, 500 + seed, Some(phi)));
-                if phi != 0.0 {
-                    s.noise = Some(long_record_noise(phi, 10_000 + seed));
-                }
-                let d = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
-                eprintln!("null seed {seed} (φ = {phi}): {} simulations\n{}", d.simulations, summary(&d));
-                (seed, d.verdict, summary(&d))
-            })
-            .collect()
+    let verdicts = two_at_a_time(&seeds, |&seed| {
+        let mut s = setup(recording_with(model(), &[], None, 500 + seed, Some(phi)));
+        if phi != 0.0 {
+            s.noise = Some(long_record_noise(phi, 10_000 + seed));
+        }
+        let d = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
+        eprintln!("null seed {seed} (φ = {phi}): {} simulations\n{}", d.simulations, summary(&d));
+        (seed, d.verdict, summary(&d))
     });
     verdicts.into_iter().filter(|(_, v, _)| *v != Verdict::NoMisfit).map(|(s, _, d)| (s, d)).collect()
 }
