@@ -311,7 +311,7 @@ impl Run<'_> {
         let first_order = (0..n).all(|i| {
             !free[i] || g[i].abs() <= (self.opts.eps_gradient.sqrt() * cost).max(resolution * jr.column(i).norm())
         });
-        first_order || cost <= 1e6 * floor || gn_small
+        first_order || cost <= floor || gn_small
     }
 
     /// The next point: the full projected LM step if it reduces the cost by Kanzow's factor,
