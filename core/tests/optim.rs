@@ -56,6 +56,9 @@ fn bounded_rosenbrock_reaches_the_constrained_optimum_and_reports_the_active_bou
     assert!((r.theta[0] - 0.5).abs() < 1e-12 && (r.theta[1] - 0.25).abs() < 1e-8, "{:?}", r.theta);
     assert!((r.cost - 0.125).abs() < 1e-10);
     assert_eq!(r.active_bounds, vec![(0, true)]);
+    // The bound holds x: no step is left in it (y's has no standard error: two residuals).
+    let left = r.step_left_se.expect("a Jacobian at the end");
+    assert!(left[0] == 0.0 && left[1].is_nan(), "{left:?}");
 }
 
 /// Golden-section minimum of a 1-D function on [a, b] (an independent check).
@@ -315,4 +318,30 @@ fn stalling_is_not_reported_as_convergence() {
     let opts = Options { eps_step: 1e-3, eps_cost: 0.0, eps_gradient: 1e-12, ..Options::default() };
     let r = minimise(&p, &[5.0], &opts, &mut |t: &[f64]| Ok(vec![t[0] + 0.02 * (1e3 * t[0]).sin()]));
     assert!(!r.termination.is_converged(), "{:?}", r.termination);
+}
+
+#[test]
+fn the_step_left_is_the_distance_to_the_least_squares_solution_in_standard_errors() {
+    // A linear model A t against data d: its solution and standard errors in closed form, so
+    // the Gauss–Newton step a run leaves is known wherever it stops.
+    use nalgebra::{DMatrix, DVector};
+    let a = DMatrix::from_row_slice(5, 2, &[1.0, 0.0, 1.0, 1.0, 1.0, 2.0, 1.0, 3.0, 1.0, 4.0]);
+    let d = DVector::from_vec(vec![1.1, 2.9, 5.2, 6.8, 9.1]);
+    let p = Problem { data: d.as_slice().to_vec(), ..residual_problem(2, 5, vec![-10.0; 2], vec![10.0; 2]) };
+    let model = |t: &[f64]| Ok((&a * DVector::from_column_slice(t)).as_slice().to_vec());
+    let ata_inv = (a.transpose() * &a).try_inverse().unwrap();
+    let solution = &ata_inv * a.transpose() * &d;
+    let cut_short = Options { max_iterations: 1, mu0: 1e3, ..tight() };
+    for (opts, stopped_short) in [(cut_short, true), (tight(), false)] {
+        let r = minimise(&p, &[0.0, 0.0], &opts, &mut |t: &[f64]| model(t));
+        let theta = DVector::from_column_slice(&r.theta);
+        let rss = (&a * &theta - &d).norm_squared();
+        let left = r.step_left_se.expect("a Jacobian at the end");
+        for i in 0..2 {
+            let se = (rss / 3.0 * ata_inv[(i, i)]).sqrt();
+            let expected = (solution[i] - theta[i]) / se;
+            assert!((left[i] - expected).abs() <= 1e-5 * expected.abs().max(1.0), "{i}: {left:?} against {expected}");
+        }
+        assert_eq!(left.iter().any(|v| v.abs() > 0.1), stopped_short, "{left:?} ({:?})", r.termination);
+    }
 }

@@ -55,6 +55,9 @@ pub struct Estimate {
     pub lower: f64,
     pub upper: f64,
     pub at_bound: bool,
+    /// The Gauss–Newton step the optimiser left in this parameter, in its standard errors: ≈ 0
+    /// at a solution, a stall's size otherwise (0 where a bound holds it).
+    pub step_left_se: Option<f64>,
 }
 
 /// One iteration of the optimiser.
@@ -83,6 +86,7 @@ impl Calibration {
                 lower: problem.lower[i],
                 upper: problem.upper[i],
                 at_bound: report.active_bounds.iter().any(|(k, _)| *k == i),
+                step_left_se: report.step_left_se.as_ref().map(|s| s[i]),
             })
             .collect();
         let history = report

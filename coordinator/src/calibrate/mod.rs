@@ -36,6 +36,10 @@ pub fn summary_lines(problem: &Problem, report: &Report) -> Vec<String> {
         let bound = if report.active_bounds.iter().any(|(k, _)| *k == i) { "  (at bound)" } else { "" };
         out.push(format!("  {name:<20} = {:.6e} ± {se:.2e}{bound}", report.theta[i]));
     }
+    let largest = report.step_left_se.iter().flatten().zip(&problem.names).filter(|(v, _)| v.is_finite());
+    if let Some((v, name)) = largest.max_by(|a, b| a.0.abs().total_cmp(&b.0.abs())) {
+        out.push(format!("  Gauss–Newton step left: {:.2} standard errors at most ({name})", v.abs()));
+    }
     if let Some(u) = &report.uncertainty {
         for c in &u.unidentifiable {
             let terms: Vec<String> = c.terms.iter().map(|(n, v)| format!("{v:+.2}·{n}")).collect();

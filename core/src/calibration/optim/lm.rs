@@ -268,12 +268,30 @@ impl Run<'_> {
             Some((theta, j)) if theta == cur.theta => Some(j),
             last => self.weighted_jacobian(&cur, &scale).ok().or(last.map(|(_, j)| j)),
         };
-        let unc = final_jacobian.and_then(|jr| {
+        let unc = final_jacobian.as_ref().and_then(|jr| {
             let rcond = 1e3 * self.opts.evaluation_precision;
-            uncertainty(&self.p.names, &cur.theta, &jr, cur.cost, self.p.effective_size, rcond)
+            uncertainty(&self.p.names, &cur.theta, jr, cur.cost, self.p.effective_size, rcond)
         });
+        let step_left =
+            final_jacobian.as_ref().zip(unc.as_ref()).and_then(|(jr, u)| self.step_left(&cur, jr, &u.std_errors));
         let theta = cur.theta.clone();
-        self.report(theta, cur.cost, initial, pg, termination, k, unc)
+        let mut report = self.report(theta, cur.cost, initial, pg, termination, k, unc);
+        report.step_left_se = step_left;
+        report
+    }
+
+    /// The Gauss–Newton step from where the run stopped to the linearised optimum, each component
+    /// in its parameter's standard error (a variable its bound holds takes none): what a stop
+    /// short of the optimum leaves, in the units the estimate is read in — ≈ 0 at a solution, and
+    /// the size of a stall. `None` where that step cannot be formed.
+    fn step_left(&self, s: &State, jr: &DMatrix<f64>, se: &[f64]) -> Option<Vec<f64>> {
+        let n = s.theta.len();
+        let r = self.residual(&s.model);
+        let g = jr.transpose() * &r;
+        let free = self.free_variables(&DVector::from_column_slice(&s.theta), &g, &vec![1.0; n]);
+        let marquardt = DVector::from_iterator(n, jr.column_iter().map(|c| c.norm_squared()));
+        let step = lm_step(jr, &r, &marquardt, 1e-12, &free)?;
+        Some((0..n).map(|i| if step[i] == 0.0 { 0.0 } else { step[i] / se[i] }).collect())
     }
 
     /// Cost of residuals at the data's rounding level: below it nothing is resolvable.
@@ -424,6 +442,7 @@ impl Run<'_> {
             history: std::mem::take(&mut self.history),
             active_bounds,
             uncertainty: unc,
+            step_left_se: None,
         }
     }
 }

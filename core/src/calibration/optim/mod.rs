@@ -450,4 +450,8 @@ pub struct Report {
     pub active_bounds: Vec<(usize, bool)>,
     /// Uncertainty at the solution (absent if the Jacobian there could not be formed).
     pub uncertainty: Option<Uncertainty>,
+    /// The Gauss–Newton step left at the end, per parameter in its standard error (0 for one a
+    /// bound holds): ≈ 0 at a solution, the size of a stall otherwise (absent with no uncertainty).
+    #[serde(default)]
+    pub step_left_se: Option<Vec<f64>>,
 }
