@@ -527,6 +527,43 @@ fn every_cause_at_its_neutral_value_is_the_baseline() {
     }
 }
 
+/// What fitting candidates side by side rests on (`Space::fit_side_by_side` evaluates every
+/// fit over the space of θ and every ψ): a cause away from its neutral value, every other ψ
+/// given at its neutral value, is that cause alone, bit for bit.
+#[test]
+fn a_cause_with_every_other_at_its_neutral_value_is_that_cause_alone() {
+    let m = model();
+    let measurement = Measurement { volume_window_s: 0.03, ..Measurement::default() };
+    let outputs = BeatOutputs::series((0..40).map(|k| k as f64 * 0.008).collect(), measurement);
+    let theta: Vec<f64> = BASELINE.iter().map(|n| value(&m, n)).collect();
+    let mut every: Vec<_> = Vec::new();
+    for x in catalogue::all().into_iter().flat_map(|c| c.parameters) {
+        if !every.iter().any(|(p, _, _)| *p == x.parameter) {
+            every.push((x.parameter, x.neutral_value(&m, &measurement).unwrap(), x));
+        }
+    }
+    let evaluate = |names: Vec<Param>, t: Vec<f64>| {
+        BeatModel::new(m.clone(), names, outputs.clone(), Par::Seq).unwrap().outputs(&t)
+    };
+    for (i, (parameter, neutral, x)) in every.iter().enumerate() {
+        let (lo, hi) = x.bounds(*neutral);
+        let off =
+            if neutral + 0.5 * x.scale <= hi { neutral + 0.5 * x.scale } else { (neutral - 0.5 * x.scale).max(lo) };
+        let alone = evaluate(
+            BASELINE.map(id).into_iter().chain([*parameter]).collect(),
+            theta.iter().copied().chain([off]).collect(),
+        );
+        let names = BASELINE.map(id).into_iter().chain(every.iter().map(|e| e.0)).collect();
+        let values = theta
+            .iter()
+            .copied()
+            .chain(every.iter().enumerate().map(|(j, e)| if j == i { off } else { e.1 }))
+            .collect();
+        let all = evaluate(names, values);
+        assert!(alone.as_ref().ok() == all.as_ref().ok() && alone.is_ok(), "{parameter:?} at {off}: {:?}", alone.err());
+    }
+}
+
 /// No effect: over `seeds` noise seeds the diagnosis says `no_misfit` in all but at most α of
 /// them (with α = 0.01 and at most ten seeds, none may fail).
 fn silent_without_an_effect(seeds: std::ops::Range<u64>) {

@@ -8,7 +8,7 @@ use super::linear::Linear;
 use super::report::{Bound, Candidate, Estimate, Test};
 use super::score::Side;
 use super::setup::{DiagnosisError, Evaluators};
-use super::space::Space;
+use super::space::{Fitted, Space};
 use super::statistics::Gain;
 use crate::calibration::optim::Report;
 use crate::calibration::parameter::Param;
@@ -21,16 +21,38 @@ pub fn extend(
     space: &mut Space,
     ev: &mut dyn Evaluators,
     lin: &Linear,
-    (at, fitted, reference): (&[f64], &[usize], f64),
+    reference: (&[f64], &[usize], f64),
     cause: &Cause,
     from: &[f64],
     cand: &mut Candidate,
 ) -> Result<Extended, DiagnosisError> {
-    let psi: Vec<Param> = cause.parameters.iter().map(|x| x.parameter).collect();
-    let columns: Vec<usize> = fitted.iter().copied().chain(psi.iter().map(|x| space.column(*x))).collect();
-    let start: Vec<f64> = columns.iter().map(|&c| from[c]).collect();
+    let (columns, start) = columns_and_start(space, reference.1, cause, from);
     let f = space.fit(ev, &columns, &start)?;
-    let k = psi.len();
+    complete(space, ev, lin, reference, cause, (columns, f), cand)
+}
+
+/// The columns an extended fit of `cause` on top of the columns `fitted` fits, and its start
+/// there from `from` (every column's value).
+pub fn columns_and_start(space: &Space, fitted: &[usize], cause: &Cause, from: &[f64]) -> (Vec<usize>, Vec<f64>) {
+    let psi = cause.parameters.iter().map(|x| space.column(x.parameter));
+    let columns: Vec<usize> = fitted.iter().copied().chain(psi).collect();
+    let start = columns.iter().map(|&c| from[c]).collect();
+    (columns, start)
+}
+
+/// An extended fit, made: its gain over the reference, its lack of fit and its held-out
+/// predictions, into `cand` ([`extend`]'s second half; the first may run side by side with
+/// other candidates', [`Space::fit_side_by_side`]).
+pub fn complete(
+    space: &mut Space,
+    ev: &mut dyn Evaluators,
+    lin: &Linear,
+    (at, fitted, reference): (&[f64], &[usize], f64),
+    cause: &Cause,
+    (columns, f): (Vec<usize>, Fitted),
+    cand: &mut Candidate,
+) -> Result<Extended, DiagnosisError> {
+    let k = cause.parameters.len();
     let at_bound = space.side(&columns[fitted.len()..]) != Side::Inside;
     let gain = Gain::of(reference, space.rss(&f.model), space.sample(&f.model, fitted.len() + k), k, at_bound);
     let p = space.p();

@@ -12,7 +12,8 @@
 //!    candidates.
 //! 5. **Extended fits** of the best candidates, each from the best of the baseline's solution,
 //!    its Gauss–Newton one-step points and a coarse profile over ψ at the job's θ₀ ([`start`]),
-//!    all in one batch; the F form of the
+//!    all in one batch; the fits side by side, every fit's batch of an iteration in one
+//!    dispatch ([`crate::calibration::optim::minimise_side_by_side`]); the F form of the
 //!    likelihood-ratio test (the extended fit's residual variance, the χ² mixture at a bound),
 //!    ΔAIC and ΔBIC (n ln(RSS₁/RSS₀) + k·{2, ln n}), RMS before and after, here and on held-out
 //!    beats.

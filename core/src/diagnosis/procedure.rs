@@ -1,6 +1,6 @@
 //! The diagnosis, step by step (module docs of [`super`]).
 
-use super::extension::{estimate, extend, Extended};
+use super::extension::{columns_and_start, complete, estimate, Extended};
 use super::forward::forward;
 use super::lack_of_fit::lack_of_fit;
 use super::linear::Linear;
@@ -111,16 +111,7 @@ fn attempt(
     space.tally("starts");
 
     let mut candidates: Vec<Candidate> = (0..setup.causes.len()).map(|k| tests.candidate(&space, &lin, k)).collect();
-    let mut fits = Vec::new();
-    let theta: Vec<usize> = (0..p).collect();
-    for k in (0..setup.causes.len()).filter(|k| to_fit.contains(k)) {
-        progress(&format!("fitting `{}` ({} of {})", setup.causes[k].name, fits.len() + 1, to_fit.len()));
-        let from = starts.get(&k).unwrap_or(&lin.centre);
-        let reference = (lin.centre.as_slice(), theta.as_slice(), lin.rss);
-        let f = extend(&mut space, ev, &lin, reference, &setup.causes[k], from, &mut candidates[k])?;
-        space.tally(format!("fit `{}`", setup.causes[k].name));
-        fits.push((k, f));
-    }
+    let fits = extended_fits(&mut space, ev, &lin, &to_fit, &starts, &mut candidates, progress)?;
     for (k, f) in &fits {
         candidates[*k].confounded_with = tests.confounding_after(&space, &lin, *k, f);
     }
@@ -165,6 +156,42 @@ fn attempt(
         baseline_unsettled: false,
     };
     Ok((diagnosis, better))
+}
+
+/// The candidates `to_fit`, each fitted on top of the baseline from its start, side by side
+/// (every fit's batch of an iteration in one dispatch, so a pool has the columns of all of
+/// them at once); then each completed — gain, lack of fit, held-out beats — in the
+/// catalogue's order.
+fn extended_fits(
+    space: &mut Space,
+    ev: &mut dyn Evaluators,
+    lin: &Linear,
+    to_fit: &[usize],
+    starts: &BTreeMap<usize, Vec<f64>>,
+    candidates: &mut [Candidate],
+    progress: &mut dyn FnMut(&str),
+) -> Result<Vec<(usize, Extended)>, DiagnosisError> {
+    let setup = space.setup;
+    let theta: Vec<usize> = (0..space.p()).collect();
+    let order: Vec<usize> = (0..setup.causes.len()).filter(|k| to_fit.contains(k)).collect();
+    if order.is_empty() {
+        return Ok(Vec::new());
+    }
+    let names: Vec<String> = order.iter().map(|&k| format!("`{}`", setup.causes[k].name)).collect();
+    progress(&format!("fitting {} side by side", names.join(", ")));
+    let asked: Vec<(Vec<usize>, Vec<f64>)> = order
+        .iter()
+        .map(|&k| columns_and_start(space, &theta, &setup.causes[k], starts.get(&k).unwrap_or(&lin.centre)))
+        .collect();
+    let fitted = space.fit_side_by_side(ev, &lin.centre, &asked)?;
+    let reference = (lin.centre.as_slice(), theta.as_slice(), lin.rss);
+    let mut fits = Vec::new();
+    for ((&k, (columns, _)), f) in order.iter().zip(asked).zip(fitted) {
+        let e = complete(space, ev, lin, reference, &setup.causes[k], (columns, f), &mut candidates[k])?;
+        fits.push((k, e));
+    }
+    space.tally(format!("extended fits, side by side: {}", names.join(", ")));
+    Ok(fits)
 }
 
 /// Each candidate to fit's best start: the baseline, or the best of its Gauss–Newton one-step

@@ -9,7 +9,7 @@ use super::signals::{recording_rms, Signals};
 use super::statistics::Sample;
 use crate::calibration::beat::{BeatOutputs, Comparison};
 use crate::calibration::objective::Objective;
-use crate::calibration::optim::{minimise, EvalFailure, Problem, Report};
+use crate::calibration::optim::{minimise, minimise_side_by_side, EvalFailure, Fit, Problem, Report};
 use crate::calibration::parameter::{Param, Parameter};
 use crate::error::Invalid;
 use crate::measured::recording::Recording;
@@ -145,20 +145,75 @@ impl<'a> Space<'a> {
     /// evaluates the fit once more for its outputs.
     pub fn fit(&mut self, ev: &mut dyn Evaluators, columns: &[usize], start: &[f64]) -> Result<Fitted, DiagnosisError> {
         let ids: Vec<Param> = columns.iter().map(|&c| self.ids[c]).collect();
-        let problem = Problem {
-            names: ids.iter().map(|x| x.name().to_string()).collect(),
+        let problem = self.problem_of(columns);
+        let mut e = ev.evaluator(&self.objective(&ids))?;
+        let report = Self::ran(&problem, minimise(&problem, start, &self.setup.optimiser, e.as_mut()))?;
+        let model = e.evaluate(std::slice::from_ref(&report.theta)).pop().expect("one");
+        self.simulations += report.evaluations + 1;
+        Self::fitted(&problem, report, model)
+    }
+
+    /// Fits, side by side ([`minimise_side_by_side`]: every fit's batch of an iteration in one
+    /// call), each (columns, start) of `fits` as [`Space::fit`] fits it alone, the columns
+    /// not fitted at their values in `centre` (every column's value); then every fit's outputs
+    /// in one batch. The reports are [`Space::fit`]'s bit for bit: a ψ at its neutral value is
+    /// the model without it.
+    pub fn fit_side_by_side(
+        &mut self,
+        ev: &mut dyn Evaluators,
+        centre: &[f64],
+        fits: &[(Vec<usize>, Vec<f64>)],
+    ) -> Result<Vec<Fitted>, DiagnosisError> {
+        let side: Vec<Fit> = fits
+            .iter()
+            .map(|(columns, start)| {
+                let (columns, centre) = (columns.clone(), centre.to_vec());
+                Fit {
+                    problem: self.problem_of(&columns),
+                    start: start.clone(),
+                    embed: Box::new(move |theta: &[f64]| point_of(&centre, &columns, theta)),
+                }
+            })
+            .collect();
+        let mut e = ev.evaluator(&self.objective(&self.ids))?;
+        let reports = minimise_side_by_side(&side, &self.setup.optimiser, e.as_mut());
+        let reports = side.iter().zip(reports).map(|(f, r)| Self::ran(&f.problem, r)).collect::<Result<Vec<_>, _>>()?;
+        let at: Vec<Vec<f64>> = side.iter().zip(&reports).map(|(f, r)| (f.embed)(&r.theta)).collect();
+        let models = e.evaluate(&at);
+        self.simulations += reports.iter().map(|r| r.evaluations + 1).sum::<usize>();
+        side.iter()
+            .zip(reports)
+            .zip(models)
+            .map(|((f, report), model)| Self::fitted(&f.problem, report, model))
+            .collect()
+    }
+
+    /// The problem of the columns `columns`: the baseline's data and weights, their bounds.
+    fn problem_of(&self, columns: &[usize]) -> Problem {
+        Problem {
+            names: columns.iter().map(|&c| self.ids[c].name().to_string()).collect(),
             lower: columns.iter().map(|&c| self.lower[c]).collect(),
             upper: columns.iter().map(|&c| self.upper[c]).collect(),
             ..self.problem.clone()
-        };
-        let mut e = ev.evaluator(&self.objective(&ids))?;
-        let report = minimise(&problem, start, &self.setup.optimiser, e.as_mut());
-        if !report.cost.is_finite() {
-            return Err(DiagnosisError::DidNotRun { names: problem.names.clone(), why: report.termination.brief() });
         }
-        let model = e.evaluate(std::slice::from_ref(&report.theta)).pop().expect("one");
+    }
+
+    /// A fit's report, or the error that it could not run.
+    fn ran(problem: &Problem, report: Report) -> Result<Report, DiagnosisError> {
+        if report.cost.is_finite() {
+            Ok(report)
+        } else {
+            Err(DiagnosisError::DidNotRun { names: problem.names.clone(), why: report.termination.brief() })
+        }
+    }
+
+    /// A fit's report with its outputs at θ̂; an error where its θ̂ fails.
+    fn fitted(
+        problem: &Problem,
+        report: Report,
+        model: Result<Vec<f64>, EvalFailure>,
+    ) -> Result<Fitted, DiagnosisError> {
         let model = model.map_err(|failure| DiagnosisError::AtFit { names: problem.names.clone(), failure })?;
-        self.simulations += report.evaluations + 1;
         Ok(Fitted { report, model })
     }
 
@@ -203,11 +258,7 @@ impl<'a> Space<'a> {
 
     /// `centre` (every column's value) with the fitted values `theta` at `columns`.
     pub fn point(&self, centre: &[f64], columns: &[usize], theta: &[f64]) -> Vec<f64> {
-        let mut x = centre.to_vec();
-        for (&c, t) in columns.iter().zip(theta) {
-            x[c] = *t;
-        }
-        x
+        point_of(centre, columns, theta)
     }
 
     /// The weighted squared residuals w (d − m)² of `model` against the recording.
@@ -237,4 +288,13 @@ impl<'a> Space<'a> {
             _ => Sample::white(self.rss(model), n, parameters),
         }
     }
+}
+
+/// `centre` (every column's value) with the values `theta` at `columns`.
+fn point_of(centre: &[f64], columns: &[usize], theta: &[f64]) -> Vec<f64> {
+    let mut x = centre.to_vec();
+    for (&c, t) in columns.iter().zip(theta) {
+        x[c] = *t;
+    }
+    x
 }

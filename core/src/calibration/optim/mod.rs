@@ -33,9 +33,11 @@
 mod jacobian;
 mod lm;
 mod search;
+mod side_by_side;
 mod uncertainty;
 
 pub use lm::minimise;
+pub use side_by_side::{minimise_side_by_side, Fit};
 pub use uncertainty::{Combination, Uncertainty};
 
 use crate::error::Invalid;
