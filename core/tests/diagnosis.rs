@@ -135,8 +135,11 @@ fn value(m: &HeartModel, name: &str) -> f64 {
     m.parameter(HeartParameter::parse(name).unwrap()).unwrap()
 }
 
+/// The diagnosis of `rec`; every batch it dispatched is counted among its simulations.
 fn run(rec: Recording) -> Diagnosis {
-    diagnose(&setup(rec), &mut InProcess, &mut |_| {}).unwrap()
+    let d = diagnose(&setup(rec), &mut InProcess, &mut |_| {}).unwrap();
+    assert_eq!(d.dispatches.iter().sum::<usize>(), d.simulations, "{:?}", d.simulations_by_step);
+    d
 }
 
 /// The diagnosis's setup for `rec`: the baseline θ, the whole catalogue, α = 0.01.
@@ -276,6 +279,7 @@ impl Hidden {
             s.measurement.volume_window_s = 0.03;
         }
         let diagnosis = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
+        assert_eq!(diagnosis.dispatches.iter().sum::<usize>(), diagnosis.simulations, "{cause}: batches and count");
         eprintln!(
             "{cause} {effect:?} (seed {seed}, noisy {noisy}): {} simulations\n{}",
             diagnosis.simulations,

@@ -13,6 +13,8 @@ use super::setup::{DiagnosisError, Evaluators, Setup};
 use super::space::{Fitted, Space};
 use super::start::{one_step_points, profile_points};
 use super::verdict::{decide, Decided, Grounds};
+use crate::calibration::objective::Objective;
+use crate::calibration::optim::{EvalFailure, Evaluator, Iteration};
 use crate::calibration::parameter::{Param, Parameter};
 use std::collections::BTreeMap;
 
@@ -27,6 +29,48 @@ const MAX_REFITS: usize = 2;
 /// [`MAX_REFITS`] times, each refit recorded. A baseline still beaten after those is
 /// reported unsettled, and its verdict names no cause.
 pub fn diagnose(
+    setup: &Setup,
+    ev: &mut dyn Evaluators,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Diagnosis, DiagnosisError> {
+    let mut dispatched = Dispatches { inner: ev, sizes: Vec::new() };
+    let mut d = diagnose_from(setup, &mut dispatched, progress)?;
+    d.dispatches = dispatched.sizes;
+    Ok(d)
+}
+
+/// The evaluators of a diagnosis, every batch's size recorded ([`Diagnosis::dispatches`]).
+struct Dispatches<'a> {
+    inner: &'a mut dyn Evaluators,
+    sizes: Vec<usize>,
+}
+
+impl Evaluators for Dispatches<'_> {
+    fn evaluator(&mut self, objective: &Objective) -> Result<Box<dyn Evaluator + '_>, DiagnosisError> {
+        let Dispatches { inner, sizes } = self;
+        Ok(Box::new(BatchSizes { inner: inner.evaluator(objective)?, sizes }))
+    }
+}
+
+/// An evaluator recording the size of each batch it is handed.
+struct BatchSizes<'a> {
+    inner: Box<dyn Evaluator + 'a>,
+    sizes: &'a mut Vec<usize>,
+}
+
+impl Evaluator for BatchSizes<'_> {
+    fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
+        self.sizes.push(points.len());
+        self.inner.evaluate(points)
+    }
+
+    fn iteration_done(&mut self, iteration: &Iteration) {
+        self.inner.iteration_done(iteration);
+    }
+}
+
+/// [`diagnose`] over evaluators that record their batches.
+fn diagnose_from(
     setup: &Setup,
     ev: &mut dyn Evaluators,
     progress: &mut dyn FnMut(&str),
@@ -152,6 +196,7 @@ fn attempt(
         significance: alpha,
         simulations: space.simulations,
         simulations_by_step: space.steps.clone(),
+        dispatches: Vec::new(),
         baseline_refits: Vec::new(),
         baseline_unsettled: false,
     };

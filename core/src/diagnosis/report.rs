@@ -34,6 +34,10 @@ pub struct Diagnosis {
     pub simulations: usize,
     /// Where they went: each step of each round (a refit's round thrown away included).
     pub simulations_by_step: Vec<StepCount>,
+    /// The size of every batch handed to the evaluators, in order: the diagnosis's critical
+    /// path on W workers is Σ ⌈b / W⌉ simulations' time plus one dispatch each (issue 30's
+    /// scaling model, `bench/diagnosis-scaling.sh`).
+    pub dispatches: Vec<usize>,
     /// The baseline's refits: each time an extended fit's θ̂ with ψ at its neutral value fitted
     /// better than the baseline did, the baseline was refitted from there and the diagnosis
     /// made again (the last is the one reported).
