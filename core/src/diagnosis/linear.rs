@@ -42,7 +42,7 @@ impl Linear {
             let mut e = ev.evaluator(&space.objective(&space.ids))?;
             columns(e.as_mut(), &centre, &space.upper, &scale, space.setup.optimiser.evaluation_precision)?
         };
-        space.simulations += space.ids.len() + 1;
+        space.simulations += sensitivity.evaluations;
         if let Some((id, why)) =
             space.ids.iter().zip(&sensitivity.failed).take(p).find_map(|(n, f)| Some((n, f.as_ref()?)))
         {

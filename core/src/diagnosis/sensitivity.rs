@@ -20,6 +20,8 @@ pub(super) struct Columns {
     pub centre: Vec<f64>,
     /// Why a column could not be formed (both steps failed); `None` where it was.
     pub failed: Vec<Option<String>>,
+    /// The simulations run: the centre, every column, and every retry.
+    pub evaluations: usize,
 }
 
 /// The columns at `centre`, stepping √precision × `scale` away (towards the inside of `upper`
@@ -49,6 +51,7 @@ pub(super) fn columns(
     };
     let mut points = vec![centre.to_vec()];
     points.extend((0..k).map(|i| stepped(i, steps[i])));
+    let mut evaluations = points.len();
     let mut results = e.evaluate(&points).into_iter();
     let base = results.next().expect("the centre").map_err(DiagnosisError::AtBaseline)?;
     let mut outputs: Vec<Result<Vec<f64>, EvalFailure>> = results.collect();
@@ -60,6 +63,7 @@ pub(super) fn columns(
             break;
         }
         let again = e.evaluate(&failed.iter().map(|&i| stepped(i, retry * steps[i])).collect::<Vec<_>>());
+        evaluations += failed.len();
         for (&i, r) in failed.iter().zip(again) {
             steps[i] *= retry;
             let before =
@@ -75,7 +79,7 @@ pub(super) fn columns(
             Err(why) => failed[i] = Some(why.to_string()),
         }
     }
-    Ok(Columns { jac, centre: base, failed })
+    Ok(Columns { jac, centre: base, failed, evaluations })
 }
 
 #[cfg(test)]
@@ -117,6 +121,8 @@ mod tests {
         let c = columns(&mut e, &[1.0, 1.0], &[10.0, 10.0], &[1.0, 1.0], 1e-12).unwrap();
         assert!(c.failed.iter().all(Option::is_none), "{:?}", c.failed);
         assert!((c.jac[(1, 1)] - 3.0).abs() < 1e-6, "{}", c.jac);
+        // The centre and two columns, then x₁ the other way and at a tenth: five simulations.
+        assert_eq!(c.evaluations, 5);
     }
 
     #[test]
