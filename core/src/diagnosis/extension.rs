@@ -8,7 +8,7 @@ use super::linear::Linear;
 use super::report::{Bound, Candidate, Estimate, Test};
 use super::score::Side;
 use super::setup::{DiagnosisError, Evaluators};
-use super::space::{Fitted, Space};
+use super::space::{point_of, Fitted, Space};
 use super::statistics::Gain;
 use crate::calibration::optim::Report;
 use crate::calibration::parameter::Param;
@@ -76,7 +76,7 @@ pub fn complete(
         .map(|(_, &col)| col)
         .collect();
     cand.lack_of_fit = Some(lack_of_fit(&space.signals, &f.model, &lin.weighted(&design)));
-    let point = space.point(at, &columns, &f.report.theta);
+    let point = point_of(at, &columns, &f.report.theta);
     cand.heldout_rms = space.predict(ev, &point)?;
     let rss = space.rss(&f.model);
     cand.rss_fitted = Some(rss);

@@ -256,11 +256,6 @@ impl<'a> Space<'a> {
             .collect()
     }
 
-    /// `centre` (every column's value) with the fitted values `theta` at `columns`.
-    pub fn point(&self, centre: &[f64], columns: &[usize], theta: &[f64]) -> Vec<f64> {
-        point_of(centre, columns, theta)
-    }
-
     /// The weighted squared residuals w (d − m)² of `model` against the recording.
     fn squares<'m>(&'m self, model: &'m [f64]) -> impl Iterator<Item = f64> + 'm {
         let p = &self.problem;
@@ -291,7 +286,7 @@ impl<'a> Space<'a> {
 }
 
 /// `centre` (every column's value) with the values `theta` at `columns`.
-fn point_of(centre: &[f64], columns: &[usize], theta: &[f64]) -> Vec<f64> {
+pub fn point_of(centre: &[f64], columns: &[usize], theta: &[f64]) -> Vec<f64> {
     let mut x = centre.to_vec();
     for (&c, t) in columns.iter().zip(theta) {
         x[c] = *t;

@@ -90,7 +90,16 @@ pub fn minimise(problem: &Problem, start: &[f64], opts: &Options, eval: &mut dyn
     let mut run = Run { p: problem, opts, eval: Counted::new(eval), history: Vec::new() };
     if let Err(e) = problem.validate(start).and_then(|_| opts.validate()) {
         let reason = e.to_string();
-        return run.report(start.to_vec(), f64::NAN, f64::NAN, f64::NAN, Termination::DidNotRun { reason }, 0, None);
+        return run.report(
+            start.to_vec(),
+            f64::NAN,
+            f64::NAN,
+            f64::NAN,
+            Termination::DidNotRun { reason },
+            0,
+            None,
+            None,
+        );
     }
     run.go(start)
 }
@@ -170,7 +179,7 @@ impl Run<'_> {
             let termination = self.unavailable().unwrap_or(Termination::EvaluationFailed {
                 reason: format!("the model could not be evaluated at the start point{why}"),
             });
-            return self.report(start.to_vec(), f64::NAN, f64::NAN, f64::NAN, termination, 0, None);
+            return self.report(start.to_vec(), f64::NAN, f64::NAN, f64::NAN, termination, 0, None, None);
         }
         let initial = cur.cost;
         let floor = self.rounding_floor();
@@ -275,9 +284,7 @@ impl Run<'_> {
         let step_left =
             final_jacobian.as_ref().zip(unc.as_ref()).and_then(|(jr, u)| self.step_left(&cur, jr, &u.std_errors));
         let theta = cur.theta.clone();
-        let mut report = self.report(theta, cur.cost, initial, pg, termination, k, unc);
-        report.step_left_se = step_left;
-        report
+        self.report(theta, cur.cost, initial, pg, termination, k, unc, step_left)
     }
 
     /// The Gauss–Newton step from where the run stopped to the linearised optimum, each component
@@ -416,6 +423,7 @@ impl Run<'_> {
         termination: Termination,
         iterations: usize,
         unc: Option<super::Uncertainty>,
+        step_left_se: Option<Vec<f64>>,
     ) -> Report {
         let active_bounds = theta
             .iter()
@@ -442,7 +450,7 @@ impl Run<'_> {
             history: std::mem::take(&mut self.history),
             active_bounds,
             uncertainty: unc,
-            step_left_se: None,
+            step_left_se,
         }
     }
 }
