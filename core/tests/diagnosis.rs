@@ -179,7 +179,7 @@ fn summary(d: &Diagnosis) -> String {
                 c.lr.map(|t| t.p_value),
                 c.delta_bic,
                 c.lack_of_fit.map(|l| (l.statistic, l.p_value)),
-                c.parameters.iter().map(|p| (p.value, p.std_error)).collect::<Vec<_>>(),
+                c.parameters.iter().map(|p| (p.value, p.std_error, p.step_left_se)).collect::<Vec<_>>(),
                 c.stop_reason.as_ref().map_or(String::new(), |r| format!(" ({r})"))
             )
         })
@@ -483,15 +483,19 @@ fn two_at_a_time<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync + Sen
 /// are right), the mean z (bias), Σz² against χ²'s central 99 % range — so the logs of runs over
 /// parts of the catalogue (`LVCAL_COVERAGE_CAUSES=a,b`) add up. It asserts only what a working
 /// diagnosis cannot miss: at least 80 % named first and 85 % covered over what ran.
+/// `LVCAL_COVERAGE_SEEDS=a,b` reruns only those seeds of the causes chosen.
 #[test]
 #[ignore = "≈ 2 h on two cores: bench/diagnosis-coverage.sh"]
 fn coverage_over_twenty_seeds_per_cause() {
     let only = std::env::var("LVCAL_COVERAGE_CAUSES").ok();
+    let seeds = std::env::var("LVCAL_COVERAGE_SEEDS").ok();
+    let chosen = |seed: u64| seeds.as_deref().is_none_or(|s| s.split(',').any(|x| x == seed.to_string()));
     let runs: Vec<Case> = HIDDEN
         .iter()
         .enumerate()
         .filter(|(_, (cause, _))| only.as_deref().is_none_or(|o| o.split(',').any(|c| c == *cause)))
         .flat_map(|(i, &(cause, _))| (0..20).map(move |k| (cause, 2000 + 100 * i as u64 + k, true)))
+        .filter(|&(_, seed, _)| chosen(seed))
         .collect();
     let verdicts: Vec<(bool, Vec<f64>)> = in_pairs(runs)
         .into_iter()

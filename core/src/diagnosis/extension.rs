@@ -109,5 +109,6 @@ pub fn estimate(report: &Report, i: usize, id: Param, neutral: Option<f64>) -> E
         ci95: unc.map(|u| [u.ci95[i].0, u.ci95[i].1]).filter(|c| c[0].is_finite()),
         neutral,
         at_bound,
+        step_left_se: report.step_left_se.as_ref().map(|s| s[i]).filter(|s| s.is_finite()),
     }
 }

@@ -98,6 +98,7 @@ impl Tests {
                         ci95: None,
                         neutral: Some(v),
                         at_bound: None,
+                        step_left_se: None,
                     }
                 })
                 .collect(),

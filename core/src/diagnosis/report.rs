@@ -136,6 +136,10 @@ pub struct Estimate {
     /// The bound the fit ended on, if any: the value is the constraint's, not the data's.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub at_bound: Option<Bound>,
+    /// The Gauss–Newton step the fit left in this parameter, in its standard errors (≈ 0 at a
+    /// solution; a stall's size otherwise; none where a bound holds it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub step_left_se: Option<f64>,
 }
 
 /// A bound of a parameter's range.
