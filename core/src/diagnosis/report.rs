@@ -137,7 +137,7 @@ pub struct Estimate {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub at_bound: Option<Bound>,
     /// The Gauss–Newton step the fit left in this parameter, in its standard errors (≈ 0 at a
-    /// solution; a stall's size otherwise; none where a bound holds it).
+    /// solution; a stall's size otherwise; 0 where a bound holds it).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub step_left_se: Option<f64>,
 }

@@ -90,16 +90,7 @@ pub fn minimise(problem: &Problem, start: &[f64], opts: &Options, eval: &mut dyn
     let mut run = Run { p: problem, opts, eval: Counted::new(eval), history: Vec::new() };
     if let Err(e) = problem.validate(start).and_then(|_| opts.validate()) {
         let reason = e.to_string();
-        return run.report(
-            start.to_vec(),
-            f64::NAN,
-            f64::NAN,
-            f64::NAN,
-            Termination::DidNotRun { reason },
-            0,
-            None,
-            None,
-        );
+        return run.unrun(start, Termination::DidNotRun { reason });
     }
     run.go(start)
 }
@@ -179,7 +170,7 @@ impl Run<'_> {
             let termination = self.unavailable().unwrap_or(Termination::EvaluationFailed {
                 reason: format!("the model could not be evaluated at the start point{why}"),
             });
-            return self.report(start.to_vec(), f64::NAN, f64::NAN, f64::NAN, termination, 0, None, None);
+            return self.unrun(start, termination);
         }
         let initial = cur.cost;
         let floor = self.rounding_floor();
@@ -411,6 +402,12 @@ impl Run<'_> {
             z.len(),
             (0..z.len()).map(|i| z[i].clamp(self.p.lower[i] / scale[i], self.p.upper[i] / scale[i])),
         )
+    }
+
+    /// The report of a run that stopped before its first evaluation counted: at the start, no
+    /// cost, no iterations, no uncertainty.
+    fn unrun(&mut self, start: &[f64], termination: Termination) -> Report {
+        self.report(start.to_vec(), f64::NAN, f64::NAN, f64::NAN, termination, 0, None, None)
     }
 
     #[allow(clippy::too_many_arguments)]
