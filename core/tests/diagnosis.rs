@@ -729,3 +729,29 @@ fn two_causes_hidden_at_once_are_both_named() {
     named.sort();
     assert_eq!(named, ["asynchronous_activation", "volume_offset"], "{}\n{}", summary(&d), steps.join("\n"));
 }
+
+/// What a difference Jacobian rests on: the outputs are a smooth function of the parameters at
+/// the scale of its steps (√ε·x ≈ 2 µs for an activation delay of 20 ms). Twelve delays 2 µs
+/// apart around seed 2203's coverage recording (range fixed before the first run): the second
+/// differences of every sampled output stay below a thousandth of the noise. Before the beat's
+/// retries from the last state the early-IVC step at 15–20 ms failed for some delays and not
+/// others — its cut step added a grid point, so the pressure sampled at 16 ms jumped by 0.34 σ —
+/// and at one delay Newton wandered to a second equilibrium (5.41 kPa for 1.68): the coverage
+/// run's fits at these seeds stopped 4–6 standard errors off, with standard errors read from
+/// the jumps.
+#[test]
+fn the_outputs_are_smooth_in_a_parameter_at_a_difference_step() {
+    let d0 = effect("asynchronous_activation", 2203)[0].1;
+    let rec = recording_with(model(), &[("activation_longitudinal_s", d0)], None, 2203, None);
+    let n = rec.time_s.len();
+    let outputs = BeatOutputs::series(rec.time_s, Default::default());
+    let mut bm = BeatModel::new(model(), vec![id("activation_longitudinal_s")], outputs, Par::Seq).unwrap();
+    let y: Vec<Vec<f64>> = (-14..=-3).map(|k| bm.outputs(&[d0 + k as f64 * 2e-6]).unwrap()).collect();
+    let sigma = |i: usize| if i < n { NOISE.0 } else { NOISE.1 };
+    let worst = (1..y.len() - 1)
+        .flat_map(|k| (0..2 * n).map(move |i| (k, i)))
+        .map(|(k, i)| ((y[k + 1][i] - 2.0 * y[k][i] + y[k - 1][i]).abs() / sigma(i), k, i))
+        .fold((0.0, 0, 0), |a, b| if b.0 > a.0 { b } else { a });
+    eprintln!("largest second difference {:.2e} σ", worst.0);
+    assert!(worst.0 <= 1e-3, "second difference {:.3} σ at delay {} of 12, output {}", worst.0, worst.1, worst.2);
+}

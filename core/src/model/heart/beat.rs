@@ -364,12 +364,46 @@ impl Heart {
         best.1
     }
 
-    /// One step of length `h` from `now`; Err(()) when Newton fails.
+    /// One step of length `h` from `now`; Err(()) when Newton fails from the predictor and from
+    /// the last state. The step keeps its length whichever start converges, so a geometric
+    /// schedule's grid — and the outputs sampled from the trace — do not depend on which Newton
+    /// path a step took; likewise a solution whose pressure left the predictor's by more than
+    /// [`BRANCH_JUMP`] is solved again from the last state, and the one nearer the predictor
+    /// kept. (On the coarse test wall an early-IVC step failed for some activation delays and
+    /// not for others 2 µs away — its cut added a grid point, and the pressure sampled at 16 ms
+    /// jumped by 0.34 σ — and at one delay Newton wandered to a second equilibrium of the same
+    /// volume, 5.41 kPa for 1.68.)
     fn step(&mut self, ctx: &PhaseContext, now: &State, past: &[State], h: f64) -> Result<State, ()> {
+        let problem = self.problem_at(now.t + h, Some((&now.u, h)));
+        let predicted = self.predict(&problem, now, past, now.t + h);
+        let p_predicted = predicted.1;
+        let first = self.step_from(ctx, &problem, now, h, predicted);
+        if past.is_empty() {
+            return first;
+        }
+        let off = |s: &State| (s.p - p_predicted).abs();
+        let jumped = |s: &State| off(s) > BRANCH_JUMP.0 * (p_predicted - now.p).abs() + BRANCH_JUMP.1;
+        match first {
+            Ok(s) if !jumped(&s) => Ok(s),
+            Ok(s) => match self.step_from(ctx, &problem, now, h, (now.u.clone(), now.p)) {
+                Ok(r) if off(&r) < off(&s) => Ok(r),
+                _ => Ok(s),
+            },
+            Err(()) => self.step_from(ctx, &problem, now, h, (now.u.clone(), now.p)),
+        }
+    }
+
+    /// The step of length `h` from `now` to `problem`'s time, Newton starting at `(u, p)`.
+    fn step_from(
+        &mut self,
+        ctx: &PhaseContext,
+        problem: &Problem,
+        now: &State,
+        h: f64,
+        (mut u, mut p): (Vec<f64>, f64),
+    ) -> Result<State, ()> {
         let t = now.t + h;
         let c = &self.lv.cycle;
-        let problem = self.problem_at(t, Some((&now.u, h)));
-        let (mut u, mut p) = self.predict(&problem, now, past, t);
         let afterload = self.lv.afterload;
         let relation = afterload.step(h, &ctx.volume, &ctx.capacitor, &ctx.flow);
         let side = match ctx.phase {
@@ -385,7 +419,7 @@ impl Heart {
         };
         let (disc, height) = (self.disc.clone(), self.lv.ventricle.reference().base_height_mm);
         self.solver
-            .solve_bordered(&problem, &mut u, &mut p, side, &|u| cavity_volume(&disc, u, height))
+            .solve_bordered(problem, &mut u, &mut p, side, &|u| cavity_volume(&disc, u, height))
             .map_err(|_| ())?;
         let v = self.volume(&u);
         let (flow, capacitor) = match ctx.phase {
@@ -396,6 +430,11 @@ impl Heart {
         Ok(State { t, u, p, v, flow, capacitor })
     }
 }
+
+/// A step's pressure has left its branch when it differs from the predictor's by more than
+/// `.0` × the predicted change plus `.1` kPa: a second equilibrium of the same volume, not the
+/// trace's curvature (which the step's error estimate sees at a fraction of the change).
+const BRANCH_JUMP: (f64, f64) = (3.0, 0.1);
 
 /// The fibre, sarcomere rest length and activation time at every point that carries active
 /// stress.
