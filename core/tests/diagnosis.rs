@@ -34,10 +34,12 @@ impl Evaluators for InProcess {
 /// 7.2's P_end = 0 kPa, which this wall reaches: with those values it ejects far below its
 /// unloaded volume): with them its beat ends (the defaults are chosen for the 363-particle
 /// wall). With four particles
-/// around, it keeps supports of two spacings along the wall: the default 1.5 leaves this wall
-/// too coarse for the hidden effects to be told apart (the inertance came out 4.7 standard
-/// errors off). With the default mitral opening (1 kPa) its IVR ends earlier and the ringing
-/// below falls short of significance (p = 0.012).
+/// around, it keeps supports of two spacings along the wall, for cost: with the default
+/// [2, 1.5, 1.5] the hidden inertance (seed 107) is named first and sized as well,
+/// 9.913 ± 0.118 ·10⁻⁸ for 9.848 (z = +0.55), but in 531 simulations for 226. (It came out
+/// 4.7 standard errors off there while the beat's outputs jumped with the parameters.) With
+/// the default mitral opening (1 kPa) its IVR ends earlier and the ringing below falls short
+/// of significance (p = 0.012).
 fn model() -> HeartModel {
     let mut lv = HeartModel::thesis([2, 6, 4]);
     lv.ventricle.discretisation.support = lvcal_core::numerics::discretisation::Support::Uniform(2.0);
@@ -728,6 +730,12 @@ fn two_causes_hidden_at_once_are_both_named() {
     let mut named: Vec<&str> = d.cause.iter().chain(&d.also).map(|s| s.as_str()).collect();
     named.sort();
     assert_eq!(named, ["asynchronous_activation", "volume_offset"], "{}\n{}", summary(&d), steps.join("\n"));
+    // The report draws the pair's joint fit, not the first cause's alone.
+    let (label, drawn) = d.drawn().expect("a fitted model to draw");
+    let kept = d.forward.iter().rev().find(|s| s.kept).expect("a kept step");
+    assert_eq!(label, format!("{} + {}", kept.to.join(" + "), kept.added.cause));
+    assert_eq!(Some(drawn), kept.added.model.as_deref());
+    assert_ne!(Some(drawn), d.candidates[0].model.as_deref(), "the joint fit differs from the single one");
 }
 
 /// What a difference Jacobian rests on: the outputs are a smooth function of the parameters at

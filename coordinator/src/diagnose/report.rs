@@ -211,9 +211,11 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
 }
 
 /// The plots, as (file name, SVG): each signal's data beside the baseline and the best
-/// candidate (the aortic pressure in the pressure's plot), the residuals, the candidates.
+/// extension ([`Diagnosis::drawn`]: the causes kept together, else the best candidate; the
+/// aortic pressure in the pressure's plot), the residuals, the candidates.
 pub fn plots(d: &Diagnosis, rec: &Recording) -> anyhow::Result<Vec<(String, String)>> {
-    let best = d.candidates.first().filter(|c| c.fitted).and_then(|c| c.model.as_ref().map(|m| (c.cause.as_str(), m)));
+    let drawn = d.drawn();
+    let best = drawn.as_ref().map(|(label, m)| (label.as_str(), *m));
     let signals = with_offsets(rec);
     let mut files = Vec::new();
     for (name, unit) in [("pressure", "pressure (kPa)"), ("volume", "volume (mm³)")] {
@@ -255,7 +257,7 @@ pub fn plots(d: &Diagnosis, rec: &Recording) -> anyhow::Result<Vec<(String, Stri
 fn frame_loops<'a>(
     d: &Diagnosis,
     signals: &[(&'static str, usize, Signal)],
-    best: Option<(&'a str, &Vec<f64>)>,
+    best: Option<(&'a str, &[f64])>,
 ) -> Option<Vec<Series<'a>>> {
     let find = |name: &str| signals.iter().find(|(n, ..)| *n == name);
     let ((_, kp, p), (_, kv, v)) = (find("pressure")?, find("volume")?);

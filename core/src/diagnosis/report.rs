@@ -49,6 +49,22 @@ pub struct Diagnosis {
     pub baseline_unsettled: bool,
 }
 
+impl Diagnosis {
+    /// The model a report draws beside the baseline, with its label: the joint fit of the
+    /// causes the forward step kept together (`a + b`, as [`Diagnosis::closest`] names them),
+    /// else the best fitted candidate.
+    pub fn drawn(&self) -> Option<(String, &[f64])> {
+        let joint = self.forward.iter().rev().find(|s| s.kept).and_then(|s| {
+            let names: Vec<&str> = s.to.iter().map(String::as_str).chain([s.added.cause.as_str()]).collect();
+            Some((names.join(" + "), s.added.model.as_deref()?))
+        });
+        joint.or_else(|| {
+            let best = self.candidates.first().filter(|c| c.fitted)?;
+            Some((best.cause.clone(), best.model.as_deref()?))
+        })
+    }
+}
+
 /// The simulations one step of a diagnosis asked for (answered by a worker, or by the
 /// evaluation log on a resume): where a diagnosis's cost goes (issue 30).
 #[derive(Clone, Debug, PartialEq, Serialize)]
