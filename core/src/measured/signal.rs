@@ -92,17 +92,19 @@ pub fn median(values: &[f64]) -> f64 {
 }
 
 /// The samples of the maxima of the runs where `y` exceeds `threshold`, runs closer than
-/// `min_separation_s` merged (their larger maximum kept).
+/// `min_separation_s` merged (their larger maximum kept). A NaN — a sample, or a threshold
+/// from a trace whose derivative overflowed — exceeds nothing.
 fn peaks_above(t: &[f64], y: &[f64], threshold: f64, min_separation_s: f64) -> Vec<usize> {
+    let above = |k: usize| y[k] > threshold;
     let mut peaks: Vec<usize> = Vec::new();
     let mut k = 0;
     while k < y.len() {
-        if y[k] <= threshold {
+        if !above(k) {
             k += 1;
             continue;
         }
         let start = k;
-        while k < y.len() && y[k] > threshold {
+        while k < y.len() && above(k) {
             k += 1;
         }
         let top = (start..k).max_by(|&a, &b| y[a].total_cmp(&y[b])).expect("a run is not empty");
@@ -191,6 +193,18 @@ mod tests {
 
     fn grid(n: usize, dt: f64) -> Vec<f64> {
         (0..n).map(|k| k as f64 * dt).collect()
+    }
+
+    /// A NaN exceeds nothing: a NaN sample ends a run, a NaN threshold finds no peak (a trace
+    /// of 1e306 kPa, whose differences overflow, once panicked here: found by tests/fuzz.rs).
+    #[test]
+    fn peaks_above_passes_over_nan() {
+        let t = grid(7, 0.1);
+        let y = [0.0, 2.0, f64::NAN, 3.0, 0.0, 5.0, 0.0];
+        assert_eq!(peaks_above(&t, &y, 1.0, 0.0), vec![1, 3, 5]);
+        assert!(peaks_above(&t, &y, f64::NAN, 0.0).is_empty());
+        let overflowed = [0.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 1e306];
+        assert!(upstrokes(&grid(5, 0.1), &overflowed, 0.2).len() <= 2);
     }
 
     #[test]
