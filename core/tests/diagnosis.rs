@@ -730,11 +730,13 @@ fn two_causes_hidden_at_once_are_both_named() {
     let mut named: Vec<&str> = d.cause.iter().chain(&d.also).map(|s| s.as_str()).collect();
     named.sort();
     assert_eq!(named, ["asynchronous_activation", "volume_offset"], "{}\n{}", summary(&d), steps.join("\n"));
-    // The report draws the pair's joint fit, not the first cause's alone.
+    // The report draws the pair's joint fit, labelled with the causes the verdict names in
+    // order, not the first cause's single fit.
     let (label, drawn) = d.drawn().expect("a fitted model to draw");
-    let kept = d.forward.iter().rev().find(|s| s.kept).expect("a kept step");
-    assert_eq!(label, format!("{} + {}", kept.to.join(" + "), kept.added.cause));
-    assert_eq!(Some(drawn), kept.added.model.as_deref());
+    let verdict_names: Vec<&str> = d.cause.iter().chain(&d.also).map(|s| s.as_str()).collect();
+    assert_eq!(label, verdict_names.join(" + "));
+    let last_added = d.forward.iter().find(|s| s.added.cause == *verdict_names[verdict_names.len() - 1]);
+    assert_eq!(Some(drawn), last_added.and_then(|s| s.added.model.as_deref()), "the step that added the last cause");
     assert_ne!(Some(drawn), d.candidates[0].model.as_deref(), "the joint fit differs from the single one");
 }
 

@@ -203,8 +203,9 @@ mod tests {
         let y = [0.0, 2.0, f64::NAN, 3.0, 0.0, 5.0, 0.0];
         assert_eq!(peaks_above(&t, &y, 1.0, 0.0), vec![1, 3, 5]);
         assert!(peaks_above(&t, &y, f64::NAN, 0.0).is_empty());
+        // Its 99.5 % quantile (nearest rank, NaN sorted last) is the NaN: no upstroke.
         let overflowed = [0.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 1e306];
-        assert!(upstrokes(&grid(5, 0.1), &overflowed, 0.2).len() <= 2);
+        assert!(upstrokes(&grid(5, 0.1), &overflowed, 0.2).is_empty());
     }
 
     #[test]

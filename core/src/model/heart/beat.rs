@@ -378,18 +378,17 @@ impl Heart {
         let predicted = self.predict(&problem, now, past, now.t + h);
         let p_predicted = predicted.1;
         let first = self.step_from(ctx, &problem, now, h, predicted);
-        if past.is_empty() {
-            return first;
-        }
         let off = |s: &State| (s.p - p_predicted).abs();
         let jumped = |s: &State| off(s) > BRANCH_JUMP.0 * (p_predicted - now.p).abs() + BRANCH_JUMP.1;
-        match first {
-            Ok(s) if !jumped(&s) => Ok(s),
-            Ok(s) => match self.step_from(ctx, &problem, now, h, (now.u.clone(), now.p)) {
-                Ok(r) if off(&r) < off(&s) => Ok(r),
-                _ => Ok(s),
-            },
-            Err(()) => self.step_from(ctx, &problem, now, h, (now.u.clone(), now.p)),
+        // The first step's predictor is the last state already: nothing to solve again.
+        if past.is_empty() || first.as_ref().is_ok_and(|s| !jumped(s)) {
+            return first;
+        }
+        let again = self.step_from(ctx, &problem, now, h, (now.u.clone(), now.p));
+        match (first, again) {
+            (Ok(s), Ok(r)) => Ok(if off(&r) < off(&s) { r } else { s }),
+            (Ok(s), Err(())) => Ok(s),
+            (Err(()), again) => again,
         }
     }
 
