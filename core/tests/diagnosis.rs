@@ -752,16 +752,48 @@ fn two_causes_hidden_at_once_are_both_named() {
 #[test]
 fn the_outputs_are_smooth_in_a_parameter_at_a_difference_step() {
     let d0 = effect("asynchronous_activation", 2203)[0].1;
-    let rec = recording_with(model(), &[("activation_longitudinal_s", d0)], None, 2203, None);
-    let n = rec.time_s.len();
-    let outputs = BeatOutputs::series(rec.time_s, Default::default());
-    let mut bm = BeatModel::new(model(), vec![id("activation_longitudinal_s")], outputs, Par::Seq).unwrap();
-    let y: Vec<Vec<f64>> = (-14..=-3).map(|k| bm.outputs(&[d0 + k as f64 * 2e-6]).unwrap()).collect();
-    let sigma = |i: usize| if i < n { NOISE.0 } else { NOISE.1 };
-    let worst = (1..y.len() - 1)
-        .flat_map(|k| (0..2 * n).map(move |i| (k, i)))
-        .map(|(k, i)| ((y[k + 1][i] - 2.0 * y[k][i] + y[k - 1][i]).abs() / sigma(i), k, i))
-        .fold((0.0, 0, 0), |a, b| if b.0 > a.0 { b } else { a });
+    let delays: Vec<f64> = (-14..=-3).map(|k| d0 + k as f64 * 2e-6).collect();
+    let worst = largest_second_difference("asynchronous_activation", 2203, &delays);
     eprintln!("largest second difference {:.2e} σ", worst.0);
     assert!(worst.0 <= 1e-3, "second difference {:.3} σ at delay {} of 12, output {}", worst.0, worst.1, worst.2);
+}
+
+/// The largest second difference, in noise units, of the outputs sampled at `cause`'s coverage
+/// recording of `seed` (its one parameter at `values`, the rest at the recording's), with the
+/// value's index and the output's; a beat that fails panics with its reason.
+fn largest_second_difference(cause: &str, seed: u64, values: &[f64]) -> (f64, usize, usize) {
+    let hidden = effect(cause, seed);
+    let rec = recording_with(model(), &hidden, None, seed, None);
+    let n = rec.time_s.len();
+    let outputs = BeatOutputs::series(rec.time_s, Default::default());
+    let mut bm = BeatModel::new(model(), vec![id(hidden[0].0)], outputs, Par::Seq).unwrap();
+    let y: Vec<Vec<f64>> = values
+        .iter()
+        .map(|&v| bm.outputs(&[v]).unwrap_or_else(|e| panic!("{} = {v:.7}: {}", hidden[0].0, e.reason)))
+        .collect();
+    let sigma = |i: usize| if i < n { NOISE.0 } else { NOISE.1 };
+    (1..y.len() - 1)
+        .flat_map(|k| (0..2 * n).map(move |i| (k, i)))
+        .map(|(k, i)| ((y[k + 1][i] - 2.0 * y[k][i] + y[k - 1][i]).abs() / sigma(i), k, i))
+        .fold((0.0, 0, 0), |a, b| if b.0 > a.0 { b } else { a })
+}
+
+/// The pericardium's columns (a failing bench: `cargo test --release -p lvcal-core --test
+/// diagnosis a_stiff_pericardium -- --ignored --nocapture`). The coverage bench's seed 3000
+/// fitted k = 0.0920 ± 1.5·10⁻⁸ kPa/mm (truth 0.0869, z = 3·10⁵). Twelve stiffnesses 10⁻⁷
+/// apart from the fit's 0.0920, at the recording's other parameters:
+/// seven beats fail — "the aortic valve never opens: IVC pressure peaked at 1.690 kPa at
+/// t = 0.0083 s" — and five run, the step after 8.21 ms landing at 8.30, 8.97 or 9.73 ms. Near
+/// 8 ms into IVC the wall has a second equilibrium of the same volume at a lower pressure
+/// (the beats that run pass 1.708 kPa at 8.97 ms, below the line through their neighbours),
+/// which the Newton steps fall into or not with k; a fall of the IVC pressure reads as a
+/// twitch that peaked below P_open. Solving again from the last state does not leave the
+/// lower equilibrium, and a fall allowance of 5 % of the rise does not cover it (both
+/// measured). The standard errors the diagnosis reads off such columns are not the data's.
+#[test]
+#[ignore]
+fn a_stiff_pericardium_leaves_the_beat_smooth_at_a_difference_step() {
+    let stiffnesses: Vec<f64> = (0..12).map(|j| 0.0920 + j as f64 * 1e-7).collect();
+    let worst = largest_second_difference("pericardial_restraint", 3000, &stiffnesses);
+    assert!(worst.0 <= 1e-3, "second difference {:.3} σ at stiffness {} of 12, output {}", worst.0, worst.1, worst.2);
 }

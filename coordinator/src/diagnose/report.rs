@@ -154,7 +154,11 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
             c.lr.map_or("–".into(), |t| format!("{:.1e}", t.p_value)),
             c.delta_bic.map_or("–".into(), |v| format!("{v:.1}")),
             c.lack_of_fit.map_or("–".into(), |l| format!("{:.2} (p {:.1e})", l.statistic, l.p_value)),
-            if step.kept { "kept" } else { "not kept" }
+            match (step.kept, c.heldout_worse) {
+                (true, _) => "kept",
+                (false, true) => "not kept: it predicts the held-out beats worse than the fit before it (one signal by more than its noise, or all together)",
+                (false, false) => "not kept",
+            }
         );
     }
     for c in d.candidates.iter().filter(|c| c.heldout_worse) {
@@ -182,21 +186,34 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
     if !d.baseline.heldout_rms.is_empty() {
         let aortic = d.baseline.rms.aortic_kpa.is_some();
         let unit = if aortic { "LV kPa, mm³, aortic kPa" } else { "kPa, mm³" };
-        s += &format!(
-            "\n## Held-out beats (predicted, never fitted)\n\n| beat | baseline RMS ({unit}) | with the cause |\n|---:|---|---|\n"
-        );
-        let cell = |p: &Prediction| match p {
-            Prediction::Rms(r) => format!(
+        // A column per fit: each fitted candidate, then each forward step's set.
+        let mut fits: Vec<(String, &[Prediction])> =
+            d.candidates.iter().filter(|c| c.fitted).map(|c| (format!("`{}`", c.cause), &c.heldout_rms[..])).collect();
+        for step in &d.forward {
+            let set: Vec<String> = step.to.iter().chain([&step.added.cause]).map(|t| format!("`{t}`")).collect();
+            fits.push((set.join(" + "), &step.added.heldout_rms[..]));
+        }
+        s += &format!("\n## Held-out beats (predicted, never fitted)\n\nRMS misfit ({unit}).\n\n| beat | baseline |");
+        for (label, _) in &fits {
+            s += &format!(" {label} |");
+        }
+        s += &format!("\n|---:|---|{}\n", "---|".repeat(fits.len()));
+        let cell = |p: Option<&Prediction>| match p {
+            Some(Prediction::Rms(r)) => format!(
                 "{:.3}, {:.0}{}",
                 r.pressure_kpa,
                 r.volume_mm3,
                 r.aortic_kpa.map_or(String::new(), |a| format!(", {a:.3}"))
             ),
-            Prediction::Failed { failed } => format!("failed: {failed}"),
+            Some(Prediction::Failed { failed }) => format!("failed: {failed}"),
+            None => "–".into(),
         };
         for (k, (b, h)) in d.baseline.heldout_rms.iter().zip(heldout).enumerate() {
-            let after = d.candidates.first().and_then(|c| c.heldout_rms.get(k));
-            s += &format!("| {} | {} | {} |\n", h.label, cell(b), after.map_or("–".into(), cell));
+            s += &format!("| {} | {} |", h.label, cell(Some(b)));
+            for (_, p) in &fits {
+                s += &format!(" {} |", cell(p.get(k)));
+            }
+            s += "\n";
         }
     }
     s += "\n## Simulations by step\n\n| round | step | simulations |\n|---:|---|---:|\n";

@@ -4,7 +4,7 @@
 //! sensitivity columns, linearised), Holm over them; the best significant one is fitted on top
 //! — from the best of the fit and its one-step points — and added while its gain over the
 //! fit before it is significant (Bonferroni over the candidates left), ΔBIC < 0, and the
-//! held-out beats get no worse. At most [`MOST`] causes; a step that adds nothing costs no
+//! held-out beats get no worse, signal by signal ([`heldout_worse`]). At most [`MOST`] causes; a step that adds nothing costs no
 //! simulation.
 
 use super::extension::{extend, Extended};
@@ -16,7 +16,7 @@ use super::setup::{DiagnosisError, Evaluators};
 use super::space::Space;
 use super::start::one_step_points;
 use super::statistics::holm;
-use super::verdict::{heldout_misfit, Decided, Grounds};
+use super::verdict::{heldout_worse, Decided, Grounds};
 
 /// The most causes a verdict names.
 pub const MOST: usize = 3;
@@ -96,15 +96,10 @@ pub(super) fn forward(
             }
         }
         let f = extend(space, ev, lin, (&at.point, &at.columns, at.rss), &causes[k2], &from.1, &mut cand)?;
-        let better_heldout =
-            match (heldout_misfit(&last.heldout_rms, g.noise), heldout_misfit(&cand.heldout_rms, g.noise)) {
-                (Some(before), Some(after)) => after <= before,
-                _ => true,
-            };
-        cand.heldout_worse = !better_heldout;
+        cand.heldout_worse = heldout_worse(&last.heldout_rms, &cand.heldout_rms, g.noise);
         let kept = cand.lr.is_some_and(|t| t.p_value * left.len() as f64 <= g.alpha)
             && cand.delta_bic.is_some_and(|d| d < 0.0)
-            && better_heldout;
+            && !cand.heldout_worse;
         steps.push(Step { to, added: cand.clone(), parameters: f.psi.clone(), kept });
         if !kept {
             break;

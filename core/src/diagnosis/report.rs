@@ -52,14 +52,16 @@ pub struct Diagnosis {
 impl Diagnosis {
     /// The model a report draws beside the baseline, with its label: the joint fit of the
     /// causes the forward step kept together (`a + b`, as [`Diagnosis::closest`] names them),
-    /// else the best fitted candidate.
+    /// else the cause named or closest, else the best fitted candidate.
     pub fn drawn(&self) -> Option<(String, &[f64])> {
         let joint = self.forward.iter().rev().find(|s| s.kept).and_then(|s| {
             let names: Vec<&str> = s.to.iter().map(String::as_str).chain([s.added.cause.as_str()]).collect();
             Some((names.join(" + "), s.added.model.as_deref()?))
         });
         joint.or_else(|| {
-            let best = self.candidates.first().filter(|c| c.fitted)?;
+            let named = self.cause.as_ref().or(self.closest.as_ref());
+            let fitted = || self.candidates.iter().filter(|c| c.fitted);
+            let best = fitted().find(|c| Some(&c.cause) == named).or_else(|| fitted().next())?;
             Some((best.cause.clone(), best.model.as_deref()?))
         })
     }

@@ -1,7 +1,9 @@
 //! The verdict (DESIGN §9): `explained` — the best candidate by BIC has a significant LR test
 //! (Holm over every candidate tried), ΔBIC < 0, no lack of fit left and, where beats were held
 //! out, predicts them no worse than the baseline; `no_misfit` — no lack of fit and no
-//! significant candidate; `unexplained` otherwise, with the candidate that came closest.
+//! significant candidate; `unexplained` otherwise, with the candidate that came closest (the
+//! best by BIC of the significant ones that predict the held-out beats no worse, else the
+//! best).
 //! Alternatives to a named cause: candidates as significant within 2 of its BIC, and those the
 //! data cannot tell from it ([`super::confounding`]).
 
@@ -34,21 +36,37 @@ pub struct Decided {
     pub closest: Option<String>,
 }
 
-/// The held-out beats' misfit Σ_beats Σ_signals (RMS/σ̂)², σ̂ the fitted beat's noise; ∞ where a
-/// beat failed; `None` without held-out beats.
-pub fn heldout_misfit(predictions: &[Prediction], noise: &NoiseLevels) -> Option<f64> {
+/// The held-out beats' misfit of each signal (pressure, volume, aortic where compared),
+/// Σ_beats (RMS/σ̂)², σ̂ the fitted beat's noise; ∞ where a beat failed; `None` without
+/// held-out beats.
+fn heldout_misfits(predictions: &[Prediction], noise: &NoiseLevels) -> Option<Vec<f64>> {
     if predictions.is_empty() {
         return None;
     }
-    let mut sum = 0.0;
+    let mut sums = vec![0.0; 2 + usize::from(noise.aortic_kpa.is_some())];
     for p in predictions {
-        let Prediction::Rms(r) = p else { return Some(f64::INFINITY) };
-        sum += (r.pressure_kpa / noise.pressure_kpa).powi(2) + (r.volume_mm3 / noise.volume_mm3).powi(2);
+        let Prediction::Rms(r) = p else { return Some(vec![f64::INFINITY; sums.len()]) };
+        sums[0] += (r.pressure_kpa / noise.pressure_kpa).powi(2);
+        sums[1] += (r.volume_mm3 / noise.volume_mm3).powi(2);
         if let (Some(a), Some(s)) = (r.aortic_kpa, noise.aortic_kpa) {
-            sum += (a / s).powi(2);
+            sums[2] += (a / s).powi(2);
         }
     }
-    Some(sum)
+    Some(sums)
+}
+
+/// Whether `after` predicts the held-out beats worse than `before`: their misfit summed over
+/// the signals grows, or one signal's grows by more than its noise variance per beat — a
+/// signal is not outvoted by another with more samples or less noise (the swine beat's 232
+/// pressure samples at σ̂ 0.007 kPa against its 15 volume frames at 0.68 ml), and a change
+/// smaller than the noise is not read as worse. A failed prediction is worse; without
+/// held-out beats nothing is.
+pub fn heldout_worse(before: &[Prediction], after: &[Prediction], noise: &NoiseLevels) -> bool {
+    let (Some(b), Some(a)) = (heldout_misfits(before, noise), heldout_misfits(after, noise)) else {
+        return false;
+    };
+    let beats = after.len() as f64;
+    a.iter().sum::<f64>() > b.iter().sum::<f64>() || a.iter().zip(&b).any(|(a, b)| a - b > beats)
 }
 
 /// Orders the candidates (fitted by BIC, then the rest by score), marks those that predict the
@@ -60,10 +78,8 @@ pub fn decide(candidates: &mut [Candidate], g: &Grounds) -> Decided {
         (None, Some(_)) => std::cmp::Ordering::Greater,
         (None, None) => a.score.p_value.total_cmp(&b.score.p_value),
     });
-    let before = heldout_misfit(g.baseline_heldout, g.noise);
     for c in candidates.iter_mut() {
-        let after = heldout_misfit(&c.heldout_rms, g.noise);
-        c.heldout_worse = c.fitted && before.zip(after).is_some_and(|(b, a)| a > b);
+        c.heldout_worse = c.fitted && heldout_worse(g.baseline_heldout, &c.heldout_rms, g.noise);
     }
     let decided =
         |verdict, cause, alternatives, closest| Decided { verdict, cause, also: Vec::new(), alternatives, closest };
@@ -85,7 +101,14 @@ pub fn decide(candidates: &mut [Candidate], g: &Grounds) -> Decided {
         if !g.misfit && !fitted.iter().enumerate().any(|(r, c)| significant(c, r)) {
             return decided(Verdict::NoMisfit, None, Vec::new(), None);
         }
-        return decided(Verdict::Unexplained, None, Vec::new(), Some(best.cause.clone()));
+        // The closest: the best by BIC among the significant fits that gain on the held-out
+        // beats too, else the best — a gain on the fitted beat alone can be flexibility.
+        let closest = fitted
+            .iter()
+            .enumerate()
+            .find(|(r, c)| significant(c, *r) && c.delta_bic.is_some_and(|d| d < 0.0) && !c.heldout_worse)
+            .map_or(best, |(_, c)| c);
+        return decided(Verdict::Unexplained, None, Vec::new(), Some(closest.cause.clone()));
     }
     let bic = best.delta_bic.expect("fitted");
     let mut alternatives: Vec<String> = fitted
@@ -160,15 +183,19 @@ mod tests {
     }
 
     /// The held-out beats take part: the best fit by BIC that predicts them worse than the
-    /// baseline is not named (`unexplained`, it comes closest); one that predicts them better
-    /// is, and a candidate confounded with it is its alternative.
+    /// baseline is not named (`unexplained`; the significant fit that predicts them better
+    /// comes closest, the best by BIC where none does); one that predicts them better is
+    /// named, and a candidate confounded with it is its alternative.
     #[test]
     fn a_cause_that_predicts_the_held_out_beats_worse_is_not_named() {
         let baseline = [rms(0.40)];
         let mut worse = vec![fitted("a", 1e-20, -500.0, 0.55), fitted("b", 1e-10, -100.0, 0.20)];
         let d = decide(&mut worse, &grounds(&baseline));
-        assert_eq!((d.verdict, d.closest.as_deref()), (Verdict::Unexplained, Some("a")), "{d:?}");
+        assert_eq!((d.verdict, d.closest.as_deref()), (Verdict::Unexplained, Some("b")), "{d:?}");
         assert!(worse[0].heldout_worse && !worse[1].heldout_worse);
+        let mut both = vec![fitted("a", 1e-20, -500.0, 0.55), fitted("b", 1e-10, -100.0, 0.45)];
+        let d = decide(&mut both, &grounds(&baseline));
+        assert_eq!((d.verdict, d.closest.as_deref()), (Verdict::Unexplained, Some("a")), "{d:?}");
 
         let mut better = vec![fitted("a", 1e-20, -500.0, 0.30), fitted("b", 1e-10, -100.0, 0.20)];
         better[0].confounded_with.push(Confounding {
@@ -184,6 +211,22 @@ mod tests {
         // Without held-out beats the same fit is named.
         let d = decide(&mut worse, &grounds(&[]));
         assert_eq!(d.cause.as_deref(), Some("a"));
+    }
+
+    /// Signal by signal: a fit that halves the held-out pressure misfit (0.40 → 0.20 kPa, 48
+    /// noise variances fewer) while the volume's grows from 150 to 400 mm³ (6.1 more, summed
+    /// 42 less) predicts the held-out beats worse; a volume change within its noise (150 →
+    /// 200 mm³, 0.78 more) does not count.
+    #[test]
+    fn one_signal_worse_by_more_than_its_noise_is_worse() {
+        let at =
+            |pressure_kpa: f64, volume_mm3: f64| [Prediction::Rms(Rms { pressure_kpa, volume_mm3, aortic_kpa: None })];
+        let before = at(0.40, 150.0);
+        assert!(heldout_worse(&before, &at(0.20, 400.0), &NOISE));
+        assert!(!heldout_worse(&before, &at(0.20, 200.0), &NOISE));
+        assert!(heldout_worse(&before, &at(0.41, 150.0), &NOISE), "the sum grows");
+        assert!(heldout_worse(&before, &[Prediction::Failed { failed: "diverged".into() }], &NOISE));
+        assert!(!heldout_worse(&[], &[], &NOISE));
     }
 
     /// What the next lattice gives at the baseline θ̂ is not blamed on a cause: a best fit no
