@@ -778,22 +778,20 @@ fn largest_second_difference(cause: &str, seed: u64, values: &[f64]) -> (f64, us
         .fold((0.0, 0, 0), |a, b| if b.0 > a.0 { b } else { a })
 }
 
-/// The pericardium's columns (a failing bench: `cargo test --release -p lvcal-core --test
-/// diagnosis a_stiff_pericardium -- --ignored --nocapture`). The coverage bench's seed 3000
-/// fitted k = 0.0920 ± 1.5·10⁻⁸ kPa/mm (truth 0.0869, z = 3·10⁵). Twelve stiffnesses 10⁻⁷
-/// apart from the fit's 0.0920, at the recording's other parameters:
-/// seven beats fail — "the aortic valve never opens: IVC pressure peaked at 1.690 kPa at
-/// t = 0.0083 s" — and five run, the step after 8.21 ms landing at 8.30, 8.97 or 9.73 ms. Near
-/// 8 ms into IVC the wall has a second equilibrium of the same volume at a lower pressure
-/// (the beats that run pass 1.708 kPa at 8.97 ms, below the line through their neighbours),
-/// which the Newton steps fall into or not with k; a fall of the IVC pressure reads as a
-/// twitch that peaked below P_open. Solving again from the last state does not leave the
-/// lower equilibrium, and a fall allowance of 5 % of the rise does not cover it (both
-/// measured). The standard errors the diagnosis reads off such columns are not the data's.
+/// The pericardium's columns. The coverage bench's seed 3000 fitted k = 0.0920 ± 1.5·10⁻⁸
+/// kPa/mm (truth 0.0869, z = 3·10⁵). Twelve stiffnesses 10⁻⁷ apart from the fit's 0.0920, at
+/// the recording's other parameters: before the mend seven beats failed — "the aortic valve
+/// never opens: IVC pressure peaked at 1.690 kPa at t = 0.0083 s" — and five ran, the step
+/// after 8.21 ms landing at 8.30, 8.97 or 9.73 ms. Near 8 ms into IVC the wall's equilibrium
+/// jumps to a lower pressure at the same volume (the beats that ran passed 1.708 kPa at
+/// 8.97 ms, below the line through their neighbours, and agreed again from 11.26 ms), and a
+/// fall of the IVC pressure was read as a twitch that peaked below P_open; now a fall before
+/// the earliest twitch peak is stepped through. Second differences below a thousandth of the
+/// noise, as for the activation delay.
 #[test]
-#[ignore]
 fn a_stiff_pericardium_leaves_the_beat_smooth_at_a_difference_step() {
     let stiffnesses: Vec<f64> = (0..12).map(|j| 0.0920 + j as f64 * 1e-7).collect();
     let worst = largest_second_difference("pericardial_restraint", 3000, &stiffnesses);
+    eprintln!("largest second difference {:.2e} σ", worst.0);
     assert!(worst.0 <= 1e-3, "second difference {:.3} σ at stiffness {} of 12, output {}", worst.0, worst.1, worst.2);
 }

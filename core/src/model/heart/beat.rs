@@ -15,7 +15,7 @@ use crate::mechanics::material::dashpot::Dashpot;
 use crate::mechanics::material::MaterialField;
 use crate::mechanics::solver::{load_steps, norm, NewtonSettings, SideCondition, Solver};
 use crate::mechanics::statics::Problem;
-use crate::model::active::{Contracting, FibreSite};
+use crate::model::active::{ActiveLaw, Contracting, FibreSite};
 use crate::model::cycle::{peak, Beat, BeatFailure, Landmark, LandmarkKind, Phase, Sample};
 use crate::model::ventricle::VentricleError;
 use crate::model::windkessel::History;
@@ -222,6 +222,7 @@ impl Heart {
         // Up to two accepted states before `now` in this phase, oldest first.
         let mut past: Vec<State> = Vec::new();
         let mut peak_kpa = now.p;
+        let rising_until = self.twitch_rising_until();
         let event = |s: &State| match phase {
             Phase::Ivc => (s.p - c.aortic_opening_kpa) / scales.pressure,
             Phase::Ejection => -s.flow / scales.volume,
@@ -255,7 +256,7 @@ impl Heart {
                 trial
             };
             if phase == Phase::Ivc {
-                if accepted.p < now.p && accepted.t > c.initial_step_s && !done {
+                if accepted.p < now.p && accepted.t > c.initial_step_s.max(rising_until) && !done {
                     return Err(BeatFailure::ValveNeverOpens { time_s: now.t, peak_kpa });
                 }
                 peak_kpa = peak_kpa.max(accepted.p);
@@ -275,6 +276,20 @@ impl Heart {
                 return Ok(now);
             }
             schedule.accepted(&c, now.t, estimate);
+        }
+    }
+
+    /// The time until which every site's activation still rises (the earliest twitch peak,
+    /// t_act + t0 of (3.23)): an IVC pressure that falls before it is the wall's equilibrium
+    /// jumping at the same volume (the coarse wall under a stiff pericardium snaps at 8 ms), not
+    /// a twitch that peaked below P_open. Zero for laws without a rise.
+    fn twitch_rising_until(&self) -> f64 {
+        let ActiveLaw::Guccione(g) = self.lv.contraction.law else { return 0.0 };
+        let first = self.sites.iter().flatten().map(|s| s.activation_s).fold(f64::INFINITY, f64::min);
+        if first.is_finite() {
+            first + g.t0_s
+        } else {
+            0.0
         }
     }
 
