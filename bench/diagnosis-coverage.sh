@@ -10,6 +10,7 @@
 #        bench/diagnosis-coverage.sh --read LOG...  (the table of existing logs, added up)
 set -uo pipefail
 cd "$(dirname "$0")/.."
+. bench/chi2.sh
 if [ "${1:-}" = "--read" ]; then
     shift
     logs=("$@")
@@ -21,10 +22,9 @@ else
 fi
 echo "| hidden cause | runs | named first | z within ±2 | mean z | Σz² | χ² 99 % |"
 echo "|---|---:|---:|---:|---:|---:|---:|"
-cat "${logs[@]}" | grep '^RUN ' | awk '
-function range(k, a) { a = 2 / (9 * k); lo = k * (1 - a - 2.5758 * sqrt(a)) ^ 3; hi = k * (1 - a + 2.5758 * sqrt(a)) ^ 3 }
+cat "${logs[@]}" | grep '^RUN ' | awk "$CHI2_99"'
 function row(name, r, n, k, c, s, q) {
-    range(k); printf "| %s | %d | %d | %d/%d | %+.2f | %.1f | %.1f–%.1f |\n", name, r, n, c, k, s / k, q, lo, hi
+    chi2_99(k); printf "| %s | %d | %d | %d/%d | %+.2f | %.1f | %.1f–%.1f |\n", name, r, n, c, k, s / k, q, lo, hi
 }
 {
     cause = $2; if (!(cause in runs)) order[++m] = cause

@@ -12,6 +12,7 @@
 # instead of rerunning with `--read LOG`).
 set -uo pipefail
 cd "$(dirname "$0")/.."
+. bench/chi2.sh
 if [ "${1:-}" = "--read" ]; then
     log=$2
 else
@@ -21,13 +22,12 @@ else
 fi
 echo "| hidden cause | parameter | true size | fitted ± se | z | simulations |"
 echo "|---|---|---:|---:|---:|---:|"
-grep '^SIZE ' "$log" | awk '{
+grep '^SIZE ' "$log" | awk "$CHI2_99"'{
     cause = $2; sub(":", "", cause); name = $3; truth = $5; fitted = $7; se = $9; sub(",", "", se); sims = $10
     z = (fitted - truth) / se; s += z * z; k += 1
     printf "| `%s` | `%s` | %s | %s ± %s | %+.2f | %s |\n", cause, name, truth, fitted, se, z, sims
 } END {
-    # χ²_k quantiles by Wilson–Hilferty: k (1 − 2/(9k) + z_p √(2/(9k)))³, z = ∓2.5758.
-    a = 2 / (9 * k); lo = k * (1 - a - 2.5758 * sqrt(a)) ^ 3; hi = k * (1 - a + 2.5758 * sqrt(a)) ^ 3
+    chi2_99(k)
     printf "\nΣz² = %.2f over %d parameters (χ² central 99 %%: %.2f – %.2f)\n", s, k, lo, hi
 }'
 echo
