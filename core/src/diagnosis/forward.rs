@@ -4,8 +4,8 @@
 //! sensitivity columns, linearised), Holm over them; the best significant one is fitted on top
 //! — from the best of the fit and its one-step points — and added while its gain over the
 //! fit before it is significant (Bonferroni over the candidates left), ΔBIC < 0, and the
-//! held-out beats get no worse, signal by signal ([`heldout_worse`]). At most [`MOST`] causes; a step that adds nothing costs no
-//! simulation.
+//! held-out beats get no worse, signal by signal ([`heldout_worse`]). At most [`MOST`]
+//! causes; a step that adds nothing costs no simulation.
 
 use super::extension::{extend, Extended};
 use super::linear::Linear;
