@@ -285,12 +285,7 @@ impl Heart {
     /// a twitch that peaked below P_open. Zero for laws without a rise.
     fn twitch_rising_until(&self) -> f64 {
         let ActiveLaw::Guccione(g) = self.lv.contraction.law else { return 0.0 };
-        let first = self.sites.iter().flatten().map(|s| s.activation_s).fold(f64::INFINITY, f64::min);
-        if first.is_finite() {
-            first + g.t0_s
-        } else {
-            0.0
-        }
+        self.sites.iter().flatten().map(|s| s.activation_s).min_by(f64::total_cmp).map_or(0.0, |t| t + g.t0_s)
     }
 
     /// Finds the step length at which the event function crosses zero (Illinois regula falsi
