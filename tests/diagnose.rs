@@ -104,6 +104,18 @@ fn a_hidden_offset_is_named_the_same_in_process_and_on_two_workers() {
     let (v, se) = (psi["value"].as_f64().unwrap(), psi["std_error"].as_f64().unwrap());
     eprintln!("SIZE volume_offset: truth {size:.1} fitted {v:.1} ± {se:.1}");
     assert!((v - size).abs() <= 2.0 * se, "{v} ± {se} vs {size}");
+    // The named fit's θ̂ is recorded beside its ψ: with the offset freed, θ goes back to the
+    // values the recording was made with (the diagnose job's truth), each within three of its
+    // standard errors.
+    let theta = best["theta"].as_array().unwrap();
+    let names: Vec<&str> =
+        d["baseline"]["parameters"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap()).collect();
+    assert_eq!(theta.iter().map(|t| t["name"].as_str().unwrap()).collect::<Vec<_>>(), names);
+    for (t, truth) in theta.iter().zip([136.9, 4476.2, 8.13e-5]) {
+        let (v, se) = (t["value"].as_f64().unwrap(), t["std_error"].as_f64().unwrap());
+        eprintln!("THETA {}: truth {truth:.4e} fitted {v:.4e} ± {se:.1e}", t["name"]);
+        assert!((v - truth).abs() <= 3.0 * se, "{}: {v} ± {se} vs {truth}", t["name"]);
+    }
     // Out of sample: the fitted offset predicts the other preload's volumes better.
     let before = d["baseline"]["heldout_rms"][0]["volume_mm3"].as_f64().unwrap();
     let after = best["heldout_rms"][0]["volume_mm3"].as_f64().unwrap();
@@ -114,6 +126,7 @@ fn a_hidden_offset_is_named_the_same_in_process_and_on_two_workers() {
     let report = std::fs::read_to_string(dir.join("in-process/report.md")).unwrap();
     let label = format!("| {} | failed: ", heldout.display());
     assert!(report.contains(&label), "{report}");
+    assert!(report.contains("θ̂ of each fit (± se)") && report.contains("| `volume_offset` |"), "{report}");
     let workers = run(&dir, "two-workers", &job, &lvcal_coordinator::Dispatch { local: 2, ..Default::default() });
     assert_eq!(workers, d, "bit-identical on two workers");
     resume_loses_nothing(&dir, &job, &d);

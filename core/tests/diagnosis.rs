@@ -174,7 +174,7 @@ fn summary(d: &Diagnosis) -> String {
         .iter()
         .map(|c| {
             format!(
-                "{} score p {:.2e} (adj {:.2e}) lr {:?} dBIC {:?} lof {:?} {:?}{}",
+                "{} score p {:.2e} (adj {:.2e}) lr {:?} dBIC {:?} lof {:?} {:?}{}{}",
                 c.cause,
                 c.score.p_value,
                 c.score.p_adjusted,
@@ -182,7 +182,12 @@ fn summary(d: &Diagnosis) -> String {
                 c.delta_bic,
                 c.lack_of_fit.map(|l| (l.statistic, l.p_value)),
                 c.parameters.iter().map(|p| (p.value, p.std_error, p.step_left_se)).collect::<Vec<_>>(),
-                c.stop_reason.as_ref().map_or(String::new(), |r| format!(" ({r})"))
+                c.stop_reason.as_ref().map_or(String::new(), |r| format!(" ({r})")),
+                if c.theta.is_empty() {
+                    String::new()
+                } else {
+                    format!(" theta {:?}", c.theta.iter().map(|t| (t.value, t.std_error)).collect::<Vec<_>>())
+                }
             )
         })
         .collect();

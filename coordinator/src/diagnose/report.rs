@@ -2,7 +2,7 @@
 //! shaded, data beside the baseline and the best extended model, and the candidates' tests.
 
 use crate::plot::{lines, Series};
-use lvcal_core::diagnosis::report::{Diagnosis, Prediction, Verdict};
+use lvcal_core::diagnosis::report::{Diagnosis, Estimate, Prediction, Verdict};
 use lvcal_core::diagnosis::Heldout;
 use lvcal_core::measured::recording::{interpolate, Recording, Signal};
 use lvcal_core::model::cycle::Phase;
@@ -143,6 +143,7 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
             opt(c.rss_at_neutral.map(|r| r / baseline_rss), &|v| format!("{v:.4}")),
         );
     }
+    s += &theta_table(d);
     for step in &d.forward {
         let c = &step.added;
         s += &format!(
@@ -409,4 +410,42 @@ fn candidates(d: &Diagnosis) -> anyhow::Result<String> {
         root.present()?;
     }
     Ok(svg)
+}
+
+/// Where each fit put θ: the baseline's θ̂ beside every extended fit's (each forward step's
+/// included), ± its standard error — a cause that wins by moving θ, not by its ψ, shows here,
+/// and the points are those at which to probe a fit's columns.
+fn theta_table(d: &Diagnosis) -> String {
+    let fits: Vec<(String, &[Estimate])> = d
+        .candidates
+        .iter()
+        .filter(|c| c.fitted)
+        .map(|c| (format!("`{}`", c.cause), &c.theta[..]))
+        .chain(d.forward.iter().map(|step| {
+            let set: Vec<String> = step.to.iter().chain([&step.added.cause]).map(|t| format!("`{t}`")).collect();
+            (set.join(" + "), &step.added.theta[..])
+        }))
+        .collect();
+    if fits.is_empty() {
+        return String::new();
+    }
+    let cell = |e: Option<&Estimate>| {
+        e.map_or("–".into(), |e| {
+            let bound = e.at_bound.map_or(String::new(), |b| format!(" ({b:?} bound)").to_lowercase());
+            e.std_error.map_or(format!("{:.4e}{bound}", e.value), |se| format!("{:.4e} ± {se:.1e}{bound}", e.value))
+        })
+    };
+    let mut s = String::from("\nθ̂ of each fit (± se):\n\n| parameter | baseline |");
+    for (label, _) in &fits {
+        s += &format!(" {label} |");
+    }
+    s += &format!("\n|---|---:|{}\n", "---:|".repeat(fits.len()));
+    for b in &d.baseline.parameters {
+        s += &format!("| `{}` | {} |", b.name, cell(Some(b)));
+        for (_, theta) in &fits {
+            s += &format!(" {} |", cell(theta.iter().find(|e| e.name == b.name)));
+        }
+        s += "\n";
+    }
+    s
 }

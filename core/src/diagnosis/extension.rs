@@ -56,13 +56,13 @@ pub fn complete(
     let at_bound = space.side(&columns[fitted.len()..]) != Side::Inside;
     let gain = Gain::of(reference, space.rss(&f.model), space.sample(&f.model, fitted.len() + k), k, at_bound);
     let p = space.p();
-    let estimated: Vec<Estimate> = columns
+    let (estimated, theta): (Vec<Estimate>, Vec<Estimate>) = columns
         .iter()
         .enumerate()
-        .filter(|(_, &c)| c >= p)
-        .map(|(i, &c)| estimate(&f.report, i, space.ids[c], Some(space.psi[c - p].neutral)))
-        .collect();
+        .map(|(i, &c)| estimate(&f.report, i, space.ids[c], (c >= p).then(|| space.psi[c - p].neutral)))
+        .partition(|e| e.neutral.is_some());
     cand.parameters = estimated[estimated.len() - k..].to_vec();
+    cand.theta = theta;
     cand.fitted = true;
     cand.stop_reason = Some(f.report.termination.brief());
     cand.lr = Some(Test { statistic: gain.statistic, p_value: gain.p_value });

@@ -102,6 +102,7 @@ impl Tests {
                     }
                 })
                 .collect(),
+            theta: Vec::new(),
             score: ScoreReport {
                 statistic: self.scores[k].statistic,
                 dof: self.scores[k].dof,

@@ -254,6 +254,10 @@ pub struct Candidate {
     pub meaning: String,
     /// ψ: fitted values where fitted, else the neutral ones.
     pub parameters: Vec<Estimate>,
+    /// θ̂ of the extended fit, each with its standard error (empty until fitted): where the
+    /// cause moved the baseline's parameters, and the point at which to probe its columns.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub theta: Vec<Estimate>,
     pub score: ScoreReport,
     pub fitted: bool,
     pub lr: Option<Test>,

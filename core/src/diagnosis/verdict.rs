@@ -146,6 +146,7 @@ mod tests {
             cause: cause.into(),
             meaning: String::new(),
             parameters: Vec::new(),
+            theta: Vec::new(),
             score: ScoreReport { statistic: 30.0, dof: 1, p_value: 1e-8, p_adjusted: 1e-7 },
             fitted: true,
             lr: Some(Test { statistic: 30.0, p_value: p }),
