@@ -190,7 +190,14 @@ fn ivr_ends_at_the_atrial_pressure_where_the_relaxed_wall_holds_a_positive_one()
     assert!((end.volume_mm3 - es.volume_mm3).abs() < 1e-6 * es.volume_mm3, "{end:?} vs {es:?}");
     assert!((end.pressure_kpa - 1.0).abs() < 1e-6, "{end:?}");
     weak.cycle.mitral_opening_kpa = 0.0;
-    assert!(matches!(beat(weak).failure, Some(BeatFailure::NoEnd { phase: Phase::Ivr, .. })));
+    // The failure says where the pressure stopped: the relaxed wall's, above the valve's 0 kPa.
+    let failure = beat(weak).failure;
+    let Some(BeatFailure::NoEnd { phase: Phase::Ivr, pressure_kpa, ends_at_kpa: Some(0.0), .. }) = failure else {
+        panic!("{failure:?}")
+    };
+    assert!(pressure_kpa > 0.0, "{failure:?}");
+    let message = failure.unwrap().to_string();
+    assert!(message.contains(&format!("LV pressure {pressure_kpa:.3} kPa, the valve opens at 0.000 kPa")), "{message}");
 }
 
 #[test]

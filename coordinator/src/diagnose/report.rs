@@ -414,7 +414,8 @@ fn candidates(d: &Diagnosis) -> anyhow::Result<String> {
 
 /// Where each fit put θ: the baseline's θ̂ beside every extended fit's (each forward step's
 /// included), ± its standard error — a cause that wins by moving θ, not by its ψ, shows here,
-/// and the points are those at which to probe a fit's columns.
+/// and the points are those at which to probe a fit's columns. A standard error the fit could
+/// not give (its parameter in a combination the data do not determine) says so.
 fn theta_table(d: &Diagnosis) -> String {
     let fits: Vec<(String, &[Estimate])> = d
         .candidates
@@ -432,7 +433,9 @@ fn theta_table(d: &Diagnosis) -> String {
     let cell = |e: Option<&Estimate>| {
         e.map_or("–".into(), |e| {
             let bound = e.at_bound.map_or(String::new(), |b| format!(" ({b:?} bound)").to_lowercase());
-            e.std_error.map_or(format!("{:.4e}{bound}", e.value), |se| format!("{:.4e} ± {se:.1e}{bound}", e.value))
+            e.std_error.map_or(format!("{:.4e}, se undetermined{bound}", e.value), |se| {
+                format!("{:.4e} ± {se:.1e}{bound}", e.value)
+            })
         })
     };
     let mut s = String::from("\nθ̂ of each fit (± se):\n\n| parameter | baseline |");

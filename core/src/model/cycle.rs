@@ -289,9 +289,11 @@ pub enum BeatFailure {
     /// The cavity volume became non-positive.
     #[error("the cavity volume became non-positive in {} at t = {time_s:.6} s", phase.name())]
     NegativeVolume { phase: Phase, time_s: f64 },
-    /// A phase had not ended by `max_time_s`.
-    #[error("{} had not ended by t = {time_s:.4} s", phase.name())]
-    NoEnd { phase: Phase, time_s: f64 },
+    /// A phase had not ended by `max_time_s`: the LV pressure it stopped at, and the pressure
+    /// its event needs (the valve's opening pressure; none where the event is not a pressure).
+    #[error("{} had not ended by t = {time_s:.4} s (LV pressure {pressure_kpa:.3} kPa{})", phase.name(),
+        ends_at_kpa.map_or(String::new(), |p| format!(", the valve opens at {p:.3} kPa")))]
+    NoEnd { phase: Phase, time_s: f64, pressure_kpa: f64, ends_at_kpa: Option<f64> },
 }
 
 /// Cost accounting of a beat.

@@ -231,7 +231,12 @@ impl Heart {
         };
         loop {
             if now.t >= c.max_time_s {
-                return Err(BeatFailure::NoEnd { phase, time_s: now.t });
+                let ends_at_kpa = match phase {
+                    Phase::Ivc => Some(c.aortic_opening_kpa),
+                    Phase::Ivr => Some(c.mitral_opening_kpa),
+                    _ => None,
+                };
+                return Err(BeatFailure::NoEnd { phase, time_s: now.t, pressure_kpa: now.p, ends_at_kpa });
             }
             let h = schedule.next(&c, now.t, t_end_refill);
             let Ok(trial) = self.step(&ctx, &now, &past, h) else {
