@@ -6,7 +6,8 @@
 # are right), the mean z = (fitted − truth)/se and Σz² against χ²'s central 99 % range
 # (Wilson–Hilferty); then over every cause.
 # Usage: bench/diagnosis-coverage.sh [log]    (runs the bench, keeping its output in log;
-#        LVCAL_COVERAGE_CAUSES=a,b runs those causes only, LVCAL_COVERAGE_SEEDS=s,t those seeds)
+#        LVCAL_COVERAGE_CAUSES=a,b runs those causes only, LVCAL_COVERAGE_SEEDS=s,t those seeds,
+#        any of cause i's block 2000 + 100 i + k, k < 100)
 #        bench/diagnosis-coverage.sh --read LOG...  (the table of existing logs, added up)
 set -uo pipefail
 cd "$(dirname "$0")/.."

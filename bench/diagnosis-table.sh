@@ -18,7 +18,7 @@ if [ "${1:-}" = "--read" ]; then
 else
     log=${1:-$(mktemp)}
     cargo test --release -p lvcal-core --test diagnosis -- --nocapture --include-ignored \
-        --skip coverage_over_twenty_seeds_per_cause >"$log" 2>&1
+        --skip coverage_over_twenty_seeds_per_cause --skip a_stiff_pericardium_at_a_fits_theta >"$log" 2>&1
 fi
 echo "| hidden cause | parameter | true size | fitted ± se | z | simulations |"
 echo "|---|---|---:|---:|---:|---:|"

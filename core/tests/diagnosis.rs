@@ -490,19 +490,26 @@ fn two_at_a_time<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync + Sen
 /// are right), the mean z (bias), Σz² against χ²'s central 99 % range — so the logs of runs over
 /// parts of the catalogue (`LVCAL_COVERAGE_CAUSES=a,b`) add up. It asserts only what a working
 /// diagnosis cannot miss: at least 80 % named first and 85 % covered over what ran.
-/// `LVCAL_COVERAGE_SEEDS=a,b` reruns only those seeds of the causes chosen.
+/// `LVCAL_COVERAGE_SEEDS=a,b` runs only those seeds of the causes chosen — any of a cause's
+/// block 2000 + 100 i + k, k < 100, so a cause's coverage can be measured past its twenty.
 #[test]
 #[ignore = "≈ 2 h on two cores: bench/diagnosis-coverage.sh"]
 fn coverage_over_twenty_seeds_per_cause() {
     let only = std::env::var("LVCAL_COVERAGE_CAUSES").ok();
     let seeds = std::env::var("LVCAL_COVERAGE_SEEDS").ok();
-    let chosen = |seed: u64| seeds.as_deref().is_none_or(|s| s.split(',').any(|x| x == seed.to_string()));
+    let listed: Option<Vec<u64>> = seeds.map(|s| s.split(',').map(|x| x.trim().parse().expect("a seed")).collect());
+    // Cause i's seeds: its twenty, or those listed in its block 2000 + 100 i + k, k < 100.
+    let seeds_of = |i: u64| -> Vec<u64> {
+        let block = 2000 + 100 * i;
+        listed.as_ref().map_or((block..block + 20).collect(), |l| {
+            l.iter().copied().filter(|s| (block..block + 100).contains(s)).collect()
+        })
+    };
     let runs: Vec<Case> = HIDDEN
         .iter()
         .enumerate()
         .filter(|(_, (cause, _))| only.as_deref().is_none_or(|o| o.split(',').any(|c| c == *cause)))
-        .flat_map(|(i, &(cause, _))| (0..20).map(move |k| (cause, 2000 + 100 * i as u64 + k, true)))
-        .filter(|&(_, seed, _)| chosen(seed))
+        .flat_map(|(i, &(cause, _))| seeds_of(i as u64).into_iter().map(move |seed| (cause, seed, true)))
         .collect();
     let verdicts: Vec<(bool, Vec<f64>)> = in_pairs(runs)
         .into_iter()
@@ -758,23 +765,28 @@ fn two_causes_hidden_at_once_are_both_named() {
 fn the_outputs_are_smooth_in_a_parameter_at_a_difference_step() {
     let d0 = effect("asynchronous_activation", 2203)[0].1;
     let delays: Vec<f64> = (-14..=-3).map(|k| d0 + k as f64 * 2e-6).collect();
-    let worst = largest_second_difference("asynchronous_activation", 2203, &delays);
+    let worst = largest_second_difference("asynchronous_activation", 2203, &[], &delays);
     eprintln!("largest second difference {:.2e} σ", worst.0);
     assert!(worst.0 <= 1e-3, "second difference {:.3} σ at delay {} of 12, output {}", worst.0, worst.1, worst.2);
 }
 
 /// The largest second difference, in noise units, of the outputs sampled at `cause`'s coverage
-/// recording of `seed` (its one parameter at `values`, the rest at the recording's), with the
-/// value's index and the output's; a beat that fails panics with its reason.
-fn largest_second_difference(cause: &str, seed: u64, values: &[f64]) -> (f64, usize, usize) {
+/// recording of `seed` (its one parameter at `values`; the first `theta.len()` of the baseline
+/// θ at `theta`, the rest at the recording's), with the value's index and the output's; a beat
+/// that fails panics with its reason.
+fn largest_second_difference(cause: &str, seed: u64, theta: &[f64], values: &[f64]) -> (f64, usize, usize) {
     let hidden = effect(cause, seed);
     let rec = recording_with(model(), &hidden, None, seed, None);
     let n = rec.time_s.len();
     let outputs = BeatOutputs::series(rec.time_s, Default::default());
-    let mut bm = BeatModel::new(model(), vec![id(hidden[0].0)], outputs, Par::Seq).unwrap();
+    let names: Vec<Param> = BASELINE.map(id).into_iter().take(theta.len()).chain([id(hidden[0].0)]).collect();
+    let mut bm = BeatModel::new(model(), names, outputs, Par::Seq).unwrap();
     let y: Vec<Vec<f64>> = values
         .iter()
-        .map(|&v| bm.outputs(&[v]).unwrap_or_else(|e| panic!("{} = {v:.7}: {}", hidden[0].0, e.reason)))
+        .map(|&v| {
+            let at: Vec<f64> = theta.iter().copied().chain([v]).collect();
+            bm.outputs(&at).unwrap_or_else(|e| panic!("{} = {v:.7}: {}", hidden[0].0, e.reason))
+        })
         .collect();
     let sigma = |i: usize| if i < n { NOISE.0 } else { NOISE.1 };
     (1..y.len() - 1)
@@ -796,7 +808,26 @@ fn largest_second_difference(cause: &str, seed: u64, values: &[f64]) -> (f64, us
 #[test]
 fn a_stiff_pericardium_leaves_the_beat_smooth_at_a_difference_step() {
     let stiffnesses: Vec<f64> = (0..12).map(|j| 0.0920 + j as f64 * 1e-7).collect();
-    let worst = largest_second_difference("pericardial_restraint", 3000, &stiffnesses);
+    let worst = largest_second_difference("pericardial_restraint", 3000, &[], &stiffnesses);
+    eprintln!("largest second difference {:.2e} σ", worst.0);
+    assert!(worst.0 <= 1e-3, "second difference {:.3} σ at stiffness {} of 12, output {}", worst.0, worst.1, worst.2);
+}
+
+/// The pericardium's columns at a fit's θ̂ (issue 28). **Fails, and is a bench until the passive
+/// filling reaches one equilibrium.** The coverage bench's seed 3010 fits k = 0.0842276 ±
+/// 1.9·10⁻⁸ kPa/mm for a truth of 0.0841330 (z = +5 031) at θ̂ = (136.790 kPa, 4 470.1 mm³/kPa,
+/// 8.1130·10⁻⁵ kPa·s/mm³), where twelve stiffnesses 10⁻⁶ apart give one beat, the fifth,
+/// filled to 87 043 mm³ where its neighbours fill to 85 004: from 0.4 kPa on its filling
+/// (no Newton step failed) follows another equilibrium of the same pressure (57 833 mm³ for
+/// 57 327) than the fillings whose steps were cut (2, 3 and 9 failures) — the coarse wall under
+/// a stiff pericardium has two, and which one a load path reaches turns on whether a step's
+/// Newton fails. A difference column across it reads the 2 ml as slope.
+#[test]
+#[ignore = "fails (the filling has two equilibria): cargo test --release -p lvcal-core --test diagnosis -- --ignored a_stiff_pericardium_at"]
+fn a_stiff_pericardium_at_a_fits_theta_leaves_the_beat_smooth() {
+    let theta = [136.78962891256438, 4470.111642119615, 8.113032694179223e-5];
+    let stiffnesses: Vec<f64> = (0..12).map(|j| 0.08422755692943094 + j as f64 * 1e-6).collect();
+    let worst = largest_second_difference("pericardial_restraint", 3010, &theta, &stiffnesses);
     eprintln!("largest second difference {:.2e} σ", worst.0);
     assert!(worst.0 <= 1e-3, "second difference {:.3} σ at stiffness {} of 12, output {}", worst.0, worst.1, worst.2);
 }
