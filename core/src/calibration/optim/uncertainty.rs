@@ -8,7 +8,12 @@
 //! `rcond × λ_max` is a direction the data cannot resolve, reported by its eigenvector. The
 //! optimiser sets rcond from the Jacobian's accuracy: a forward difference with relative
 //! output accuracy ε has relative error ≈ √ε, which blurs eigenvalues below ≈ ε λ_max, so
-//! rcond = 10³ ε.
+//! rcond = 10³ ε. A parameter loading on such a direction by more than 0.1 has no standard
+//! error (∞); one loading less takes the direction's least variance, 1/(rcond λ_max), into its
+//! covariance — what the data leave unresolved is not dropped from the parameters it touches.
+//! (Dropping it, the coverage bench's inertance at seed 2317 came out 4.9 standard errors off:
+//! its loading 0.069 on the compliance–resistance direction, relative eigenvalue 8.5·10⁻⁶,
+//! carried ≈ 3.6 times the variance the rest of the inverse gave it.)
 //!
 //! Practical identifiability: in relative units (δθ_i/θ_i) the covariance s²(J_relᵀJ_rel)⁻¹
 //! has principal directions; one whose standard deviation exceeds 1 (±100 %) is a
@@ -88,6 +93,9 @@ pub fn uncertainty(
                 weak[i] |= v[i].abs() > 0.1;
             }
             unidentifiable.push(Combination { relative_eigenvalue: l / lmax, terms });
+            // Its variance is at least 1/(rcond λ_max): a parameter that loads on it below the
+            // 0.1 that makes it undetermined takes that share, not none.
+            inv += (v * v.transpose()) / (rcond * lmax);
         } else {
             inv += (v * v.transpose()) / l;
         }
@@ -184,6 +192,46 @@ mod tests {
         let terms = &u.unidentifiable[0].terms;
         assert!(terms.len() == 1 && terms[0].0 == "b" && (terms[0].1.abs() - 1.0).abs() < 1e-12, "{terms:?}");
         assert!(u.std_errors[0].is_finite() && u.std_errors[1].is_infinite(), "{:?}", u.std_errors);
+    }
+
+    /// A direction just below the resolution (relative eigenvalue rcond/1.2) that a parameter
+    /// loads on below 0.1: its standard error takes that direction's share, so it lies between
+    /// the full inverse's and 1/√1.2 of it — where dropping the direction gave less than half.
+    #[test]
+    fn a_small_loading_on_an_unresolved_direction_keeps_its_variance() {
+        let m = 40;
+        let t = |i: usize| i as f64 / (m - 1) as f64;
+        let (f1, f2, f3) = (|x: f64| (3.0 * x).sin() + 1.0, |x: f64| x * x, |x: f64| (5.0 * x).cos());
+        let jr = DMatrix::from_fn(m, 3, |i, j| match j {
+            0 => f1(t(i)),
+            1 => f2(t(i)),
+            _ => f2(t(i)) + 2e-3 * f3(t(i)) + 0.02 * f1(t(i)),
+        });
+        let names: Vec<String> = ["a", "b", "c"].map(String::from).to_vec();
+        let cost = 0.5 * (m - 3) as f64;
+        let full = (jr.transpose() * &jr).try_inverse().unwrap();
+        let rel = |rcond: f64| uncertainty(&names, &[1.0; 3], &jr, cost, None, rcond).unwrap();
+        let resolved = rel(1e-12);
+        assert!(resolved.unidentifiable.is_empty());
+        assert!((resolved.std_errors[0] - full[(0, 0)].sqrt()).abs() < 1e-9 * full[(0, 0)].sqrt());
+        // The relative eigenvalue of the weak direction, then an rcond just above it.
+        let h = jr.transpose() * &jr;
+        let s = DVector::from_iterator(3, (0..3).map(|i| h[(i, i)].sqrt()));
+        let hs = DMatrix::from_fn(3, 3, |i, j| h[(i, j)] / (s[i] * s[j]));
+        let e = hs.symmetric_eigen();
+        let (k, lmin) = e.eigenvalues.argmin();
+        let relative = lmin / e.eigenvalues.max();
+        let loading = e.eigenvectors[(0, k)].abs();
+        assert!((0.01..0.1).contains(&loading), "a's loading {loading}");
+        let u = rel(1.2 * relative);
+        assert_eq!(u.unidentifiable.len(), 1);
+        let se = u.std_errors[0];
+        assert!(se.is_finite() && u.std_errors[1].is_infinite() && u.std_errors[2].is_infinite(), "{:?}", u.std_errors);
+        let exact = full[(0, 0)].sqrt();
+        assert!(se <= exact * (1.0 + 1e-9) && se >= exact / 1.2f64.sqrt(), "{se} against {exact}");
+        // Without the share: the strong directions alone.
+        let strong: f64 = (0..3).filter(|&j| j != k).map(|j| e.eigenvectors[(0, j)].powi(2) / e.eigenvalues[j]).sum();
+        assert!(strong.sqrt() / s[0] < 0.5 * exact, "{} against {exact}", strong.sqrt() / s[0]);
     }
 
     #[test]
