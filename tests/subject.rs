@@ -190,7 +190,8 @@ type Effect = fn(&mut lvcal_core::measured::recording::Recording, f64);
 /// recording's problem is the original's with ψ shifted by 5 ml — so the two fits are one
 /// problem from two starts 5 ml apart, and they end apart: on the beat with smooth outputs
 /// ψ −3.30 ml (cost 0.0520, stopped by the reduction criterion after 6 iterations) and
-/// 6.84 ± 2.28 ml (cost 0.0441), 2.25 standard errors from the exact 5 ml. The previous
+/// 6.84 ± 2.56 ml (cost 0.0441), 2.01 standard errors from the exact 5 ml (± 2.28, 2.25 before
+/// an unresolved direction's share was kept in the standard errors: the same fits). The previous
 /// release passed it with the fits 6.9 ml from exact (8.24 → 6.37 ml) inside a standard error
 /// of 11.3 ml read from difference columns across jumps: it never had the power to fail.
 #[test]

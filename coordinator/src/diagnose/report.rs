@@ -2,7 +2,7 @@
 //! shaded, data beside the baseline and the best extended model, and the candidates' tests.
 
 use crate::plot::{lines, Series};
-use lvcal_core::diagnosis::report::{Diagnosis, Estimate, Prediction, Verdict};
+use lvcal_core::diagnosis::report::{Diagnosis, Estimate, Prediction, Step, Verdict};
 use lvcal_core::diagnosis::Heldout;
 use lvcal_core::measured::recording::{interpolate, Recording, Signal};
 use lvcal_core::model::cycle::Phase;
@@ -191,8 +191,7 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
         let mut fits: Vec<(String, &[Prediction])> =
             d.candidates.iter().filter(|c| c.fitted).map(|c| (format!("`{}`", c.cause), &c.heldout_rms[..])).collect();
         for step in &d.forward {
-            let set: Vec<String> = step.to.iter().chain([&step.added.cause]).map(|t| format!("`{t}`")).collect();
-            fits.push((set.join(" + "), &step.added.heldout_rms[..]));
+            fits.push((step_label(step), &step.added.heldout_rms[..]));
         }
         s += &format!("\n## Held-out beats (predicted, never fitted)\n\nRMS misfit ({unit}).\n\n| beat | baseline |");
         for (label, _) in &fits {
@@ -422,10 +421,7 @@ fn theta_table(d: &Diagnosis) -> String {
         .iter()
         .filter(|c| c.fitted)
         .map(|c| (format!("`{}`", c.cause), &c.theta[..]))
-        .chain(d.forward.iter().map(|step| {
-            let set: Vec<String> = step.to.iter().chain([&step.added.cause]).map(|t| format!("`{t}`")).collect();
-            (set.join(" + "), &step.added.theta[..])
-        }))
+        .chain(d.forward.iter().map(|step| (step_label(step), &step.added.theta[..])))
         .collect();
     if fits.is_empty() {
         return String::new();
@@ -451,4 +447,10 @@ fn theta_table(d: &Diagnosis) -> String {
         s += "\n";
     }
     s
+}
+
+/// A forward step's column label: the causes of its fit, `a` + `b`.
+fn step_label(step: &Step) -> String {
+    let set: Vec<String> = step.to.iter().chain([&step.added.cause]).map(|t| format!("`{t}`")).collect();
+    set.join(" + ")
 }

@@ -13,7 +13,7 @@
 //! covariance — what the data leave unresolved is not dropped from the parameters it touches.
 //! (Dropping it, the coverage bench's inertance at seed 2317 came out 4.9 standard errors off:
 //! its loading 0.069 on the compliance–resistance direction, relative eigenvalue 8.5·10⁻⁶,
-//! carried ≈ 3.6 times the variance the rest of the inverse gave it.)
+//! makes its standard error 3.7 times the one the other directions alone give.)
 //!
 //! Practical identifiability: in relative units (δθ_i/θ_i) the covariance s²(J_relᵀJ_rel)⁻¹
 //! has principal directions; one whose standard deviation exceeds 1 (±100 %) is a
@@ -210,8 +210,8 @@ mod tests {
         let names: Vec<String> = ["a", "b", "c"].map(String::from).to_vec();
         let cost = 0.5 * (m - 3) as f64;
         let full = (jr.transpose() * &jr).try_inverse().unwrap();
-        let rel = |rcond: f64| uncertainty(&names, &[1.0; 3], &jr, cost, None, rcond).unwrap();
-        let resolved = rel(1e-12);
+        let at = |rcond: f64| uncertainty(&names, &[1.0; 3], &jr, cost, None, rcond).unwrap();
+        let resolved = at(1e-12);
         assert!(resolved.unidentifiable.is_empty());
         assert!((resolved.std_errors[0] - full[(0, 0)].sqrt()).abs() < 1e-9 * full[(0, 0)].sqrt());
         // The relative eigenvalue of the weak direction, then an rcond just above it.
@@ -223,7 +223,7 @@ mod tests {
         let relative = lmin / e.eigenvalues.max();
         let loading = e.eigenvectors[(0, k)].abs();
         assert!((0.01..0.1).contains(&loading), "a's loading {loading}");
-        let u = rel(1.2 * relative);
+        let u = at(1.2 * relative);
         assert_eq!(u.unidentifiable.len(), 1);
         let se = u.std_errors[0];
         assert!(se.is_finite() && u.std_errors[1].is_infinite() && u.std_errors[2].is_infinite(), "{:?}", u.std_errors);
