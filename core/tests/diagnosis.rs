@@ -208,7 +208,7 @@ fn summary(d: &Diagnosis) -> String {
 
 /// Every cause with the seed its hidden size is drawn from (fixed before each test's first run;
 /// the volume offset's noisy test goes through the job files, `tests/diagnose.rs`).
-const HIDDEN: [(&str, u64); 16] = [
+const HIDDEN: [(&str, u64); 17] = [
     ("pressure_offset", 102),
     ("time_lag", 103),
     ("asynchronous_activation", 114),
@@ -225,6 +225,7 @@ const HIDDEN: [(&str, u64); 16] = [
     ("relaxation_onset", 117),
     ("relaxation_duration", 118),
     ("volume_offset", 119),
+    ("epicardial_load", 120),
 ];
 
 /// The seed of `cause`'s hidden-effect test.
@@ -254,6 +255,7 @@ fn effect(cause: &str, seed: u64) -> Vec<(&'static str, f64)> {
         "relaxation_timing" => vec![("t0_s", value(&m, "t0_s") * rng.random_range(1.1..1.3))],
         "passive_stiffness" => vec![("a", value(&m, "a") * rng.random_range(1.3..1.8))],
         "pericardial_restraint" => vec![("pericardial_stiffness_kpa_per_mm", rng.random_range(0.05..0.15))],
+        "epicardial_load" => vec![("epicardial_pressure_ratio", rng.random_range(0.05..0.15))],
         "reference_geometry" => vec![("reference_scale", rng.random_range(1.04..1.1))],
         "wall_viscosity" => vec![("wall_viscosity_kpa_s", rng.random_range(0.05..0.15))],
         "relaxation_onset" => vec![("relaxation_delay_s", rng.random_range(0.03..0.06))],
@@ -397,6 +399,13 @@ fn a_hidden_passive_stiffness_is_found_and_sized() {
 #[test]
 fn a_hidden_pericardial_restraint_is_found_and_sized() {
     hidden("pericardial_restraint");
+}
+
+/// The band (fixed before the first run): an epicardial pressure of 5–15 % of the LV's, the
+/// lower half of the RV's systolic share.
+#[test]
+fn a_hidden_epicardial_load_is_found_and_sized() {
+    hidden("epicardial_load");
 }
 
 #[test]

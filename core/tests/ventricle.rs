@@ -36,14 +36,15 @@ fn wall_and_cavity_volumes_match_the_closed_forms() {
 
 /// A thick-walled hemisphere (radii `ri` < `ro`, mm) of `material` with symmetry conditions on
 /// its cut (z = 0: u_z = 0; u_y = 0 where φ = 0 and u_x = 0 where φ = 90°), under internal
-/// pressures `p` (kPa, one load step each): the displacement after each step.
+/// pressures `p` (kPa, one load step each) and `outer` × p on the outer surface, on a spring of
+/// stiffness `spring` there: the displacement after each step.
 fn pressurised_hemisphere(
     ri: f64,
     ro: f64,
     settings: Settings,
     material: impl Fn(&Discretisation) -> Arc<dyn lvcal_core::mechanics::material::MaterialField>,
     p: &[f64],
-    spring: f64,
+    (spring, outer): (f64, f64),
 ) -> (Arc<Discretisation>, Vec<Vec<f64>>) {
     use lvcal_core::mechanics::solver::{NewtonSettings, Solver};
     use lvcal_core::mechanics::statics::{Constraint, Load, Problem, Spring};
@@ -52,7 +53,7 @@ fn pressurised_hemisphere(
         base_height_mm: 0.0,
     };
     let d = Arc::new(Discretisation::new(Arc::new(g), settings).unwrap());
-    let (endo, base) = (d.face("endo").unwrap(), d.face("base").unwrap());
+    let (endo, epi, base) = (d.face("endo").unwrap(), d.face("epi").unwrap(), d.face("base").unwrap());
     let constraints = vec![
         Constraint::fixed(base, [false, false, true], 1000.0),
         Constraint { edge: Some((2, 0.0)), ..Constraint::fixed(base, [false, true, false], 1000.0) },
@@ -61,55 +62,56 @@ fn pressurised_hemisphere(
     let problem = Problem {
         material: material(&d),
         constraints,
-        loads: vec![Load::Pressure { face: endo, pressure: 1.0 }],
-        springs: vec![Spring { face: d.face("epi").unwrap(), stiffness: spring }],
+        loads: vec![Load::Pressure { face: endo, pressure: 1.0 }, Load::Pressure { face: epi, pressure: outer }],
+        springs: vec![Spring { face: epi, stiffness: spring }],
         disc: d.clone(),
     };
     let steps = Solver::new(&problem, NewtonSettings::default(), faer::Par::Seq).unwrap().solve(&problem, p).unwrap();
     (d, steps.into_iter().map(|s| s.u).collect())
 }
 
-/// Small internal pressure p, the outer surface free or on an elastic foundation of stiffness k
-/// (the pericardial spring): the radial displacement against Lamé's closed form
-/// u(r) = A r + B/r², σ_rr = (3λ + 2μ) A − 4μ B/r³ with σ_rr(R_i) = −p and
-/// σ_rr(R_o) = −k u(R_o) — for k = 0, u = p R_i³ [(1 − 2ν) r + (1 + ν) R_o³/(2r²)] / (E (R_o³ − R_i³))
-/// — converging under refinement; and the cavity volume against (2/3)π (R_i + u(R_i))³.
+/// Small internal pressure p, the outer surface free, on an elastic foundation of stiffness k
+/// (the pericardial spring) or under a pressure κ p (the epicardial load): the radial
+/// displacement against Lamé's closed form u(r) = A r + B/r², σ_rr = (3λ + 2μ) A − 4μ B/r³ with
+/// σ_rr(R_i) = −p and σ_rr(R_o) = −κ p − k u(R_o) — for k = κ = 0,
+/// u = p R_i³ [(1 − 2ν) r + (1 + ν) R_o³/(2r²)] / (E (R_o³ − R_i³)) — converging under
+/// refinement; and the cavity volume against (2/3)π (R_i + u(R_i))³.
 #[test]
-fn thick_hemisphere_matches_lame_free_and_on_a_spring() {
-    for k in [0.0, 1.0] {
-        thick_hemisphere(k);
+fn thick_hemisphere_matches_lame_free_on_a_spring_and_under_an_outer_pressure() {
+    for (k, kappa) in [(0.0, 0.0), (1.0, 0.0), (0.0, 0.25)] {
+        thick_hemisphere(k, kappa);
     }
 }
 
-fn thick_hemisphere(k: f64) {
+fn thick_hemisphere(k: f64, kappa: f64) {
     use lvcal_core::mechanics::cavity::cavity_volume;
     use lvcal_core::mechanics::material::StVenantKirchhoff;
     use lvcal_core::mechanics::statics::field_at;
     let (ri, ro, e, nu, p): (f64, f64, f64, f64, f64) = (10.0, 15.0, 10.0, 0.3, 1e-4);
     let (lambda, mu) = (e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), e / (2.0 * (1.0 + nu)));
-    // [3λ+2μ, −4μ/R_i³; 3λ+2μ + k R_o, −4μ/R_o³ + k/R_o²] (A, B) = (−p, 0).
+    // [3λ+2μ, −4μ/R_i³; 3λ+2μ + k R_o, −4μ/R_o³ + k/R_o²] (A, B) = (−p, −κ p).
     let m = nalgebra::Matrix2::new(
         3.0 * lambda + 2.0 * mu,
         -4.0 * mu / ri.powi(3),
         3.0 * lambda + 2.0 * mu + k * ro,
         -4.0 * mu / ro.powi(3) + k / (ro * ro),
     );
-    let ab = m.lu().solve(&nalgebra::Vector2::new(-p, 0.0)).unwrap();
+    let ab = m.lu().solve(&nalgebra::Vector2::new(-p, -kappa * p)).unwrap();
     let lame = |r: f64| ab[0] * r + ab[1] / (r * r);
     let free = |r: f64| {
         p * ri.powi(3) * ((1.0 - 2.0 * nu) * r + (1.0 + nu) * ro.powi(3) / (2.0 * r * r))
             / (e * (ro.powi(3) - ri.powi(3)))
     };
-    if k == 0.0 {
+    if k == 0.0 && kappa == 0.0 {
         assert!((lame(12.0) / free(12.0) - 1.0).abs() < 1e-12);
     } else {
-        assert!(lame(ro) < 0.6 * free(ro), "the spring holds the outer surface back: {} vs {}", lame(ro), free(ro));
+        assert!(lame(ro) < 0.6 * free(ro), "the outer surface is held back: {} vs {}", lame(ro), free(ro));
     }
     let mut errors = Vec::new();
     for n in [[3, 6, 12], [5, 12, 24]] {
         let settings = Settings { particles: n, ..Settings::default() };
         let svk = |_: &Discretisation| Arc::new(StVenantKirchhoff { youngs_modulus: e, poisson_ratio: nu }) as _;
-        let (d, u) = pressurised_hemisphere(ri, ro, settings, svk, &[p], k);
+        let (d, u) = pressurised_hemisphere(ri, ro, settings, svk, &[p], (k, kappa));
         let u = &u[0];
         let mut worst: f64 = 0.0;
         for xi in [[0.0, 0.5, 0.1], [1.0, 0.5, 0.1], [0.0, 0.9, 0.6], [1.0, 0.3, 0.8], [0.5, 0.7, 0.3]] {
@@ -122,7 +124,7 @@ fn thick_hemisphere(k: f64) {
         let v_exact = 2.0 / 3.0 * std::f64::consts::PI * (ri + lame(ri)).powi(3);
         let dv_exact = v_exact - 2.0 / 3.0 * std::f64::consts::PI * ri.powi(3);
         let v0 = cavity_volume(&d, &vec![0.0; d.dofs()], 0.0).0;
-        eprintln!("k = {k}, {n:?}: max radial-displacement error {worst:.3e}, ΔV {:.5} vs {dv_exact:.5}", v - v0);
+        eprintln!("k = {k}, κ = {kappa}, {n:?}: max radial-displacement error {worst:.3e}, ΔV {:.5} vs {dv_exact:.5}", v - v0);
         errors.push(worst);
         assert!(((v - v0) / dv_exact - 1.0).abs() < 2.0 * worst.max(0.01));
     }
@@ -169,7 +171,7 @@ fn finite_strain_hemisphere_follows_the_neo_hookean_pressure_radius_relation() {
             Arc::new(PointMaterials::new(d.points.iter().map(|p| law.part(split, p.kind == PointKind::Bulk)).collect()))
                 as _
         };
-        let (d, us) = pressurised_hemisphere(ri, ro, settings, laws, &pressures, 0.0);
+        let (d, us) = pressurised_hemisphere(ri, ro, settings, laws, &pressures, (0.0, 0.0));
         let mut worst: f64 = 0.0;
         for (p, u) in pressures.iter().zip(&us) {
             let a = (1.5 * cavity_volume(&d, u, 0.0).0 / std::f64::consts::PI).cbrt();

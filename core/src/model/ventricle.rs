@@ -54,6 +54,12 @@ pub struct PassiveVentricle {
     /// quasi-static filling. 0 (an elastic wall, the thesis's model) by default.
     #[serde(default, skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
     pub wall_viscosity_kpa_s: f64,
+    /// Epicardial pressure as a fraction κ (dimensionless, 0 ≤ κ < 1) of the cavity pressure: a
+    /// follower pressure κ P on the epicardium, the load of the right ventricle and the
+    /// pericardium, whose pressures rise and fall with the LV's over the beat; 0 (a free
+    /// epicardium, the thesis's model) by default.
+    #[serde(default, skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
+    pub epicardial_pressure_ratio: f64,
 }
 
 /// Failure to set up or solve the LV.
@@ -93,6 +99,7 @@ impl PassiveVentricle {
             pericardial_stiffness_kpa_per_mm: 0.0,
             reference_scale: 1.0,
             wall_viscosity_kpa_s: 0.0,
+            epicardial_pressure_ratio: 0.0,
         }
     }
 
@@ -112,6 +119,11 @@ impl PassiveVentricle {
         let eta = self.wall_viscosity_kpa_s;
         if !(eta.is_finite() && eta >= 0.0) {
             return Err(Invalid::new("wall_viscosity_kpa_s", format!("= {eta}: must be finite and ≥ 0 (kPa·s)")).into());
+        }
+        let kappa = self.epicardial_pressure_ratio;
+        if !(0.0..1.0).contains(&kappa) {
+            let why = format!("= {kappa}: must be in [0, 1) (a fraction of the cavity pressure)");
+            return Err(Invalid::new("epicardial_pressure_ratio", why).into());
         }
         let s = self.reference_scale;
         if !(s.is_finite() && s > 0.0) {
@@ -150,17 +162,23 @@ impl PassiveVentricle {
         )
     }
 
-    /// The boundary-value problem for an endocardial pressure of 1 kPa × load factor.
+    /// The boundary-value problem for an endocardial pressure of 1 kPa × load factor (and an
+    /// epicardial one of κ kPa × load factor, where κ > 0).
     pub fn problem(&self, disc: Arc<Discretisation>) -> Problem {
         let face = |n: &str| disc.face(n).expect("ellipsoid faces");
         let (endo, epi, base) = (face("endo"), face("epi"), face("base"));
         let k = self.pericardial_stiffness_kpa_per_mm;
         let ring = Constraint { edge: Some((0, 0.0)), ..Constraint::fixed(base, [true; 3], self.penalty) };
         let plane = Constraint::fixed(base, [false, false, true], self.penalty);
+        let kappa = self.epicardial_pressure_ratio;
+        let mut loads = vec![Load::Pressure { face: endo, pressure: 1.0 }];
+        if kappa > 0.0 {
+            loads.push(Load::Pressure { face: epi, pressure: kappa });
+        }
         Problem {
             material: Arc::new(self.materials(&disc)),
             constraints: vec![ring, plane],
-            loads: vec![Load::Pressure { face: endo, pressure: 1.0 }],
+            loads,
             springs: if k > 0.0 { vec![Spring { face: epi, stiffness: k }] } else { Vec::new() },
             disc,
         }
@@ -251,8 +269,8 @@ impl PassiveVentricle {
 
 parameter_table! {
     /// The passive wall's parameters: A, A_comp and the invariant coefficients a1…a6 of the
-    /// Usyk law (3.7), the pericardial stiffness, the reference geometry's scale and the wall's
-    /// viscosity.
+    /// Usyk law (3.7), the pericardial stiffness, the reference geometry's scale, the wall's
+    /// viscosity and the epicardial pressure's ratio.
     pub enum PassiveParameter {
         /// A (kPa).
         A = "a",
@@ -271,6 +289,8 @@ parameter_table! {
         ReferenceScale = "reference_scale",
         /// The wall's viscosity (kPa·s).
         Viscosity = "wall_viscosity_kpa_s",
+        /// The epicardial pressure as a fraction of the cavity's (dimensionless).
+        EpicardialLoad = "epicardial_pressure_ratio",
     }
 }
 
@@ -293,6 +313,7 @@ impl Parameters for PassiveVentricle {
             P::Pericardium => Ok(&mut self.pericardial_stiffness_kpa_per_mm),
             P::ReferenceScale => Ok(&mut self.reference_scale),
             P::Viscosity => Ok(&mut self.wall_viscosity_kpa_s),
+            P::EpicardialLoad => Ok(&mut self.epicardial_pressure_ratio),
             P::A1 | P::A2 | P::A3 | P::A4 | P::A5 | P::A6 => Err(ParameterError::Inapplicable {
                 name: id.name().into(),
                 why: "an invariant coefficient is set through the Usyk b's (`set`)".into(),

@@ -7,6 +7,7 @@
 mod arterial_inertance;
 mod asynchronous_activation;
 mod catheter_dynamics;
+mod epicardial_load;
 mod frame_window;
 mod outflow_loss;
 mod passive_stiffness;
@@ -121,6 +122,7 @@ pub fn all() -> Vec<Cause> {
         relaxation_duration::cause(),
         passive_stiffness::cause(),
         pericardial_restraint::cause(),
+        epicardial_load::cause(),
         wall_viscosity::cause(),
         reference_geometry::cause(),
         volume_offset::cause(),

@@ -248,6 +248,9 @@ pub struct ModelFile {
     /// Viscosity η of the wall (kPa·s), a dashpot in parallel with the passive law (0: none).
     #[serde(default, skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
     pub wall_viscosity_kpa_s: f64,
+    /// Epicardial pressure as a fraction of the cavity's (dimensionless, 0: a free epicardium).
+    #[serde(default, skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
+    pub epicardial_pressure_ratio: f64,
     /// Active law (Guccione: Table 7.11 with T_max = 90 kPa by default).
     #[serde(default)]
     pub active: ActiveLaw,
@@ -281,6 +284,7 @@ impl From<ModelFile> for HeartModel {
             pericardial_stiffness_kpa_per_mm,
             reference_scale,
             wall_viscosity_kpa_s,
+            epicardial_pressure_ratio,
             ..
         } = f;
         Self {
@@ -294,6 +298,7 @@ impl From<ModelFile> for HeartModel {
                 pericardial_stiffness_kpa_per_mm,
                 reference_scale,
                 wall_viscosity_kpa_s,
+                epicardial_pressure_ratio,
             },
             contraction: Contraction {
                 law: f.active,
@@ -318,6 +323,7 @@ impl From<HeartModel> for ModelFile {
             pericardial_stiffness_kpa_per_mm,
             reference_scale,
             wall_viscosity_kpa_s,
+            epicardial_pressure_ratio,
         } = m.ventricle;
         let Afterload::Windkessel(windkessel) = m.afterload;
         Self {
@@ -330,6 +336,7 @@ impl From<HeartModel> for ModelFile {
             pericardial_stiffness_kpa_per_mm,
             reference_scale,
             wall_viscosity_kpa_s,
+            epicardial_pressure_ratio,
             active: m.contraction.law,
             activation: m.contraction.activation,
             rest_sarcomere_um: m.contraction.rest_sarcomere_um,
@@ -369,7 +376,7 @@ mod tests {
         assert_eq!(set.cycle, m.cycle);
         let e = HeartParameter::parse("stiffness").unwrap_err().to_string();
         assert!(e.contains("stiffness") && e.contains("t_max_kpa") && e.contains("a_comp"), "{e}");
-        assert_eq!(HeartParameter::all().len(), 29);
+        assert_eq!(HeartParameter::all().len(), 30);
         assert!(HeartParameter::all().iter().all(|&p| HeartParameter::from_name(p.name()) == Some(p)));
     }
 
