@@ -156,6 +156,36 @@ fn refilling_closes_the_loop() {
     assert!(((end.volume_mm3 - ed.volume_mm3) / ed.volume_mm3).abs() < 0.01, "{end:?} vs {ed:?}");
 }
 
+/// Refilling through a mitral resistance (R_mv = 5·10⁻⁶ kPa·s/mm³, a stenosed valve) meets
+/// P = P_a − R_mv (V − V_n)/h at every step to Newton's tolerance of the side condition — the
+/// atrium's pressure the ramp's, here a constant 1 kPa (the mitral valve opens at the
+/// end-diastolic pressure) — the drop is large enough to matter, and the loop still closes.
+#[test]
+fn a_mitral_resistance_holds_at_every_step_of_refilling() {
+    let mut lv = coarse();
+    lv.cycle.refill_s = Some(1.0);
+    lv.cycle.max_time_s = 3.0;
+    let r = 5e-6;
+    lv.cycle.mitral_resistance_kpa_s_per_mm3 = r;
+    let rtol = lv.cycle.newton_rtol;
+    let b = beat(lv);
+    assert!(b.failure.is_none(), "{:?}", b.failure);
+    let start = b.trace.iter().position(|s| s.phase == Phase::Refilling).unwrap();
+    let mut largest: f64 = 0.0;
+    for k in start..b.trace.len() {
+        let (s, before) = (&b.trace[k], &b.trace[k - 1]);
+        let drop = r * (s.volume_mm3 - before.volume_mm3) / (s.time_s - before.time_s);
+        // The side condition's scale: the sum of its terms' sizes.
+        let scale = 2.0 * drop.abs() + 2.0 * r * s.volume_mm3 / (s.time_s - before.time_s) + 2.0;
+        assert!((s.pressure_kpa - (1.0 - drop)).abs() <= 10.0 * rtol * scale, "step {k}: {s:?}");
+        largest = largest.max(drop);
+    }
+    eprintln!("largest mitral drop {largest} kPa");
+    assert!(largest > 0.1, "{largest} kPa");
+    let (ed, end) = (b.landmarks.end_diastole.unwrap(), b.trace.last().unwrap());
+    assert!(((end.volume_mm3 - ed.volume_mm3) / ed.volume_mm3).abs() < 0.01, "{end:?} vs {ed:?}");
+}
+
 /// The default model closes its loop without refilling (thesis 7.3.4.5): on the 363 preset
 /// the ejection ends at a physiological pressure just below the unloaded volume, and IVR ends
 /// at the mitral opening (the atrial pressure, 1 kPa) near the start of filling.

@@ -101,7 +101,10 @@ fn recording_with(
     let mut bm = BeatModel::new(m.clone(), names.clone(), probe, Par::Seq).unwrap();
     let beat = bm.beat(&values).unwrap();
     assert!(beat.failure.is_none(), "{effect:?}: {:?}", beat.failure);
-    let end = beat.landmarks.end_ivr.unwrap().time_s;
+    let end = match m.cycle.refill_s {
+        Some(_) => beat.trace.last().unwrap().time_s,
+        None => beat.landmarks.end_ivr.unwrap().time_s,
+    };
     let times: Vec<f64> = (0..).map(|k| k as f64 * 0.008).take_while(|t| *t <= end).collect();
     let outputs = BeatOutputs::series(times.clone(), Default::default());
     let mut bm = BeatModel::new(m, names, outputs, Par::Seq).unwrap();
@@ -146,7 +149,11 @@ fn run(rec: Recording) -> Diagnosis {
 
 /// The diagnosis's setup for `rec`: the baseline θ, the whole catalogue, α = 0.01.
 fn setup(rec: Recording) -> Setup {
-    let m = model();
+    setup_on(model(), rec)
+}
+
+/// [`setup`] with the model `m`.
+fn setup_on(m: HeartModel, rec: Recording) -> Setup {
     Setup {
         noise: None,
         measurement: Default::default(),
@@ -206,9 +213,20 @@ fn summary(d: &Diagnosis) -> String {
     )
 }
 
+/// The model `cause`'s recording is made and diagnosed with: the tests' wall, refilling for
+/// 0.3 s (the pressure from the mitral opening to the end-diastolic over it) where the cause
+/// acts in refilling only.
+fn model_of(cause: &str) -> HeartModel {
+    let mut m = model();
+    if cause == "atrial_filling" {
+        m.cycle.refill_s = Some(0.3);
+    }
+    m
+}
+
 /// Every cause with the seed its hidden size is drawn from (fixed before each test's first run;
 /// the volume offset's noisy test goes through the job files, `tests/diagnose.rs`).
-const HIDDEN: [(&str, u64); 17] = [
+const HIDDEN: [(&str, u64); 18] = [
     ("pressure_offset", 102),
     ("time_lag", 103),
     ("asynchronous_activation", 114),
@@ -226,6 +244,7 @@ const HIDDEN: [(&str, u64); 17] = [
     ("relaxation_duration", 118),
     ("volume_offset", 119),
     ("epicardial_load", 120),
+    ("atrial_filling", 121),
 ];
 
 /// The seed of `cause`'s hidden-effect test.
@@ -256,6 +275,7 @@ fn effect(cause: &str, seed: u64) -> Vec<(&'static str, f64)> {
         "passive_stiffness" => vec![("a", value(&m, "a") * rng.random_range(1.3..1.8))],
         "pericardial_restraint" => vec![("pericardial_stiffness_kpa_per_mm", rng.random_range(0.05..0.15))],
         "epicardial_load" => vec![("epicardial_pressure_ratio", rng.random_range(0.05..0.15))],
+        "atrial_filling" => vec![("mitral_resistance_kpa_s_per_mm3", rng.random_range(2e-6..6e-6))],
         "reference_geometry" => vec![("reference_scale", rng.random_range(1.04..1.1))],
         "wall_viscosity" => vec![("wall_viscosity_kpa_s", rng.random_range(0.05..0.15))],
         "relaxation_onset" => vec![("relaxation_delay_s", rng.random_range(0.03..0.06))],
@@ -277,7 +297,8 @@ impl Hidden {
     /// size, so the weights and standard errors are those of the noisy recording).
     fn run(cause: &str, seed: u64, noisy: bool) -> Self {
         let effect = effect(cause, seed);
-        let mut s = setup(recording_with(model(), &effect, None, seed, noisy.then_some(0.0)));
+        let m = model_of(cause);
+        let mut s = setup_on(m.clone(), recording_with(m, &effect, None, seed, noisy.then_some(0.0)));
         if !noisy {
             let white = |sd| SignalNoise { sd, kappa: 1.0, dof: None };
             s.noise = Some(RecordingNoise { pressure: white(NOISE.0), volume: white(NOISE.1), aortic: None });
@@ -408,6 +429,14 @@ fn a_hidden_epicardial_load_is_found_and_sized() {
     hidden("epicardial_load");
 }
 
+/// The band (fixed before the first run): a mitral resistance of 2–6·10⁻⁶ kPa·s/mm³ (at 5·10⁻⁶
+/// the refilling of the 3 × (8 × 6 + 1) wall drops 0.34 kPa across the valve, `core/tests/beat.rs`);
+/// the recording runs through 0.3 s of refilling ([`model_of`]).
+#[test]
+fn a_hidden_atrial_filling_is_found_and_sized() {
+    hidden("atrial_filling");
+}
+
 #[test]
 fn a_hidden_reference_geometry_is_found_and_sized() {
     hidden("reference_geometry");
@@ -533,14 +562,15 @@ fn coverage_over_twenty_seeds_per_cause() {
 
 /// Every cause is nested: its parameters at their neutral values give back the baseline's
 /// outputs bit for bit — point-sampled frames, and frames over a 30 ms window (which the frame
-/// window's neutral value reads).
+/// window's neutral value reads), and a beat that refills (which the atrial filling acts on).
 #[test]
 fn every_cause_at_its_neutral_value_is_the_baseline() {
-    let m = model();
-    let times: Vec<f64> = (0..40).map(|k| k as f64 * 0.008).collect();
     let windowed = Measurement { volume_window_s: 0.03, ..Measurement::default() };
-    for measurement in [Measurement::default(), windowed] {
-        let outputs = BeatOutputs::series(times.clone(), measurement);
+    let cases =
+        [(model(), 40, Measurement::default()), (model(), 40, windowed), (model_of("atrial_filling"), 80, windowed)];
+    for (m, samples, measurement) in cases {
+        let times: Vec<f64> = (0..samples).map(|k| k as f64 * 0.008).collect();
+        let outputs = BeatOutputs::series(times, measurement);
         let theta: Vec<f64> = BASELINE.iter().map(|n| value(&m, n)).collect();
         let names: Vec<Param> = BASELINE.map(id).to_vec();
         let base =

@@ -124,7 +124,10 @@ fn thick_hemisphere(k: f64, kappa: f64) {
         let v_exact = 2.0 / 3.0 * std::f64::consts::PI * (ri + lame(ri)).powi(3);
         let dv_exact = v_exact - 2.0 / 3.0 * std::f64::consts::PI * ri.powi(3);
         let v0 = cavity_volume(&d, &vec![0.0; d.dofs()], 0.0).0;
-        eprintln!("k = {k}, κ = {kappa}, {n:?}: max radial-displacement error {worst:.3e}, ΔV {:.5} vs {dv_exact:.5}", v - v0);
+        eprintln!(
+            "k = {k}, κ = {kappa}, {n:?}: max radial-displacement error {worst:.3e}, ΔV {:.5} vs {dv_exact:.5}",
+            v - v0
+        );
         errors.push(worst);
         assert!(((v - v0) / dv_exact - 1.0).abs() < 2.0 * worst.max(0.01));
     }

@@ -8,6 +8,7 @@ use crate::calibration::measurement::MeasurementParameter;
 use crate::calibration::optim::Problem;
 use crate::calibration::tip_deflection::BeamParameter;
 use crate::model::contraction::ContractionParameter;
+use crate::model::cycle::CycleParameter;
 use crate::model::heart::HeartParameter;
 use crate::model::parameters::{named_serde, Named};
 use crate::model::ventricle::PassiveParameter;
@@ -61,6 +62,7 @@ into_param! {
     ContractionParameter => |p| Param::Heart(HeartParameter::Contraction(p)),
     WindkesselParameter => |p| Param::Heart(HeartParameter::Afterload(p)),
     PassiveParameter => |p| Param::Heart(HeartParameter::Passive(p)),
+    CycleParameter => |p| Param::Heart(HeartParameter::Cycle(p)),
 }
 
 /// The recorded pressure's offset δ (kPa): a measurement parameter of a beat, and the one

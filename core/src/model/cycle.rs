@@ -6,6 +6,7 @@
 //! [`BeatFailure`], never a panic or a hang.
 
 use crate::error::Invalid;
+use crate::model::parameters::{parameter_table, ParameterError, Parameters};
 use serde::{Deserialize, Serialize};
 
 /// Valve pressures, filling and time stepping of a beat.
@@ -34,6 +35,12 @@ pub struct CycleSettings {
     /// Its first pressure should be `mitral_opening_kpa` (the refilling starts there).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub refill_pressure: Option<Vec<[f64; 2]>>,
+    /// Mitral resistance R_mv (kPa·s/mm³) between the refilling's pressure — then the atrium's —
+    /// and the cavity: the inflow is (P_a − P)/R_mv, so the cavity's pressure falls below the
+    /// atrium's by R_mv V′ while it fills. 0 (the ventricle at the refilling's pressure, the
+    /// baseline) by default.
+    #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
+    pub mitral_resistance_kpa_s_per_mm3: f64,
     /// Error tolerance per step, relative to the pressure scale P_open and the volume scale EDV.
     pub tolerance: f64,
     /// First step of each phase (s).
@@ -80,6 +87,7 @@ impl Default for CycleSettings {
             mitral_opening_kpa: 1.0,
             refill_s: None,
             refill_pressure: None,
+            mitral_resistance_kpa_s_per_mm3: 0.0,
             tolerance: 1e-3,
             initial_step_s: 2e-3,
             min_step_s: 1e-7,
@@ -147,6 +155,10 @@ impl CycleSettings {
                 return bad("refill_s", &format!("{r}: must be positive"));
             }
         }
+        let r = self.mitral_resistance_kpa_s_per_mm3;
+        if !(r.is_finite() && r >= 0.0) {
+            return bad("mitral_resistance_kpa_s_per_mm3", &format!("{r}: must be finite and ≥ 0 (kPa·s/mm³)"));
+        }
         if let Some(table) = &self.refill_pressure {
             let finite = table.iter().all(|[t, p]| t.is_finite() && p.is_finite());
             if table.is_empty() || !finite || table[0][0] != 0.0 || table.windows(2).any(|w| w[1][0] <= w[0][0]) {
@@ -154,6 +166,24 @@ impl CycleSettings {
             }
         }
         Ok(())
+    }
+}
+
+parameter_table! {
+    /// The cycle's parameters: the mitral valve's resistance.
+    pub enum CycleParameter {
+        /// R_mv (kPa·s/mm³).
+        MitralResistance = "mitral_resistance_kpa_s_per_mm3",
+    }
+}
+
+impl Parameters for CycleSettings {
+    type Id = CycleParameter;
+
+    fn slot(&mut self, id: CycleParameter) -> Result<&mut f64, ParameterError> {
+        match id {
+            CycleParameter::MitralResistance => Ok(&mut self.mitral_resistance_kpa_s_per_mm3),
+        }
     }
 }
 

@@ -6,6 +6,7 @@
 
 mod arterial_inertance;
 mod asynchronous_activation;
+mod atrial_filling;
 mod catheter_dynamics;
 mod epicardial_load;
 mod frame_window;
@@ -123,6 +124,7 @@ pub fn all() -> Vec<Cause> {
         passive_stiffness::cause(),
         pericardial_restraint::cause(),
         epicardial_load::cause(),
+        atrial_filling::cause(),
         wall_viscosity::cause(),
         reference_geometry::cause(),
         volume_offset::cause(),

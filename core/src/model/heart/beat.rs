@@ -2,7 +2,8 @@
 //!
 //! Every step solves displacement and pressure together ([`Solver::solve_bordered`]): at fixed
 //! volume in IVC and IVR, with the implicitly discretised afterload P = a + bV during ejection,
-//! at prescribed pressure in filling and refilling. Steps adapt to an error estimate — the
+//! at prescribed pressure in filling and refilling (through a mitral resistance, where the
+//! cycle has one: P = P_a − R_mv V′ by backward Euler). Steps adapt to an error estimate — the
 //! distance between the converged (P, V) and their extrapolation from the last steps (the
 //! trace's curvature) — or follow a fixed geometric schedule, and shrink when Newton fails;
 //! events (valve opening and closing, mitral opening) are located inside the step by regula
@@ -425,10 +426,17 @@ impl Heart {
             Phase::Ejection => afterload.side(&relation),
             _ => {
                 let (p0, p1, (t0, t1)) = (c.mitral_opening_kpa, c.end_diastolic_pressure_kpa, ctx.refill);
-                SideCondition::load(match &c.refill_pressure {
+                let source = match &c.refill_pressure {
                     Some(table) => refill_pressure(table, t - t0),
                     None => p0 + (p1 - p0) * ((t - t0) / (t1 - t0)).min(1.0),
-                })
+                };
+                let r = c.mitral_resistance_kpa_s_per_mm3;
+                if r == 0.0 {
+                    SideCondition::load(source)
+                } else {
+                    // P = P_a − R_mv (V − V_n)/h: the inflow through the valve over the step.
+                    SideCondition::affine(source + r * now.v / h, -r / h)
+                }
             }
         };
         let (disc, height) = (self.disc.clone(), self.lv.ventricle.reference().base_height_mm);

@@ -40,7 +40,7 @@ use crate::mechanics::statics::default_penalty;
 use crate::model::active::{Activation, ActiveLaw};
 use crate::model::afterload::Afterload;
 use crate::model::contraction::{Contraction, ContractionParameter};
-use crate::model::cycle::CycleSettings;
+use crate::model::cycle::{CycleParameter, CycleSettings};
 use crate::model::fibres::FibreField;
 use crate::model::geometry::TruncatedEllipsoid;
 use crate::model::parameters::{named_serde, Named, ParameterError, Parameters};
@@ -118,6 +118,7 @@ impl HeartModel {
             HeartParameter::Contraction(p) => self.contraction.value(p),
             HeartParameter::Afterload(p) => self.afterload.value(p),
             HeartParameter::Passive(p) => self.ventricle.value(p),
+            HeartParameter::Cycle(p) => self.cycle.value(p),
         }
     }
 
@@ -128,9 +129,11 @@ impl HeartModel {
         let contraction = owned(ids, theta, |id| if let H::Contraction(p) = id { Some(p) } else { None });
         let afterload = owned(ids, theta, |id| if let H::Afterload(p) = id { Some(p) } else { None });
         let passive = owned(ids, theta, |id| if let H::Passive(p) = id { Some(p) } else { None });
+        let cycle = owned(ids, theta, |id| if let H::Cycle(p) = id { Some(p) } else { None });
         model.contraction.set(&contraction)?;
         model.afterload.set(&afterload)?;
         model.ventricle.set(&passive)?;
+        model.cycle.set(&cycle)?;
         model.validate()?;
         Ok(model)
     }
@@ -150,7 +153,7 @@ impl HeartModel {
 }
 
 /// A parameter of the heart model: the handle of the part that owns it. The model's list is
-/// its parts' in order: contraction, afterload, passive ventricle.
+/// its parts' in order: contraction, afterload, passive ventricle, cycle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum HeartParameter {
     /// The active law's or the activation's.
@@ -159,13 +162,20 @@ pub enum HeartParameter {
     Afterload(WindkesselParameter),
     /// The passive wall's.
     Passive(PassiveParameter),
+    /// The cycle's (its valves).
+    Cycle(CycleParameter),
 }
 
 impl Named for HeartParameter {
     fn all() -> Vec<Self> {
         let contraction = ContractionParameter::all().into_iter().map(HeartParameter::Contraction);
         let afterload = WindkesselParameter::all().into_iter().map(HeartParameter::Afterload);
-        contraction.chain(afterload).chain(PassiveParameter::all().into_iter().map(HeartParameter::Passive)).collect()
+        let passive = PassiveParameter::all().into_iter().map(HeartParameter::Passive);
+        contraction
+            .chain(afterload)
+            .chain(passive)
+            .chain(CycleParameter::all().into_iter().map(HeartParameter::Cycle))
+            .collect()
     }
 
     fn name(self) -> &'static str {
@@ -173,6 +183,7 @@ impl Named for HeartParameter {
             HeartParameter::Contraction(p) => p.name(),
             HeartParameter::Afterload(p) => p.name(),
             HeartParameter::Passive(p) => p.name(),
+            HeartParameter::Cycle(p) => p.name(),
         }
     }
 }
@@ -194,6 +205,12 @@ impl From<WindkesselParameter> for HeartParameter {
 impl From<PassiveParameter> for HeartParameter {
     fn from(p: PassiveParameter) -> Self {
         HeartParameter::Passive(p)
+    }
+}
+
+impl From<CycleParameter> for HeartParameter {
+    fn from(p: CycleParameter) -> Self {
+        HeartParameter::Cycle(p)
     }
 }
 
@@ -376,7 +393,7 @@ mod tests {
         assert_eq!(set.cycle, m.cycle);
         let e = HeartParameter::parse("stiffness").unwrap_err().to_string();
         assert!(e.contains("stiffness") && e.contains("t_max_kpa") && e.contains("a_comp"), "{e}");
-        assert_eq!(HeartParameter::all().len(), 30);
+        assert_eq!(HeartParameter::all().len(), 31);
         assert!(HeartParameter::all().iter().all(|&p| HeartParameter::from_name(p.name()) == Some(p)));
     }
 
