@@ -101,10 +101,8 @@ fn recording_with(
     let mut bm = BeatModel::new(m.clone(), names.clone(), probe, Par::Seq).unwrap();
     let beat = bm.beat(&values).unwrap();
     assert!(beat.failure.is_none(), "{effect:?}: {:?}", beat.failure);
-    let end = match m.cycle.refill_s {
-        Some(_) => beat.trace.last().unwrap().time_s,
-        None => beat.landmarks.end_ivr.unwrap().time_s,
-    };
+    // The beat's end: end-IVR, or the end of refilling where the model refills.
+    let end = beat.trace.last().unwrap().time_s;
     let times: Vec<f64> = (0..).map(|k| k as f64 * 0.008).take_while(|t| *t <= end).collect();
     let outputs = BeatOutputs::series(times.clone(), Default::default());
     let mut bm = BeatModel::new(m, names, outputs, Par::Seq).unwrap();

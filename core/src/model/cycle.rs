@@ -426,5 +426,11 @@ mod tests {
                 CycleSettings { refill_pressure: Some(table), ..CycleSettings::default() }.validate().unwrap_err();
             assert!(err.to_string().starts_with("cycle.refill_pressure"), "{err}");
         }
+        for r in [-1e-6, f64::NAN, f64::INFINITY] {
+            let err = CycleSettings { mitral_resistance_kpa_s_per_mm3: r, ..CycleSettings::default() }
+                .validate()
+                .unwrap_err();
+            assert!(err.to_string().starts_with("cycle.mitral_resistance_kpa_s_per_mm3"), "{err}");
+        }
     }
 }

@@ -397,6 +397,17 @@ mod tests {
         assert!(HeartParameter::all().iter().all(|&p| HeartParameter::from_name(p.name()) == Some(p)));
     }
 
+    /// An epicardial pressure ratio outside [0, 1) is refused, naming the field.
+    #[test]
+    fn a_bad_epicardial_pressure_ratio_names_the_field() {
+        for kappa in [-0.1, 1.0, f64::NAN] {
+            let mut m = HeartModel::thesis([2, 6, 4]);
+            m.ventricle.epicardial_pressure_ratio = kappa;
+            let err = m.validate().unwrap_err().to_string();
+            assert!(err.starts_with("epicardial_pressure_ratio"), "{err}");
+        }
+    }
+
     #[test]
     fn the_filling_key_follows_the_passive_part_and_nothing_systolic() {
         let m = HeartModel::thesis([2, 6, 4]);
