@@ -62,7 +62,13 @@ fn a_subject_is_sized_its_passive_law_fitted_and_its_beat_fitted() {
     // Beat 1 on the true pressure scale: its preload and valve pressures shifted by −offset.
     let cycle = &r["cycle"];
     assert!((cycle["end_diastolic_pressure_kpa"].as_f64().unwrap() - (0.3528 - offset)).abs() < 1e-3, "{cycle}");
-    assert!(cycle["refill_s"].as_f64().unwrap() > 0.5);
+    // The atrium's pressure on the beat's clock: from the mitral opening (0.43 s) to the next
+    // end-diastole (60/52 s), starting at the opening pressure.
+    let atrium = cycle["atrial_pressure"].as_array().unwrap();
+    let time = |k: usize| atrium[k][0].as_f64().unwrap();
+    assert!((0.3..0.6).contains(&time(0)) && (time(atrium.len() - 1) - 1.154).abs() < 0.02, "{cycle}");
+    assert!((atrium[0][1].as_f64().unwrap() - cycle["mitral_opening_kpa"].as_f64().unwrap()).abs() < 1e-12);
+    assert!(cycle.get("refill_s").is_none_or(|r| r.is_null()), "{cycle}");
     let beat = read_json(&out.join("beat-1/result.json"));
     assert!(beat["parameters"].as_array().unwrap().len() == 6, "{beat}");
     assert!(out.join("beat-1/fit-pv.svg").is_file() && out.join("import/beats.csv").is_file());
@@ -185,17 +191,15 @@ fn an_added_effect_is_found(scratch_name: &str, psi: &str, size: f64, [lower, up
 
 type Effect = fn(&mut lvcal_core::measured::recording::Recording, f64);
 
-/// A 5 ml volume offset. **Fails, and is a bench until the calibrator's end point stops
-/// depending on its start** (issue 28). The offset is exact in the model — the modified
-/// recording's problem is the original's with ψ shifted by 5 ml — so the two fits are one
-/// problem from two starts 5 ml apart, and they end apart: on the beat with smooth outputs
-/// ψ −3.30 ml (cost 0.0520, stopped by the reduction criterion after 6 iterations) and
-/// 6.84 ± 2.56 ml (cost 0.0441), 2.01 standard errors from the exact 5 ml (± 2.28, 2.25 before
-/// an unresolved direction's share was kept in the standard errors: the same fits). The previous
-/// release passed it with the fits 6.9 ml from exact (8.24 → 6.37 ml) inside a standard error
-/// of 11.3 ml read from difference columns across jumps: it never had the power to fail.
+/// A 5 ml volume offset. **A bench until the calibrator's end point stops depending on its
+/// start** (issue 28). The offset is exact in the model — the modified recording's problem is
+/// the original's with ψ shifted by 5 ml — so the two fits are one problem from two starts 5 ml
+/// apart. With the atrium on the beat's clock both fits run to ψ's bound (19.38 ml, then
+/// 20 ± 8.34 ml on the bound of 20): the check passes only because the bound holds the modified
+/// fit, so it stays ignored. (With the atrium waiting for the model's valve, the previous
+/// release: −3.30 ml and 6.84 ± 2.56 ml, 2.01 standard errors from the exact 5 ml.)
 #[test]
-#[ignore = "fails (the fit's end depends on its start): cargo test --release --test subject -- --ignored"]
+#[ignore = "bench (both fits end on ψ's bound): cargo test --release --test subject -- --ignored"]
 fn a_volume_offset_added_to_the_measured_beat_is_found_on_top_of_its_misfit() {
     let offset: Effect = |r, d| r.volume_mm3.iter_mut().for_each(|v| *v += d);
     an_added_effect_is_found("subject-hidden-offset", "volume_offset_mm3", 5000.0, [-20_000.0, 20_000.0], offset);

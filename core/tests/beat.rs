@@ -390,3 +390,36 @@ fn no_step_of_the_beat_retreats_from_an_overshooting_predictor() {
     let hardest = b.stats.solver.hardest_solve;
     assert!((1..=16).contains(&hardest), "the hardest step took {hardest} Newton iterations");
 }
+
+/// The atrium on the beat's clock (`cycle.atrial_pressure`): a wall that relaxes to a pressure
+/// above the mitral opening's never ends IVR while the atrium waits at that pressure (the old
+/// convention: `no_end`, naming both pressures); with the atrium's pressure rising past the
+/// relaxed wall's, IVR ends where the two meet (to the event tolerance), every refilling step
+/// is at the atrium's pressure of its time, and the refilling ends at the table's last time.
+#[test]
+fn a_relaxed_wall_above_the_opening_pressure_opens_when_the_atrium_rises_past_it() {
+    let mut lv = coarse();
+    lv.cycle.mitral_opening_kpa = -5.0;
+    let waiting = beat(lv.clone());
+    let Some(BeatFailure::NoEnd { phase: Phase::Ivr, pressure_kpa: relaxed, ends_at_kpa: Some(at), .. }) =
+        waiting.failure
+    else {
+        panic!("{:?}", waiting.failure)
+    };
+    assert_eq!(at, -5.0);
+    let closed = waiting.landmarks.end_ejection.unwrap().time_s;
+    let (rise, top, end) = ((closed + 0.1, closed + 0.8), relaxed + 1.0, closed + 1.2);
+    lv.cycle.atrial_pressure = Some(vec![[rise.0, -5.0], [rise.1, top], [end, top]]);
+    let b = beat(lv.clone());
+    assert!(b.failure.is_none(), "{:?}", b.failure);
+    let opened = b.landmarks.end_ivr.unwrap();
+    let tol = lv.cycle.event_tolerance * lv.cycle.aortic_opening_kpa;
+    assert!((opened.pressure_kpa - lv.cycle.atrial_kpa(opened.time_s)).abs() <= tol, "{opened:?}");
+    assert!(rise.0 < opened.time_s && opened.time_s < rise.1, "{opened:?} for a rise over {rise:?}");
+    let refilling: Vec<_> = b.trace.iter().filter(|s| s.phase == Phase::Refilling).collect();
+    assert!(refilling.len() > 5);
+    for s in &refilling {
+        assert!((s.pressure_kpa - lv.cycle.atrial_kpa(s.time_s)).abs() < 1e-9, "{s:?}");
+    }
+    assert!((refilling.last().unwrap().time_s - end).abs() < 1e-12);
+}

@@ -83,10 +83,11 @@ impl SubjectJob {
     }
 
     /// Beat `k` on the true pressure scale (recorded − `offset_kpa`): its recording, and the
-    /// cycle of `model` with the beat's preload, valve pressures and refill time (to its next
-    /// end-diastole). The refilling follows the measured LV pressure from the beat's mitral
-    /// opening (its compared samples), started at the model's own opening
-    /// ([`CycleSettings::refill_pressure`]), where the recording has the pressure at its own rate.
+    /// cycle of `model` with the beat's preload, valve pressures and refilling to its next
+    /// end-diastole. Where the recording has the pressure at its own rate, the atrium's pressure
+    /// is the measured LV pressure from the beat's mitral opening (its compared samples) on the
+    /// beat's clock, held to the next end-diastole ([`CycleSettings::atrial_pressure`]): the
+    /// model's valve opens when its ventricle falls to it, and the refilling follows it.
     pub fn beat_data(&self, k: usize, model: &HeartModel, offset_kpa: f64) -> (Recording, CycleSettings) {
         let b = self.beat(k);
         let s = &b.summary;
@@ -95,19 +96,22 @@ impl SubjectJob {
         for signal in [&mut recording.lv_pressure, &mut recording.aortic_pressure].into_iter().flatten() {
             signal.values.iter_mut().for_each(|p| *p -= offset_kpa);
         }
-        let refill_pressure = recording.lv_pressure.as_ref().map(|lv| {
+        let atrial_pressure = recording.lv_pressure.as_ref().map(|lv| {
             let opening = s.filling_start_s;
-            let mut table = vec![[0.0, s.p_filling_start_kpa - offset_kpa]];
-            let after = lv.time_s.iter().zip(&lv.values).filter(|(t, _)| **t > opening);
-            table.extend(after.map(|(t, p)| [t - opening, *p]));
+            let mut table = vec![[opening, s.p_filling_start_kpa - offset_kpa]];
+            let after = lv.time_s.iter().zip(&lv.values).filter(|(t, _)| **t > opening && **t < s.rr_s);
+            table.extend(after.map(|(t, p)| [*t, *p]));
+            let last = table[table.len() - 1][1];
+            table.push([s.rr_s, last]);
             table
         });
+        let refill_s = atrial_pressure.is_none().then_some(s.rr_s - s.filling_start_s);
         let cycle = CycleSettings {
-            refill_pressure,
+            atrial_pressure,
             end_diastolic_pressure_kpa: s.edp_kpa - offset_kpa,
             aortic_opening_kpa: s.p_ejection_start_kpa - offset_kpa,
             mitral_opening_kpa: s.p_filling_start_kpa - offset_kpa,
-            refill_s: Some(s.rr_s - s.filling_start_s),
+            refill_s,
             max_time_s: model.cycle.max_time_s.max(s.rr_s + 0.5),
             ..model.cycle.clone()
         };

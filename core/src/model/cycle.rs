@@ -26,15 +26,19 @@ pub struct CycleSettings {
     /// beats never ended (`docs/verification.md`, "The beat").
     pub mitral_opening_kpa: f64,
     /// Refill after IVR: the pressure rises linearly from P_end back to the end-diastolic
-    /// pressure over this time (s), with the active law still running. `None`: stop at end-IVR.
+    /// pressure over this time (s), with the active law still running. `None`: stop at end-IVR
+    /// (unless `atrial_pressure` is given).
     pub refill_s: Option<f64>,
-    /// The refilling's pressure from the data instead of the ramp: (time since the mitral
-    /// valve opens (s), LV pressure (kPa)) pairs, times increasing from 0, linear between them
-    /// and held after the last — the measured diastolic pressure, started at the model's own
-    /// mitral opening, so a fit pays for when the valve opens, not for a ramp no heart has.
-    /// Its first pressure should be `mitral_opening_kpa` (the refilling starts there).
+    /// The atrium's pressure on the beat's clock instead of the ramp: (time since end-diastole
+    /// (s), kPa) pairs, times increasing, linear between them, `mitral_opening_kpa` before the
+    /// first and held after the last — the measured diastolic pressure from the recording's
+    /// mitral opening. IVR ends when the ventricle falls to it, and the refilling follows it to
+    /// its last time: the atrium does not wait for the model's valve, so a ventricle that relaxes
+    /// late opens onto the pressure the atrium has reached by then (a relaxed wall that holds a
+    /// few pascals above the opening pressure opens when the diastolic pressure rises past it,
+    /// instead of never). Its first pressure should be `mitral_opening_kpa`.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub refill_pressure: Option<Vec<[f64; 2]>>,
+    pub atrial_pressure: Option<Vec<[f64; 2]>>,
     /// Mitral resistance R_mv (kPa·s/mm³) between the refilling's pressure — then the atrium's —
     /// and the cavity: the inflow is (P_a − P)/R_mv, so the cavity's pressure falls below the
     /// atrium's by R_mv V′ while it fills. 0 (the ventricle at the refilling's pressure, the
@@ -86,7 +90,7 @@ impl Default for CycleSettings {
             aortic_opening_kpa: 10.0,
             mitral_opening_kpa: 1.0,
             refill_s: None,
-            refill_pressure: None,
+            atrial_pressure: None,
             mitral_resistance_kpa_s_per_mm3: 0.0,
             tolerance: 1e-3,
             initial_step_s: 2e-3,
@@ -112,6 +116,31 @@ impl CycleSettings {
                  make the simulated beat jump with the parameters (DESIGN §7)",
             )),
             StepControl::Geometric { .. } => Ok(()),
+        }
+    }
+
+    /// The atrium's pressure (kPa) at `t` s after end-diastole: the `atrial_pressure` table's, or
+    /// `mitral_opening_kpa` before it and without one. IVR ends when the ventricle falls to it.
+    pub fn atrial_kpa(&self, t: f64) -> f64 {
+        let Some(table) = &self.atrial_pressure else { return self.mitral_opening_kpa };
+        let k = table.partition_point(|[ti, _]| *ti < t);
+        match k {
+            0 => self.mitral_opening_kpa,
+            _ if k == table.len() => table[k - 1][1],
+            _ => {
+                let ([t0, p0], [t1, p1]) = (table[k - 1], table[k]);
+                p0 + (p1 - p0) * (t - t0) / (t1 - t0)
+            }
+        }
+    }
+
+    /// Whether the beat refills after IVR, and until when (s after end-diastole) given the
+    /// mitral valve opened at `opened_s`: the ramp's `refill_s` after it, or the atrial
+    /// pressure's last time.
+    pub fn refill_end_s(&self, opened_s: f64) -> Option<f64> {
+        match (&self.atrial_pressure, self.refill_s) {
+            (Some(table), _) => table.last().map(|[t, _]| *t),
+            (None, r) => r.map(|r| opened_s + r),
         }
     }
 
@@ -159,10 +188,13 @@ impl CycleSettings {
         if !(r.is_finite() && r >= 0.0) {
             return bad("mitral_resistance_kpa_s_per_mm3", &format!("{r}: must be finite and ≥ 0 (kPa·s/mm³)"));
         }
-        if let Some(table) = &self.refill_pressure {
-            let finite = table.iter().all(|[t, p]| t.is_finite() && p.is_finite());
-            if table.is_empty() || !finite || table[0][0] != 0.0 || table.windows(2).any(|w| w[1][0] <= w[0][0]) {
-                return bad("refill_pressure", "need finite (s, kPa) pairs, times from 0 strictly increasing");
+        if let Some(table) = &self.atrial_pressure {
+            let finite = table.iter().all(|[t, p]| t.is_finite() && *t >= 0.0 && p.is_finite());
+            if table.is_empty() || !finite || table.windows(2).any(|w| w[1][0] <= w[0][0]) {
+                return bad("atrial_pressure", "need finite (s, kPa) pairs, times ≥ 0 strictly increasing");
+            }
+            if self.refill_s.is_some() {
+                return bad("refill_s", "a ramp; with atrial_pressure the refilling ends at the table's last time");
             }
         }
         Ok(())
@@ -415,17 +447,34 @@ mod tests {
         assert!((t - 0.37).abs() < 1e-12 && (v - 3.0).abs() < 1e-12);
     }
 
+    /// The atrium's pressure: the opening pressure before the table, the table's values at its
+    /// times, linear between them, held after the last; the opening pressure without a table.
+    #[test]
+    fn the_atrial_pressure_interpolates_its_table() {
+        let table = vec![[0.4, -0.5], [0.5, -0.9], [0.7, 0.1]];
+        let c = CycleSettings { mitral_opening_kpa: -0.5, atrial_pressure: Some(table), ..Default::default() };
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(close(c.atrial_kpa(0.1), -0.5) && close(c.atrial_kpa(0.5), -0.9) && close(c.atrial_kpa(0.7), 0.1));
+        assert!(close(c.atrial_kpa(0.45), -0.7) && close(c.atrial_kpa(0.6), -0.4));
+        assert_eq!(c.atrial_kpa(2.0), 0.1);
+        assert_eq!(c.refill_end_s(0.9), Some(0.7));
+        let ramp = CycleSettings { refill_s: Some(0.3), ..Default::default() };
+        assert_eq!((ramp.atrial_kpa(0.6), ramp.refill_end_s(0.5)), (1.0, Some(0.8)));
+    }
+
     #[test]
     fn bad_settings_name_the_field() {
         let err = CycleSettings { aortic_opening_kpa: 0.5, ..CycleSettings::default() }.validate().unwrap_err();
         assert!(err.to_string().starts_with("cycle.aortic_opening_kpa"), "{err}");
         let err = CycleSettings { tolerance: -1.0, ..CycleSettings::default() }.validate().unwrap_err();
         assert!(err.to_string().starts_with("cycle.tolerance"), "{err}");
-        for table in [vec![], vec![[0.1, 1.0]], vec![[0.0, 1.0], [0.0, 2.0]], vec![[0.0, f64::NAN]]] {
+        for table in [vec![], vec![[-0.1, 1.0]], vec![[0.4, 1.0], [0.4, 2.0]], vec![[0.4, f64::NAN]]] {
             let err =
-                CycleSettings { refill_pressure: Some(table), ..CycleSettings::default() }.validate().unwrap_err();
-            assert!(err.to_string().starts_with("cycle.refill_pressure"), "{err}");
+                CycleSettings { atrial_pressure: Some(table), ..CycleSettings::default() }.validate().unwrap_err();
+            assert!(err.to_string().starts_with("cycle.atrial_pressure"), "{err}");
         }
+        let both = CycleSettings { atrial_pressure: Some(vec![[0.4, 1.0]]), refill_s: Some(0.5), ..Default::default() };
+        assert!(both.validate().unwrap_err().to_string().starts_with("cycle.refill_s"));
         for r in [-1e-6, f64::NAN, f64::INFINITY] {
             let err = CycleSettings { mitral_resistance_kpa_s_per_mm3: r, ..CycleSettings::default() }
                 .validate()

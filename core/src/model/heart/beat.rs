@@ -165,7 +165,7 @@ impl Heart {
             state = self.phase(beat, phase, state)?;
             mark(beat, end, &state);
         }
-        if self.lv.cycle.refill_s.is_some() {
+        if self.lv.cycle.refill_end_s(state.t).is_some_and(|end| end > state.t) {
             self.phase(beat, Phase::Refilling, state)?;
         }
         Ok(())
@@ -215,7 +215,7 @@ impl Heart {
             capacitor: History::start(start.capacitor),
             flow: History::start(start.flow),
             fixed_volume: start.v,
-            refill: (start.t, start.t + c.refill_s.unwrap_or(0.0)),
+            refill: (start.t, c.refill_end_s(start.t).unwrap_or(start.t)),
         };
         let t_end_refill = (phase == Phase::Refilling).then_some(ctx.refill.1);
         let mut schedule = Schedule::start(&c, start.t);
@@ -227,14 +227,14 @@ impl Heart {
         let event = |s: &State| match phase {
             Phase::Ivc => (s.p - c.aortic_opening_kpa) / scales.pressure,
             Phase::Ejection => -s.flow / scales.volume,
-            Phase::Ivr => (c.mitral_opening_kpa - s.p) / scales.pressure,
+            Phase::Ivr => (c.atrial_kpa(s.t) - s.p) / scales.pressure,
             _ => s.t - ctx.refill.1,
         };
         loop {
             if now.t >= c.max_time_s {
                 let ends_at_kpa = match phase {
                     Phase::Ivc => Some(c.aortic_opening_kpa),
-                    Phase::Ivr => Some(c.mitral_opening_kpa),
+                    Phase::Ivr => Some(c.atrial_kpa(now.t)),
                     _ => None,
                 };
                 return Err(BeatFailure::NoEnd { phase, time_s: now.t, pressure_kpa: now.p, ends_at_kpa });
@@ -426,8 +426,8 @@ impl Heart {
             Phase::Ejection => afterload.side(&relation),
             _ => {
                 let (p0, p1, (t0, t1)) = (c.mitral_opening_kpa, c.end_diastolic_pressure_kpa, ctx.refill);
-                let source = match &c.refill_pressure {
-                    Some(table) => refill_pressure(table, t - t0),
+                let source = match &c.atrial_pressure {
+                    Some(_) => c.atrial_kpa(t),
                     None => p0 + (p1 - p0) * ((t - t0) / (t1 - t0)).min(1.0),
                 };
                 let r = c.mitral_resistance_kpa_s_per_mm3;
@@ -469,35 +469,6 @@ fn fibre_sites(lv: &HeartModel, disc: &Discretisation) -> Arc<Vec<Option<FibreSi
     }))
 }
 
-/// The tabulated refilling pressure `elapsed_s` after the mitral valve opened: linear between
-/// the table's points, held after the last ([`crate::model::cycle::CycleSettings::refill_pressure`]).
-fn refill_pressure(table: &[[f64; 2]], elapsed_s: f64) -> f64 {
-    let k = table.partition_point(|[t, _]| *t < elapsed_s);
-    match k {
-        0 => table[0][1],
-        _ if k == table.len() => table[k - 1][1],
-        _ => {
-            let ([t0, p0], [t1, p1]) = (table[k - 1], table[k]);
-            p0 + (p1 - p0) * (elapsed_s - t0) / (t1 - t0)
-        }
-    }
-}
-
 fn sample(s: &State, phase: Phase) -> Sample {
     Sample { time_s: s.t, pressure_kpa: s.p, volume_mm3: s.v, flow_mm3_per_s: s.flow, phase }
-}
-
-#[cfg(test)]
-mod tests {
-    /// The tabulated refilling pressure: the table's values at its times, linear between them,
-    /// held after the last.
-    #[test]
-    fn refill_pressure_interpolates_the_table() {
-        let table = [[0.0, -0.5], [0.1, -0.9], [0.3, 0.1]];
-        let at = |t: f64| super::refill_pressure(&table, t);
-        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
-        assert!(close(at(0.0), -0.5) && close(at(0.1), -0.9) && close(at(0.3), 0.1));
-        assert!(close(at(0.05), -0.7) && close(at(0.2), -0.4));
-        assert_eq!(at(1.0), 0.1);
-    }
 }
