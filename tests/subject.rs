@@ -157,7 +157,8 @@ fn an_occlusion_family_is_fitted_at_once() {
 /// offset from the subject's passive stage, run first), fitted with θ and one measurement
 /// cause's ψ — once as recorded, once with `add` adding `size`. The two fits' ψ differ by the
 /// effect within two of the modified fit's standard errors. (Sizes fixed before the first run.)
-fn an_added_effect_is_found(scratch_name: &str, psi: &str, size: f64, [lower, upper]: [f64; 2], add: Effect) {
+/// Each ψ: (name, the size added, [lower, upper]).
+fn an_added_effect_is_found(scratch_name: &str, psis: &[(&str, f64, [f64; 2])], add: Effect) {
     use lvcal_coordinator::job::Job;
     use lvcal_core::calibration::parameter::{Param, Parameter, PRESSURE_OFFSET};
     use lvcal_core::model::parameters::Named;
@@ -173,23 +174,42 @@ fn an_added_effect_is_found(scratch_name: &str, psi: &str, size: f64, [lower, up
     let base = subject.beat_job(&model, offset);
     let fit = |modified: bool| {
         let mut job = base.clone();
-        job.parameters.push(Parameter { name: Param::parse(psi).unwrap(), start: 0.0, lower, upper });
+        for &(psi, _, [lower, upper]) in psis {
+            job.parameters.push(Parameter { name: Param::parse(psi).unwrap(), start: 0.0, lower, upper });
+        }
         job.optimiser.max_iterations = 10;
         if modified {
-            add(job.recording.as_mut().unwrap(), size);
+            add(job.recording.as_mut().unwrap());
         }
-        let dir = out.join(format!("{psi}-{modified}"));
+        let dir = out.join(format!("{}-{modified}", psis[0].0));
         lvcal_coordinator::run(&Job::Calibrate(job), &dir, 2, &Default::default()).unwrap();
         let r = read_json(&dir.join("result.json"));
-        let p = r["parameters"].as_array().unwrap().iter().find(|p| p["name"] == psi).unwrap().clone();
-        (p["value"].as_f64().unwrap(), p["std_error"].as_f64().unwrap_or(f64::INFINITY))
+        let value = |psi: &str| {
+            let p = r["parameters"].as_array().unwrap().iter().find(|p| p["name"] == psi).unwrap().clone();
+            (p["value"].as_f64().unwrap(), p["std_error"].as_f64().unwrap_or(f64::INFINITY))
+        };
+        psis.iter().map(|(psi, ..)| value(psi)).collect::<Vec<_>>()
     };
-    let ((before, _), (after, se)) = (fit(false), fit(true));
-    eprintln!("{psi}: {before} → {after} ± {se} for an added {size}");
-    assert!(((after - before) - size).abs() <= 2.0 * se, "{psi}: {before} → {after} ± {se}, added {size}");
+    let (before, after) = (fit(false), fit(true));
+    for (((psi, size, _), (before, _)), (after, se)) in psis.iter().zip(before).zip(after) {
+        eprintln!("{psi}: {before} → {after} ± {se} for an added {size}");
+        assert!(((after - before) - size).abs() <= 2.0 * se, "{psi}: {before} → {after} ± {se}, added {size}");
+        // Found, not only not contradicted: a window of two standard errors wider than the effect
+        // would hold a fit that did not move.
+        assert!(2.0 * se < size.abs(), "{psi}: ± {se} cannot tell an added {size} from none");
+    }
 }
 
-type Effect = fn(&mut lvcal_core::measured::recording::Recording, f64);
+/// What a test adds to the recording (its size fixed in the closure).
+type Effect = fn(&mut lvcal_core::measured::recording::Recording);
+
+/// The recording's pressure at its frames read again from the LV catheter's signal, after a
+/// test changed that signal.
+fn frames_from_lv_signal(rec: &mut lvcal_core::measured::recording::Recording) {
+    use lvcal_core::measured::signal::interpolate;
+    let lv = rec.lv_pressure.clone().unwrap();
+    rec.pressure_kpa = rec.time_s.iter().map(|&x| interpolate(&lv.time_s, &lv.values, x)).collect();
+}
 
 /// A 5 ml volume offset. **A bench until the calibrator's end point stops depending on its
 /// start** (issue 28). The offset is exact in the model — the modified recording's problem is
@@ -201,22 +221,53 @@ type Effect = fn(&mut lvcal_core::measured::recording::Recording, f64);
 #[test]
 #[ignore = "bench (both fits end on ψ's bound): cargo test --release --test subject -- --ignored"]
 fn a_volume_offset_added_to_the_measured_beat_is_found_on_top_of_its_misfit() {
-    let offset: Effect = |r, d| r.volume_mm3.iter_mut().for_each(|v| *v += d);
-    an_added_effect_is_found("subject-hidden-offset", "volume_offset_mm3", 5000.0, [-20_000.0, 20_000.0], offset);
+    let offset: Effect = |r| r.volume_mm3.iter_mut().for_each(|v| *v += 5000.0);
+    an_added_effect_is_found("subject-hidden-offset", &[("volume_offset_mm3", 5000.0, [-20_000.0, 20_000.0])], offset);
 }
 
-/// A 10 ms lag of both catheters' pressures (the same test, for time a bench).
+/// A 10 ms lag of both catheters' pressures (the same test; linear between the 10 ms samples).
+/// **A bench: the lag is not told from none.** With the atrium on the beat's clock: −0.29 ms as
+/// recorded, 9.56 ± 9.85 ms with the lag — the difference within 0.2 ms of the lag, but at a
+/// standard error as large as the effect, where a fit that had not moved would pass as well.
 #[test]
-#[ignore = "bench: cargo test --release --test subject -- --ignored"]
+#[ignore = "bench (± 9.9 ms for 10 ms): cargo test --release --test subject -- --ignored"]
 fn a_pressure_lag_added_to_the_measured_beat_is_found_on_top_of_its_misfit() {
     use lvcal_core::measured::signal::interpolate;
-    let lag: Effect = |rec, d| {
+    let lag: Effect = |rec| {
         for s in [&mut rec.lv_pressure, &mut rec.aortic_pressure].into_iter().flatten() {
             let (t, v) = (s.time_s.clone(), s.values.clone());
-            s.values = t.iter().map(|&x| interpolate(&t, &v, x - d)).collect();
+            s.values = t.iter().map(|&x| interpolate(&t, &v, x - 0.01)).collect();
         }
-        let lv = rec.lv_pressure.clone().unwrap();
-        rec.pressure_kpa = rec.time_s.iter().map(|&x| interpolate(&lv.time_s, &lv.values, x)).collect();
+        frames_from_lv_signal(rec);
     };
-    an_added_effect_is_found("subject-hidden-lag", "pressure_lag_s", 0.01, [-0.05, 0.05], lag);
+    an_added_effect_is_found("subject-hidden-lag", &[("pressure_lag_s", 0.01, [-0.05, 0.05])], lag);
+}
+
+/// A second catheter on top of the pig's: both pressures through a 15 Hz transducer of damping
+/// ratio 0.5 (a₂ = 1.13·10⁻⁴ s², a₁ = 1.06·10⁻² s), applied to the recording's low-passed
+/// samples (linear between them; the model's transducer acts before the same low-pass, and the
+/// two commute). Found as the catalogue's `catheter_dynamics` on top of the real misfit, the real
+/// catheter's own 36 Hz ringing included — whose second-order terms add to the added one's only
+/// through a₁ a₁′ (≈ 10⁻⁵ s² of the inertia). (Sizes fixed before the first run.) **A bench: not
+/// found.** Both fits leave ψ at its neutral bound (a₂ 0 → 2.5·10⁻⁸ ± 3.0·10⁻⁴ s², a₁ 0 →
+/// 1.1·10⁻⁴ ± 1.2·10⁻² s), the modified one stalled after 5 iterations at a cost above the
+/// original's (0.0321 against 0.0301): where the misfit is 240 times the noise the standard
+/// errors carry the misfit, and a 10 ms lag — which this transducer is, to first order — sits at
+/// one of them (as in the lag's test).
+#[test]
+#[ignore = "bench (not found: ψ stays at its bound): cargo test --release --test subject -- --ignored a_second_catheter"]
+fn a_second_catheter_added_to_the_measured_beat_is_found_on_top_of_its_misfit() {
+    use lvcal_core::measured::transducer::Transducer;
+    let second: Effect = |rec| {
+        let t = Transducer::of(15.0, 0.5);
+        for s in [&mut rec.lv_pressure, &mut rec.aortic_pressure].into_iter().flatten() {
+            let h = s.time_s[1] - s.time_s[0];
+            assert!(s.time_s.windows(2).all(|w| ((w[1] - w[0]) - h).abs() < 1e-9), "uniform samples");
+            s.values = t.respond(&s.values, h);
+        }
+        frames_from_lv_signal(rec);
+    };
+    let t = Transducer::of(15.0, 0.5);
+    let psis = [("catheter_inertia_s2", t.inertia_s2, [0.0, 2.5e-4]), ("catheter_damping_s", t.damping_s, [0.0, 0.02])];
+    an_added_effect_is_found("subject-hidden-catheter", &psis, second);
 }

@@ -423,3 +423,35 @@ fn a_relaxed_wall_above_the_opening_pressure_opens_when_the_atrium_rises_past_it
     }
     assert!((refilling.last().unwrap().time_s - end).abs() < 1e-12);
 }
+
+/// An outflow inertance acts on the ventricle exactly as the Windkessel's does (their sum
+/// enters each step: the beats agree bit for bit), and the catheter tells them apart: with it
+/// upstream of the catheter, the ventricle runs above the catheter's pressure while the outflow
+/// accelerates and below it while it decelerates, before the flow stops.
+#[test]
+fn an_outflow_inertance_moves_the_ventricle_as_the_arterial_one_and_the_catheter_sees_it() {
+    use lvcal_core::measured::instrument::proximal_trace;
+    use lvcal_core::model::afterload::Afterload;
+    let l = 1e-7;
+    let with = |arterial: f64, outflow: f64| {
+        let mut lv = coarse();
+        let Afterload::Windkessel(w) = &mut lv.afterload;
+        (w.inertance_kpa_s2_per_mm3, w.outflow_inertance_kpa_s2_per_mm3) = (arterial, outflow);
+        let afterload = lv.afterload;
+        (beat(lv), afterload)
+    };
+    let ((arterial, a_load), (outflow, o_load)) = (with(l, 0.0), with(0.0, l));
+    assert!(outflow.failure.is_none(), "{:?}", outflow.failure);
+    assert_eq!(arterial.trace, outflow.trace);
+    let ejection: Vec<usize> =
+        (0..outflow.trace.len()).filter(|&k| outflow.trace[k].phase == Phase::Ejection).collect();
+    let gap = |load: &Afterload, k: usize| {
+        proximal_trace(&outflow.trace, load)[k].pressure_kpa - outflow.trace[k].pressure_kpa
+    };
+    let (first, last) = (ejection[1], *ejection.last().unwrap());
+    assert!(gap(&o_load, first) < -0.1 && gap(&o_load, last) > 0.0, "{} {}", gap(&o_load, first), gap(&o_load, last));
+    assert!(
+        ejection.iter().all(|&k| gap(&a_load, k) == 0.0),
+        "the Windkessel's inertance is downstream of the catheter"
+    );
+}

@@ -128,6 +128,24 @@ fn recording_with(
     }
 }
 
+/// Adds the aortic catheter's trace to `rec`: the model's aortic pressure at the recording's
+/// times ([`BeatOutputs`]' aortic series), with white noise of the LV catheter's σ drawn from its
+/// own stream of `seed` (so the LV's and the volume's draws are the recording's), or none.
+fn with_aortic(rec: &mut Recording, m: &HeartModel, effect: &[(&str, f64)], seed: u64, noisy: bool) {
+    let names: Vec<Param> = effect.iter().map(|(n, _)| id(n)).collect();
+    let values: Vec<f64> = effect.iter().map(|(_, v)| *v).collect();
+    let times = rec.time_s.clone();
+    let outputs =
+        BeatOutputs { aortic_times_s: Some(times.clone()), ..BeatOutputs::series(times.clone(), Default::default()) };
+    let y = BeatModel::new(m.clone(), names, outputs, Par::Seq).unwrap().outputs(&values).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(1);
+    let e = if noisy { noise(times.len(), NOISE.0, 0.0, &mut rng) } else { vec![0.0; times.len()] };
+    let values = y[2 * times.len()..].iter().zip(e).map(|(p, e)| p + e).collect();
+    let phase = rec.phase.clone();
+    rec.aortic_pressure = Some(lvcal_core::measured::recording::Signal { time_s: times, values, phase });
+}
+
 /// The handle a name stands for.
 fn id(name: &str) -> Param {
     Param::parse(name).unwrap()
@@ -224,7 +242,7 @@ fn model_of(cause: &str) -> HeartModel {
 
 /// Every cause with the seed its hidden size is drawn from (fixed before each test's first run;
 /// the volume offset's noisy test goes through the job files, `tests/diagnose.rs`).
-const HIDDEN: [(&str, u64); 18] = [
+const HIDDEN: [(&str, u64); 19] = [
     ("pressure_offset", 102),
     ("time_lag", 103),
     ("asynchronous_activation", 114),
@@ -243,6 +261,7 @@ const HIDDEN: [(&str, u64); 18] = [
     ("volume_offset", 119),
     ("epicardial_load", 120),
     ("atrial_filling", 121),
+    ("outflow_inertance", 122),
 ];
 
 /// The seed of `cause`'s hidden-effect test.
@@ -260,6 +279,7 @@ fn effect(cause: &str, seed: u64) -> Vec<(&'static str, f64)> {
         "asynchronous_activation" => vec![("activation_longitudinal_s", rng.random_range(0.015..0.035))],
         "arterial_inertance" => vec![("inertance_kpa_s2_per_mm3", rng.random_range(5e-8..1.5e-7))],
         "outflow_loss" => vec![("outflow_loss_kpa_s2_per_mm6", rng.random_range(2e-12..5e-12))],
+        "outflow_inertance" => vec![("outflow_inertance_kpa_s2_per_mm3", rng.random_range(5e-8..1.5e-7))],
         "relaxation_rate" => vec![("relaxation_rate_per_s", rng.random_range(5.0..15.0))],
         "frame_window" => vec![("volume_window_s", rng.random_range(0.05..0.08))],
         "catheter_dynamics" => {
@@ -296,10 +316,16 @@ impl Hidden {
     fn run(cause: &str, seed: u64, noisy: bool) -> Self {
         let effect = effect(cause, seed);
         let m = model_of(cause);
-        let mut s = setup_on(m.clone(), recording_with(m, &effect, None, seed, noisy.then_some(0.0)));
+        let mut rec = recording_with(m.clone(), &effect, None, seed, noisy.then_some(0.0));
+        let aortic = cause == "outflow_inertance";
+        if aortic {
+            with_aortic(&mut rec, &m, &effect, seed, noisy);
+        }
+        let mut s = setup_on(m, rec);
         if !noisy {
             let white = |sd| SignalNoise { sd, kappa: 1.0, dof: None };
-            s.noise = Some(RecordingNoise { pressure: white(NOISE.0), volume: white(NOISE.1), aortic: None });
+            let ao = aortic.then(|| white(NOISE.0));
+            s.noise = Some(RecordingNoise { pressure: white(NOISE.0), volume: white(NOISE.1), aortic: ao });
         }
         if cause == "frame_window" {
             // The job assumes a window of 30 ms (at a window of zero the centred mean differs
@@ -382,6 +408,13 @@ fn a_hidden_arterial_inertance_is_found_and_sized() {
 #[test]
 fn a_hidden_outflow_loss_is_found_and_sized() {
     hidden("outflow_loss");
+}
+
+/// The only hidden recording with an aortic trace: without one the outflow's inertance is the
+/// Windkessel's on the LV, and the diagnosis leaves it out.
+#[test]
+fn a_hidden_outflow_inertance_is_found_and_sized() {
+    hidden("outflow_inertance");
 }
 
 /// The rate drawn (seed and band fixed before the first run), 12.91 /s, shortens IVR by ≈ 45 ms

@@ -76,6 +76,12 @@ fn diagnose_from(
     progress: &mut dyn FnMut(&str),
 ) -> Result<Diagnosis, DiagnosisError> {
     let mut setup = setup.clone();
+    if setup.recording.aortic_pressure.is_none() {
+        for c in setup.causes.iter().filter(|c| c.needs_aortic) {
+            progress(&format!("`{}` left out: without an aortic trace it cannot be told from another cause", c.name));
+        }
+        setup.causes.retain(|c| !c.needs_aortic);
+    }
     let (mut refits, mut simulations, mut steps) = (Vec::new(), 0, Vec::new());
     loop {
         let may_refit = refits.len() < MAX_REFITS;

@@ -31,13 +31,17 @@ pub struct Signals {
 impl Signals {
     /// The signals of `rec`, their noise `given` (estimated over a whole recording, say) or, if
     /// not, each estimated within the beat from its differences inside phases
-    /// ([`noise::estimate`]: white). Err when the recording has no phases or too few samples.
+    /// ([`noise::estimate`]: white). Err when the recording or a signal has no phases, or too
+    /// few samples.
     pub fn of(rec: &Recording, given: Option<&RecordingNoise>) -> Result<Self, Invalid> {
         rec.phase.as_ref().ok_or(Invalid::new("phase", "the recording needs its `phase` column"))?;
         let signals = rec
             .signals()
             .into_iter()
             .map(|(name, signal)| {
+                if signal.phase.is_none() {
+                    return Err(Invalid::new(name, "the signal needs the phase at each of its times"));
+                }
                 let (noise, within_beat) = match given.and_then(|g| g.of(name)) {
                     Some(g) => (correlated(g), false),
                     None => {

@@ -10,13 +10,14 @@
 //!   filter, so data and model are compared through one operator.
 //! * **Aortic pressure** ([`aortic_pressure`]): the afterload's proximal pressure — the
 //!   Windkessel's input node, where a catheter in the ascending aorta sits — which is the LV
-//!   pressure less the outflow's loss K I|I| while the aortic valve is open (the LV pressure
-//!   itself in the baseline, which has no loss) and, with the valve closed, the arterial
-//!   compliance discharging through the peripheral resistance.
+//!   pressure less the outflow's loss K I|I| and inertial drop L_o dI/dt while the aortic valve
+//!   is open (the LV pressure itself in the baseline, which has neither) and, with the valve
+//!   closed, the arterial compliance discharging through the peripheral resistance.
 
 use crate::measured::recording::sample;
 use crate::model::afterload::Afterload;
-use crate::model::cycle::{Beat, Sample};
+use crate::model::cycle::{Beat, Phase, Sample};
+use crate::model::windkessel::bdf_weights;
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 
@@ -198,16 +199,41 @@ pub fn filtered_pressure(trace: &[Sample], times: &[f64], sigma_s: f64) -> Vec<f
         .collect()
 }
 
-/// The trace of the pressure downstream of the outflow's loss: the LV pressure less K I|I| at
-/// every sample (the trace itself where the afterload has no loss) — what the aortic
-/// catheter reads while the valve is open, before its low-pass.
+/// dI/dt (mm³/s²) at every sample of `trace`: in ejection by the beat's own difference formula
+/// over the phase's accepted steps from the valve's opening ([`bdf_weights`]: backward Euler on
+/// the first step, from I = 0 at the opening; variable-step BDF2 after) — the derivative each
+/// step's L dI/dt was solved with — and 0 outside it.
+pub fn flow_rates(trace: &[Sample]) -> Vec<f64> {
+    let ejecting = |k: usize| trace[k].phase == Phase::Ejection;
+    (0..trace.len())
+        .map(|k| {
+            if k == 0 || !ejecting(k) {
+                return 0.0;
+            }
+            let (now, last) = (&trace[k], &trace[k - 1]);
+            let h = now.time_s - last.time_s;
+            let before = (k >= 2 && ejecting(k - 1)).then(|| &trace[k - 2]);
+            let c = bdf_weights(h, before.map(|b| last.time_s - b.time_s));
+            let older = before.map_or(0.0, |b| c[2] * b.flow_mm3_per_s);
+            (c[0] * now.flow_mm3_per_s + c[1] * last.flow_mm3_per_s + older) / h
+        })
+        .collect()
+}
+
+/// The trace of the pressure downstream of the outflow: the LV pressure less K I|I| and
+/// L_o dI/dt at every sample ([`flow_rates`]; the trace itself where the afterload has neither)
+/// — what the aortic catheter reads while the valve is open, before its low-pass.
 pub fn proximal_trace<'a>(trace: &'a [Sample], afterload: &Afterload) -> Cow<'a, [Sample]> {
     if !afterload.loses_pressure() {
         return Cow::Borrowed(trace);
     }
-    let downstream =
-        |s: &Sample| Sample { pressure_kpa: s.pressure_kpa - afterload.outflow_loss(s.flow_mm3_per_s), ..*s };
-    Cow::Owned(trace.iter().map(downstream).collect())
+    let lo = afterload.outflow_inertance();
+    let rates = if lo != 0.0 { flow_rates(trace) } else { vec![0.0; trace.len()] };
+    let downstream = |(s, rate): (&Sample, &f64)| Sample {
+        pressure_kpa: s.pressure_kpa - afterload.outflow_loss(s.flow_mm3_per_s) - lo * rate,
+        ..*s
+    };
+    Cow::Owned(trace.iter().zip(&rates).map(downstream).collect())
 }
 
 /// The aortic pressure (kPa) at the catheter at `times` (s): the afterload's proximal pressure.
@@ -216,10 +242,19 @@ pub fn proximal_trace<'a>(trace: &'a [Sample], afterload: &Afterload) -> Cow<'a,
 /// valve opens and after it closes no blood flows through the characteristic resistance (or the
 /// inertance), so it is the compliance's pressure discharging through the peripheral resistance,
 /// P(t) = P_valve exp(−(t − t_valve)/RC) from the pressure at the valve event — back in time
-/// from the opening (the diastole before this beat), forward from the closure. `pressures` are
-/// the proximal pressures at `times` as the catheter sees them. `None` when the beat has no ejection.
+/// from the opening (the diastole before this beat), forward from the closure — there the
+/// catheter's pressure, the LV's less the outflow inertance's L_o dI/dt of the closing step.
+/// `pressures` are the proximal pressures at `times` as the catheter sees them. `None` when the
+/// beat has no ejection.
 pub fn aortic_pressure(beat: &Beat, afterload: &Afterload, times: &[f64], pressures: &[f64]) -> Option<Vec<f64>> {
     let (open, close) = (beat.landmarks.end_ivc?, beat.landmarks.end_ejection?);
+    let lo = afterload.outflow_inertance();
+    let closing = if lo != 0.0 {
+        let last = beat.trace.iter().rposition(|s| s.phase == Phase::Ejection)?;
+        close.pressure_kpa - lo * flow_rates(&beat.trace)[last]
+    } else {
+        close.pressure_kpa
+    };
     Some(
         times
             .iter()
@@ -230,7 +265,7 @@ pub fn aortic_pressure(beat: &Beat, afterload: &Afterload, times: &[f64], pressu
                 } else if t <= close.time_s {
                     p
                 } else {
-                    afterload.closed_valve_pressure(close.pressure_kpa, t - close.time_s)
+                    afterload.closed_valve_pressure(closing, t - close.time_s)
                 }
             })
             .collect(),
@@ -352,5 +387,37 @@ mod tests {
         let p: Vec<f64> = proximal_trace(&trace, &lossy).iter().map(|s| s.pressure_kpa).collect();
         assert!((p[0] - 14.1).abs() < 1e-12 && (p[1] - 12.1).abs() < 1e-12, "{p:?}");
         assert!(matches!(proximal_trace(&trace, &Afterload::default()), Cow::Borrowed(_)));
+    }
+
+    /// The flow's rate of change as the beat's steps formed it: backward Euler from I = 0 at the
+    /// opening on the first ejection step (off by b h₁ for I = a τ + b τ²), variable-step BDF2
+    /// after — exact for a quadratic flow — and 0 outside ejection; downstream of an outflow
+    /// inertance the catheter reads P − L_o dI/dt.
+    #[test]
+    fn the_catheter_reads_below_an_outflow_inertance_by_its_flow_rate() {
+        let (t0, a, b) = (0.1, 4e6, -5e6);
+        let flow = |t: f64| a * (t - t0) + b * (t - t0).powi(2);
+        let mut times = vec![t0];
+        for h in [0.002, 0.003, 0.005, 0.004] {
+            times.push(times.last().unwrap() + h);
+        }
+        let mut trace: Vec<Sample> =
+            times.iter().map(|&t| Sample { flow_mm3_per_s: flow(t), ..s(t, 10.0 + t, 1.0) }).collect();
+        trace[0].phase = Phase::Ivc;
+        trace.push(Sample { phase: Phase::Ivr, ..s(0.2, 3.0, 1.0) });
+        let rates = flow_rates(&trace);
+        assert!((rates[1] - (a + b * 0.002)).abs() < 1e-9 * a, "{rates:?}");
+        for k in 2..5 {
+            let exact = a + 2.0 * b * (times[k] - t0);
+            assert!((rates[k] - exact).abs() < 1e-9 * a, "step {k}: {} for {exact}", rates[k]);
+        }
+        assert!(rates[0] == 0.0 && rates[5] == 0.0);
+        let lo = 2e-7;
+        let afterload =
+            Afterload::Windkessel(Windkessel { outflow_inertance_kpa_s2_per_mm3: lo, ..Windkessel::default() });
+        let p: Vec<f64> = proximal_trace(&trace, &afterload).iter().map(|s| s.pressure_kpa).collect();
+        for k in 0..trace.len() {
+            assert!((p[k] - (trace[k].pressure_kpa - lo * rates[k])).abs() < 1e-12, "{k}: {p:?}");
+        }
     }
 }

@@ -47,10 +47,20 @@ impl Afterload {
         }
     }
 
-    /// Whether pressure is lost between the ventricle and the aortic catheter (K ≠ 0).
+    /// Whether the pressure differs between the ventricle and the aortic catheter (K ≠ 0 or
+    /// L_o ≠ 0).
     pub fn loses_pressure(&self) -> bool {
         match self {
-            Afterload::Windkessel(w) => w.outflow_loss_kpa_s2_per_mm6 != 0.0,
+            Afterload::Windkessel(w) => {
+                w.outflow_loss_kpa_s2_per_mm6 != 0.0 || w.outflow_inertance_kpa_s2_per_mm3 != 0.0
+            }
+        }
+    }
+
+    /// The outflow inertance L_o between the ventricle and the aortic catheter (kPa·s²/mm³).
+    pub fn outflow_inertance(&self) -> f64 {
+        match self {
+            Afterload::Windkessel(w) => w.outflow_inertance_kpa_s2_per_mm3,
         }
     }
 

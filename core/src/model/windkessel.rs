@@ -10,7 +10,13 @@
 //! (ρ = 1.06·10⁻⁶ kg/mm³: K = 5.3·10⁻⁷/A² kPa·s²/mm⁶ for A in mm², ≈ 6·10⁻¹² for a healthy
 //! 3 cm² valve, whose 300 ml/s peak flow then loses 0.5 kPa). P_ao = P_c + R0 I (+ L dI/dt)
 //! is what a catheter in the ascending aorta reads, downstream of the loss. K = 0, the
-//! default, is the model without it exactly. The loss makes P_lv quadratic in V: the step's
+//! default, is the model without it exactly. So may an outflow inertance L_o there — the blood
+//! between the ventricle and the catheter, the unsteady term of Bernoulli's equation,
+//! ΔP = ρ ∫ ∂v/∂t ds: P_lv = P_ao + K I|I| + L_o dI/dt, L_o = ρ ℓ/A for a column of length ℓ
+//! and area A (≈ 7·10⁻⁸ kPa·s²/mm³ for 2 cm of a 3 cm² outflow tract). Decelerating flow makes
+//! it negative, so the ventricle's pressure falls below the catheter's before the flow stops.
+//! On the ventricle it acts as L does (the sum L + L_o enters the step); only the catheter tells
+//! them apart. L_o = 0, the default, is the model without it exactly. The loss makes P_lv quadratic in V: the step's
 //! side condition carries it ([`crate::mechanics::side`]) and Newton linearises it at every iterate.
 //!
 //! Discretised implicitly with variable-step BDF2 (backward Euler on the first step of a
@@ -38,6 +44,10 @@ pub struct Windkessel {
     /// Outflow pressure loss K of P_lv = P_ao + K I|I| (kPa·s²/mm⁶); 0 (no loss) by default.
     #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
     pub outflow_loss_kpa_s2_per_mm6: f64,
+    /// Outflow inertance L_o between the ventricle and the aortic catheter, P_lv = P_ao + K I|I|
+    /// + L_o dI/dt (kPa·s²/mm³); 0 (none) by default.
+    #[serde(skip_serializing_if = "crate::model::parameters::neutral::is_zero")]
+    pub outflow_inertance_kpa_s2_per_mm3: f64,
 }
 
 impl Windkessel {
@@ -48,6 +58,7 @@ impl Windkessel {
         characteristic_resistance_kpa_s_per_mm3: 6.43e-6,
         inertance_kpa_s2_per_mm3: 0.0,
         outflow_loss_kpa_s2_per_mm6: 0.0,
+        outflow_inertance_kpa_s2_per_mm3: 0.0,
     };
 }
 
@@ -73,6 +84,8 @@ parameter_table! {
         Inertance = "inertance_kpa_s2_per_mm3",
         /// K (kPa·s²/mm⁶).
         OutflowLoss = "outflow_loss_kpa_s2_per_mm6",
+        /// L_o (kPa·s²/mm³).
+        OutflowInertance = "outflow_inertance_kpa_s2_per_mm3",
     }
 }
 
@@ -87,6 +100,7 @@ impl Parameters for Windkessel {
             P::CharacteristicResistance => &mut self.characteristic_resistance_kpa_s_per_mm3,
             P::Inertance => &mut self.inertance_kpa_s2_per_mm3,
             P::OutflowLoss => &mut self.outflow_loss_kpa_s2_per_mm6,
+            P::OutflowInertance => &mut self.outflow_inertance_kpa_s2_per_mm3,
         })
     }
 }
@@ -139,16 +153,17 @@ pub struct StepRelation {
     pub flow: (f64, f64),
     /// P_c = capacitor.0 + capacitor.1 V (kPa).
     pub capacitor: (f64, f64),
-    /// L dI/dt = inertial.0 + inertial.1 V (kPa); zero without an inertance.
+    /// (L + L_o) dI/dt = inertial.0 + inertial.1 V (kPa); zero without an inertance.
     pub inertial: (f64, f64),
 }
 
 impl StepRelation {
-    /// P_lv = P_c + R0 I (+ L dI/dt) as (intercept kPa, slope kPa/mm³).
+    /// P_lv = P_c + R0 I (+ (L + L_o) dI/dt) as (intercept kPa, slope kPa/mm³), the outflow's
+    /// loss K I|I| aside.
     pub fn pressure(&self, wk: &Windkessel) -> (f64, f64) {
         let r0 = wk.characteristic_resistance_kpa_s_per_mm3;
         let (a, b) = (self.capacitor.0 + r0 * self.flow.0, self.capacitor.1 + r0 * self.flow.1);
-        if wk.inertance_kpa_s2_per_mm3 == 0.0 {
+        if wk.inertances() == 0.0 {
             return (a, b);
         }
         (a + self.inertial.0, b + self.inertial.1)
@@ -175,15 +190,22 @@ impl Windkessel {
         for (field, v) in [
             ("inertance_kpa_s2_per_mm3", self.inertance_kpa_s2_per_mm3),
             ("outflow_loss_kpa_s2_per_mm6", self.outflow_loss_kpa_s2_per_mm6),
+            ("outflow_inertance_kpa_s2_per_mm3", self.outflow_inertance_kpa_s2_per_mm3),
         ] {
             ParameterError::check(field, v, -f64::MIN_POSITIVE, f64::INFINITY)?;
         }
         Ok(())
     }
 
-    /// The outflow's pressure loss K I|I| (kPa) at the flow I (mm³/s): P_lv − P_ao.
+    /// The outflow's pressure loss K I|I| (kPa) at the flow I (mm³/s): P_lv − P_ao, the
+    /// outflow's inertance aside.
     pub fn outflow_loss(&self, flow: f64) -> f64 {
         self.outflow_loss_kpa_s2_per_mm6 * flow * flow.abs()
+    }
+
+    /// L + L_o (kPa·s²/mm³): every inertance the ventricle's outflow accelerates.
+    pub fn inertances(&self) -> f64 {
+        self.inertance_kpa_s2_per_mm3 + self.outflow_inertance_kpa_s2_per_mm3
     }
 
     /// The step relation for a step `h` (s) from the histories of V (mm³), P_c (kPa) and I
@@ -198,7 +220,7 @@ impl Windkessel {
         let capacitor = ((i.0 - c * hp / h) / den, i.1 / den);
         // L (ci I + hi)/h with I affine in V.
         let (ci, hi) = flow.derivative_terms(h);
-        let l = self.inertance_kpa_s2_per_mm3;
+        let l = self.inertances();
         let inertial = (l * (ci * i.0 + hi) / h, l * ci * i.1 / h);
         StepRelation { flow: i, capacitor, inertial }
     }

@@ -10,6 +10,7 @@ use crate::model::windkessel::WindkesselParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "arterial_inertance",
         meaning: "the arterial load has inertia (a four-element Windkessel), which the three-element model lacks",
         parameters: vec![Extension {

@@ -13,6 +13,7 @@ use crate::model::contraction::ContractionParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "asynchronous_activation",
         meaning: "the wall activates later towards the base than at the apex",
         parameters: vec![Extension {

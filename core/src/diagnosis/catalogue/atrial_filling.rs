@@ -12,6 +12,7 @@ use crate::model::cycle::CycleParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "atrial_filling",
         meaning:
             "the ventricle refills from the atrium through the mitral valve's resistance, not at the atrium's pressure",

@@ -11,6 +11,7 @@ use crate::calibration::measurement::MeasurementParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "catheter_dynamics",
         meaning: "the pressure transducer rings and lags as a second-order system, not an ideal one",
         parameters: vec![

@@ -15,6 +15,7 @@ use crate::model::ventricle::PassiveParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "epicardial_load",
         meaning: "the right ventricle and the pericardium load the epicardium with a pressure that follows the LV's over the beat",
         parameters: vec![Extension {

@@ -10,6 +10,7 @@ use crate::calibration::measurement::MeasurementParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "frame_window",
         meaning: "each volume frame averages the volume over a longer (or shorter) window than assumed",
         parameters: vec![Extension {

@@ -10,6 +10,7 @@ mod atrial_filling;
 mod catheter_dynamics;
 mod epicardial_load;
 mod frame_window;
+mod outflow_inertance;
 mod outflow_loss;
 mod passive_stiffness;
 mod pericardial_restraint;
@@ -38,6 +39,9 @@ pub struct Cause {
     pub meaning: &'static str,
     /// The parameters it adds.
     pub parameters: Vec<Extension>,
+    /// Whether only the aortic trace tells it from another cause (on the LV alone the outflow's
+    /// inertance is the Windkessel's): left out of a diagnosis of a recording without one.
+    pub needs_aortic: bool,
 }
 
 /// One parameter a cause adds.
@@ -117,6 +121,7 @@ pub fn all() -> Vec<Cause> {
         asynchronous_activation::cause(),
         arterial_inertance::cause(),
         outflow_loss::cause(),
+        outflow_inertance::cause(),
         relaxation_timing::cause(),
         relaxation_rate::cause(),
         relaxation_onset::cause(),

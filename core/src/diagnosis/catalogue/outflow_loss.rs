@@ -12,6 +12,7 @@ use crate::model::windkessel::WindkesselParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "outflow_loss",
         meaning:
             "the ventricle loses pressure to its outflow (valve or outflow tract), growing with the square of the flow",

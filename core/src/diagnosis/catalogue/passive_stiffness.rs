@@ -6,6 +6,7 @@ use crate::model::ventricle::PassiveParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "passive_stiffness",
         meaning: "the wall is stiffer or softer than the model's, which moves the whole loop along the volume axis",
         parameters: vec![Extension {

@@ -10,6 +10,7 @@ use crate::model::ventricle::PassiveParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "pericardial_restraint",
         meaning: "the pericardium restrains the epicardium (a normal spring), which the free-wall model lacks",
         parameters: vec![Extension {

@@ -6,6 +6,7 @@ use crate::calibration::measurement::MeasurementParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "pressure_offset",
         meaning: "the recorded pressure is off by a constant",
         parameters: vec![Extension {

@@ -9,6 +9,7 @@ use crate::model::ventricle::PassiveParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "reference_geometry",
         meaning: "the unloaded cavity is larger or smaller than the model's reference geometry",
         parameters: vec![Extension {

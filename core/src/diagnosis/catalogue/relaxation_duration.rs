@@ -13,6 +13,7 @@ use crate::model::contraction::ContractionParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "relaxation_duration",
         meaning:
             "the active tension relaxes over a duration that grows less with the fibres' length than the model's law",

@@ -12,6 +12,7 @@ use crate::model::contraction::ContractionParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "relaxation_onset",
         meaning: "the active tension holds its peak longer before it relaxes than the model's law",
         parameters: vec![Extension {

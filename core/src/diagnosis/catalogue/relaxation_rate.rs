@@ -13,6 +13,7 @@ use crate::model::contraction::ContractionParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "relaxation_rate",
         meaning: "the active tension decays after its peak faster than the model's law, at a time constant of its own",
         parameters: vec![Extension {

@@ -7,6 +7,7 @@ use crate::model::contraction::ContractionParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "relaxation_timing",
         meaning: "the active tension peaks or relaxes at other times than the model's",
         parameters: vec![

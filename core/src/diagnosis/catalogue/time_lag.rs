@@ -6,6 +6,7 @@ use crate::calibration::measurement::MeasurementParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "time_lag",
         meaning: "the recorded pressure is delayed against the recorded volume",
         parameters: vec![Extension {

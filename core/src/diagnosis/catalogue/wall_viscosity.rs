@@ -11,6 +11,7 @@ use crate::model::ventricle::PassiveParameter;
 
 pub fn cause() -> Cause {
     Cause {
+        needs_aortic: false,
         name: "wall_viscosity",
         meaning: "the wall resists the rate of deformation (a viscous stress), which the elastic model lacks",
         parameters: vec![Extension {
