@@ -393,7 +393,7 @@ mod tests {
         assert_eq!(set.cycle, m.cycle);
         let e = HeartParameter::parse("stiffness").unwrap_err().to_string();
         assert!(e.contains("stiffness") && e.contains("t_max_kpa") && e.contains("a_comp"), "{e}");
-        assert_eq!(HeartParameter::all().len(), 31);
+        assert_eq!(HeartParameter::all().len(), 32);
         assert!(HeartParameter::all().iter().all(|&p| HeartParameter::from_name(p.name()) == Some(p)));
     }
 
