@@ -216,14 +216,18 @@ fn summary(d: &Diagnosis) -> String {
         .collect();
     let steps: Vec<String> =
         d.forward.iter().map(|s| format!("{} on {:?} kept {}", s.added.cause, s.to, s.kept)).collect();
+    let held: Vec<String> = d.baseline.held_bounds.iter().map(|h| format!("{} p {:.1e}", h.name, h.adjusted)).collect();
+    let by_step: Vec<String> = d.simulations_by_step.iter().map(|s| format!("{} {}", s.step, s.simulations)).collect();
     format!(
-        "{:?} cause {:?} also {:?} (forward steps {steps:?}) alt {:?}; lack of fit {:?}; noise {:?}\n  {}\n  {}",
+        "{:?} cause {:?} also {:?} (forward steps {steps:?}) alt {:?}; lack of fit {:?}; noise {:?}; held {held:?}; \
+         continued {}; simulations {by_step:?}\n  {}\n  {}",
         d.verdict,
         d.cause,
         d.also,
         d.alternatives,
         d.baseline.lack_of_fit,
         d.noise,
+        d.baseline.continued.is_some(),
         d.baseline.misfits.join("\n  "),
         c.join("\n  ")
     )
@@ -766,6 +770,14 @@ fn an_effect_outside_the_catalogue_is_unexplained() {
     assert!(d.closest.is_some(), "names the candidate that came closest");
 }
 
+/// `s` with the baseline started 50 %, 40 % and 50 % off the truth instead of 3 %.
+fn far_off(mut s: Setup) -> Setup {
+    for (p, f) in s.parameters.iter_mut().zip([1.5, 0.6, 1.5]) {
+        p.start *= f / 1.03;
+    }
+    s
+}
+
 /// A baseline stopped short of its optimum (two iterations from a start 50 % off) on a
 /// recording with no effect: the extended fits improve θ, not ψ, and that gain is not blamed
 /// on a cause — the baseline is refitted from the better θ̂ (each refit recorded, each from a
@@ -773,10 +785,7 @@ fn an_effect_outside_the_catalogue_is_unexplained() {
 /// first run.)
 #[test]
 fn a_stalled_baseline_is_refitted_and_names_no_cause() {
-    let mut s = setup(recording(&[], None, 900));
-    for (p, f) in s.parameters.iter_mut().zip([1.5, 0.6, 1.5]) {
-        p.start *= f / 1.03;
-    }
+    let mut s = far_off(setup(recording(&[], None, 900)));
     s.optimiser.max_iterations = 2;
     let d = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
     eprintln!("stalled baseline: {} simulations, refits {:?}\n{}", d.simulations, d.baseline_refits, summary(&d));
@@ -786,6 +795,54 @@ fn a_stalled_baseline_is_refitted_and_names_no_cause() {
         eprintln!("before the refit from `{}`: {:?} {:?}", r.from, r.verdict_before, r.cause_before);
     }
     assert_ne!(d.verdict, Verdict::Explained, "{}", summary(&d));
+}
+
+/// A baseline the job's reduction criterion stops short (issue 28): started far off (as the
+/// refit test is) with a criterion that ends the fit at the first step gaining less than 20 %,
+/// the baseline stops `stalled` and is continued from there without it, to its optimum; the
+/// report keeps the first stop. (Seed 961 and the settings fixed before the first run.)
+#[test]
+fn a_baseline_stopped_short_by_the_reduction_criterion_is_continued() {
+    let mut s = far_off(setup(recording(&[], None, 961)));
+    s.optimiser.eps_reduction = 0.2;
+    let d = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
+    let b = &d.baseline;
+    eprintln!("continued {:?} → {} ({})\n{}", b.continued, b.rss, b.stop_reason, summary(&d));
+    let first = b.continued.as_ref().expect("the baseline was continued");
+    assert!(first.stop_reason.starts_with("stalled (reduction"), "{first:?}");
+    assert!(b.rss < first.rss, "{} after {first:?}", b.rss);
+    assert!(b.stop_reason.starts_with("converged"), "{}", b.stop_reason);
+    assert_eq!(d.verdict, Verdict::NoMisfit, "{}", summary(&d));
+}
+
+/// A baseline held by a bound the data would pass (issue 28): the recording has no effect, but
+/// the job bounds the compliance at 0.8 of its truth. The baseline ends on that bound; its
+/// one-sided score says the data pull the compliance past it; the fit with the bound moved out
+/// by its range's width (to 1.1 of the truth) recovers the truth within two standard errors and
+/// fits at the noise; and no cause is named for what moving the bound gives. (Seed 960 and the
+/// bound fixed before the first run.)
+#[test]
+fn a_bound_that_holds_the_baseline_is_found_and_relaxed() {
+    let mut s = setup(recording(&[], None, 960));
+    let truth = value(&s.model, "compliance_mm3_per_kpa");
+    let c = &mut s.parameters[1];
+    (c.upper, c.start) = (0.8 * truth, 0.75 * truth);
+    let d = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
+    let b = &d.baseline;
+    eprintln!("held {:?}\nrelaxed {:?}\n{}", b.held_bounds, b.relaxed, summary(&d));
+    let held = b.held_bounds.iter().find(|h| h.name == "compliance_mm3_per_kpa").expect("the compliance is held");
+    assert!(held.adjusted <= 0.01, "{held:?}");
+    let relaxed = b.relaxed.as_ref().expect("a relaxed fit");
+    let fitted = relaxed.parameters.iter().find(|p| p.name == "compliance_mm3_per_kpa").unwrap();
+    let se = fitted.std_error.expect("a standard error");
+    assert!((fitted.value - truth).abs() <= 2.0 * se, "{} ± {se} for {truth}", fitted.value);
+    let n = s.recording.time_s.len() * 2;
+    eprintln!("relaxed: weighted RSS {} for {n} data", relaxed.rss);
+    assert!(relaxed.rss < 1.5 * n as f64, "relaxed RSS {} for {n} data", relaxed.rss);
+    if d.verdict == Verdict::Explained {
+        let named = d.candidates.iter().find(|c| Some(&c.cause) == d.cause.as_ref()).unwrap();
+        assert!(named.rss_fitted.is_some_and(|f| f < relaxed.rss), "{}", summary(&d));
+    }
 }
 
 /// Two causes hidden at once — an apex → base activation delay of 20 ms and a volume offset of

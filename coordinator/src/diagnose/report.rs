@@ -2,7 +2,7 @@
 //! shaded, data beside the baseline and the best extended model, and the candidates' tests.
 
 use crate::plot::{lines, Series};
-use lvcal_core::diagnosis::report::{Diagnosis, Estimate, Prediction, Step, Verdict};
+use lvcal_core::diagnosis::report::{Baseline, Bound, Diagnosis, Estimate, Prediction, Step, Verdict};
 use lvcal_core::diagnosis::Heldout;
 use lvcal_core::measured::recording::{interpolate, Recording, Signal};
 use lvcal_core::model::cycle::Phase;
@@ -41,19 +41,7 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
             );
         }
     }
-    let bounded: Vec<String> = d
-        .baseline
-        .parameters
-        .iter()
-        .filter_map(|p| p.at_bound.map(|b| format!("`{}` ({:?} bound)", p.name, b).to_lowercase()))
-        .collect();
-    if !bounded.is_empty() {
-        s += &format!(
-            "The baseline ended with {} on a bound: there its value is the constraint's, not the data's, and its column \
-             takes no part in the score tests.\n\n",
-            bounded.join(", ")
-        );
-    }
+    s += &bounds(&d.baseline, d.significance);
     let lof = &d.baseline.lack_of_fit;
     // The aortic pressure's part of each, where the recording has it.
     let aortic =
@@ -75,6 +63,13 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
         d.baseline.rms.volume_mm3,
         aortic(d.baseline.rms.aortic_kpa, 3, " kPa")
     );
+    if let Some(c) = &d.baseline.continued {
+        s += &format!(
+            "The job's reduction criterion had stopped the baseline short of its optimum ({}, weighted RSS {:.6e} after {} \
+             iterations); it was continued without it to weighted RSS {:.6e}.\n\n",
+            c.stop_reason, c.rss, c.iterations, d.baseline.rss
+        );
+    }
     for m in &d.baseline.misfits {
         s += &format!("- {m}\n");
     }
@@ -453,4 +448,46 @@ fn theta_table(d: &Diagnosis) -> String {
 fn step_label(step: &Step) -> String {
     let set: Vec<String> = step.to.iter().chain([&step.added.cause]).map(|t| format!("`{t}`")).collect();
     set.join(" + ")
+}
+
+/// The baseline's parameters on a bound: whether the data pull each past it (its one-sided
+/// score test) and, where any does, what the fit with those bounds moved outward gives.
+fn bounds(b: &Baseline, alpha: f64) -> String {
+    if b.held_bounds.is_empty() {
+        return String::new();
+    }
+    let held: Vec<String> = b
+        .held_bounds
+        .iter()
+        .map(|h| {
+            let bound = if h.bound == Bound::Lower { "lower" } else { "upper" };
+            format!(
+                "`{}` on its {bound} bound {:.4e} (score for moving past it χ² = {:.1}, Holm p = {:.1e})",
+                h.name, h.value, h.score.statistic, h.adjusted
+            )
+        })
+        .collect();
+    let mut s = format!(
+        "The baseline ended with {}: there a value is the constraint's, not the data's, and its column takes no part in \
+         the score tests.",
+        held.join("; ")
+    );
+    s += &match &b.relaxed {
+        Some(r) => {
+            let moved: Vec<String> =
+                r.moved.iter().map(|m| format!("`{}` {:.4e} → {:.4e}", m.name, m.from, m.to)).collect();
+            let values: Vec<String> = r.parameters.iter().map(|p| format!("`{}` = {:.4e}", p.name, p.value)).collect();
+            format!(
+                " The bounds matter: refitted with {} ({}), the baseline reaches weighted RSS {:.6e} against {:.6e} at {}. \
+                 A cause whose fit does no better than that is not named.\n\n",
+                moved.join(", "),
+                r.stop_reason,
+                r.rss,
+                b.rss,
+                values.join(", ")
+            )
+        }
+        None => format!(" No bound holds the data back (every Holm p above α = {alpha}).\n\n"),
+    };
+    s
 }

@@ -1,7 +1,10 @@
 //! Diagnosis (DESIGN §9): given a recorded beat, what the calibrated model gets wrong, which
 //! cause of a catalogue of nested extensions explains it, and what fitting that cause gains.
 //!
-//! 1. **Baseline fit** of θ by the projected LM method, weighted by the noise.
+//! 1. **Baseline fit** of θ by the projected LM method, weighted by the noise, continued past
+//!    the job's reduction criterion where that stopped it short of an optimum; each θ it ends
+//!    on a bound tested for whether the data pull it past, and refitted with those bounds moved
+//!    where they do ([`bounds`]).
 //! 2. **Noise from the data** ([`noise`]): each signal's σ̂ from its third differences, so
 //!    "the fit is at the noise" is a test ([`lack_of_fit`]): the ratio RSS_q/σ̂_q²/(n_q − p_q)
 //!    of each signal against its null distribution simulated for the fit's own design.
@@ -19,7 +22,8 @@
 //!    beats.
 //! 6. **Verdict**: `explained` — the best candidate by BIC is significant, preferred by BIC,
 //!    leaves no lack of fit and fits better than the baseline θ̂ does on the next finer lattice
-//!    ([`refinement`]: no cause is named for what the discretisation gives); `no_misfit` — no lack of fit and no significant candidate;
+//!    ([`refinement`]: no cause is named for what the discretisation gives) and than the
+//!    baseline with its bounds moved ([`bounds`]); `no_misfit` — no lack of fit and no significant candidate;
 //!    `unexplained` otherwise. Candidates within 2 of the best BIC that are significant too are
 //!    named as alternatives.
 //!
@@ -29,6 +33,7 @@
 //! The top layer: imports [`crate::calibration`], [`crate::measured`], [`crate::model`] and
 //! the layers below them.
 
+pub mod bounds;
 pub mod catalogue;
 pub mod confounding;
 mod extension;

@@ -1,5 +1,6 @@
 //! The diagnosis, step by step (module docs of [`super`]).
 
+use super::bounds::{held, relax};
 use super::extension::{columns_and_start, complete, estimate, Extended};
 use super::forward::forward;
 use super::lack_of_fit::lack_of_fit;
@@ -7,14 +8,14 @@ use super::linear::Linear;
 use super::ranking::Tests;
 use super::refinement::refine;
 use super::report::{
-    in_words, structure, Baseline, Candidate, Diagnosis, LackOfFit, Prediction, Refit, StepCount, Verdict,
+    in_words, structure, Baseline, Candidate, Continued, Diagnosis, LackOfFit, Prediction, Refit, StepCount, Verdict,
 };
 use super::setup::{DiagnosisError, Evaluators, Setup};
 use super::space::{Fitted, Space};
 use super::start::{one_step_points, profile_points};
 use super::verdict::{decide, Decided, Grounds};
 use crate::calibration::objective::Objective;
-use crate::calibration::optim::{EvalFailure, Evaluator, Iteration};
+use crate::calibration::optim::{Criterion, EvalFailure, Evaluator, Iteration, Options, Termination};
 use crate::calibration::parameter::{Param, Parameter};
 use std::collections::BTreeMap;
 
@@ -143,6 +144,7 @@ fn attempt(
     progress("baseline fit");
     let start = Parameter::starts(&setup.parameters);
     let base = space.fit(ev, &(0..p).collect::<Vec<_>>(), &start)?;
+    let (base, continued) = at_optimum(&mut space, ev, base)?;
     space.tally("baseline fit");
     progress(&format!("score tests: {} sensitivity columns in one batch", space.ids.len()));
     let lin = Linear::at(&mut space, ev, &base)?;
@@ -152,6 +154,9 @@ fn attempt(
     let misfit = baseline_lof.p_value <= alpha;
     let refined = if misfit { Some(refine(&mut space, ev, &lin)?) } else { None };
     space.tally("baseline on the next lattice");
+    let held = held(&space, &lin, &base);
+    let relaxed = relax(&mut space, ev, &base, &held, alpha)?;
+    space.tally("baseline with its bounds relaxed");
     let tests = Tests::of(&space, &lin);
     let any_significant = tests.adjusted.iter().any(|q| *q <= alpha);
     let to_fit = tests.to_fit(misfit, alpha, setup.fit_best);
@@ -178,6 +183,7 @@ fn attempt(
             baseline_heldout: &baseline_heldout,
             noise: &noise,
             refined: refined.as_ref(),
+            relaxed: relaxed.as_ref(),
         };
         let first = decide(&mut candidates, &grounds);
         if may_refit && better.is_some() {
@@ -188,7 +194,13 @@ fn attempt(
     };
     space.tally("forward step");
     let Decided { verdict, cause, also, alternatives, closest } = decided;
-    let baseline = Baseline { refined, ..baseline(&space, &base, baseline_lof, &lin, baseline_heldout) };
+    let baseline = Baseline {
+        refined,
+        continued,
+        held_bounds: held,
+        relaxed,
+        ..baseline(&space, &base, baseline_lof, &lin, baseline_heldout)
+    };
     let diagnosis = Diagnosis {
         verdict,
         cause,
@@ -243,6 +255,33 @@ fn extended_fits(
     }
     space.tally(format!("extended fits, side by side: {}", names.join(", ")));
     Ok(fits)
+}
+
+/// The baseline fit `base` continued from where the job's reduction criterion stopped it short
+/// of an optimum (`stalled`, the criterion met where the point is not optimal), without that
+/// criterion: a baseline must be at its optimum before anything is blamed on the model, and the
+/// criterion is a saving of time the extended fits may make, not the baseline. Where it did
+/// not stop so, `base` as it is.
+fn at_optimum(
+    space: &mut Space,
+    ev: &mut dyn Evaluators,
+    base: Fitted,
+) -> Result<(Fitted, Option<Continued>), DiagnosisError> {
+    let options = &space.setup.optimiser;
+    let short = matches!(base.report.termination, Termination::Stalled { criterion: Criterion::Reduction, .. });
+    if !short || options.eps_reduction == 0.0 {
+        return Ok((base, None));
+    }
+    let options = Options { eps_reduction: 0.0, ..options.clone() };
+    let before = Continued {
+        stop_reason: base.report.termination.brief(),
+        rss: space.rss(&base.model),
+        iterations: base.report.iterations,
+    };
+    let columns: Vec<usize> = (0..space.p()).collect();
+    let problem = space.problem_of(&columns);
+    let continued = space.fit_problem(ev, &columns, problem, &base.report.theta, &options)?;
+    Ok((continued, Some(before)))
 }
 
 /// Each candidate to fit's best start: the baseline, or the best of its Gauss–Newton one-step
@@ -348,6 +387,9 @@ fn baseline(
         misfits,
         stop_reason: base.report.termination.brief(),
         refined: None,
+        continued: None,
+        held_bounds: Vec::new(),
+        relaxed: None,
         rss: lin.rss,
         heldout_rms,
         model: lin.model.clone(),

@@ -2,6 +2,7 @@
 //! and phase the mean misfit, the timing shift that best explains it and the runs test of the
 //! residual signs; the largest of them, and the landmark differences, in words.
 
+use super::bounds::{HeldBound, Relaxed};
 use super::confounding::Confounding;
 use super::statistics::{runs_test, Runs};
 use crate::model::cycle::Phase;
@@ -100,6 +101,15 @@ impl Refined {
     pub fn rivals(&self, fitted: f64) -> bool {
         self.rss.is_some_and(|r| r <= fitted)
     }
+}
+
+/// A baseline fit's first stop, where it was continued ([`Baseline::continued`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct Continued {
+    pub stop_reason: String,
+    /// Its weighted RSS.
+    pub rss: f64,
+    pub iterations: usize,
 }
 
 /// One refit of the baseline: the candidate whose θ̂ (at ψ₀) beat the baseline, the weighted
@@ -217,6 +227,16 @@ pub struct Baseline {
     pub misfits: Vec<String>,
     /// The optimiser's stop.
     pub stop_reason: String,
+    /// Where the job's reduction criterion had stopped the fit short of its optimum, and it
+    /// was continued without it: that first stop.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub continued: Option<Continued>,
+    /// The parameters the fit ended on a bound, and whether the data pull them past it.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub held_bounds: Vec<HeldBound>,
+    /// The fit with the bounds that matter moved outward, where any does.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub relaxed: Option<Relaxed>,
     /// θ̂ on the next finer lattice, where the baseline misfits: how much of its misfit the
     /// model's discretisation makes.
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -9,7 +9,7 @@ use super::signals::{recording_rms, Signals};
 use super::statistics::Sample;
 use crate::calibration::beat::{BeatOutputs, Comparison};
 use crate::calibration::objective::Objective;
-use crate::calibration::optim::{minimise, minimise_side_by_side, EvalFailure, Fit, Problem, Report};
+use crate::calibration::optim::{minimise, minimise_side_by_side, EvalFailure, Fit, Options, Problem, Report};
 use crate::calibration::parameter::{Param, Parameter};
 use crate::error::Invalid;
 use crate::measured::recording::Recording;
@@ -144,10 +144,22 @@ impl<'a> Space<'a> {
     /// Fits the parameters at `columns` from `start` (their values) within their bounds, and
     /// evaluates the fit once more for its outputs.
     pub fn fit(&mut self, ev: &mut dyn Evaluators, columns: &[usize], start: &[f64]) -> Result<Fitted, DiagnosisError> {
-        let ids: Vec<Param> = columns.iter().map(|&c| self.ids[c]).collect();
         let problem = self.problem_of(columns);
+        self.fit_problem(ev, columns, problem, start, &self.setup.optimiser.clone())
+    }
+
+    /// [`Space::fit`] of `problem` (the columns' data, weights and bounds) with `options`.
+    pub fn fit_problem(
+        &mut self,
+        ev: &mut dyn Evaluators,
+        columns: &[usize],
+        problem: Problem,
+        start: &[f64],
+        options: &Options,
+    ) -> Result<Fitted, DiagnosisError> {
+        let ids: Vec<Param> = columns.iter().map(|&c| self.ids[c]).collect();
         let mut e = ev.evaluator(&self.objective(&ids))?;
-        let report = Self::ran(&problem, minimise(&problem, start, &self.setup.optimiser, e.as_mut()))?;
+        let report = Self::ran(&problem, minimise(&problem, start, options, e.as_mut()))?;
         let model = e.evaluate(std::slice::from_ref(&report.theta)).pop().expect("one");
         self.simulations += report.evaluations + 1;
         Self::fitted(&problem, report, model)
@@ -189,7 +201,7 @@ impl<'a> Space<'a> {
     }
 
     /// The problem of the columns `columns`: the baseline's data and weights, their bounds.
-    fn problem_of(&self, columns: &[usize]) -> Problem {
+    pub fn problem_of(&self, columns: &[usize]) -> Problem {
         Problem {
             names: columns.iter().map(|&c| self.ids[c].name().to_string()).collect(),
             lower: columns.iter().map(|&c| self.lower[c]).collect(),

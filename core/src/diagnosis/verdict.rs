@@ -7,6 +7,7 @@
 //! Alternatives to a named cause: candidates as significant within 2 of its BIC, and those the
 //! data cannot tell from it ([`super::confounding`]).
 
+use super::bounds::Relaxed;
 use super::report::{Candidate, NoiseLevels, Prediction, Refined, Verdict};
 
 /// What the verdict rests on besides the candidates.
@@ -23,6 +24,8 @@ pub struct Grounds<'a> {
     pub noise: &'a NoiseLevels,
     /// The baseline θ̂ on the next finer lattice, where it was evaluated.
     pub refined: Option<&'a Refined>,
+    /// The baseline refitted with the bounds that hold it moved, where any matters.
+    pub relaxed: Option<&'a Relaxed>,
 }
 
 /// The verdict with its cause, alternatives, or the closest candidate.
@@ -96,7 +99,8 @@ pub fn decide(candidates: &mut [Candidate], g: &Grounds) -> Decided {
         && best.delta_bic.is_some_and(|d| d < 0.0)
         && best.lack_of_fit.is_some_and(|l| l.p_value > g.alpha)
         && !best.heldout_worse
-        && !g.refined.is_some_and(|r| best.rss_fitted.is_none_or(|f| r.rivals(f)));
+        && !g.refined.is_some_and(|r| best.rss_fitted.is_none_or(|f| r.rivals(f)))
+        && !g.relaxed.is_some_and(|r| best.rss_fitted.is_none_or(|f| r.rivals(f)));
     if !best_ok {
         if !g.misfit && !fitted.iter().enumerate().any(|(r, c)| significant(c, r)) {
             return decided(Verdict::NoMisfit, None, Vec::new(), None);
@@ -180,6 +184,7 @@ mod tests {
             baseline_heldout,
             noise: &NOISE,
             refined: None,
+            relaxed: None,
         }
     }
 
@@ -242,6 +247,21 @@ mod tests {
         assert_eq!((d.verdict, d.closest.as_deref()), (Verdict::Unexplained, Some("a")), "{d:?}");
         let worse = refined(60.0);
         let d = decide(&mut c, &Grounds { refined: Some(&worse), ..grounds(&[]) });
+        assert_eq!((d.verdict, d.cause.as_deref()), (Verdict::Explained, Some("a")), "{d:?}");
+    }
+
+    /// Likewise what moving a bound gives: a best fit no better than the baseline refitted
+    /// with its bounds moved (weighted RSS 50 against 40) is not named; one better (50 against
+    /// 60) is.
+    #[test]
+    fn a_cause_no_better_than_the_relaxed_bounds_is_not_named() {
+        let relaxed = |rss: f64| Relaxed { moved: Vec::new(), parameters: Vec::new(), rss, stop_reason: String::new() };
+        let mut c = vec![fitted("a", 1e-20, -500.0, 0.30)];
+        let rivals = relaxed(40.0);
+        let d = decide(&mut c, &Grounds { relaxed: Some(&rivals), ..grounds(&[]) });
+        assert_eq!((d.verdict, d.closest.as_deref()), (Verdict::Unexplained, Some("a")), "{d:?}");
+        let worse = relaxed(60.0);
+        let d = decide(&mut c, &Grounds { relaxed: Some(&worse), ..grounds(&[]) });
         assert_eq!((d.verdict, d.cause.as_deref()), (Verdict::Explained, Some("a")), "{d:?}");
     }
 }
