@@ -15,8 +15,8 @@ use super::score::score;
 use super::setup::{DiagnosisError, Evaluators};
 use super::space::Space;
 use super::start::one_step_points;
-use super::statistics::holm;
-use super::verdict::{heldout_worse, Decided, Grounds};
+use super::statistics::{holm, Gain};
+use super::verdict::{decide, heldout_worse, Decided, Grounds};
 
 /// The most causes a verdict names.
 pub const MOST: usize = 3;
@@ -30,7 +30,7 @@ pub(super) fn forward(
     lin: &Linear,
     tests: &Tests,
     fits: &[(usize, Extended)],
-    candidates: &[Candidate],
+    candidates: &mut [Candidate],
     first: Decided,
     g: &Grounds,
     progress: &mut dyn FnMut(&str),
@@ -110,6 +110,9 @@ pub(super) fn forward(
     if named.len() == 1 {
         return Ok((first, steps));
     }
+    if let Some(alone) = backward(space, ev, lin, tests, fits, (&named, &at), candidates, g, progress)? {
+        return Ok((alone, steps));
+    }
     let names: Vec<String> = named.iter().map(|&k| causes[k].name.to_string()).collect();
     let at_noise = last.lack_of_fit.is_some_and(|l| l.p_value > g.alpha);
     let decided = if at_noise {
@@ -124,4 +127,56 @@ pub(super) fn forward(
         }
     };
     Ok((decided, steps))
+}
+
+/// The backward look at a kept set `named` (its fit `at`): the forward step only adds, so a
+/// first cause the score ranking chose wrongly stays in the set with the right one on top of it
+/// (a large outflow inertance, misranked by the score's linearisation at ψ₀, ends third after
+/// two wrong causes). Each member never fitted alone is fitted alone on the baseline, from the
+/// set's θ̂ and its own ψ̂ (the other members' ψ at ψ₀), and the single-cause verdict is decided
+/// again over every single fit: where it names one of those members and the set fits no better
+/// than it (the F test of the set's other parameters, at α), that cause alone is the verdict —
+/// the smaller model that explains as much. `None` otherwise.
+#[allow(clippy::too_many_arguments)]
+fn backward(
+    space: &mut Space,
+    ev: &mut dyn Evaluators,
+    lin: &Linear,
+    tests: &Tests,
+    fits: &[(usize, Extended)],
+    (named, at): (&[usize], &Extended),
+    candidates: &mut [Candidate],
+    g: &Grounds,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Option<Decided>, DiagnosisError> {
+    let causes = &space.setup.causes;
+    let alone: Vec<usize> = named.iter().copied().filter(|k| !fits.iter().any(|(j, _)| j == k)).collect();
+    if alone.is_empty() {
+        return Ok(None);
+    }
+    let theta: Vec<usize> = (0..space.p()).collect();
+    let mut singles = Vec::new();
+    for &k in &alone {
+        progress(&format!("backward look: `{}` alone", causes[k].name));
+        let mut from = at.point.clone();
+        for &j in named.iter().filter(|&&j| j != k) {
+            for x in &causes[j].parameters {
+                let c = space.column(x.parameter);
+                from[c] = lin.centre[c];
+            }
+        }
+        let slot = candidates.iter().position(|c| c.cause == causes[k].name).expect("every cause a candidate");
+        let mut cand = candidates[slot].clone();
+        let f = extend(space, ev, lin, (&lin.centre, &theta, lin.rss), &causes[k], &from, &mut cand)?;
+        cand.confounded_with = tests.confounding_after(space, lin, k, &f);
+        candidates[slot] = cand;
+        singles.push((causes[k].name, f));
+    }
+    let again = decide(candidates, g);
+    let Some((_, single)) = singles.iter().find(|(n, _)| again.cause.as_deref() == Some(*n)) else {
+        return Ok(None);
+    };
+    let extra = at.columns.len() - single.columns.len();
+    let set = Gain::of(single.rss, at.rss, space.sample(&at.model, at.columns.len()), extra, false);
+    Ok((again.verdict == Verdict::Explained && set.p_value > g.alpha).then_some(again))
 }

@@ -189,7 +189,7 @@ fn attempt(
         if may_refit && better.is_some() {
             (first, Vec::new())
         } else {
-            forward(&mut space, ev, &lin, &tests, &fits, &candidates, first, &grounds, progress)?
+            forward(&mut space, ev, &lin, &tests, &fits, &mut candidates, first, &grounds, progress)?
         }
     };
     space.tally("forward step");
