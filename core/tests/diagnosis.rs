@@ -8,7 +8,7 @@ use faer::Par;
 use lvcal_core::calibration::beat::{BeatModel, BeatOutputs, RecordingNoise, SignalNoise};
 use lvcal_core::calibration::measurement::Measurement;
 use lvcal_core::calibration::objective::Objective;
-use lvcal_core::calibration::optim::{Evaluator, Options};
+use lvcal_core::calibration::optim::{EvalFailure, Evaluator, Options};
 use lvcal_core::calibration::parameter::{Param, Parameter};
 use lvcal_core::diagnosis::noise::estimate_correlated;
 use lvcal_core::diagnosis::refinement::next_lattice;
@@ -20,14 +20,50 @@ use lvcal_core::model::heart::{HeartModel, HeartParameter};
 use lvcal_core::model::parameters::Named;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
+use std::collections::{HashMap, HashSet};
 
-/// Every evaluator in-process.
-struct InProcess;
+/// Every evaluator in-process, each point it simulates recorded by objective: `again` counts
+/// the simulations of a point already simulated, which a diagnosis answers from memory.
+#[derive(Default)]
+struct InProcess {
+    seen: HashMap<String, HashSet<Vec<u64>>>,
+    again: usize,
+}
 
 impl Evaluators for InProcess {
     fn evaluator(&mut self, objective: &Objective) -> Result<Box<dyn Evaluator + '_>, DiagnosisError> {
-        Ok(objective.evaluator(Par::Seq)?)
+        let inner = objective.evaluator(Par::Seq)?;
+        Ok(Box::new(Seen { inner, seen: self.seen.entry(objective.hash()).or_default(), again: &mut self.again }))
     }
+}
+
+/// An evaluator counting the points it is asked again.
+struct Seen<'a> {
+    inner: Box<dyn Evaluator + 'a>,
+    seen: &'a mut HashSet<Vec<u64>>,
+    again: &'a mut usize,
+}
+
+impl Evaluator for Seen<'_> {
+    fn evaluate(&mut self, points: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalFailure>> {
+        for p in points {
+            if !self.seen.insert(p.iter().map(|x| x.to_bits()).collect()) {
+                *self.again += 1;
+            }
+        }
+        self.inner.evaluate(points)
+    }
+}
+
+/// The diagnosis of `s` in-process: every batch it dispatched is counted among its
+/// simulations, and within a round (a refit of the baseline starts afresh) none is of a point
+/// already simulated.
+fn diagnosed(s: &Setup) -> Diagnosis {
+    let mut ev = InProcess::default();
+    let d = diagnose(s, &mut ev, &mut |_| {}).unwrap();
+    assert_eq!(d.dispatches.iter().sum::<usize>(), d.simulations, "{:?}", d.simulations_by_step);
+    assert!(ev.again == 0 || !d.baseline_refits.is_empty(), "{} points simulated twice", ev.again);
+    d
 }
 
 /// The coarse LV with the thesis's active, Windkessel and valve values (Tables 7.11–7.12, and
@@ -156,11 +192,9 @@ fn value(m: &HeartModel, name: &str) -> f64 {
     m.parameter(HeartParameter::parse(name).unwrap()).unwrap()
 }
 
-/// The diagnosis of `rec`; every batch it dispatched is counted among its simulations.
+/// The diagnosis of `rec` ([`diagnosed`]).
 fn run(rec: Recording) -> Diagnosis {
-    let d = diagnose(&setup(rec), &mut InProcess, &mut |_| {}).unwrap();
-    assert_eq!(d.dispatches.iter().sum::<usize>(), d.simulations, "{:?}", d.simulations_by_step);
-    d
+    diagnosed(&setup(rec))
 }
 
 /// The diagnosis's setup for `rec`: the baseline θ, the whole catalogue, α = 0.01.
@@ -336,8 +370,7 @@ impl Hidden {
             // from the point sample by V''W²/24: no first-order signal for the score test).
             s.measurement.volume_window_s = 0.03;
         }
-        let diagnosis = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
-        assert_eq!(diagnosis.dispatches.iter().sum::<usize>(), diagnosis.simulations, "{cause}: batches and count");
+        let diagnosis = diagnosed(&s);
         eprintln!(
             "{cause} {effect:?} (seed {seed}, noisy {noisy}): {} simulations\n{}",
             diagnosis.simulations,
@@ -690,7 +723,7 @@ fn false_alarms(seeds: std::ops::Range<u64>, phi: f64) -> Vec<(u64, String)> {
         if phi != 0.0 {
             s.noise = Some(long_record_noise(phi, 10_000 + seed));
         }
-        let d = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
+        let d = diagnosed(&s);
         eprintln!("null seed {seed} (φ = {phi}): {} simulations\n{}", d.simulations, summary(&d));
         (seed, d.verdict, summary(&d))
     });
@@ -787,7 +820,7 @@ fn far_off(mut s: Setup) -> Setup {
 fn a_stalled_baseline_is_refitted_and_names_no_cause() {
     let mut s = far_off(setup(recording(&[], None, 900)));
     s.optimiser.max_iterations = 2;
-    let d = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
+    let d = diagnosed(&s);
     eprintln!("stalled baseline: {} simulations, refits {:?}\n{}", d.simulations, d.baseline_refits, summary(&d));
     assert!(!d.baseline_refits.is_empty(), "the stalled baseline was not refitted: {}", summary(&d));
     assert!(d.baseline_refits.iter().all(|r| r.rss_at_neutral < r.rss_baseline));
@@ -805,7 +838,7 @@ fn a_stalled_baseline_is_refitted_and_names_no_cause() {
 fn a_baseline_stopped_short_by_the_reduction_criterion_is_continued() {
     let mut s = far_off(setup(recording(&[], None, 961)));
     s.optimiser.eps_reduction = 0.2;
-    let d = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
+    let d = diagnosed(&s);
     let b = &d.baseline;
     eprintln!("continued {:?} → {} ({})\n{}", b.continued, b.rss, b.stop_reason, summary(&d));
     let first = b.continued.as_ref().expect("the baseline was continued");
@@ -827,7 +860,7 @@ fn a_bound_that_holds_the_baseline_is_found_and_relaxed() {
     let truth = value(&s.model, "compliance_mm3_per_kpa");
     let c = &mut s.parameters[1];
     (c.upper, c.start) = (0.8 * truth, 0.75 * truth);
-    let d = diagnose(&s, &mut InProcess, &mut |_| {}).unwrap();
+    let d = diagnosed(&s);
     let b = &d.baseline;
     eprintln!("held {:?}\nrelaxed {:?}\n{}", b.held_bounds, b.relaxed, summary(&d));
     let held = b.held_bounds.iter().find(|h| h.name == "compliance_mm3_per_kpa").expect("the compliance is held");

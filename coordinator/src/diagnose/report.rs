@@ -216,8 +216,9 @@ pub fn markdown(d: &Diagnosis, heldout: &[Heldout]) -> String {
         s += &format!("| {} | {} | {} |\n", c.round, c.step, c.simulations);
     }
     s += &format!(
-        "\n{} simulations. Files: diagnosis.json, residuals.svg, fit-pressure.svg, fit-volume.svg, fit-pv.svg, candidates.svg.\n",
-        d.simulations
+        "\n{} simulations ({} points asked again, answered from memory). Files: diagnosis.json, residuals.svg, \
+         fit-pressure.svg, fit-volume.svg, fit-pv.svg, candidates.svg.\n",
+        d.simulations, d.remembered
     );
     s
 }

@@ -28,7 +28,9 @@ pub fn extend(
 ) -> Result<Extended, DiagnosisError> {
     let (columns, start) = columns_and_start(space, reference.1, cause, from);
     let f = space.fit(ev, &columns, &start)?;
-    complete(space, ev, lin, reference, cause, (columns, f), cand)
+    let e = complete(space, lin, reference, cause, (columns, f), cand);
+    cand.heldout_rms = space.predict(ev, std::slice::from_ref(&e.point))?.pop().expect("one point");
+    Ok(e)
 }
 
 /// The columns an extended fit of `cause` on top of the columns `fitted` fits, and its start
@@ -40,18 +42,17 @@ pub fn columns_and_start(space: &Space, fitted: &[usize], cause: &Cause, from: &
     (columns, start)
 }
 
-/// An extended fit, made: its gain over the reference, its lack of fit and its held-out
-/// predictions, into `cand` ([`extend`]'s second half; the first may run side by side with
-/// other candidates', [`Space::fit_side_by_side`]).
+/// An extended fit, made: its gain over the reference and its lack of fit, into `cand`
+/// ([`extend`]'s second half, but for the held-out beats; the first may run side by side with
+/// other candidates', [`Space::fit_side_by_side`], and their held-out beats in one batch).
 pub fn complete(
-    space: &mut Space,
-    ev: &mut dyn Evaluators,
+    space: &Space,
     lin: &Linear,
     (at, fitted, reference): (&[f64], &[usize], f64),
     cause: &Cause,
     (columns, f): (Vec<usize>, Fitted),
     cand: &mut Candidate,
-) -> Result<Extended, DiagnosisError> {
+) -> Extended {
     let k = cause.parameters.len();
     let at_bound = space.side(&columns[fitted.len()..]) != Side::Inside;
     let gain = Gain::of(reference, space.rss(&f.model), space.sample(&f.model, fitted.len() + k), k, at_bound);
@@ -77,11 +78,10 @@ pub fn complete(
         .collect();
     cand.lack_of_fit = Some(lack_of_fit(&space.signals, &f.model, &lin.weighted(&design)));
     let point = point_of(at, &columns, &f.report.theta);
-    cand.heldout_rms = space.predict(ev, &point)?;
     let rss = space.rss(&f.model);
     cand.rss_fitted = Some(rss);
     cand.model = Some(f.model.clone());
-    Ok(Extended { point, columns, rss, psi: estimated, model: f.model })
+    Extended { point, columns, rss, psi: estimated, model: f.model }
 }
 
 /// An extended fit: every column's value at it, the columns it fitted, its weighted RSS and

@@ -38,11 +38,8 @@ impl Linear {
         let centre: Vec<f64> = base.report.theta.iter().copied().chain(space.psi.iter().map(|x| x.neutral)).collect();
         let scale: Vec<f64> =
             (0..p).map(|i| base.report.theta[i].abs().max(1e-300)).chain(space.psi.iter().map(|x| x.scale)).collect();
-        let sensitivity = {
-            let mut e = ev.evaluator(&space.objective(&space.ids))?;
-            columns(e.as_mut(), &centre, &space.upper, &scale, space.setup.optimiser.evaluation_precision)?
-        };
-        space.simulations += sensitivity.evaluations;
+        let (upper, precision) = (space.upper.clone(), space.setup.optimiser.evaluation_precision);
+        let sensitivity = columns(&mut space.evaluator(ev, None)?, &centre, &upper, &scale, precision)?;
         if let Some((id, why)) =
             space.ids.iter().zip(&sensitivity.failed).take(p).find_map(|(n, f)| Some((n, f.as_ref()?)))
         {

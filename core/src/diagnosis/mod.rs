@@ -28,7 +28,8 @@
 //!    named as alternatives.
 //!
 //! Every simulation goes through an [`Evaluators`]' evaluator in batches, so the diagnosis
-//! runs in-process or on workers with the same result.
+//! runs in-process or on workers with the same result, and each point is simulated once
+//! ([`remembered`]): a point asked again is answered from memory.
 //!
 //! The top layer: imports [`crate::calibration`], [`crate::measured`], [`crate::model`] and
 //! the layers below them.
@@ -44,6 +45,7 @@ pub mod noise;
 mod procedure;
 mod ranking;
 pub mod refinement;
+mod remembered;
 pub mod report;
 pub mod score;
 mod sensitivity;

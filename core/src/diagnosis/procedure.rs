@@ -83,11 +83,12 @@ fn diagnose_from(
         }
         setup.causes.retain(|c| !c.needs_aortic);
     }
-    let (mut refits, mut simulations, mut steps) = (Vec::new(), 0, Vec::new());
+    let (mut refits, mut simulations, mut remembered, mut steps) = (Vec::new(), 0, 0, Vec::new());
     loop {
         let may_refit = refits.len() < MAX_REFITS;
         let (mut d, better) = attempt(&setup, ev, progress, may_refit)?;
         simulations += d.simulations;
+        remembered += d.remembered;
         let round = refits.len();
         steps.extend(d.simulations_by_step.drain(..).map(|s| StepCount { round, ..s }));
         match better {
@@ -114,6 +115,7 @@ fn diagnose_from(
                     }
                 }
                 d.simulations = simulations;
+                d.remembered = remembered;
                 d.simulations_by_step = steps;
                 d.baseline_refits = refits;
                 return Ok(d);
@@ -160,13 +162,20 @@ fn attempt(
     let tests = Tests::of(&space, &lin);
     let any_significant = tests.adjusted.iter().any(|q| *q <= alpha);
     let to_fit = tests.to_fit(misfit, alpha, setup.fit_best);
-    let baseline_heldout = space.predict(ev, &lin.centre)?;
-    space.tally("held-out beats at the baseline");
     let starts = starts(&mut space, ev, &lin, &to_fit, progress)?;
     space.tally("starts");
 
     let mut candidates: Vec<Candidate> = (0..setup.causes.len()).map(|k| tests.candidate(&space, &lin, k)).collect();
     let fits = extended_fits(&mut space, ev, &lin, &to_fit, &starts, &mut candidates, progress)?;
+    // The held-out beats at the baseline and at every extended fit: each beat's points in one batch.
+    let at: Vec<Vec<f64>> =
+        std::iter::once(lin.centre.clone()).chain(fits.iter().map(|(_, f)| f.point.clone())).collect();
+    let mut predicted = space.predict(ev, &at)?.into_iter();
+    let baseline_heldout = predicted.next().expect("the baseline's");
+    for ((k, _), p) in fits.iter().zip(predicted) {
+        candidates[*k].heldout_rms = p;
+    }
+    space.tally("held-out beats at the baseline and the fits");
     for (k, f) in &fits {
         candidates[*k].confounded_with = tests.confounding_after(&space, &lin, *k, f);
     }
@@ -213,6 +222,7 @@ fn attempt(
         forward,
         significance: alpha,
         simulations: space.simulations,
+        remembered: space.remembered,
         simulations_by_step: space.steps.clone(),
         dispatches: Vec::new(),
         baseline_refits: Vec::new(),
@@ -223,8 +233,7 @@ fn attempt(
 
 /// The candidates `to_fit`, each fitted on top of the baseline from its start, side by side
 /// (every fit's batch of an iteration in one dispatch, so a pool has the columns of all of
-/// them at once); then each completed — gain, lack of fit, held-out beats — in the
-/// catalogue's order.
+/// them at once); then each completed — gain, lack of fit — in the catalogue's order.
 fn extended_fits(
     space: &mut Space,
     ev: &mut dyn Evaluators,
@@ -250,8 +259,7 @@ fn extended_fits(
     let reference = (lin.centre.as_slice(), theta.as_slice(), lin.rss);
     let mut fits = Vec::new();
     for ((&k, (columns, _)), f) in order.iter().zip(asked).zip(fitted) {
-        let e = complete(space, ev, lin, reference, &setup.causes[k], (columns, f), &mut candidates[k])?;
-        fits.push((k, e));
+        fits.push((k, complete(space, lin, reference, &setup.causes[k], (columns, f), &mut candidates[k])));
     }
     space.tally(format!("extended fits, side by side: {}", names.join(", ")));
     Ok(fits)

@@ -31,8 +31,12 @@ pub struct Diagnosis {
     pub forward: Vec<Step>,
     /// Family-wise α.
     pub significance: f64,
-    /// Simulations run.
+    /// Simulations run: each point once (a point asked again is answered from memory,
+    /// `diagnosis::remembered`).
     pub simulations: usize,
+    /// The points asked again and answered from memory: the diagnosis asked for
+    /// `simulations` + `remembered`.
+    pub remembered: usize,
     /// Where they went: each step of each round (a refit's round thrown away included).
     pub simulations_by_step: Vec<StepCount>,
     /// The size of every batch handed to the evaluators, in order: the diagnosis's critical
@@ -68,8 +72,9 @@ impl Diagnosis {
     }
 }
 
-/// The simulations one step of a diagnosis asked for (answered by a worker, or by the
-/// evaluation log on a resume): where a diagnosis's cost goes (issue 30).
+/// The simulations one step of a diagnosis ran — points no earlier step had simulated;
+/// answered by a worker, or by the evaluation log on a resume: where a diagnosis's cost goes
+/// (issue 30).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StepCount {
     /// The round: 0, then one more for each refit of the baseline.

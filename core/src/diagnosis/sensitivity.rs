@@ -20,8 +20,6 @@ pub(super) struct Columns {
     pub centre: Vec<f64>,
     /// Why a column could not be formed (both steps failed); `None` where it was.
     pub failed: Vec<Option<String>>,
-    /// The simulations run: the centre, every column, and every retry.
-    pub evaluations: usize,
 }
 
 /// The columns at `centre`, stepping √precision × `scale` away (towards the inside of `upper`
@@ -51,7 +49,6 @@ pub(super) fn columns(
     };
     let mut points = vec![centre.to_vec()];
     points.extend((0..k).map(|i| stepped(i, steps[i])));
-    let mut evaluations = points.len();
     let mut results = e.evaluate(&points).into_iter();
     let base = results.next().expect("the centre").map_err(DiagnosisError::AtBaseline)?;
     let mut outputs: Vec<Result<Vec<f64>, EvalFailure>> = results.collect();
@@ -63,7 +60,6 @@ pub(super) fn columns(
             break;
         }
         let again = e.evaluate(&failed.iter().map(|&i| stepped(i, retry * steps[i])).collect::<Vec<_>>());
-        evaluations += failed.len();
         for (&i, r) in failed.iter().zip(again) {
             steps[i] *= retry;
             let before =
@@ -79,7 +75,7 @@ pub(super) fn columns(
             Err(why) => failed[i] = Some(why.to_string()),
         }
     }
-    Ok(Columns { jac, centre: base, failed, evaluations })
+    Ok(Columns { jac, centre: base, failed })
 }
 
 #[cfg(test)]
@@ -112,7 +108,9 @@ mod tests {
     /// Newton that fails near a kink of the beat), not a tenth of it.
     #[test]
     fn a_column_failing_both_ways_is_retried_at_a_tenth_of_the_step() {
+        let mut runs = 0;
         let mut e = |x: &[f64]| {
+            runs += 1;
             if (x[1] - 1.0).abs() > 5e-7 {
                 return Err(EvalFailure { kind: Default::default(), reason: "Newton did not converge".into() });
             }
@@ -122,7 +120,7 @@ mod tests {
         assert!(c.failed.iter().all(Option::is_none), "{:?}", c.failed);
         assert!((c.jac[(1, 1)] - 3.0).abs() < 1e-6, "{}", c.jac);
         // The centre and two columns, then x₁ the other way and at a tenth: five simulations.
-        assert_eq!(c.evaluations, 5);
+        assert_eq!(runs, 5);
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! objective for all of them, so any point — the baseline, a one-step start, an extended fit
 //! with the other ψ at ψ₀ — is evaluated in one batch, and every simulation is counted.
 
+use super::remembered::{Embed, Memory, Remembered};
 use super::report::Prediction;
 use super::score::Side;
 use super::setup::{DiagnosisError, Evaluators, Setup};
@@ -9,7 +10,9 @@ use super::signals::{recording_rms, Signals};
 use super::statistics::Sample;
 use crate::calibration::beat::{BeatOutputs, Comparison};
 use crate::calibration::objective::Objective;
-use crate::calibration::optim::{minimise, minimise_side_by_side, EvalFailure, Fit, Options, Problem, Report};
+use crate::calibration::optim::{
+    minimise, minimise_side_by_side, EvalFailure, Evaluator, Fit, Options, Problem, Report,
+};
 use crate::calibration::parameter::{Param, Parameter};
 use crate::error::Invalid;
 use crate::measured::recording::Recording;
@@ -43,8 +46,13 @@ pub struct Space<'a> {
     pub psi: Vec<Psi>,
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
-    heldout: Vec<(Objective, Recording)>,
+    heldout: Vec<(Objective, Recording, Memory)>,
+    /// The recorded beat's simulations so far, by point ([`super::remembered`]).
+    memory: Memory,
+    /// The simulations run (a point asked again is not run again).
     pub simulations: usize,
+    /// The points asked again, answered from memory.
+    pub remembered: usize,
     /// The simulations of each step so far, in order ([`Space::tally`]).
     pub steps: Vec<super::report::StepCount>,
 }
@@ -85,7 +93,8 @@ impl<'a> Space<'a> {
                 let mut m = setup.model.clone();
                 m.cycle = h.cycle.clone();
                 let out = BeatOutputs::of_recording(&h.recording, Comparison::Series, setup.measurement);
-                (Objective::Beat { ventricle: Box::new(m), names: ids.clone(), outputs: out }, h.recording.clone())
+                let objective = Objective::Beat { ventricle: Box::new(m), names: ids.clone(), outputs: out };
+                (objective, h.recording.clone(), Memory::default())
             })
             .collect();
         let outputs = BeatOutputs::of_recording(rec, Comparison::Series, setup.measurement);
@@ -99,7 +108,9 @@ impl<'a> Space<'a> {
             lower,
             upper,
             heldout,
+            memory: Memory::default(),
             simulations: 0,
+            remembered: 0,
             steps: Vec::new(),
         })
     }
@@ -149,6 +160,7 @@ impl<'a> Space<'a> {
     }
 
     /// [`Space::fit`] of `problem` (the columns' data, weights and bounds) with `options`.
+    /// `columns` hold every θ; the ψ not among them are at their neutral values.
     pub fn fit_problem(
         &mut self,
         ev: &mut dyn Evaluators,
@@ -157,12 +169,31 @@ impl<'a> Space<'a> {
         start: &[f64],
         options: &Options,
     ) -> Result<Fitted, DiagnosisError> {
-        let ids: Vec<Param> = columns.iter().map(|&c| self.ids[c]).collect();
-        let mut e = ev.evaluator(&self.objective(&ids))?;
-        let report = Self::ran(&problem, minimise(&problem, start, options, e.as_mut()))?;
+        debug_assert!((0..self.p()).all(|c| columns.contains(&c)), "a fit refits every θ");
+        let centre = self.neutral();
+        let columns = columns.to_vec();
+        let mut e = self.evaluator(ev, Some(Box::new(move |theta: &[f64]| point_of(&centre, &columns, theta))))?;
+        let report = Self::ran(&problem, minimise(&problem, start, options, &mut e))?;
         let model = e.evaluate(std::slice::from_ref(&report.theta)).pop().expect("one");
-        self.simulations += report.evaluations + 1;
         Self::fitted(&problem, report, model)
+    }
+
+    /// The setup's θ₀ and every ψ at its neutral value.
+    fn neutral(&self) -> Vec<f64> {
+        Parameter::starts(&self.setup.parameters).into_iter().chain(self.psi.iter().map(|x| x.neutral)).collect()
+    }
+
+    /// An evaluator of the recorded beat over every column, answering the points it has seen
+    /// from memory and counting the simulations it runs; `embed` puts a fit's parameters into
+    /// a point of every column.
+    pub fn evaluator<'s>(
+        &'s mut self,
+        ev: &'s mut dyn Evaluators,
+        embed: Option<Embed<'s>>,
+    ) -> Result<Remembered<'s>, DiagnosisError> {
+        let inner = ev.evaluator(&self.objective(&self.ids))?;
+        let (memory, ran, reused) = (&mut self.memory, &mut self.simulations, &mut self.remembered);
+        Ok(Remembered { inner, memory, ran, reused, embed })
     }
 
     /// Fits, side by side ([`minimise_side_by_side`]: every fit's batch of an iteration in one
@@ -187,12 +218,12 @@ impl<'a> Space<'a> {
                 }
             })
             .collect();
-        let mut e = ev.evaluator(&self.objective(&self.ids))?;
-        let reports = minimise_side_by_side(&side, &self.setup.optimiser, e.as_mut());
+        let options = self.setup.optimiser.clone();
+        let mut e = self.evaluator(ev, None)?;
+        let reports = minimise_side_by_side(&side, &options, &mut e);
         let reports = side.iter().zip(reports).map(|(f, r)| Self::ran(&f.problem, r)).collect::<Result<Vec<_>, _>>()?;
         let at: Vec<Vec<f64>> = side.iter().zip(&reports).map(|(f, r)| (f.embed)(&r.theta)).collect();
         let models = e.evaluate(&at);
-        self.simulations += reports.iter().map(|r| r.evaluations + 1).sum::<usize>();
         side.iter()
             .zip(reports)
             .zip(models)
@@ -248,24 +279,29 @@ impl<'a> Space<'a> {
         ev: &mut dyn Evaluators,
         points: &[Vec<f64>],
     ) -> Result<Vec<Result<Vec<f64>, EvalFailure>>, DiagnosisError> {
-        let results = ev.evaluator(&self.objective(&self.ids))?.evaluate(points);
-        self.simulations += points.len();
-        Ok(results)
+        Ok(self.evaluator(ev, None)?.evaluate(points))
     }
 
-    /// Every held-out beat predicted at `point` (every column's value).
-    pub fn predict(&mut self, ev: &mut dyn Evaluators, point: &[f64]) -> Result<Vec<Prediction>, DiagnosisError> {
-        self.simulations += self.heldout.len();
-        self.heldout
-            .iter()
-            .map(|(o, rec)| {
-                let y = match ev.evaluator(o)?.evaluate(&[point.to_vec()]).pop().expect("one") {
-                    Ok(y) => y,
-                    Err(f) => return Ok(Prediction::Failed { failed: f.to_string() }),
-                };
-                Ok(Prediction::Rms(recording_rms(rec, &y)))
-            })
-            .collect()
+    /// Every held-out beat predicted at each of `points` (every column's value): one batch
+    /// per beat, so a pool has every point of it at once; per point, each beat's prediction.
+    pub fn predict(
+        &mut self,
+        ev: &mut dyn Evaluators,
+        points: &[Vec<f64>],
+    ) -> Result<Vec<Vec<Prediction>>, DiagnosisError> {
+        let (ran, reused) = (&mut self.simulations, &mut self.remembered);
+        let mut by_point = vec![Vec::new(); points.len()];
+        for (o, rec, memory) in &mut self.heldout {
+            let (ran, reused) = (&mut *ran, &mut *reused);
+            let mut e = Remembered { inner: ev.evaluator(o)?, memory, ran, reused, embed: None };
+            for (predictions, y) in by_point.iter_mut().zip(e.evaluate(points)) {
+                predictions.push(match y {
+                    Ok(y) => Prediction::Rms(recording_rms(rec, &y)),
+                    Err(f) => Prediction::Failed { failed: f.to_string() },
+                });
+            }
+        }
+        Ok(by_point)
     }
 
     /// The weighted squared residuals w (d − m)² of `model` against the recording.
