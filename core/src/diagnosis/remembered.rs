@@ -12,7 +12,7 @@
 //! its evaluators ran.
 
 use crate::calibration::optim::{EvalFailure, Evaluator, Iteration};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 /// The results of one objective's simulations, by point. A model failure is a result (the
 /// simulation fails there, deterministically); an evaluation that was unavailable is not, and
@@ -44,23 +44,19 @@ impl Evaluator for Remembered<'_> {
             None => points.to_vec(),
         };
         let keys: Vec<Vec<u64>> = full.iter().map(|p| p.iter().map(|x| x.to_bits()).collect()).collect();
-        let mut new: Vec<usize> = Vec::new();
-        for (i, k) in keys.iter().enumerate() {
-            if !self.memory.known.contains_key(k) && !new.iter().any(|&j| keys[j] == *k) {
-                new.push(i);
-            }
-        }
+        // The first asking of each point not yet known: the batch to run.
+        let mut asked = HashSet::new();
+        let new: Vec<usize> =
+            (0..keys.len()).filter(|&i| !self.memory.known.contains_key(&keys[i]) && asked.insert(&keys[i])).collect();
+        *self.ran += new.len();
+        *self.reused += points.len() - new.len();
         let mut unavailable = HashMap::new();
-        if new.is_empty() {
-            *self.reused += points.len();
-        } else {
+        if !new.is_empty() {
             let batch: Vec<Vec<f64>> = new.iter().map(|&i| full[i].clone()).collect();
-            *self.ran += batch.len();
-            *self.reused += points.len() - batch.len();
             for (&i, r) in new.iter().zip(self.inner.evaluate(&batch)) {
                 match r {
                     Err(f) if !f.is_model() => {
-                        unavailable.insert(i, f);
+                        unavailable.insert(&keys[i], f);
                     }
                     r => {
                         self.memory.known.insert(keys[i].clone(), r);
@@ -69,13 +65,7 @@ impl Evaluator for Remembered<'_> {
             }
         }
         keys.iter()
-            .map(|k| {
-                let first = new.iter().find(|&&j| keys[j] == *k);
-                match first.and_then(|j| unavailable.get(j)) {
-                    Some(f) => Err(f.clone()),
-                    None => self.memory.known[k].clone(),
-                }
-            })
+            .map(|k| unavailable.get(k).map_or_else(|| self.memory.known[k].clone(), |f| Err(f.clone())))
             .collect()
     }
 
